@@ -1,0 +1,136 @@
+//! # unrep-msgs: the one message contract
+//!
+//! Everything two nodes must agree on lives here and nowhere else:
+//! - [`time`]: integer simulated time ([`SimTime`], [`Clock`]);
+//! - [`messages`]: the output of each node, units in every field name;
+//! - [`config`]: hull and scenario files, loaded all-or-nothing;
+//! - [`Node`]: the call sequence every node model implements;
+//! - [`geometry`]: the supply ship's motion and the separations derived from it;
+//! - [`StateHash`]: the run fingerprint over every output's bit pattern.
+
+pub mod config;
+pub mod geometry;
+pub mod messages;
+pub mod rng;
+pub mod time;
+
+pub use config::{Profile, ResolvedScenario};
+pub use messages::*;
+pub use time::{Clock, SimTime};
+
+use sha2::{Digest, Sha256};
+
+/// Controllers a scenario may name.
+pub const CONTROLLERS: &[&str] = &["conning-officer"];
+
+/// The names of the nodes, in hash and data-flow order.
+pub const NODE_NAMES: [&str; 4] = ["plant", "disturbance", "sensor", "controller"];
+
+/// A failure inside a node's step: always fatal for the run. The runner adds
+/// nothing but the node name and the simulated time, so the message names both.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("node `{node}` failed at t = {t_s:.2} s (step {step}): {reason}")]
+pub struct NodeError {
+    pub node: &'static str,
+    pub step: u64,
+    pub t_s: f64,
+    pub reason: String,
+}
+
+impl NodeError {
+    pub fn new(node: &'static str, time: SimTime, reason: impl Into<String>) -> Self {
+        NodeError {
+            node,
+            step: time.step,
+            t_s: time.t_s(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// A node model: pure and deterministic.
+///
+/// Call sequence:
+/// 1. `new(&ResolvedScenario)` (each node's own constructor): configure from the scenario;
+///    randomness is seeded from the scenario's seed only.
+/// 2. `step(t_0, inputs_0)`, `step(t_1, inputs_1)`, ... in step order, once per period.
+///    `inputs_k` are the latest outputs of the node's upstream nodes from
+///    step k-1 or earlier (Jacobi coupling, docs/protocol.md); at step 0 they
+///    are [`initial_messages`].
+///
+/// `step` does no I/O and reads no clock: the same inputs give the same
+/// outputs, bit for bit, in-process or behind zenoh.
+pub trait Node {
+    /// Node name, as in [`NODE_NAMES`].
+    const NAME: &'static str;
+    type Input;
+    type Output: Fields;
+    /// Computes the node's output at `time` from inputs of the previous step.
+    fn step(&mut self, time: SimTime, input: &Self::Input) -> Result<Self::Output, NodeError>;
+}
+
+/// The messages every node sees at step 0 (the state "before" the run):
+/// the initial ship state, no disturbance, an exact measurement, and orders
+/// that hold base speed with the rudder amidships.
+/// The first field of `msg` that is NaN or infinite, if any.
+pub fn first_non_finite(msg: &dyn Fields) -> Option<(&'static str, f64)> {
+    let mut bad = None;
+    msg.for_each_f64(&mut |name, x| {
+        if bad.is_none() && !x.is_finite() {
+            bad = Some((name, x));
+        }
+    });
+    bad
+}
+
+pub fn initial_messages(s: &ResolvedScenario) -> StepOutputs {
+    let plant = geometry::initial_ship_state(s);
+    let sensor = Measurement {
+        time: SimTime::default(),
+        sep_long_ft: s.scenario.receiver.start_sep_long_ft,
+        sep_lat_ft: s.scenario.receiver.start_sep_lat_ft,
+        heading_rad: plant.heading_rad,
+        surge_fps: plant.surge_fps,
+        yaw_rate_rad_s: 0.0,
+    };
+    StepOutputs {
+        plant,
+        disturbance: Disturbance::default(),
+        sensor,
+        controller: Command {
+            speed_cmd_kn: s.scenario.receiver.start_speed_kn,
+            heading_cmd_rad: plant.heading_rad,
+            torque_cmd_lbf_ft: 0.0, // never applied: the plant ignores its inputs at step 0
+            ..Command::default()
+        },
+    }
+}
+
+/// SHA-256 over the step index and the IEEE-754 bit pattern (little endian)
+/// of every `f64` of every message, in the order of [`Fields::for_each_f64`],
+/// messages in [`NODE_NAMES`] order, steps in increasing order.
+#[derive(Clone, Default)]
+pub struct StateHash(Sha256);
+
+impl StateHash {
+    pub fn new() -> Self {
+        Self::default()
+    }
+    pub fn feed(&mut self, msg: &dyn Fields) {
+        self.0.update(msg.time().step.to_le_bytes());
+        msg.for_each_f64(&mut |_, x| self.0.update(x.to_bits().to_le_bytes()));
+    }
+    pub fn feed_step(&mut self, out: &StepOutputs) {
+        for m in out.each() {
+            self.feed(m);
+        }
+    }
+    pub fn hex(&self) -> String {
+        self.0
+            .clone()
+            .finalize()
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect()
+    }
+}

@@ -1,0 +1,241 @@
+//! # unrep-disturbance: nature
+//!
+//! Sea (Eq. 20), wind (Eqs. 21-23) and venturi suction (Eq. 24), as
+//! nondimensional forces on the receiving ship. Inputs at step k: the ship
+//! state of step k-1. The wave random variable is drawn from the scenario
+//! seed's disturbance stream, one draw per step whether or not seas are on,
+//! so turning one source off never shifts another's draws.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use std::f64::consts::PI;
+use unrep_msgs::{
+    config::FPS_PER_KN, geometry, rng, Disturbance, Node, NodeError, Profile, ResolvedScenario,
+    ShipState, SimTime,
+};
+
+/// Venturi force amplitude (Eq. 24a) [-].
+pub const VENTURI_AMPLITUDE_ND: f64 = 0.451e-5;
+/// Venturi longitudinal scale (Eq. 24a) [1/ft].
+pub const VENTURI_SCALE_PER_FT: f64 = 0.0029;
+
+/// MATLAB's `sinc(x) = sin(pi x)/(pi x)` (point 13).
+pub fn sinc(x: f64) -> f64 {
+    if x == 0.0 {
+        1.0
+    } else {
+        (PI * x).sin() / (PI * x)
+    }
+}
+
+/// Lateral separation multiplier Q of Eq. 24: 1 at 100 ft falling linearly
+/// to 0.5 at 200 ft, clamped outside (point 13).
+pub fn venturi_q(sep_lat_ft: f64) -> f64 {
+    let s = sep_lat_ft.abs();
+    (1.0 - 0.5 * (s - 100.0) / 100.0).clamp(0.5, 1.0)
+}
+
+/// Eq. 24: suction toward the supply ship. Returns (Y', N'); Y' is signed
+/// toward the supply ship (negative when the receiver is to starboard) and
+/// N' = -Y' (Eq. 24b).
+pub fn venturi(sep_long_ft: f64, sep_lat_ft: f64) -> (f64, f64) {
+    let y = VENTURI_AMPLITUDE_ND * sinc(VENTURI_SCALE_PER_FT * sep_long_ft) * venturi_q(sep_lat_ft);
+    let y = if sep_lat_ft >= 0.0 { -y } else { y };
+    (y, -y)
+}
+
+/// Eqs. 21-23: relative wind and the nondimensional wind forces.
+/// `to_rad` is the direction the wind blows toward. Returns (X', Y', N', V_RW [ft/s], psi_RW [rad]).
+#[allow(clippy::too_many_arguments)]
+pub fn wind(
+    vw_fps: f64,
+    to_rad: f64,
+    heading_rad: f64,
+    u_fps: f64,
+    v_fps: f64,
+    nominal_u_fps: f64,
+    cw: [f64; 3],
+) -> (f64, f64, f64, f64, f64) {
+    let a = vw_fps * (to_rad - heading_rad).cos() - u_fps; // Eq. 21a, x part
+    let b = vw_fps * (to_rad - heading_rad).sin() - v_fps; // Eq. 21a, y part
+    let vrw = a.hypot(b);
+    let psi_rw = b.atan2(a); // Eq. 21b, quadrant-correct
+    let q = (vrw / nominal_u_fps).powi(2);
+    (
+        q * cw[0] * (9.0 / 7.0 * (psi_rw.abs() - PI)).sin(), // Eq. 23a
+        q * cw[1] * psi_rw.sin(),                            // Eq. 23b
+        q * cw[2] * (2.0 * psi_rw).sin(),                    // Eq. 23c
+        vrw,
+        psi_rw,
+    )
+}
+
+/// Eq. 20a: total wave force for encounter phase `phase_rad`.
+pub fn wave_force(wf: f64, wrv: f64, wl_nd: f64, phase_rad: f64) -> f64 {
+    wf * (1.0 + wrv) * phase_rad.sin() + PI * wf * wf / wl_nd * (2.0 * phase_rad).sin()
+}
+
+/// Eq. 20b: nondimensional encounter frequency 2 pi (u + WS cos psi_RS)/(U WL).
+pub fn encounter_frequency_nd(u_fps: f64, ws_fps: f64, psi_rs: f64, nominal_u_fps: f64, wl_nd: f64) -> f64 {
+    2.0 * PI / (nominal_u_fps * wl_nd) * (u_fps + ws_fps * psi_rs.cos())
+}
+
+/// The disturbance node.
+#[derive(Debug, Clone)]
+pub struct DisturbanceNode {
+    scenario: ResolvedScenario,
+    cw: [f64; 3],
+    nominal_u_fps: f64,
+    /// Seconds of simulated time per unit of the phase clock: 1 for
+    /// thesis-1996 (per second, point 14), U/L for corrected.
+    phase_rate: f64,
+    dt_s: f64,
+    phase_rad: f64,
+    rng: ChaCha8Rng,
+    wrv: Normal<f64>,
+}
+
+impl DisturbanceNode {
+    pub fn new(s: &ResolvedScenario) -> DisturbanceNode {
+        let d = unrep_plant::derive(&s.hull, s.profile());
+        let mut rng = ChaCha8Rng::from_seed(rng::chacha_seed(s.seed()));
+        rng.set_stream(rng::STREAM_DISTURBANCE);
+        DisturbanceNode {
+            cw: [d.Cwx, d.Cwy, d.Cwn],
+            nominal_u_fps: d.U_fps,
+            phase_rate: match s.profile() {
+                Profile::Thesis1996 => 1.0,
+                Profile::Corrected => d.U_fps / d.L_ft,
+            },
+            dt_s: s.clock().dt_s(),
+            phase_rad: 0.0,
+            rng,
+            wrv: Normal::new(0.0, s.scenario.sea.random_variance.sqrt()).expect("validated"),
+            scenario: s.clone(),
+        }
+    }
+}
+
+impl Node for DisturbanceNode {
+    const NAME: &'static str = "disturbance";
+    type Input = ShipState;
+    type Output = Disturbance;
+
+    fn step(&mut self, time: SimTime, ship: &ShipState) -> Result<Disturbance, NodeError> {
+        let sc = &self.scenario.scenario;
+        let mut out = Disturbance {
+            time,
+            ..Default::default()
+        };
+        let wrv = self.wrv.sample(&mut self.rng);
+        // Sea, Eq. 20; psi_TS is the direction the seas come from.
+        if sc.sea.max_force_nd > 0.0 {
+            let psi_rs = sc.sea.from_deg.to_radians() - ship.heading_rad; // Eq. 20c
+            let wef = encounter_frequency_nd(
+                ship.surge_fps,
+                sc.sea.speed_kn * FPS_PER_KN,
+                psi_rs,
+                self.nominal_u_fps,
+                sc.sea.wavelength_nd,
+            );
+            let w = wave_force(sc.sea.max_force_nd, wrv, sc.sea.wavelength_nd, self.phase_rad);
+            // Point 12: WEF is a frequency; the phase is its integral over time.
+            self.phase_rad = (self.phase_rad + wef * self.phase_rate * self.dt_s).rem_euclid(2.0 * PI);
+            out.sea_x_nd = w * psi_rs.cos(); // Eq. 20d
+            out.sea_y_nd = w * psi_rs.sin(); // Eq. 20e
+            out.sea_n_nd = w * (2.0 * psi_rs).sin() * out.sea_x_nd; // Eq. 20f as printed
+        }
+        if sc.wind.speed_kn > 0.0 {
+            let (x, y, n, _, _) = wind(
+                sc.wind.speed_kn * FPS_PER_KN,
+                sc.wind.from_deg.to_radians() + PI,
+                ship.heading_rad,
+                ship.surge_fps,
+                ship.sway_fps,
+                self.nominal_u_fps,
+                self.cw,
+            );
+            out.wind_x_nd = x;
+            out.wind_y_nd = y;
+            out.wind_n_nd = n;
+        }
+        if sc.venturi.enabled {
+            let (long, lat) = geometry::true_separation_ft(&self.scenario, ship);
+            let (y, n) = venturi(long, lat);
+            out.venturi_y_nd = y;
+            out.venturi_n_nd = n;
+        }
+        if let Some((f, v)) = unrep_msgs::first_non_finite(&out) {
+            return Err(NodeError::new(Self::NAME, time, format!("output `{f}` is {v}")));
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sinc_is_matlabs() {
+        assert_eq!(sinc(0.0), 1.0);
+        assert!(sinc(1.0).abs() < 1e-15);
+        assert!((sinc(0.5) - 2.0 / PI).abs() < 1e-15);
+    }
+
+    #[test]
+    fn venturi_q_is_linear_between_100_and_200_ft_and_clamped() {
+        assert_eq!(venturi_q(50.0), 1.0);
+        assert_eq!(venturi_q(100.0), 1.0);
+        assert_eq!(venturi_q(150.0), 0.75);
+        assert_eq!(venturi_q(200.0), 0.5);
+        assert_eq!(venturi_q(400.0), 0.5);
+        assert_eq!(venturi_q(-150.0), 0.75);
+    }
+
+    #[test]
+    fn venturi_pulls_toward_the_supply_ship_alongside() {
+        // Abeam (LS = 0) at 130 ft: Y' = 0.451e-5 * 1 * Q(130) = 0.451e-5 * 0.85.
+        let (y, n) = venturi(0.0, 130.0);
+        assert!((y + 0.451e-5 * 0.85).abs() < 1e-18);
+        assert_eq!(n, -y);
+        let (y, _) = venturi(0.0, -130.0);
+        assert!(y > 0.0);
+    }
+
+    #[test]
+    fn pure_head_wind_has_no_side_force_and_as_printed_no_surge_force() {
+        // Ship heading 000 at 14 kn, wind 5 kn from 000 (blowing toward 180).
+        let u = 14.0 * FPS_PER_KN;
+        let (x, y, n, vrw, psi) = wind(5.0 * FPS_PER_KN, PI, 0.0, u, 0.0, u, [1.0, 1.0, 1.0]);
+        assert!((vrw - 19.0 * FPS_PER_KN).abs() < 1e-9);
+        assert!((psi.abs() - PI).abs() < 1e-12);
+        assert!(y.abs() < 1e-12 && n.abs() < 1e-12);
+        // sin(9/7 (|pi| - pi)) = 0: Eq. 23a gives no surge force dead ahead.
+        assert!(x.abs() < 1e-12);
+    }
+
+    #[test]
+    fn beam_wind_pushes_to_leeward() {
+        // Wind from the port beam (from 270, blowing toward 090) on a ship heading 000 at rest.
+        let (_, y, _, vrw, psi) = wind(10.0, PI / 2.0, 0.0, 0.0, 0.0, 10.0, [1.0, 2.0, 1.0]);
+        assert!((vrw - 10.0).abs() < 1e-12);
+        assert!((psi - PI / 2.0).abs() < 1e-12);
+        assert!((y - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn encounter_frequency_and_wave_force_follow_eq_20() {
+        // Head seas at 5 kn, ship at 14 kn, WL = 0.1: 2 pi (u + WS)/(U WL).
+        let u = 14.0 * FPS_PER_KN;
+        let w = encounter_frequency_nd(u, 5.0 * FPS_PER_KN, 0.0, u, 0.1);
+        assert!((w - 2.0 * PI * 19.0 / 14.0 / 0.1).abs() < 1e-9);
+        // Quarter period: sin = 1, sin(2x) = 0.
+        let f = wave_force(0.01, 0.0, 0.1, PI / 2.0);
+        assert!((f - 0.01).abs() < 1e-15);
+        // At 45 deg the harmonic is at its peak: pi WF^2/WL.
+        let f = wave_force(0.01, 0.0, 0.1, PI / 4.0);
+        assert!((f - (0.01 * (PI / 4.0).sin() + PI * 1e-4 / 0.1)).abs() < 1e-15);
+    }
+}

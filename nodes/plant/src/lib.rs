@@ -1,0 +1,278 @@
+//! # unrep-plant: the receiving ship
+//!
+//! A pure, deterministic model (see [`unrep_msgs::Node`]):
+//! - [`derive`]: hull data to hydrodynamic derivatives (HYDROGEN.M, CSGEN.M);
+//! - [`Plant`]: rudder servo (Eq. 16), steering state space (Eqs. 17-19),
+//!   engine (Eqs. 10b, 11, 13-15), propulsion (Eqs. 10a, 12) and earth-fixed
+//!   position (Eq. 1), integrated with classical fourth-order Runge-Kutta at
+//!   the base step, inputs held over the step (zero-order hold).
+
+pub mod derive;
+
+pub use derive::{derive, Derivatives};
+use unrep_msgs::{
+    config::{Hull, FPS_PER_KN}, Command, Disturbance, Node, NodeError, Profile, ResolvedScenario,
+    ShipState, SimTime,
+};
+
+/// Inputs of the plant at step k: the controller's and the disturbance node's
+/// outputs of step k-1.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PlantInput {
+    pub command: Command,
+    pub disturbance: Disturbance,
+}
+
+/// Continuous state, in the order the integrator sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct X {
+    /// X0 [ft]
+    north_ft: f64,
+    /// Y0 [ft]
+    east_ft: f64,
+    /// psi [rad]
+    heading_rad: f64,
+    /// u [ft/s]
+    surge_fps: f64,
+    /// N [rev/s]
+    shaft_rps: f64,
+    /// v [ft/s]
+    sway_fps: f64,
+    /// r [rad/s]
+    yaw_rate_rad_s: f64,
+    /// delta [deg]
+    rudder_deg: f64,
+}
+
+impl X {
+    fn axpy(&self, h: f64, d: &X) -> X {
+        X {
+            north_ft: self.north_ft + h * d.north_ft,
+            east_ft: self.east_ft + h * d.east_ft,
+            heading_rad: self.heading_rad + h * d.heading_rad,
+            surge_fps: self.surge_fps + h * d.surge_fps,
+            shaft_rps: self.shaft_rps + h * d.shaft_rps,
+            sway_fps: self.sway_fps + h * d.sway_fps,
+            yaw_rate_rad_s: self.yaw_rate_rad_s + h * d.yaw_rate_rad_s,
+            rudder_deg: self.rudder_deg + h * d.rudder_deg,
+        }
+    }
+}
+
+/// Inputs held constant over one step.
+#[derive(Debug, Clone, Copy)]
+struct Held {
+    rudder_cmd_deg: f64,
+    torque_lbf_ft: f64,
+    x_nd: f64,
+    y_nd: f64,
+    n_nd: f64,
+}
+
+/// The receiving ship.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    d: Derivatives,
+    profile: Profile,
+    dt_s: f64,
+    stop_deg: f64,
+    max_error_deg: f64,
+    /// Rudder servo gain per second of simulated time [1/s].
+    servo_gain_per_s: f64,
+    /// 0.5 rho L^2 [slug/ft]: dimensional force = X' * this * u^2 (corrected only).
+    force_scale: f64,
+    m_inv: nalgebra::Matrix2<f64>,
+    x: X,
+    initial: ShipState,
+}
+
+impl Plant {
+    /// The plant of a scenario, at the scenario's start state.
+    pub fn new(s: &ResolvedScenario) -> Plant {
+        let initial = unrep_msgs::geometry::initial_ship_state(s);
+        Plant::build(&s.hull, s.profile(), s.clock().dt_s(), initial)
+    }
+
+    /// A plant of `hull` starting from `initial` (its shaft speed is
+    /// replaced by the trim for the initial surge speed).
+    pub fn build(hull: &Hull, profile: Profile, dt_s: f64, mut initial: ShipState) -> Plant {
+        let d = derive(hull, profile);
+        initial.shaft_rps = d.trim_shaft_rps(initial.surge_fps);
+        let m = nalgebra::Matrix2::new(d.M[0][0], d.M[0][1], d.M[1][0], d.M[1][1]);
+        let servo_gain_per_s = match profile {
+            // Point 14: the Simulink blocks integrate per second; Kg' is used as printed.
+            Profile::Thesis1996 => d.Kgpri,
+            // corrected: Kg' acts on t' = t U/L, i.e. Kg per second.
+            Profile::Corrected => d.Kg,
+        };
+        Plant {
+            profile,
+            dt_s,
+            stop_deg: hull.rudder.stop_deg,
+            max_error_deg: hull.rudder.max_error_deg,
+            servo_gain_per_s,
+            force_scale: 0.5 * d.rho * d.L_ft * d.L_ft,
+            m_inv: m.try_inverse().unwrap_or(nalgebra::Matrix2::zeros()),
+            x: X {
+                north_ft: initial.x_north_ft,
+                east_ft: initial.y_east_ft,
+                heading_rad: initial.heading_rad,
+                surge_fps: initial.surge_fps,
+                shaft_rps: initial.shaft_rps,
+                sway_fps: initial.sway_fps,
+                yaw_rate_rad_s: initial.yaw_rate_rad_s,
+                rudder_deg: initial.rudder_deg,
+            },
+            initial,
+            d,
+        }
+    }
+
+    /// The derivatives this plant was built from.
+    pub fn derivatives(&self) -> &Derivatives {
+        &self.d
+    }
+
+    /// The torque that holds the start speed [lbf ft].
+    pub fn trim_torque_lbf_ft(&self) -> f64 {
+        self.d.trim_torque_lbf_ft(self.initial.shaft_rps)
+    }
+
+    /// Right-hand side of the ship's equations.
+    fn rhs(&self, x: &X, u: &Held) -> X {
+        let d = &self.d;
+        let (psi, uu, v, r) = (x.heading_rad, x.surge_fps, x.sway_fps, x.yaw_rate_rad_s);
+        // Eq. 16 / Fig. 3: the servo error (order - rudder) is limited to
+        // +-delemax, times the gain, integrated, held by the stops.
+        let err = (u.rudder_cmd_deg - x.rudder_deg).clamp(-self.max_error_deg, self.max_error_deg);
+        let mut rudder_rate = self.servo_gain_per_s * err;
+        if (x.rudder_deg >= self.stop_deg && rudder_rate > 0.0)
+            || (x.rudder_deg <= -self.stop_deg && rudder_rate < 0.0)
+        {
+            rudder_rate = 0.0;
+        }
+        let delta_rad = x.rudder_deg.to_radians();
+        // Eq. 10b with Eqs. 14-15: 2 pi I N' = Q_T - Q_F - Q_P.
+        let n = x.shaft_rps;
+        let shaft_acc = d.K5 * u.torque_lbf_ft - d.K4 * n * n.abs() - d.K3 * n;
+        let a = &d.Apri;
+        let b = &d.Bpri;
+        let (surge_acc, sway_acc, yaw_acc) = match self.profile {
+            Profile::Thesis1996 => {
+                // Point 14: x' = A' x + B' delta integrated per second, the
+                // states read as v [ft/s] and r [rad/s]; point 16: the
+                // disturbance forces are added to the accelerations (Ch. III C1).
+                (
+                    d.K1 * n * n.abs() - d.K2 * uu * uu.abs() + u.x_nd,
+                    a[0][0] * v + a[0][1] * r + b[0] * delta_rad + u.y_nd,
+                    a[1][0] * v + a[1][1] * r + b[1] * delta_rad + u.n_nd,
+                )
+            }
+            Profile::Corrected => {
+                // Nondimensional time t' = t u/L, v' = v/u, r' = r L/u (Eq. 4),
+                // evaluated at the current surge speed; disturbances enter
+                // M x' = H x + R delta + [Y' N'] (point 16).
+                let l = d.L_ft;
+                let g = self.m_inv * nalgebra::Vector2::new(u.y_nd, u.n_nd);
+                let s = uu * uu.abs();
+                (
+                    d.K1 * n * n.abs() - d.K2 * s + d.gm * u.x_nd * self.force_scale * s,
+                    a[0][0] * (uu / l) * v + a[0][1] * uu * r + (s / l) * (b[0] * delta_rad + g[0]),
+                    a[1][0] * (uu / (l * l)) * v
+                        + a[1][1] * (uu / l) * r
+                        + (s / (l * l)) * (b[1] * delta_rad + g[1]),
+                )
+            }
+        };
+        let (sp, cp) = psi.sin_cos();
+        X {
+            // Eq. 1
+            north_ft: uu * cp - v * sp,
+            east_ft: v * cp + uu * sp,
+            heading_rad: r,
+            surge_fps: surge_acc,
+            shaft_rps: shaft_acc,
+            sway_fps: sway_acc,
+            yaw_rate_rad_s: yaw_acc,
+            rudder_deg: rudder_rate,
+        }
+    }
+
+    /// One classical RK4 step of length `dt_s` with the inputs held.
+    fn rk4(&self, u: &Held) -> X {
+        let h = self.dt_s;
+        let x = &self.x;
+        let k1 = self.rhs(x, u);
+        let k2 = self.rhs(&x.axpy(0.5 * h, &k1), u);
+        let k3 = self.rhs(&x.axpy(0.5 * h, &k2), u);
+        let k4 = self.rhs(&x.axpy(h, &k3), u);
+        let mut next = x
+            .axpy(h / 6.0, &k1)
+            .axpy(h / 3.0, &k2)
+            .axpy(h / 3.0, &k3)
+            .axpy(h / 6.0, &k4);
+        next.rudder_deg = next.rudder_deg.clamp(-self.stop_deg, self.stop_deg);
+        next
+    }
+
+    fn output(&self, time: SimTime) -> ShipState {
+        let x = &self.x;
+        ShipState {
+            time,
+            x_north_ft: x.north_ft,
+            y_east_ft: x.east_ft,
+            heading_rad: x.heading_rad,
+            surge_fps: x.surge_fps,
+            sway_fps: x.sway_fps,
+            yaw_rate_rad_s: x.yaw_rate_rad_s,
+            rudder_deg: x.rudder_deg,
+            shaft_rps: x.shaft_rps,
+        }
+    }
+}
+
+impl Node for Plant {
+    const NAME: &'static str = "plant";
+    type Input = PlantInput;
+    type Output = ShipState;
+
+    /// Step 0: the initial state. Step k: the state at t_k, integrated from
+    /// t_{k-1} with the orders and forces of step k-1 held over the step.
+    fn step(&mut self, time: SimTime, input: &PlantInput) -> Result<ShipState, NodeError> {
+        if time.step > 0 {
+            let c = &input.command;
+            let held = Held {
+                rudder_cmd_deg: c.rudder_cmd_deg,
+                torque_lbf_ft: c.torque_cmd_lbf_ft,
+                x_nd: input.disturbance.total_x_nd(),
+                y_nd: input.disturbance.total_y_nd(),
+                n_nd: input.disturbance.total_n_nd(),
+            };
+            for (name, v) in [
+                ("command.rudder_cmd_deg", held.rudder_cmd_deg),
+                ("command.torque_cmd_lbf_ft", held.torque_lbf_ft),
+                ("disturbance", held.x_nd + held.y_nd + held.n_nd),
+            ] {
+                if !v.is_finite() {
+                    return Err(NodeError::new(Self::NAME, time, format!("input {name} is {v}")));
+                }
+            }
+            let next = self.rk4(&held);
+            self.x = next;
+        }
+        let out = self.output(time);
+        if let Some((field, v)) = unrep_msgs::first_non_finite(&out) {
+            return Err(NodeError::new(
+                Self::NAME,
+                time,
+                format!("state `{field}` became {v} (integration diverged)"),
+            ));
+        }
+        Ok(out)
+    }
+}
+
+/// Knots from feet per second.
+pub fn kn(fps: f64) -> f64 {
+    fps / FPS_PER_KN
+}

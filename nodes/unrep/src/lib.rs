@@ -1,0 +1,180 @@
+//! # unrep: the launcher
+//!
+//! - [`runner`]: the in-process lockstep runner;
+//! - [`summary`]: the metrics of summary.json;
+//! - [`plots`]: PNG figures;
+//! - [`maneuver`]: turning circle, zig-zag and the IMO MSC.137(76) criteria;
+//! - [`output`]: all-or-nothing output directories.
+
+pub mod maneuver;
+pub mod output;
+pub mod plots;
+pub mod runner;
+pub mod summary;
+
+use summary::{Metrics, Row};
+use unrep_msgs::{NodeError, ResolvedScenario};
+
+/// What an in-process run produced.
+pub struct RunRecord {
+    pub rows: Vec<Row>,
+    pub metrics: Metrics,
+    pub state_hash: String,
+    pub steps: u64,
+}
+
+/// Runs a scenario to its end in one process.
+pub fn run_inproc(s: &ResolvedScenario) -> Result<RunRecord, NodeError> {
+    let steps = s.steps() + 1; // steps 0..=N: the state at t = 0 and at every base step to the end
+    let mut r = runner::InProcess::new(s);
+    let mut rows = Vec::with_capacity(steps as usize);
+    r.run(steps, |o| rows.push(Row::from_step(s, o)))?;
+    let st = &s.scenario.station;
+    Ok(RunRecord {
+        metrics: summary::metrics(&rows, st.sep_long_ft, st.sep_lat_ft),
+        state_hash: r.state_hash(),
+        rows,
+        steps,
+    })
+}
+
+/// Draws the run figures into `dir`: relative trajectory, lateral and
+/// longitudinal separation, rudder and speed against time.
+pub fn plot_run(dir: &std::path::Path, s: &ResolvedScenario, rows: &[Row]) -> anyhow::Result<()> {
+    use plots::*;
+    let name = &s.scenario.name;
+    let prof = s.profile();
+    let st = &s.scenario.station;
+    let pts = |f: &dyn Fn(&Row) -> (f64, f64)| rows.iter().map(f).collect::<Vec<_>>();
+    let trajectory_title = format!("{name} ({prof}): relative trajectory");
+    draw(
+        &dir.join("trajectory.png"),
+        &Chart {
+            title: &trajectory_title,
+            x_label: "lateral separation from supply ship, starboard + [ft]",
+            y_label: "longitudinal separation, ahead + [ft]",
+            series: vec![
+                Series {
+                    label: "receiving ship (true)",
+                    points: pts(&|r| (r.sep_lat_ft, r.sep_long_ft)),
+                    color: BLUE_,
+                },
+                Series {
+                    label: "station",
+                    points: vec![(st.sep_lat_ft, st.sep_long_ft - 5.0), (st.sep_lat_ft, st.sep_long_ft + 5.0)],
+                    color: RED_,
+                },
+                Series {
+                    label: "supply ship",
+                    points: vec![(0.0, -200.0), (0.0, 200.0)],
+                    color: GREY_,
+                },
+            ],
+            hlines: vec![],
+            equal_aspect: false,
+        },
+        800,
+        900,
+    )?;
+    let lat_title = format!("{name} ({prof}): lateral separation");
+    draw(
+        &dir.join("lateral.png"),
+        &Chart {
+            title: &lat_title,
+            x_label: "time [s]",
+            y_label: "lateral separation [ft]",
+            series: vec![
+                Series {
+                    label: "measured",
+                    points: pts(&|r| (r.t_s, r.meas_lat_ft)),
+                    color: GREY_,
+                },
+                Series {
+                    label: "true",
+                    points: pts(&|r| (r.t_s, r.sep_lat_ft)),
+                    color: BLUE_,
+                },
+            ],
+            hlines: vec![(st.sep_lat_ft, "station")],
+            equal_aspect: false,
+        },
+        1000,
+        500,
+    )?;
+    let long_title = format!("{name} ({prof}): longitudinal separation");
+    draw(
+        &dir.join("longitudinal.png"),
+        &Chart {
+            title: &long_title,
+            x_label: "time [s]",
+            y_label: "longitudinal separation [ft]",
+            series: vec![
+                Series {
+                    label: "measured",
+                    points: pts(&|r| (r.t_s, r.meas_long_ft)),
+                    color: GREY_,
+                },
+                Series {
+                    label: "true",
+                    points: pts(&|r| (r.t_s, r.sep_long_ft)),
+                    color: BLUE_,
+                },
+            ],
+            hlines: vec![(st.sep_long_ft, "station")],
+            equal_aspect: false,
+        },
+        1000,
+        500,
+    )?;
+    let rudder_title = format!("{name} ({prof}): rudder angle");
+    draw(
+        &dir.join("rudder.png"),
+        &Chart {
+            title: &rudder_title,
+            x_label: "time [s]",
+            y_label: "rudder angle, port + [deg]",
+            series: vec![
+                Series {
+                    label: "ordered",
+                    points: pts(&|r| (r.t_s, r.rudder_cmd_deg)),
+                    color: ORANGE_,
+                },
+                Series {
+                    label: "rudder",
+                    points: pts(&|r| (r.t_s, r.rudder_deg)),
+                    color: BLUE_,
+                },
+            ],
+            hlines: vec![],
+            equal_aspect: false,
+        },
+        1000,
+        500,
+    )?;
+    let speed_title = format!("{name} ({prof}): speed");
+    draw(
+        &dir.join("speed.png"),
+        &Chart {
+            title: &speed_title,
+            x_label: "time [s]",
+            y_label: "speed [kn]",
+            series: vec![
+                Series {
+                    label: "ordered",
+                    points: pts(&|r| (r.t_s, r.speed_cmd_kn)),
+                    color: ORANGE_,
+                },
+                Series {
+                    label: "surge speed",
+                    points: pts(&|r| (r.t_s, r.speed_kn)),
+                    color: BLUE_,
+                },
+            ],
+            hlines: vec![(s.scenario.supply.speed_kn, "supply ship")],
+            equal_aspect: false,
+        },
+        1000,
+        500,
+    )?;
+    Ok(())
+}

@@ -1,0 +1,132 @@
+//! The in-process runner: every node in one process, stepped in lockstep
+//! with the data flow of docs/protocol.md.
+//!
+//! Call sequence: [`InProcess::new`] builds every node from the scenario
+//! (simulation time 0, nothing stepped); [`InProcess::step`] advances one
+//! base step (simulated time moves from t_k to t_{k+1}); [`InProcess::run`]
+//! steps to the end, calling an observer after every step.
+//!
+//! Coupling is Jacobi: at step k every node reads its upstream nodes' latest
+//! outputs from step k-1 or earlier, so the four nodes of a step are
+//! independent of each other and can run in parallel (or in four processes).
+//! A node whose period is p steps runs at steps 0, p, 2p, ...; in between its
+//! last output is held.
+
+use unrep_controller::ConningOfficer;
+use unrep_disturbance::DisturbanceNode;
+use unrep_msgs::{
+    initial_messages, Clock, Node, NodeError, ResolvedScenario, StateHash, StepOutputs,
+};
+use unrep_plant::{Plant, PlantInput};
+use unrep_sensor::Sensor;
+
+/// Every node of a run, in one process.
+pub struct InProcess {
+    pub plant: Plant,
+    pub disturbance: DisturbanceNode,
+    pub sensor: Sensor,
+    pub controller: ConningOfficer,
+    periods: [u64; 4],
+    clock: Clock,
+    /// Outputs of the last completed step (or the initial messages before step 0).
+    last: StepOutputs,
+    next_step: u64,
+    hash: StateHash,
+}
+
+/// Advances a node of period `period` at `step`, or holds its last output.
+fn step_node<N: Node>(
+    node: &mut N,
+    period: u64,
+    clock: &Clock,
+    step: u64,
+    input: &N::Input,
+    held: N::Output,
+) -> Result<N::Output, NodeError> {
+    if step % period == 0 {
+        node.step(clock.at(step), input)
+    } else {
+        Ok(held)
+    }
+}
+
+impl InProcess {
+    pub fn new(s: &ResolvedScenario) -> InProcess {
+        let p = &s.scenario.periods;
+        InProcess {
+            plant: Plant::new(s),
+            disturbance: DisturbanceNode::new(s),
+            sensor: Sensor::new(s),
+            controller: ConningOfficer::new(s),
+            periods: [
+                p.plant as u64,
+                p.disturbance as u64,
+                p.sensor as u64,
+                p.controller as u64,
+            ],
+            clock: s.clock(),
+            last: initial_messages(s),
+            next_step: 0,
+            hash: StateHash::new(),
+        }
+    }
+
+    /// Computes step `k` (the next one) from the outputs of step k-1.
+    pub fn step(&mut self) -> Result<&StepOutputs, NodeError> {
+        let k = self.next_step;
+        let prev = self.last;
+        let c = &self.clock;
+        let out = StepOutputs {
+            plant: step_node(
+                &mut self.plant,
+                self.periods[0],
+                c,
+                k,
+                &PlantInput {
+                    command: prev.controller,
+                    disturbance: prev.disturbance,
+                },
+                prev.plant,
+            )?,
+            disturbance: step_node(
+                &mut self.disturbance,
+                self.periods[1],
+                c,
+                k,
+                &prev.plant,
+                prev.disturbance,
+            )?,
+            sensor: step_node(&mut self.sensor, self.periods[2], c, k, &prev.plant, prev.sensor)?,
+            controller: step_node(
+                &mut self.controller,
+                self.periods[3],
+                c,
+                k,
+                &prev.sensor,
+                prev.controller,
+            )?,
+        };
+        self.hash.feed_step(&out);
+        self.last = out;
+        self.next_step += 1;
+        Ok(&self.last)
+    }
+
+    /// Steps `steps` times, handing each step's outputs to `observe`.
+    pub fn run(
+        &mut self,
+        steps: u64,
+        mut observe: impl FnMut(&StepOutputs),
+    ) -> Result<(), NodeError> {
+        for _ in 0..steps {
+            let out = self.step()?;
+            observe(out);
+        }
+        Ok(())
+    }
+
+    /// The state hash over every step so far.
+    pub fn state_hash(&self) -> String {
+        self.hash.hex()
+    }
+}
