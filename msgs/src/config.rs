@@ -251,8 +251,10 @@ pub struct WindAreas {
     pub water_density_lbm_ft3: f64,
     /// Length overall as typed in the wind block of HYDROGEN.M (`LOA = 409.31`) [ft].
     pub length_oa_ft: f64,
-    /// Factors the code multiplies into Cwx, Cwy, Cwn (7000, 8000, 1000; Eq. 22 divides; point 11).
-    pub printed_factors: [f64; 3],
+    /// Factors HYDROGEN.M multiplies into Cwx, Cwy, Cwn (7000, 8000, 1000; point 11).
+    pub code_factors: [f64; 3],
+    /// Divisors Eq. 22 of the text puts under Cwx, Cwy, Cwn (7000, 8000, 1; point 11).
+    pub text_divisors: [f64; 3],
 }
 
 // ------------------------------------------------------------ scenario
@@ -423,12 +425,14 @@ pub struct ConningOfficer {
     pub fine_lat_band_ft: f64,
     /// Longitudinal error band of the fine speed regulation [ft] (40 ft).
     pub fine_long_band_ft: f64,
-    /// Rudder limit in station keeping as a fraction of psi0 (1/5).
-    pub rudder_limit_fraction_psi0: f64,
-    /// Rudder ordered per unit heading error [deg/deg] (1: the heading error is the rudder input, Fig. 3).
-    pub heading_gain: f64,
-    /// Rudder ordered per unit yaw rate [deg per deg/s]; 0 in the thesis. When
-    /// absent the profile's default applies (docs/model.md point 18).
+    /// Rudder limit in station keeping as a fraction of psi0 (thesis: 1/5).
+    /// When absent the profile's default applies (docs/model.md point 18).
+    pub rudder_limit_fraction_psi0: Option<f64>,
+    /// Rudder ordered per unit heading error [deg/deg] (thesis: 1, the
+    /// heading error is the rudder input, Fig. 3). When absent the profile's default applies.
+    pub heading_gain: Option<f64>,
+    /// Rudder ordered per unit yaw rate [deg per deg/s] (thesis: 0). When
+    /// absent the profile's default applies.
     pub yaw_damping_s: Option<f64>,
     /// Engine loop gain K [lbf ft per ft/s] (Ch. IV B: 100000).
     pub engine_gain_lbf_ft_per_fps: f64,
@@ -442,8 +446,8 @@ impl Default for ConningOfficer {
             station_lat_tol_ft: 5.0,
             fine_lat_band_ft: 20.0,
             fine_long_band_ft: 40.0,
-            rudder_limit_fraction_psi0: 0.2,
-            heading_gain: 1.0,
+            rudder_limit_fraction_psi0: None,
+            heading_gain: None,
             yaw_damping_s: None,
             engine_gain_lbf_ft_per_fps: 100_000.0,
         }
@@ -493,8 +497,7 @@ impl ResolvedScenario {
         self.scenario.seed
     }
     pub fn clock(&self) -> crate::time::Clock {
-        crate::time::Clock::from_rate_hz(self.scenario.base_rate_hz)
-            .expect("validated at load")
+        crate::time::Clock::from_rate_hz(self.scenario.base_rate_hz).expect("validated at load")
     }
     pub fn steps(&self) -> u64 {
         self.clock().steps_in(self.scenario.duration_s)
@@ -524,7 +527,11 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &Path) -> Result<T, Con
             .unwrap_or_default();
         ConfigError::Parse {
             file: file.to_path_buf(),
-            field: if path == "." { "(top level)".into() } else { path },
+            field: if path == "." {
+                "(top level)".into()
+            } else {
+                path
+            },
             reason: format!("{msg}{location}"),
         }
     })
@@ -610,7 +617,9 @@ impl Checker<'_> {
             return Err(self.fail(
                 field,
                 format!("{} entries", v.len()),
-                &format!("station tables must all have the same length ({len}, as the first table)"),
+                &format!(
+                    "station tables must all have the same length ({len}, as the first table)"
+                ),
             ));
         }
         for (i, x) in v.iter().enumerate() {
@@ -647,25 +656,45 @@ impl Hull {
         c.finite("principal.lcg_ft", p.lcg_ft)?;
         c.finite("principal.lcf_ft", p.lcf_ft)?;
         c.positive("principal.nominal_speed_kn", p.nominal_speed_kn)?;
-        c.positive("principal.yaw_gyradius_fraction_l", p.yaw_gyradius_fraction_l)?;
+        c.positive(
+            "principal.yaw_gyradius_fraction_l",
+            p.yaw_gyradius_fraction_l,
+        )?;
         let r = &self.resistance;
         c.positive("resistance.drag_force_lbf", r.drag_force_lbf)?;
         c.positive("resistance.drag_speed_kn", r.drag_speed_kn)?;
         c.positive("resistance.wetted_surface_ft2", r.wetted_surface_ft2)?;
-        c.positive("resistance.water_density_slug_ft3", r.water_density_slug_ft3)?;
+        c.positive(
+            "resistance.water_density_slug_ft3",
+            r.water_density_slug_ft3,
+        )?;
         c.positive("resistance.printed_vs", r.printed_vs)?;
         c.positive("resistance.printed_rho_factor", r.printed_rho_factor)?;
-        c.positive("resistance.resistance_lbf_s2_per_ft2", r.resistance_lbf_s2_per_ft2)?;
+        c.positive(
+            "resistance.resistance_lbf_s2_per_ft2",
+            r.resistance_lbf_s2_per_ft2,
+        )?;
         let rd = &self.rudder;
         c.positive("rudder.max_rate_deg_s", rd.max_rate_deg_s)?;
         c.positive("rudder.max_error_deg", rd.max_error_deg)?;
         c.positive("rudder.stop_deg", rd.stop_deg)?;
         c.positive("rudder.ydel_factor", rd.ydel_factor)?;
-        if !self.appendages.iter().any(|a| a.kind == AppendageKind::Rudder) {
-            return Err(c.fail("appendage", "no rudder", "at least one appendage must be a rudder"));
+        if !self
+            .appendages
+            .iter()
+            .any(|a| a.kind == AppendageKind::Rudder)
+        {
+            return Err(c.fail(
+                "appendage",
+                "no rudder",
+                "at least one appendage must be a rudder",
+            ));
         }
         for (i, a) in self.appendages.iter().enumerate() {
-            c.positive(&format!("appendage[{i}].profile_area_ft2"), a.profile_area_ft2)?;
+            c.positive(
+                &format!("appendage[{i}].profile_area_ft2"),
+                a.profile_area_ft2,
+            )?;
             c.positive(&format!("appendage[{i}].height_ft"), a.height_ft)?;
             if let Some(ar) = a.aspect_ratio {
                 c.positive(&format!("appendage[{i}].aspect_ratio"), ar)?;
@@ -707,7 +736,12 @@ impl Hull {
                 "needs at least two points",
             ));
         }
-        c.table("engine.torque_table_speed_kn", &e.torque_table_speed_kn, m, 0.0)?;
+        c.table(
+            "engine.torque_table_speed_kn",
+            &e.torque_table_speed_kn,
+            m,
+            0.0,
+        )?;
         c.table("engine.torque_table_lbf_ft", &e.torque_table_lbf_ft, m, 0.0)?;
         c.increasing("engine.torque_table_speed_kn", &e.torque_table_speed_kn)?;
         let w = &self.wind;
@@ -716,8 +750,11 @@ impl Hull {
         c.positive("wind.length_oa_ft", w.length_oa_ft)?;
         c.positive("wind.air_density_lbm_ft3", w.air_density_lbm_ft3)?;
         c.positive("wind.water_density_lbm_ft3", w.water_density_lbm_ft3)?;
-        for (i, f) in w.printed_factors.iter().enumerate() {
-            c.positive(&format!("wind.printed_factors[{i}]"), *f)?;
+        for (i, f) in w.code_factors.iter().enumerate() {
+            c.positive(&format!("wind.code_factors[{i}]"), *f)?;
+        }
+        for (i, f) in w.text_divisors.iter().enumerate() {
+            c.positive(&format!("wind.text_divisors[{i}]"), *f)?;
         }
         Ok(())
     }
@@ -742,17 +779,26 @@ impl Scenario {
             return Err(c.fail(
                 "controller",
                 format!("\"{}\"", self.controller),
-                &format!("unknown controller (known: {})", crate::CONTROLLERS.join(", ")),
+                &format!(
+                    "unknown controller (known: {})",
+                    crate::CONTROLLERS.join(", ")
+                ),
             ));
         }
         c.finite("supply.course_deg", self.supply.course_deg)?;
         c.positive("supply.speed_kn", self.supply.speed_kn)?;
-        c.finite("receiver.start_sep_long_ft", self.receiver.start_sep_long_ft)?;
+        c.finite(
+            "receiver.start_sep_long_ft",
+            self.receiver.start_sep_long_ft,
+        )?;
         c.finite("receiver.start_sep_lat_ft", self.receiver.start_sep_lat_ft)?;
         c.positive("receiver.start_speed_kn", self.receiver.start_speed_kn)?;
         c.finite("station.sep_long_ft", self.station.sep_long_ft)?;
         c.finite("station.sep_lat_ft", self.station.sep_lat_ft)?;
-        c.non_negative("noise.position_variance_ft2", self.noise.position_variance_ft2)?;
+        c.non_negative(
+            "noise.position_variance_ft2",
+            self.noise.position_variance_ft2,
+        )?;
         c.non_negative("wind.speed_kn", self.wind.speed_kn)?;
         c.finite("wind.from_deg", self.wind.from_deg)?;
         c.non_negative("sea.speed_kn", self.sea.speed_kn)?;
@@ -767,12 +813,19 @@ impl Scenario {
         c.positive("conning_officer.station_lat_tol_ft", co.station_lat_tol_ft)?;
         c.positive("conning_officer.fine_lat_band_ft", co.fine_lat_band_ft)?;
         c.positive("conning_officer.fine_long_band_ft", co.fine_long_band_ft)?;
-        c.positive("conning_officer.rudder_limit_fraction_psi0", co.rudder_limit_fraction_psi0)?;
-        c.positive("conning_officer.heading_gain", co.heading_gain)?;
+        if let Some(f) = co.rudder_limit_fraction_psi0 {
+            c.positive("conning_officer.rudder_limit_fraction_psi0", f)?;
+        }
+        if let Some(g) = co.heading_gain {
+            c.positive("conning_officer.heading_gain", g)?;
+        }
         if let Some(d) = co.yaw_damping_s {
             c.non_negative("conning_officer.yaw_damping_s", d)?;
         }
-        c.non_negative("conning_officer.engine_gain_lbf_ft_per_fps", co.engine_gain_lbf_ft_per_fps)?;
+        c.non_negative(
+            "conning_officer.engine_gain_lbf_ft_per_fps",
+            co.engine_gain_lbf_ft_per_fps,
+        )?;
         for (name, p) in [
             ("periods.plant", self.periods.plant),
             ("periods.disturbance", self.periods.disturbance),

@@ -143,26 +143,58 @@ macro_rules! fields {
 
 fields!(
     ShipState,
-    [x_north_ft, y_east_ft, heading_rad, surge_fps, sway_fps, yaw_rate_rad_s, rudder_deg, shaft_rps],
+    [
+        x_north_ft,
+        y_east_ft,
+        heading_rad,
+        surge_fps,
+        sway_fps,
+        yaw_rate_rad_s,
+        rudder_deg,
+        shaft_rps
+    ],
     |_: &ShipState, _: &mut dyn FnMut(&'static str, f64)| {}
 );
 fields!(
     Disturbance,
-    [wind_x_nd, wind_y_nd, wind_n_nd, sea_x_nd, sea_y_nd, sea_n_nd, venturi_y_nd, venturi_n_nd],
+    [
+        wind_x_nd,
+        wind_y_nd,
+        wind_n_nd,
+        sea_x_nd,
+        sea_y_nd,
+        sea_n_nd,
+        venturi_y_nd,
+        venturi_n_nd
+    ],
     |_: &Disturbance, _: &mut dyn FnMut(&'static str, f64)| {}
 );
 fields!(
     Measurement,
-    [sep_long_ft, sep_lat_ft, heading_rad, surge_fps, yaw_rate_rad_s],
+    [
+        sep_long_ft,
+        sep_lat_ft,
+        heading_rad,
+        surge_fps,
+        yaw_rate_rad_s
+    ],
     |_: &Measurement, _: &mut dyn FnMut(&'static str, f64)| {}
 );
 fields!(
     Command,
-    [rudder_cmd_deg, torque_cmd_lbf_ft, speed_cmd_kn, heading_cmd_rad],
-    |c: &Command, f: &mut dyn FnMut(&'static str, f64)| f("phase", match c.phase {
-        Phase::Approach => 0.0,
-        Phase::StationKeeping => 1.0,
-    })
+    [
+        rudder_cmd_deg,
+        torque_cmd_lbf_ft,
+        speed_cmd_kn,
+        heading_cmd_rad
+    ],
+    |c: &Command, f: &mut dyn FnMut(&'static str, f64)| f(
+        "phase",
+        match c.phase {
+            Phase::Approach => 0.0,
+            Phase::StationKeeping => 1.0,
+        }
+    )
 );
 
 /// Outputs of every node at one step, in the documented hash order
@@ -178,7 +210,12 @@ pub struct StepOutputs {
 impl StepOutputs {
     /// Every message of this step in hash order.
     pub fn each(&self) -> [&dyn Fields; 4] {
-        [&self.plant, &self.disturbance, &self.sensor, &self.controller]
+        [
+            &self.plant,
+            &self.disturbance,
+            &self.sensor,
+            &self.controller,
+        ]
     }
 }
 

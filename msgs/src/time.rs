@@ -7,7 +7,9 @@
 use serde::{Deserialize, Serialize};
 
 /// A point of simulated time on the base-step grid.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, Default,
+)]
 pub struct SimTime {
     /// Base-step index k (0 at the start of the run).
     pub step: u64,

@@ -10,30 +10,91 @@ use unrep_msgs::{
     Command, Measurement, Node, NodeError, Phase, Profile, ResolvedScenario, SimTime,
 };
 
-/// Default yaw-rate damping of the rudder order per profile [deg per deg/s]
-/// (docs/model.md point 18): none in the thesis; the corrected ship turns in
-/// real time and needs a helmsman who checks the swing.
-pub fn default_yaw_damping_s(p: Profile) -> f64 {
+/// The conning officer's helm gains for a profile (docs/model.md point 18).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HelmGains {
+    /// Rudder per unit heading error [deg/deg].
+    pub heading_gain: f64,
+    /// Rudder per unit yaw rate [deg per deg/s].
+    pub yaw_damping_s: f64,
+    /// Station-keeping rudder limit as a fraction of psi0.
+    pub rudder_limit_fraction_psi0: f64,
+}
+
+/// Defaults: the thesis's own (unit gain, no damping, psi0/5) for
+/// `thesis-1996`; for `corrected`, whose ship answers the helm in real time
+/// (17 times slower than the per-second reading), gains that give the heading
+/// loop the damping a helmsman who checks the swing would.
+pub fn default_helm(p: Profile) -> HelmGains {
     match p {
-        Profile::Thesis1996 => 0.0,
-        Profile::Corrected => 12.0,
+        Profile::Thesis1996 => HelmGains {
+            heading_gain: 1.0,
+            yaw_damping_s: 0.0,
+            rudder_limit_fraction_psi0: 0.2,
+        },
+        Profile::Corrected => HelmGains {
+            heading_gain: 5.0,
+            yaw_damping_s: 60.0,
+            rudder_limit_fraction_psi0: 3.5,
+        },
     }
 }
 
-/// Torque the engine is ordered for a speed, from the RDS-2010 table
-/// (HYDROGEN.M torquefit, linear interpolation). Below the first table
-/// speed the torque follows the propeller law Q ~ V^2 from the first point;
-/// above the last it holds the last value (point 10).
-pub fn table_torque_lbf_ft(e: &Engine, speed_kn: f64) -> f64 {
-    let (v, q) = (&e.torque_table_speed_kn, &e.torque_table_lbf_ft);
-    if speed_kn <= v[0] {
-        let r = (speed_kn.max(0.0) / v[0]).powi(2);
-        q[0] * r
-    } else if speed_kn >= v[v.len() - 1] {
-        q[q.len() - 1]
-    } else {
-        unrep_plant::derive::interp1(v, q, speed_kn)
+/// The torque ordered for a speed (Ch. IV A: "converted to a torque command
+/// signal based on the predicted torques at various speeds"): the RDS-2010
+/// table (HYDROGEN.M torquefit, linear interpolation) from its first speed
+/// (16 kn) up, holding its last value above; below the table, where the
+/// thesis gives nothing (point 10), the torque the ship's own engine
+/// constants predict for steady running at that speed (Eqs. 10-15 at rest:
+/// K1 N^2 = K2 u^2, K5 Q = K4 N^2 + K3 N). That curve lies 6 % above the
+/// table at 16 kn; the jump does not matter because speed orders go from
+/// 15 to 20 kn directly.
+#[derive(Debug, Clone)]
+pub struct TorqueSchedule {
+    speed_kn: Vec<f64>,
+    torque_lbf_ft: Vec<f64>,
+    d: unrep_plant::Derivatives,
+}
+
+impl TorqueSchedule {
+    pub fn new(e: &Engine, d: unrep_plant::Derivatives) -> TorqueSchedule {
+        TorqueSchedule {
+            speed_kn: e.torque_table_speed_kn.clone(),
+            torque_lbf_ft: e.torque_table_lbf_ft.clone(),
+            d,
+        }
     }
+    /// Steady-running torque the engine constants predict at `speed_kn` [lbf ft].
+    pub fn predicted_lbf_ft(&self, speed_kn: f64) -> f64 {
+        let n = self.d.trim_shaft_rps(speed_kn.max(0.0) * FPS_PER_KN);
+        self.d.trim_torque_lbf_ft(n)
+    }
+    /// Ordered torque for `speed_kn` [lbf ft].
+    pub fn torque_lbf_ft(&self, speed_kn: f64) -> f64 {
+        let (v, q) = (&self.speed_kn, &self.torque_lbf_ft);
+        if speed_kn < v[0] {
+            self.predicted_lbf_ft(speed_kn)
+        } else if speed_kn >= v[v.len() - 1] {
+            q[q.len() - 1]
+        } else {
+            unrep_plant::derive::interp1(v, q, speed_kn)
+        }
+    }
+}
+
+/// Relative distance a ship runs while slowing from `from_kn` to `to_kn`
+/// with no thrust, u' = -K2 u^2 (Eqs. 10a, 12), while the supply ship holds
+/// `guide_kn`: ln(Va/Vb)/K2 - U_s (1/Vb - 1/Va)/K2 [ft]. 0 when not slowing.
+pub fn run_out_ft(d: &unrep_plant::Derivatives, from_kn: f64, to_kn: f64, guide_kn: f64) -> f64 {
+    let (va, vb, us) = (
+        from_kn * FPS_PER_KN,
+        to_kn * FPS_PER_KN,
+        guide_kn * FPS_PER_KN,
+    );
+    if vb <= 0.0 || va <= vb || d.K2 <= 0.0 {
+        return 0.0;
+    }
+    ((va / vb).ln() - us * (1.0 / vb - 1.0 / va)) / d.K2
 }
 
 /// Wraps an angle to (-pi, pi].
@@ -50,12 +111,15 @@ pub fn wrap_pi(a: f64) -> f64 {
 #[derive(Debug, Clone)]
 pub struct ConningOfficer {
     p: Params,
-    engine: Engine,
-    yaw_damping_s: f64,
+    torque: TorqueSchedule,
+    helm: HelmGains,
     base_course_rad: f64,
     base_speed_kn: f64,
     station_long_ft: f64,
     station_lat_ft: f64,
+    /// Distance (relative to the supply ship) the ship runs while slowing from
+    /// approach speed to base + margin with the engine off [ft].
+    run_out_ft: f64,
     /// Initial aim angle psi0 [rad] (Fig. 2).
     psi0_rad: f64,
     rudder_stop_deg: f64,
@@ -68,16 +132,32 @@ impl ConningOfficer {
         let dx0 = sc.station.sep_long_ft - sc.receiver.start_sep_long_ft;
         let dy0 = sc.station.sep_lat_ft - sc.receiver.start_sep_lat_ft;
         ConningOfficer {
-            yaw_damping_s: sc
-                .conning_officer
-                .yaw_damping_s
-                .unwrap_or_else(|| default_yaw_damping_s(sc.profile)),
+            helm: {
+                let d = default_helm(sc.profile);
+                let co = &sc.conning_officer;
+                HelmGains {
+                    heading_gain: co.heading_gain.unwrap_or(d.heading_gain),
+                    yaw_damping_s: co.yaw_damping_s.unwrap_or(d.yaw_damping_s),
+                    rudder_limit_fraction_psi0: co
+                        .rudder_limit_fraction_psi0
+                        .unwrap_or(d.rudder_limit_fraction_psi0),
+                }
+            },
             p: sc.conning_officer.clone(),
-            engine: s.hull.engine.clone(),
+            torque: TorqueSchedule::new(&s.hull.engine, unrep_plant::derive(&s.hull, sc.profile)),
             base_course_rad: sc.supply.course_deg.to_radians(),
             base_speed_kn: sc.supply.speed_kn,
             station_long_ft: sc.station.sep_long_ft,
             station_lat_ft: sc.station.sep_lat_ft,
+            run_out_ft: {
+                let d = unrep_plant::derive(&s.hull, sc.profile);
+                run_out_ft(
+                    &d,
+                    sc.conning_officer.approach_speed_kn,
+                    sc.supply.speed_kn + sc.conning_officer.slow_margin_kn,
+                    sc.supply.speed_kn,
+                )
+            },
             psi0_rad: dy0.atan2(dx0),
             rudder_stop_deg: s.hull.rudder.stop_deg,
             phase: Phase::Approach,
@@ -92,8 +172,10 @@ impl ConningOfficer {
     /// Speed order for a distance still to go ahead, `ahead_ft` (negative when past the station).
     pub fn speed_order_kn(&self, ahead_ft: f64) -> f64 {
         let p = &self.p;
-        if ahead_ft > p.slow_within_ft {
-            // "bring the ship up to a speed of 20 knots ... until within 200 feet of station"
+        if ahead_ft > p.slow_within_ft + self.run_out_ft {
+            // "bring the ship up to a speed of 20 knots ... until within 200 feet of station";
+            // the order to slow comes early by the run-out, so that the ship is
+            // at base + 1 kn when 200 ft from station.
             p.approach_speed_kn
         } else if ahead_ft > p.fine_long_band_ft {
             // "slowed to 1 knot above base speed to avoid going past the station"
@@ -101,7 +183,8 @@ impl ConningOfficer {
         } else {
             // "regulated to within 1 knot of base speed when within 40 feet of station;
             //  the engine will gradually speed up or slow down"
-            self.base_speed_kn + p.slow_margin_kn * (ahead_ft / p.fine_long_band_ft).clamp(-1.0, 1.0)
+            self.base_speed_kn
+                + p.slow_margin_kn * (ahead_ft / p.fine_long_band_ft).clamp(-1.0, 1.0)
         }
     }
 }
@@ -115,8 +198,8 @@ impl Node for ConningOfficer {
         let p = &self.p;
         let dx = self.station_long_ft - m.sep_long_ft; // to go ahead
         let dy = self.station_lat_ft - m.sep_lat_ft; // to go to starboard
-        // "Once the lateral distance is within 5 feet of the desired setting,
-        //  the command generation subsystem toggles to the station-keeping phase."
+                                                     // "Once the lateral distance is within 5 feet of the desired setting,
+                                                     //  the command generation subsystem toggles to the station-keeping phase."
         if self.phase == Phase::Approach && dy.abs() <= p.station_lat_tol_ft {
             self.phase = Phase::StationKeeping;
         }
@@ -132,17 +215,17 @@ impl Node for ConningOfficer {
             Phase::StationKeeping => (
                 self.base_course_rad + self.psi0_rad * (dy / p.fine_lat_band_ft).clamp(-1.0, 1.0),
                 dx,
-                (self.psi0_rad.to_degrees() * p.rudder_limit_fraction_psi0).abs(),
+                (self.psi0_rad.to_degrees() * self.helm.rudder_limit_fraction_psi0).abs(),
             ),
         };
         let err_deg = wrap_pi(heading_cmd_rad - m.heading_rad).to_degrees();
         // Positive rudder turns to port: a heading error to starboard needs negative rudder.
-        let rudder_cmd_deg = (-p.heading_gain * err_deg
-            + self.yaw_damping_s * m.yaw_rate_rad_s.to_degrees())
+        let rudder_cmd_deg = (-self.helm.heading_gain * err_deg
+            + self.helm.yaw_damping_s * m.yaw_rate_rad_s.to_degrees())
         .clamp(-rudder_limit_deg, rudder_limit_deg);
         let speed_cmd_kn = self.speed_order_kn(ahead_ft);
         // Ch. IV B: torque from the table, plus delta Q_T = -K (u - u_cmd) (Eqs. 28-30).
-        let torque = table_torque_lbf_ft(&self.engine, speed_cmd_kn)
+        let torque = self.torque.torque_lbf_ft(speed_cmd_kn)
             - p.engine_gain_lbf_ft_per_fps * (m.surge_fps - speed_cmd_kn * FPS_PER_KN);
         let out = Command {
             time,
@@ -153,7 +236,11 @@ impl Node for ConningOfficer {
             phase: self.phase,
         };
         if let Some((f, v)) = unrep_msgs::first_non_finite(&out) {
-            return Err(NodeError::new(Self::NAME, time, format!("output `{f}` is {v}")));
+            return Err(NodeError::new(
+                Self::NAME,
+                time,
+                format!("output `{f}` is {v}"),
+            ));
         }
         Ok(out)
     }

@@ -77,7 +77,13 @@ pub fn wave_force(wf: f64, wrv: f64, wl_nd: f64, phase_rad: f64) -> f64 {
 }
 
 /// Eq. 20b: nondimensional encounter frequency 2 pi (u + WS cos psi_RS)/(U WL).
-pub fn encounter_frequency_nd(u_fps: f64, ws_fps: f64, psi_rs: f64, nominal_u_fps: f64, wl_nd: f64) -> f64 {
+pub fn encounter_frequency_nd(
+    u_fps: f64,
+    ws_fps: f64,
+    psi_rs: f64,
+    nominal_u_fps: f64,
+    wl_nd: f64,
+) -> f64 {
     2.0 * PI / (nominal_u_fps * wl_nd) * (u_fps + ws_fps * psi_rs.cos())
 }
 
@@ -139,9 +145,15 @@ impl Node for DisturbanceNode {
                 self.nominal_u_fps,
                 sc.sea.wavelength_nd,
             );
-            let w = wave_force(sc.sea.max_force_nd, wrv, sc.sea.wavelength_nd, self.phase_rad);
+            let w = wave_force(
+                sc.sea.max_force_nd,
+                wrv,
+                sc.sea.wavelength_nd,
+                self.phase_rad,
+            );
             // Point 12: WEF is a frequency; the phase is its integral over time.
-            self.phase_rad = (self.phase_rad + wef * self.phase_rate * self.dt_s).rem_euclid(2.0 * PI);
+            self.phase_rad =
+                (self.phase_rad + wef * self.phase_rate * self.dt_s).rem_euclid(2.0 * PI);
             out.sea_x_nd = w * psi_rs.cos(); // Eq. 20d
             out.sea_y_nd = w * psi_rs.sin(); // Eq. 20e
             out.sea_n_nd = w * (2.0 * psi_rs).sin() * out.sea_x_nd; // Eq. 20f as printed
@@ -167,7 +179,11 @@ impl Node for DisturbanceNode {
             out.venturi_n_nd = n;
         }
         if let Some((f, v)) = unrep_msgs::first_non_finite(&out) {
-            return Err(NodeError::new(Self::NAME, time, format!("output `{f}` is {v}")));
+            return Err(NodeError::new(
+                Self::NAME,
+                time,
+                format!("output `{f}` is {v}"),
+            ));
         }
         Ok(out)
     }

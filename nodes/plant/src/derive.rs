@@ -141,12 +141,22 @@ fn lift_slope(a: f64) -> f64 {
 pub fn derive(h: &Hull, profile: Profile) -> Derivatives {
     let corrected = profile == Profile::Corrected;
     let p = &h.principal;
-    let (T, L, Xg, xp, Priz) = (p.draft_ft, p.length_ft, p.lcg_ft, p.lcf_ft, p.prismatic_coefficient);
+    let (T, L, Xg, xp, Priz) = (
+        p.draft_ft,
+        p.length_ft,
+        p.lcg_ft,
+        p.lcf_ft,
+        p.prismatic_coefficient,
+    );
     let U = p.nominal_speed_kn * FPS_PER_KN;
     let rhos = h.resistance.water_density_slug_ft3;
     // Point 5: the code multiplies the density by 0.0311 slug/lbm.
     // corrected: sea-water density in slug/ft^3.
-    let rho = if corrected { rhos } else { rhos * h.resistance.printed_rho_factor };
+    let rho = if corrected {
+        rhos
+    } else {
+        rhos * h.resistance.printed_rho_factor
+    };
     let mship = LB_PER_LT * p.displacement_lt / G_FPS2;
 
     // Point 4: q = 0.5 rho vs^2 with vs the printed "viscosity".
@@ -156,7 +166,8 @@ pub fn derive(h: &Hull, profile: Profile) -> Derivatives {
     } else {
         h.resistance.printed_vs
     };
-    let Cdo = h.resistance.drag_force_lbf / (0.5 * rhos * q_speed * q_speed * h.resistance.wetted_surface_ft2);
+    let Cdo = h.resistance.drag_force_lbf
+        / (0.5 * rhos * q_speed * q_speed * h.resistance.wetted_surface_ft2);
 
     // ---- CSGEN.M (Eqs. 7-8), Vann coefficients as coded (point 1)
     let k1 = 0.3 * (2.0 * T / L);
@@ -165,9 +176,18 @@ pub fn derive(h: &Hull, profile: Profile) -> Derivatives {
     let st = &h.stations;
     let n = st.draft_ft.len();
     let mut Cs = Vec::with_capacity(n);
-    let (mut f1, mut f2, mut f3) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+    let (mut f1, mut f2, mut f3) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
     for i in 0..n {
-        let (d, b, sa, x) = (st.draft_ft[i], st.beam_ft[i], st.section_area_ft2[i], st.x_ft[i]);
+        let (d, b, sa, x) = (
+            st.draft_ft[i],
+            st.beam_ft[i],
+            st.section_area_ft2[i],
+            st.x_ft[i],
+        );
         // Stations with zero draft or beam take 0 in the ratios (not skipped).
         let mult = if d == 0.0 { 0.0 } else { sa / (b * d) };
         let mult2 = if b == 0.0 { 0.0 } else { 4.0 * d / b };
@@ -196,8 +216,14 @@ pub fn derive(h: &Hull, profile: Profile) -> Derivatives {
         let xi: Vec<f64> = (0..npts)
             .map(|i| end * i as f64 / (npts - 1) as f64)
             .collect();
-        let fit = |f: &[f64]| -> Vec<f64> { xi.iter().map(|&v| interp1(&st.from_bow_ft, f, v)).collect() };
-        (trapz_unit(&fit(&f1)), trapz_unit(&fit(&f2)), trapz_unit(&fit(&f3)))
+        let fit = |f: &[f64]| -> Vec<f64> {
+            xi.iter().map(|&v| interp1(&st.from_bow_ft, f, v)).collect()
+        };
+        (
+            trapz_unit(&fit(&f1)),
+            trapz_unit(&fit(&f2)),
+            trapz_unit(&fit(&f3)),
+        )
     };
     // Eq. 7a. corrected: the sway added mass k2 (rho pi/2) int Cs d^2 dx
     // nondimensionalised by (rho/2) L^3, not by L T^2.
@@ -211,8 +237,8 @@ pub fn derive(h: &Hull, profile: Profile) -> Derivatives {
 
     // ---- HYDROGEN.M hull terms (Eq. 6 as coded, point 3)
     let mpri = mship / (0.5 * L.powi(3) * rho); // Eq. 4a
-    // Eq. 6a. Code: -pi (T/L) Cdo. corrected: the low-aspect-ratio side-force
-    // slope -(pi T/L + C_D) on the area L T, moved onto L^2: -(T/L)(pi T/L + C_D).
+                                                // Eq. 6a. Code: -pi (T/L) Cdo. corrected: the low-aspect-ratio side-force
+                                                // slope -(pi T/L + C_D) on the area L T, moved onto L^2: -(T/L)(pi T/L + C_D).
     let Yvh = if corrected {
         -(T / L) * (PI * T / L + Cdo)
     } else {
@@ -297,16 +323,32 @@ pub fn derive(h: &Hull, profile: Profile) -> Derivatives {
     );
     let H = Matrix2::new(Yvtot, Yrtot - mpri, Nvtot, Nrtot - mpri * Xgpri);
     let R = Vector2::new(Ydel, Ndel);
-    let Minv = M.try_inverse().unwrap_or_else(|| Matrix2::from_element(f64::NAN));
+    let Minv = M
+        .try_inverse()
+        .unwrap_or_else(|| Matrix2::from_element(f64::NAN));
     let Apri = Minv * H;
     let Bpri = Minv * R;
 
-    // ---- wind coefficients (Eq. 22; point 11: the code multiplies by 7000, 8000, 1000)
+    // ---- wind coefficients (Eq. 22; point 11: the code multiplies by 7000,
+    // 8000, 1000 where the text divides by 7000, 8000 and has no factor).
+    // thesis-1996: the text's Eq. 22. Under the per-second reading that
+    // reproduces the undisturbed runs, the code's factors make the wind's
+    // side force two orders of magnitude stronger than the rudder and the
+    // disturbed run never reaches station (docs/model.md point 11), while
+    // Ch. V reports it on station 10 s after the undisturbed run.
     // corrected: unit factors, i.e. (rho_a/rho_w) A/LBP^2 with a coefficient
     // of order one (Isherwood-type values are 0.5-1).
     let w = &h.wind;
     let q = w.air_density_lbm_ft3 / w.water_density_lbm_ft3;
-    let f = if corrected { [1.0, 1.0, 1.0] } else { w.printed_factors };
+    let f = if corrected {
+        [1.0, 1.0, 1.0]
+    } else {
+        [
+            1.0 / w.text_divisors[0],
+            1.0 / w.text_divisors[1],
+            1.0 / w.text_divisors[2],
+        ]
+    };
     let lbp = p.length_bp_ft;
     let Cwx = q * w.frontal_area_ft2 / (lbp * lbp) * f[0];
     let Cwy = q * w.side_area_ft2 / (lbp * lbp) * f[1];
@@ -326,7 +368,8 @@ pub fn derive(h: &Hull, profile: Profile) -> Derivatives {
     let K1 = e.shafts * gm * e.thrust_coefficient * e.water_density_slug_ft3 * Dp.powi(4);
     let K2 = gm * h.resistance.resistance_lbf_s2_per_ft2;
     let K3 = e.friction_lbf_ft_s / (2.0 * PI * I);
-    let K4 = (e.torque_coefficient * e.water_density_slug_ft3 * Dp.powi(5) / e.torque_efficiency) * (1.0 / (2.0 * PI * I));
+    let K4 = (e.torque_coefficient * e.water_density_slug_ft3 * Dp.powi(5) / e.torque_efficiency)
+        * (1.0 / (2.0 * PI * I));
     let K5 = 1.0 / (2.0 * PI * I);
     let (u0, n0) = (e.linearisation_speed_fps, e.linearisation_shaft_rps);
     let Aeng = [[-2.0 * K2 * u0, 2.0 * K1 * n0], [0.0, -2.0 * K4 * n0 - K3]];

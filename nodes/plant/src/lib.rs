@@ -11,8 +11,8 @@ pub mod derive;
 
 pub use derive::{derive, Derivatives};
 use unrep_msgs::{
-    config::{Hull, FPS_PER_KN}, Command, Disturbance, Node, NodeError, Profile, ResolvedScenario,
-    ShipState, SimTime,
+    config::{Hull, FPS_PER_KN},
+    Command, Disturbance, Node, NodeError, Profile, ResolvedScenario, ShipState, SimTime,
 };
 
 /// Inputs of the plant at step k: the controller's and the disturbance node's
@@ -254,7 +254,11 @@ impl Node for Plant {
                 ("disturbance", held.x_nd + held.y_nd + held.n_nd),
             ] {
                 if !v.is_finite() {
-                    return Err(NodeError::new(Self::NAME, time, format!("input {name} is {v}")));
+                    return Err(NodeError::new(
+                        Self::NAME,
+                        time,
+                        format!("input {name} is {v}"),
+                    ));
                 }
             }
             let next = self.rk4(&held);

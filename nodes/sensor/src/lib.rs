@@ -10,7 +10,9 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use unrep_msgs::{geometry, rng, Measurement, Node, NodeError, ResolvedScenario, ShipState, SimTime};
+use unrep_msgs::{
+    geometry, rng, Measurement, Node, NodeError, ResolvedScenario, ShipState, SimTime,
+};
 
 #[derive(Debug, Clone)]
 pub struct Sensor {
@@ -24,7 +26,8 @@ impl Sensor {
         let mut rng = ChaCha8Rng::from_seed(rng::chacha_seed(s.seed()));
         rng.set_stream(rng::STREAM_SENSOR);
         Sensor {
-            noise: Normal::new(0.0, s.scenario.noise.position_variance_ft2.sqrt()).expect("validated"),
+            noise: Normal::new(0.0, s.scenario.noise.position_variance_ft2.sqrt())
+                .expect("validated"),
             rng,
             scenario: s.clone(),
         }
@@ -60,7 +63,11 @@ impl Node for Sensor {
             yaw_rate_rad_s: ship.yaw_rate_rad_s,
         };
         if let Some((f, v)) = unrep_msgs::first_non_finite(&out) {
-            return Err(NodeError::new(Self::NAME, time, format!("output `{f}` is {v}")));
+            return Err(NodeError::new(
+                Self::NAME,
+                time,
+                format!("output `{f}` is {v}"),
+            ));
         }
         Ok(out)
     }

@@ -61,7 +61,10 @@ pub fn plot_run(dir: &std::path::Path, s: &ResolvedScenario, rows: &[Row]) -> an
                 },
                 Series {
                     label: "station",
-                    points: vec![(st.sep_lat_ft, st.sep_long_ft - 5.0), (st.sep_lat_ft, st.sep_long_ft + 5.0)],
+                    points: vec![
+                        (st.sep_lat_ft, st.sep_long_ft - 5.0),
+                        (st.sep_lat_ft, st.sep_long_ft + 5.0),
+                    ],
                     color: RED_,
                 },
                 Series {

@@ -163,11 +163,18 @@ fn write_json(path: &Path, v: &impl serde::Serialize) -> anyhow::Result<()> {
 
 fn dispatch(cmd: Cmd) -> Result<(), Failure> {
     match cmd {
-        Cmd::Derive { hull, profile, json } => {
+        Cmd::Derive {
+            hull,
+            profile,
+            json,
+        } => {
             let (h, _) = config::load_hull(&hull)?;
             let d = unrep_plant::derive(&h, profile);
             if json {
-                println!("{}", serde_json::to_string_pretty(&d).map_err(anyhow::Error::from)?);
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&d).map_err(anyhow::Error::from)?
+                );
             } else {
                 print!("{}", unrep::maneuver::derivatives_table(&d));
             }
@@ -209,7 +216,10 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             write_json(&staged.path().join("summary.json"), &summary)?;
             unrep::plot_run(staged.path(), &s, &rec.rows)?;
             staged.commit().context("moving results into place")?;
-            println!("{}", serde_json::to_string_pretty(&summary).map_err(anyhow::Error::from)?);
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&summary).map_err(anyhow::Error::from)?
+            );
             Ok(())
         }
         Cmd::Maneuver { trial } => unrep::maneuver::cli(trial_args(trial)).map_err(|e| match e {

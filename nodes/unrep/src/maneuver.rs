@@ -152,7 +152,12 @@ pub struct Turning {
 }
 
 /// Turning circle with `rudder_deg` (the sign chooses the side; the geometry is reported unsigned).
-pub fn turning(hull: &Hull, profile: Profile, rudder_deg: f64, speed_kn: f64) -> anyhow::Result<Turning> {
+pub fn turning(
+    hull: &Hull,
+    profile: Profile,
+    rudder_deg: f64,
+    speed_kn: f64,
+) -> anyhow::Result<Turning> {
     // Turn to starboard for a positive request (negative rudder, positive = port).
     let order = -rudder_deg.abs();
     let samples = simulate(hull, profile, speed_kn, 3600.0, |s| {
@@ -170,7 +175,9 @@ pub fn turning(hull: &Hull, profile: Profile, rudder_deg: f64, speed_kn: f64) ->
     let steady = if last.len() > 2 && last.last().unwrap().heading_change_deg.abs() >= 719.0 {
         let (lo, hi) = last
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| (lo.min(s.across_ft), hi.max(s.across_ft)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
+                (lo.min(s.across_ft), hi.max(s.across_ft))
+            });
         Some(hi - lo)
     } else {
         None
@@ -209,7 +216,12 @@ pub struct Zigzag {
 
 /// Zig-zag `angle`/`angle`: rudder to starboard, counter-rudder each time the
 /// heading has changed by `angle` to that side; overshoots after the 2nd and 3rd executes.
-pub fn zigzag(hull: &Hull, profile: Profile, angle_deg: f64, speed_kn: f64) -> anyhow::Result<Zigzag> {
+pub fn zigzag(
+    hull: &Hull,
+    profile: Profile,
+    angle_deg: f64,
+    speed_kn: f64,
+) -> anyhow::Result<Zigzag> {
     let a = angle_deg.abs();
     // executes: 0 = first (starboard rudder), 1 = after +a heading, 2 = after -a heading
     let mut executes = 0;
@@ -316,7 +328,11 @@ fn criterion(name: &str, value: Option<f64>, limit: f64, unit: &str, note: &str)
 }
 
 /// Every criterion of MSC.137(76) §5.3 the model can evaluate.
-pub fn imo(hull: &Hull, profile: Profile, speed_kn: f64) -> anyhow::Result<(Imo, Turning, Zigzag, Zigzag, Zigzag)> {
+pub fn imo(
+    hull: &Hull,
+    profile: Profile,
+    speed_kn: f64,
+) -> anyhow::Result<(Imo, Turning, Zigzag, Zigzag, Zigzag)> {
     let l = hull.principal.length_ft;
     let lv = l / (speed_kn * FPS_PER_KN);
     let t = turning(hull, profile, 35.0, speed_kn)?;
@@ -325,7 +341,13 @@ pub fn imo(hull: &Hull, profile: Profile, speed_kn: f64) -> anyhow::Result<(Imo,
     // Initial turning: 10 deg rudder, distance travelled at 10 deg heading change.
     let init = zigzag(hull, profile, 10.0, speed_kn)?;
     let mut criteria = vec![
-        criterion("turning: advance (35 deg rudder)", t.advance_l, 4.5, "L", "§5.3.1"),
+        criterion(
+            "turning: advance (35 deg rudder)",
+            t.advance_l,
+            4.5,
+            "L",
+            "§5.3.1",
+        ),
         criterion(
             "turning: tactical diameter (35 deg rudder)",
             t.tactical_diameter_l,
@@ -354,7 +376,13 @@ pub fn imo(hull: &Hull, profile: Profile, speed_kn: f64) -> anyhow::Result<(Imo,
             "deg",
             "§5.3.3.2, limit from L/V",
         ),
-        criterion("20/20 zig-zag: first overshoot", z20.first_overshoot_deg, 25.0, "deg", "§5.3.3.3"),
+        criterion(
+            "20/20 zig-zag: first overshoot",
+            z20.first_overshoot_deg,
+            25.0,
+            "deg",
+            "§5.3.3.3",
+        ),
     ];
     criteria.push(Criterion {
         name: "stopping: track reach (full astern)".into(),
@@ -382,7 +410,8 @@ pub fn imo(hull: &Hull, profile: Profile, speed_kn: f64) -> anyhow::Result<(Imo,
 }
 
 fn fmt_opt(v: Option<f64>, prec: usize) -> String {
-    v.map(|x| format!("{x:.prec$}")).unwrap_or_else(|| "n/a".into())
+    v.map(|x| format!("{x:.prec$}"))
+        .unwrap_or_else(|| "n/a".into())
 }
 
 fn plot_turning(dir: &std::path::Path, t: &Turning) -> anyhow::Result<()> {
@@ -399,7 +428,11 @@ fn plot_turning(dir: &std::path::Path, t: &Turning) -> anyhow::Result<()> {
             y_label: "advance, along the original course [ft]",
             series: vec![Series {
                 label: "track of midships",
-                points: t.samples.iter().map(|s| (s.across_ft, s.along_ft)).collect(),
+                points: t
+                    .samples
+                    .iter()
+                    .map(|s| (s.across_ft, s.along_ft))
+                    .collect(),
                 color: plots::BLUE_,
             }],
             hlines: vec![],
@@ -412,7 +445,10 @@ fn plot_turning(dir: &std::path::Path, t: &Turning) -> anyhow::Result<()> {
 
 fn plot_zigzag(dir: &std::path::Path, z: &Zigzag) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
-    let title = format!("{0}/{0} zig-zag, {1} kn ({2})", z.angle_deg, z.speed_kn, z.profile);
+    let title = format!(
+        "{0}/{0} zig-zag, {1} kn ({2})",
+        z.angle_deg, z.speed_kn, z.profile
+    );
     plots::draw(
         &dir.join(format!("zigzag-{}.png", z.angle_deg)),
         &Chart {
@@ -422,7 +458,11 @@ fn plot_zigzag(dir: &std::path::Path, z: &Zigzag) -> anyhow::Result<()> {
             series: vec![
                 Series {
                     label: "heading change, starboard +",
-                    points: z.samples.iter().map(|s| (s.t_s, s.heading_change_deg)).collect(),
+                    points: z
+                        .samples
+                        .iter()
+                        .map(|s| (s.t_s, s.heading_change_deg))
+                        .collect(),
                     color: plots::BLUE_,
                 },
                 Series {
@@ -464,16 +504,37 @@ pub fn cli(a: Args) -> Result<(), Error> {
             }
             let l = t.length_ft;
             let mut s = String::new();
-            let _ = writeln!(s, "turning circle: {} deg rudder, {} kn, profile {}, L = {l} ft", t.rudder_deg, t.speed_kn, t.profile);
+            let _ = writeln!(
+                s,
+                "turning circle: {} deg rudder, {} kn, profile {}, L = {l} ft",
+                t.rudder_deg, t.speed_kn, t.profile
+            );
             for (n, ft, ll) in [
                 ("advance", t.advance_ft, t.advance_l),
                 ("transfer", t.transfer_ft, t.transfer_l),
-                ("tactical diameter", t.tactical_diameter_ft, t.tactical_diameter_l),
-                ("steady turning diameter", t.steady_turning_diameter_ft, t.steady_turning_diameter_l),
+                (
+                    "tactical diameter",
+                    t.tactical_diameter_ft,
+                    t.tactical_diameter_l,
+                ),
+                (
+                    "steady turning diameter",
+                    t.steady_turning_diameter_ft,
+                    t.steady_turning_diameter_l,
+                ),
             ] {
-                let _ = writeln!(s, "  {n:<24} {:>10} ft  {:>7} L", fmt_opt(ft, 1), fmt_opt(ll, 2));
+                let _ = writeln!(
+                    s,
+                    "  {n:<24} {:>10} ft  {:>7} L",
+                    fmt_opt(ft, 1),
+                    fmt_opt(ll, 2)
+                );
             }
-            let _ = writeln!(s, "  steady speed             {:>10.2} kn", t.steady_speed_kn);
+            let _ = writeln!(
+                s,
+                "  steady speed             {:>10.2} kn",
+                t.steady_speed_kn
+            );
             print(&t, s)?;
         }
         Kind::Zigzag { angle_deg } => {
@@ -499,8 +560,16 @@ pub fn cli(a: Args) -> Result<(), Error> {
                 plot_zigzag(d, &z20)?;
             }
             let mut s = String::new();
-            let _ = writeln!(s, "IMO MSC.137(76), profile {}, {} kn, L/V = {:.2} s", r.profile, r.speed_kn, r.l_over_v_s);
-            let _ = writeln!(s, "  {:<78} {:>9} {:>9} {:>9}  verdict", "criterion", "value", "limit", "margin");
+            let _ = writeln!(
+                s,
+                "IMO MSC.137(76), profile {}, {} kn, L/V = {:.2} s",
+                r.profile, r.speed_kn, r.l_over_v_s
+            );
+            let _ = writeln!(
+                s,
+                "  {:<78} {:>9} {:>9} {:>9}  verdict",
+                "criterion", "value", "limit", "margin"
+            );
             for c in &r.criteria {
                 let verdict = match c.pass {
                     Some(true) => "pass",

@@ -34,7 +34,12 @@ pub struct Chart<'a> {
 }
 
 fn bounds(c: &Chart) -> (f64, f64, f64, f64) {
-    let mut b = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let mut b = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for s in &c.series {
         for &(x, y) in &s.points {
             if x.is_finite() && y.is_finite() {
@@ -92,14 +97,20 @@ pub fn draw(path: &Path, chart: &Chart, w: u32, h: u32) -> anyhow::Result<()> {
         .axis_desc_style(("sans-serif", 16))
         .draw()?;
     for &(y, label) in &chart.hlines {
-        c.draw_series(LineSeries::new(vec![(x0, y), (x1, y)], BLACK.mix(0.4).stroke_width(1)))?
-            .label(label)
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4)));
+        c.draw_series(LineSeries::new(
+            vec![(x0, y), (x1, y)],
+            BLACK.mix(0.4).stroke_width(1),
+        ))?
+        .label(label)
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4)));
     }
     for s in &chart.series {
         let color = s.color;
         c.draw_series(LineSeries::new(
-            s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()),
+            s.points
+                .iter()
+                .copied()
+                .filter(|(x, y)| x.is_finite() && y.is_finite()),
             color.stroke_width(2),
         ))?
         .label(s.label)

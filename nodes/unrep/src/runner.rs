@@ -96,7 +96,14 @@ impl InProcess {
                 &prev.plant,
                 prev.disturbance,
             )?,
-            sensor: step_node(&mut self.sensor, self.periods[2], c, k, &prev.plant, prev.sensor)?,
+            sensor: step_node(
+                &mut self.sensor,
+                self.periods[2],
+                c,
+                k,
+                &prev.plant,
+                prev.sensor,
+            )?,
             controller: step_node(
                 &mut self.controller,
                 self.periods[3],

@@ -87,7 +87,10 @@ pub fn metrics(rows: &[Row], station_long_ft: f64, station_lat_ft: f64) -> Metri
         .map(|r| r.sep_lat_ft)
         .reduce(f64::min);
     let t_end = rows.last().map(|r| r.t_s).unwrap_or(0.0);
-    let window: Vec<&Row> = rows.iter().filter(|r| r.t_s > t_end - RMS_WINDOW_S).collect();
+    let window: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.t_s > t_end - RMS_WINDOW_S)
+        .collect();
     let rms = |f: &dyn Fn(&Row) -> f64| {
         if window.is_empty() {
             return f64::NAN;
@@ -101,7 +104,10 @@ pub fn metrics(rows: &[Row], station_long_ft: f64, station_lat_ft: f64) -> Metri
         rms_lat_err_ft: rms(&|r| r.sep_lat_ft - station_lat_ft),
         rms_long_err_ft: rms(&|r| r.sep_long_ft - station_long_ft),
         max_rudder_deg: rows.iter().map(|r| r.rudder_deg.abs()).fold(0.0, f64::max),
-        max_speed_kn: rows.iter().map(|r| r.speed_kn).fold(f64::NEG_INFINITY, f64::max),
+        max_speed_kn: rows
+            .iter()
+            .map(|r| r.speed_kn)
+            .fold(f64::NEG_INFINITY, f64::max),
     }
 }
 
