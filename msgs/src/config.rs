@@ -22,7 +22,10 @@ pub enum ConfigError {
         #[source]
         source: std::io::Error,
     },
-    /// The file is not valid TOML, or a field is unknown, missing or of the wrong type.
+    /// The file is not valid TOML.
+    #[error("{}: invalid TOML: {reason}", file.display())]
+    Syntax { file: PathBuf, reason: String },
+    /// A field is unknown, missing or of the wrong type.
     #[error("{}: field `{field}`: {reason}", file.display())]
     Parse {
         file: PathBuf,
@@ -513,26 +516,40 @@ fn read(path: &Path) -> Result<String, ConfigError> {
 
 /// Parses TOML into `T`, reporting the dotted path of the failing field.
 pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &Path) -> Result<T, ConfigError> {
-    let de = toml::Deserializer::new(text);
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let msg = inner.message().to_string();
-        let location = inner
-            .span()
+    let line_of = |e: &toml::de::Error| {
+        e.span()
             .map(|s| {
                 let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
                 format!(" (line {line})")
             })
-            .unwrap_or_default();
+            .unwrap_or_default()
+    };
+    let one_line = |m: &str| m.split_whitespace().collect::<Vec<_>>().join(" ");
+    // Syntax first, so a typo is never reported as a field problem.
+    if let Err(e) = text.parse::<toml::Table>() {
+        return Err(ConfigError::Syntax {
+            file: file.to_path_buf(),
+            reason: format!("{}{}", one_line(e.message()), line_of(&e)),
+        });
+    }
+    serde_path_to_error::deserialize(toml::Deserializer::new(text)).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let msg = one_line(inner.message());
+        let field = if path != "." {
+            path
+        } else if let Some(name) = msg
+            .strip_prefix("missing field `")
+            .and_then(|r| r.split('`').next())
+        {
+            name.to_string()
+        } else {
+            "(top level)".to_string()
+        };
         ConfigError::Parse {
             file: file.to_path_buf(),
-            field: if path == "." {
-                "(top level)".into()
-            } else {
-                path
-            },
-            reason: format!("{msg}{location}"),
+            field,
+            reason: format!("{msg}{}", line_of(&inner)),
         }
     })
 }
