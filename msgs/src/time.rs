@@ -34,7 +34,7 @@ pub struct Clock {
 impl Clock {
     /// A clock ticking at `rate_hz` (must divide 1e9 exactly, e.g. 1, 10, 20, 50, 100 Hz).
     pub fn from_rate_hz(rate_hz: u32) -> Option<Clock> {
-        if rate_hz == 0 || 1_000_000_000 % rate_hz as i64 != 0 {
+        if rate_hz == 0 || !1_000_000_000u32.is_multiple_of(rate_hz) {
             return None;
         }
         Some(Clock {

@@ -245,3 +245,124 @@ impl Node for ConningOfficer {
         Ok(out)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use unrep_msgs::config::load_scenario;
+
+    fn scenario(p: Profile) -> ResolvedScenario {
+        let f = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/scenarios/unrep-calm.toml");
+        load_scenario(&f, Some(p), None).unwrap()
+    }
+
+    fn meas(long: f64, lat: f64) -> Measurement {
+        Measurement {
+            sep_long_ft: long,
+            sep_lat_ft: lat,
+            surge_fps: 14.0 * FPS_PER_KN,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn phase_switches_within_5_ft_laterally_and_stays_switched() {
+        let s = scenario(Profile::Thesis1996);
+        let mut c = ConningOfficer::new(&s);
+        let t = SimTime::default();
+        assert_eq!(
+            c.step(t, &meas(-2000.0, 124.9)).unwrap().phase,
+            Phase::Approach
+        );
+        assert_eq!(
+            c.step(t, &meas(-2000.0, 125.0)).unwrap().phase,
+            Phase::StationKeeping
+        );
+        // Drifting out again does not toggle back.
+        assert_eq!(
+            c.step(t, &meas(-2000.0, 100.0)).unwrap().phase,
+            Phase::StationKeeping
+        );
+    }
+
+    #[test]
+    fn approach_steers_for_the_station_and_orders_20_kn() {
+        let s = scenario(Profile::Thesis1996);
+        let mut c = ConningOfficer::new(&s);
+        let o = c.step(SimTime::default(), &meas(-3000.0, 0.0)).unwrap();
+        // Psi(0) = atan(130/3000) to starboard; heading 0 -> error +2.48 deg -> rudder -2.48 deg (port +).
+        let psi0 = (130.0f64 / 3000.0).atan();
+        assert!((o.heading_cmd_rad - psi0).abs() < 1e-15);
+        assert!((o.rudder_cmd_deg + psi0.to_degrees()).abs() < 1e-12);
+        assert_eq!(o.speed_cmd_kn, 20.0);
+    }
+
+    #[test]
+    fn station_keeping_rudder_is_held_to_a_fifth_of_psi0() {
+        let s = scenario(Profile::Thesis1996);
+        let mut c = ConningOfficer::new(&s);
+        let t = SimTime::default();
+        c.step(t, &meas(-100.0, 130.0)).unwrap();
+        // 60 ft wide of station: the heading order saturates at psi0, the rudder at psi0/5.
+        let o = c.step(t, &meas(-100.0, 70.0)).unwrap();
+        let lim = (130.0f64 / 3000.0).atan().to_degrees() / 5.0;
+        assert!(
+            (o.rudder_cmd_deg.abs() - lim).abs() < 1e-12,
+            "{}",
+            o.rudder_cmd_deg
+        );
+    }
+
+    #[test]
+    fn speed_orders_follow_the_200_ft_and_40_ft_thresholds() {
+        let s = scenario(Profile::Thesis1996);
+        let c = ConningOfficer::new(&s);
+        let ro = c.run_out_ft;
+        assert!(ro > 0.0 && ro < 10.0, "thesis run-out {ro}");
+        assert_eq!(c.speed_order_kn(1000.0), 20.0);
+        assert_eq!(c.speed_order_kn(200.0 + ro + 0.1), 20.0);
+        assert_eq!(c.speed_order_kn(150.0), 15.0);
+        assert_eq!(c.speed_order_kn(41.0), 15.0);
+        assert_eq!(c.speed_order_kn(20.0), 14.5);
+        assert_eq!(c.speed_order_kn(0.0), 14.0);
+        assert_eq!(c.speed_order_kn(-20.0), 13.5);
+        assert_eq!(c.speed_order_kn(-400.0), 13.0);
+    }
+
+    #[test]
+    fn run_out_matches_a_numerical_coast_down() {
+        // Second method: integrate u' = -K2 u^2 from 20 kn to 15 kn, relative to 14 kn.
+        let s = scenario(Profile::Corrected);
+        let d = unrep_plant::derive(&s.hull, Profile::Corrected);
+        let (mut u, mut x, dt) = (20.0 * FPS_PER_KN, 0.0, 1e-3);
+        while u > 15.0 * FPS_PER_KN {
+            let f = |u: f64| -d.K2 * u * u;
+            let k1 = f(u);
+            let k2 = f(u + 0.5 * dt * k1);
+            let k3 = f(u + 0.5 * dt * k2);
+            let k4 = f(u + dt * k3);
+            let un = u + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+            x += 0.5 * (u + un) * dt - 14.0 * FPS_PER_KN * dt;
+            u = un;
+        }
+        let r = run_out_ft(&d, 20.0, 15.0, 14.0);
+        assert!((r - x).abs() < 0.05, "{r} vs {x}");
+        assert!(r > 100.0, "the corrected ship coasts {r} ft relative");
+    }
+
+    #[test]
+    fn torque_schedule_interpolates_the_table_and_uses_the_prediction_below_it() {
+        let s = scenario(Profile::Thesis1996);
+        let d = unrep_plant::derive(&s.hull, Profile::Thesis1996);
+        let ts = TorqueSchedule::new(&s.hull.engine, d.clone());
+        let q20 = 219597.0 + (20.0 - 16.0) / (25.26 - 16.0) * (586322.0 - 219597.0);
+        assert!((ts.torque_lbf_ft(20.0) - q20).abs() < 1e-6);
+        assert_eq!(ts.torque_lbf_ft(16.0), 219597.0);
+        assert_eq!(ts.torque_lbf_ft(30.0), 689169.0);
+        // 14 kn: the torque that holds 14 kn in the model (Eq. 10b at rest).
+        let n = 14.0 * FPS_PER_KN * (d.K2 / d.K1).sqrt();
+        let q14 = (d.K4 * n * n + d.K3 * n) / d.K5;
+        assert!((ts.torque_lbf_ft(14.0) - q14).abs() < 1e-6 * q14);
+    }
+}

@@ -280,3 +280,179 @@ impl Node for Plant {
 pub fn kn(fps: f64) -> f64 {
     fps / FPS_PER_KN
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use unrep_msgs::config::load_hull;
+
+    fn hull() -> Hull {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/hulls/rds2010.toml");
+        load_hull(&p).unwrap().0
+    }
+
+    fn plant(p: Profile, speed_kn: f64) -> Plant {
+        Plant::build(
+            &hull(),
+            p,
+            0.05,
+            ShipState {
+                surge_fps: speed_kn * FPS_PER_KN,
+                ..Default::default()
+            },
+        )
+    }
+
+    /// Steps `plant` for `seconds` with a fixed order; returns the last state.
+    fn hold(plant: &mut Plant, seconds: f64, rudder_cmd_deg: f64, torque: f64) -> ShipState {
+        let mut last = ShipState::default();
+        let n = (seconds / 0.05).round() as u64;
+        for k in 0..=n {
+            let t = SimTime {
+                step: k,
+                t_ns: k as i64 * 50_000_000,
+            };
+            let input = PlantInput {
+                command: Command {
+                    rudder_cmd_deg,
+                    torque_cmd_lbf_ft: torque,
+                    ..Default::default()
+                },
+                disturbance: Default::default(),
+            };
+            last = plant.step(t, &input).unwrap();
+        }
+        last
+    }
+
+    #[test]
+    fn engine_settles_where_eqs_10_to_15_balance() {
+        // Closed form: K5 Q = K4 N^2 + K3 N  and  K1 N^2 = K2 u^2 (Eqs. 10a-b at rest).
+        let q = 300_000.0;
+        for (p, secs) in [(Profile::Thesis1996, 200.0), (Profile::Corrected, 1500.0)] {
+            let mut pl = plant(p, 14.0);
+            let d = pl.derivatives().clone();
+            let n = (-d.K3 + (d.K3 * d.K3 + 4.0 * d.K4 * d.K5 * q).sqrt()) / (2.0 * d.K4);
+            let u = n * (d.K1 / d.K2).sqrt();
+            let s = hold(&mut pl, secs, 0.0, q);
+            assert!(
+                (s.shaft_rps - n).abs() < 1e-6 * n,
+                "{p}: N {} vs {n}",
+                s.shaft_rps
+            );
+            assert!(
+                (s.surge_fps - u).abs() < 1e-6 * u,
+                "{p}: u {} vs {u}",
+                s.surge_fps
+            );
+        }
+    }
+
+    #[test]
+    fn trim_holds_speed_and_eq_1_integrates_a_straight_run() {
+        for p in [Profile::Thesis1996, Profile::Corrected] {
+            let mut pl = plant(p, 14.0);
+            let q = pl.trim_torque_lbf_ft();
+            let s = hold(&mut pl, 100.0, 0.0, q);
+            let u0 = 14.0 * FPS_PER_KN;
+            assert!((s.surge_fps - u0).abs() < 1e-9, "{p}: {}", s.surge_fps);
+            assert!(
+                (s.x_north_ft - 100.0 * u0).abs() < 1e-6,
+                "{p}: X0 = {}",
+                s.x_north_ft
+            );
+            assert_eq!(s.y_east_ft, 0.0);
+            assert_eq!(s.heading_rad, 0.0);
+        }
+    }
+
+    #[test]
+    fn rudder_moves_at_its_rate_limit_for_large_errors() {
+        // Eq. 16: rate = Kg * delemax while |order - rudder| > delemax.
+        let mut pl = plant(Profile::Corrected, 14.0);
+        let q = pl.trim_torque_lbf_ft();
+        // Kg = 2/7 1/s, delemax = 7 deg: 2 deg/s; after 5 s, 10 deg (error still 20 > 7).
+        let s = hold(&mut pl, 5.0, 30.0, q);
+        assert!((s.rudder_deg - 10.0).abs() < 1e-9, "{}", s.rudder_deg);
+        // thesis-1996: Kg' per second = (2/7)(L/U) * 7 deg/s.
+        let mut pl = plant(Profile::Thesis1996, 14.0);
+        let q = pl.trim_torque_lbf_ft();
+        let s = hold(&mut pl, 0.5, 30.0, q);
+        let rate = 2.0 / 7.0 * 409.315 / (14.0 * 1.689) * 7.0;
+        assert!(
+            (s.rudder_deg - 0.5 * rate).abs() < 1e-9,
+            "{} vs {}",
+            s.rudder_deg,
+            0.5 * rate
+        );
+    }
+
+    #[test]
+    fn rudder_follows_small_orders_with_the_servo_time_constant() {
+        // |error| < delemax: delta' = Kg (order - delta): delta = 5 (1 - exp(-Kg t)).
+        let mut pl = plant(Profile::Corrected, 14.0);
+        let q = pl.trim_torque_lbf_ft();
+        let s = hold(&mut pl, 2.0, 5.0, q);
+        let expect = 5.0 * (1.0 - (-(2.0f64 / 7.0) * 2.0).exp());
+        assert!(
+            (s.rudder_deg - expect).abs() < 1e-7,
+            "{} vs {expect}",
+            s.rudder_deg
+        );
+    }
+
+    #[test]
+    fn rudder_stops_hold_at_35_degrees() {
+        for p in [Profile::Thesis1996, Profile::Corrected] {
+            let mut pl = plant(p, 14.0);
+            let q = pl.trim_torque_lbf_ft();
+            let mut max: f64 = 0.0;
+            for k in 0..=1200u64 {
+                let t = SimTime {
+                    step: k,
+                    t_ns: k as i64 * 50_000_000,
+                };
+                let s = pl
+                    .step(
+                        t,
+                        &PlantInput {
+                            command: Command {
+                                rudder_cmd_deg: -50.0,
+                                torque_cmd_lbf_ft: q,
+                                ..Default::default()
+                            },
+                            disturbance: Default::default(),
+                        },
+                    )
+                    .unwrap();
+                max = max.max(s.rudder_deg.abs());
+            }
+            assert_eq!(max, 35.0, "{p}");
+        }
+    }
+
+    #[test]
+    fn a_non_finite_order_fails_naming_the_plant_and_the_time() {
+        let mut pl = plant(Profile::Thesis1996, 14.0);
+        let t = SimTime {
+            step: 7,
+            t_ns: 350_000_000,
+        };
+        let e = pl
+            .step(
+                t,
+                &PlantInput {
+                    command: Command {
+                        torque_cmd_lbf_ft: f64::NAN,
+                        ..Default::default()
+                    },
+                    disturbance: Default::default(),
+                },
+            )
+            .unwrap_err();
+        assert_eq!(e.node, "plant");
+        assert_eq!(e.step, 7);
+        assert!(e.to_string().contains("t = 0.35 s"), "{e}");
+    }
+}

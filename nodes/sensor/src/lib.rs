@@ -72,3 +72,62 @@ impl Node for Sensor {
         Ok(out)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use unrep_msgs::config::load_scenario;
+
+    fn scenario(name: &str, seed: u64) -> ResolvedScenario {
+        let f = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("../../config/scenarios/{name}.toml"));
+        load_scenario(&f, None, Some(seed)).unwrap()
+    }
+
+    fn errors(s: &ResolvedScenario) -> (Vec<f64>, Vec<f64>) {
+        let mut sensor = Sensor::new(s);
+        let ship = ShipState {
+            x_north_ft: -1234.5,
+            y_east_ft: 98.7,
+            ..Default::default()
+        };
+        let (mut el, mut et) = (vec![], vec![]);
+        for k in 0..18_000u64 {
+            let m = sensor
+                .step(
+                    SimTime {
+                        step: k,
+                        t_ns: k as i64 * 50_000_000,
+                    },
+                    &ShipState {
+                        time: SimTime::default(),
+                        ..ship
+                    },
+                )
+                .unwrap();
+            el.push(m.sep_long_ft - (-1234.5));
+            et.push(m.sep_lat_ft - 98.7);
+        }
+        (el, et)
+    }
+
+    #[test]
+    fn noise_has_the_scenario_variance() {
+        // unrep-noise: variance 20 ft^2 on each coordinate (Ch. V).
+        let (el, et) = errors(&scenario("unrep-noise", 1));
+        for e in [el, et] {
+            let n = e.len() as f64;
+            let mean = e.iter().sum::<f64>() / n;
+            let var = e.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+            // 18000 samples: the variance estimate has a 1 % standard error.
+            assert!((var - 20.0).abs() < 1.0, "variance {var}");
+            assert!(mean.abs() < 0.15, "mean {mean}");
+        }
+    }
+
+    #[test]
+    fn no_noise_gives_the_exact_separation() {
+        let (el, et) = errors(&scenario("unrep-calm", 1));
+        assert!(el.iter().chain(et.iter()).all(|e| e.abs() < 1e-9));
+    }
+}

@@ -43,7 +43,7 @@ fn step_node<N: Node>(
     input: &N::Input,
     held: N::Output,
 ) -> Result<N::Output, NodeError> {
-    if step % period == 0 {
+    if step.is_multiple_of(period) {
         node.step(clock.at(step), input)
     } else {
         Ok(held)
