@@ -8,6 +8,7 @@
 //! turns the ship to port (thesis Ch. II A).
 
 use crate::time::SimTime;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Wire-format version of every message in this module. Bumped on any change
@@ -15,7 +16,7 @@ use serde::{Deserialize, Serialize};
 pub const MSGS_VERSION: u32 = 1;
 
 /// Output of the plant: the receiving ship's state at the step's time.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ShipState {
     pub time: SimTime,
@@ -39,7 +40,7 @@ pub struct ShipState {
 
 /// Output of the disturbance node: nondimensional forces and moment on the
 /// receiving ship, split by source (Eqs. 20, 23, 24).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Disturbance {
     pub time: SimTime,
@@ -77,7 +78,7 @@ impl Disturbance {
 }
 
 /// Output of the sensor: what the receiving ship's bridge observes (Ch. III E).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Measurement {
     pub time: SimTime,
@@ -96,7 +97,7 @@ pub struct Measurement {
 }
 
 /// Approach or station keeping (Ch. IV A).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Phase {
     #[default]
@@ -105,7 +106,7 @@ pub enum Phase {
 }
 
 /// Output of the controller: orders to the rudder and the engine.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Command {
     pub time: SimTime,

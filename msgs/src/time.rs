@@ -4,11 +4,12 @@
 //! shown to users are derived (`t_s()`), with round-off below 1 ns for runs
 //! shorter than 100 days.
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// A point of simulated time on the base-step grid.
 #[derive(
-    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, Default,
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, Default, JsonSchema,
 )]
 pub struct SimTime {
     /// Base-step index k (0 at the start of the run).

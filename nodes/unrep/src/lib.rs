@@ -6,7 +6,12 @@
 //! - [`maneuver`]: turning circle, zig-zag and the IMO MSC.137(76) criteria;
 //! - [`output`]: all-or-nothing output directories.
 
+pub mod bus;
+pub mod launcher;
 pub mod maneuver;
+pub mod net;
+pub mod node_proc;
+pub mod recorder_proc;
 pub mod output;
 pub mod plots;
 pub mod runner;

@@ -45,22 +45,63 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
-    /// Run an UNREP scenario and write summary.json and plots into DIR.
+    /// Run an UNREP scenario and write summary.json, run.mcap and plots into DIR.
+    ///
+    /// By default every node (plant, disturbance, sensor, controller, recorder)
+    /// runs as its own process and they exchange time-stamped state over zenoh
+    /// in lockstep simulated time: peer mode on loopback, no router needed.
     Run {
         /// Scenario file, e.g. config/scenarios/unrep-full.toml.
         scenario: PathBuf,
-        /// Output directory (created if missing; files appear only when the run succeeded).
+        /// Output directory (created if missing; summary and plots appear only when the run succeeded).
         #[arg(long)]
         out: PathBuf,
-        /// Run every node in this process (the in-process runner).
+        /// Run every node in this process (the in-process runner; no zenoh, no run.mcap).
         #[arg(long)]
         inproc: bool,
+        /// Zenoh configuration (JSON5) of the launcher, e.g. config/zenoh/client.json5 to go through a router.
+        #[arg(long)]
+        zenoh: Option<PathBuf>,
+        /// Run id: every key of the run is under unrep/<run-id>/ (default: generated).
+        #[arg(long)]
+        run_id: Option<String>,
+        /// Fail when no step completes for this long [s].
+        #[arg(long, default_value_t = 5.0)]
+        step_timeout_s: f64,
+        /// Nodes not to spawn: wait for them to be started by hand (`unrep node NAME --run-id ...`).
+        #[arg(long, value_delimiter = ',')]
+        manual: Vec<String>,
         /// Override the scenario's seed.
         #[arg(long)]
         seed: Option<u64>,
         /// Override the scenario's model profile (thesis-1996 or corrected).
         #[arg(long)]
         profile: Option<Profile>,
+    },
+    /// Run one node of a run as this process (started by `unrep run`, or by hand).
+    Node {
+        /// plant, disturbance, sensor, controller or recorder.
+        name: String,
+        /// The run to join (the launcher prints it, or pass --run-id to `unrep run`).
+        #[arg(long)]
+        run_id: String,
+        /// Zenoh configuration (JSON5), e.g. config/zenoh/peer.json5.
+        #[arg(long)]
+        zenoh: Option<PathBuf>,
+        /// Recorder only: the MCAP file to write.
+        #[arg(long)]
+        mcap: Option<PathBuf>,
+    },
+    /// Rewrite an unfinished MCAP log (a killed recorder) into a valid one.
+    Recover {
+        input: PathBuf,
+        output: PathBuf,
+    },
+    /// Run a zenoh router (what zenohd does without plugins), for client-mode runs.
+    Router {
+        /// Endpoint to listen on.
+        #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+        listen: String,
     },
     /// Standard maneuvering trials of a hull.
     Maneuver {
@@ -145,6 +186,13 @@ impl From<anyhow::Error> for Failure {
     }
 }
 
+fn bad(e: impl std::fmt::Display) -> Failure {
+    Failure {
+        code: EXIT_BAD_INPUT,
+        err: anyhow::anyhow!("{e:#}"),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match dispatch(cli.cmd) {
@@ -186,21 +234,46 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             inproc,
             seed,
             profile,
+            zenoh,
+            run_id,
+            step_timeout_s,
+            manual,
         } => {
             let s = config::load_scenario(&scenario, profile, seed)?;
-            if !inproc {
-                return Err(Failure {
-                    code: EXIT_BAD_INPUT,
-                    err: anyhow::anyhow!(
-                        "the zenoh transport is not part of this build yet; run with --inproc"
-                    ),
-                });
+            for m in &manual {
+                if !unrep::node_proc::COMPUTE.contains(&m.as_str()) && m != unrep::bus::RECORDER {
+                    return Err(bad(format!("--manual: unknown node `{m}`")));
+                }
             }
-            let wall = Instant::now();
-            let rec = unrep::run_inproc(&s).map_err(anyhow::Error::from)?;
-            let wall_s = wall.elapsed().as_secs_f64();
+            if let Some(z) = &zenoh {
+                unrep::bus::read_config(z).map_err(bad)?;
+            }
+            if !(step_timeout_s.is_finite() && step_timeout_s > 0.0) {
+                return Err(bad(format!("--step-timeout-s = {step_timeout_s}: must be a positive number")));
+            }
             let staged = Staged::new(&out)
                 .with_context(|| format!("creating output directory {}", out.display()))?;
+            let wall = Instant::now();
+            let (rec, processes, run_id) = if inproc {
+                (unrep::run_inproc(&s).map_err(anyhow::Error::from)?, None, None)
+            } else {
+                let opts = unrep::launcher::Options {
+                    zenoh,
+                    run_id,
+                    step_timeout: std::time::Duration::from_secs_f64(step_timeout_s),
+                    manual,
+                    ..Default::default()
+                };
+                match unrep::launcher::run(&s, staged.path(), &opts) {
+                    Ok(r) => (r.record, Some(r.processes), Some(r.run_id)),
+                    Err(e) => {
+                        // Keep what explains the failure: run.mcap (valid to the failure) and the node logs.
+                        let _ = staged.commit();
+                        return Err(Failure::from(anyhow::Error::from(e)));
+                    }
+                }
+            };
+            let wall_s = wall.elapsed().as_secs_f64();
             let summary = Summary {
                 scenario: s.scenario.name.clone(),
                 profile: s.profile().to_string(),
@@ -208,10 +281,12 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
                 dt_s: s.clock().dt_s(),
                 steps: rec.steps,
                 sim_time_s: rec.rows.last().map(|r| r.t_s).unwrap_or(0.0),
-                transport: "inproc".into(),
+                transport: if processes.is_some() { "zenoh" } else { "inproc" }.into(),
                 metrics: rec.metrics.clone(),
                 state_hash: rec.state_hash.clone(),
                 wall_s,
+                processes,
+                run_id,
             };
             write_json(&staged.path().join("summary.json"), &summary)?;
             unrep::plot_run(staged.path(), &s, &rec.rows)?;
@@ -221,6 +296,46 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
                 serde_json::to_string_pretty(&summary).map_err(anyhow::Error::from)?
             );
             Ok(())
+        }
+        Cmd::Node {
+            name,
+            run_id,
+            zenoh,
+            mcap,
+        } => {
+            let cfg = match &zenoh {
+                Some(f) => unrep::bus::read_config(f).map_err(bad)?,
+                None => unrep::bus::child_config(&unrep::bus::embedded_config(7447)),
+            };
+            if name == unrep::bus::RECORDER {
+                let mcap = mcap.ok_or_else(|| bad("the recorder needs --mcap FILE".to_string()))?;
+                unrep::recorder_proc::run(&run_id, &cfg, &mcap)?;
+            } else {
+                if !unrep::node_proc::COMPUTE.contains(&name.as_str()) {
+                    return Err(bad(format!(
+                        "unknown node `{name}` (known: plant, disturbance, sensor, controller, recorder)"
+                    )));
+                }
+                unrep::node_proc::run(&name, &run_id, &cfg)?;
+            }
+            Ok(())
+        }
+        Cmd::Recover { input, output } => {
+            let n = unrep_recorder::recover(&input, &output)?;
+            println!("recovered {n} messages into {}", output.display());
+            Ok(())
+        }
+        Cmd::Router { listen } => {
+            let cfg = serde_json::json!({
+                "mode": "router",
+                "scouting": { "multicast": { "enabled": false } },
+                "listen": { "endpoints": [listen] },
+            });
+            let _session = unrep::bus::open(&cfg)?;
+            eprintln!("unrep router listening on {listen}");
+            loop {
+                std::thread::park();
+            }
         }
         Cmd::Maneuver { trial } => unrep::maneuver::cli(trial_args(trial)).map_err(|e| match e {
             unrep::maneuver::Error::Config(c) => Failure::from(c),

@@ -15,10 +15,47 @@
 use unrep_controller::ConningOfficer;
 use unrep_disturbance::DisturbanceNode;
 use unrep_msgs::{
-    initial_messages, Clock, Node, NodeError, ResolvedScenario, StateHash, StepOutputs,
+    initial_messages, Clock, Measurement, Node, NodeError, ResolvedScenario, ShipState, StateHash,
+    StepOutputs,
 };
 use unrep_plant::{Plant, PlantInput};
 use unrep_sensor::Sensor;
+
+/// Plant input at step k from the outputs of step k-1 (docs/protocol.md).
+pub fn plant_input(prev: &StepOutputs) -> PlantInput {
+    PlantInput {
+        command: prev.controller,
+        disturbance: prev.disturbance,
+    }
+}
+/// Disturbance input at step k.
+pub fn disturbance_input(prev: &StepOutputs) -> ShipState {
+    prev.plant
+}
+/// Sensor input at step k.
+pub fn sensor_input(prev: &StepOutputs) -> ShipState {
+    prev.plant
+}
+/// Controller input at step k.
+pub fn controller_input(prev: &StepOutputs) -> Measurement {
+    prev.sensor
+}
+
+/// The nodes whose outputs a node reads.
+pub fn upstream(node: &str) -> &'static [&'static str] {
+    match node {
+        "plant" => &["controller", "disturbance"],
+        "disturbance" | "sensor" => &["plant"],
+        "controller" => &["sensor"],
+        _ => &[],
+    }
+}
+
+/// The step of the output of a producer with period `p` that is current at
+/// step `k`: the last multiple of `p` not after `k`.
+pub fn current_step(k: u64, p: u64) -> u64 {
+    k / p * p
+}
 
 /// Every node of a run, in one process.
 pub struct InProcess {
@@ -77,39 +114,22 @@ impl InProcess {
         let prev = self.last;
         let c = &self.clock;
         let out = StepOutputs {
-            plant: step_node(
-                &mut self.plant,
-                self.periods[0],
-                c,
-                k,
-                &PlantInput {
-                    command: prev.controller,
-                    disturbance: prev.disturbance,
-                },
-                prev.plant,
-            )?,
+            plant: step_node(&mut self.plant, self.periods[0], c, k, &plant_input(&prev), prev.plant)?,
             disturbance: step_node(
                 &mut self.disturbance,
                 self.periods[1],
                 c,
                 k,
-                &prev.plant,
+                &disturbance_input(&prev),
                 prev.disturbance,
             )?,
-            sensor: step_node(
-                &mut self.sensor,
-                self.periods[2],
-                c,
-                k,
-                &prev.plant,
-                prev.sensor,
-            )?,
+            sensor: step_node(&mut self.sensor, self.periods[2], c, k, &sensor_input(&prev), prev.sensor)?,
             controller: step_node(
                 &mut self.controller,
                 self.periods[3],
                 c,
                 k,
-                &prev.sensor,
+                &controller_input(&prev),
                 prev.controller,
             )?,
         };

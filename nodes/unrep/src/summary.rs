@@ -125,6 +125,12 @@ pub struct Summary {
     pub metrics: Metrics,
     pub state_hash: String,
     pub wall_s: f64,
+    /// The processes of a zenoh run (`{node, pid, host}`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub processes: Option<Vec<crate::launcher::Process>>,
+    /// The zenoh run id.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub run_id: Option<String>,
 }
 
 #[cfg(test)]

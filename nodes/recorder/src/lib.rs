@@ -1,0 +1,283 @@
+//! # unrep-recorder: MCAP logs that open in Foxglove
+//!
+//! Every message goes in as received (JSON text, `json` message encoding) on a
+//! channel per topic with a `jsonschema` schema generated from the message
+//! type (schemars). `log_time` and `publish_time` are the simulated time in
+//! ns; `sequence` is the step index. A metadata record `unrep.run` carries
+//! the resolved scenario, profile, seed, hull file and program version.
+//! Two `foxglove.LocationFix` channels put both ships on Foxglove's map,
+//! from a local tangent plane at [`ORIGIN_LAT_DEG`], [`ORIGIN_LON_DEG`].
+//!
+//! The writer finishes a chunk and hands it to the OS every simulated second
+//! ([`FLUSH_EVERY_NS`]), so a killed recorder loses at most that much;
+//! [`recover`] rewrites an unfinished file into a valid one.
+
+use anyhow::Context;
+use mcap::{records::MessageHeader, records::Metadata, WriteOptions, Writer};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+use unrep_msgs::{Command, Disturbance, Measurement, ShipState};
+
+/// Earth-fixed origin of the run on the map: Monterey Bay, off the Naval
+/// Postgraduate School where the thesis was written [deg].
+pub const ORIGIN_LAT_DEG: f64 = 36.70;
+pub const ORIGIN_LON_DEG: f64 = -122.05;
+/// Earth radius of the local tangent plane [m].
+pub const EARTH_RADIUS_M: f64 = 6_371_000.0;
+/// Metres per foot.
+pub const M_PER_FT: f64 = 0.3048;
+/// Simulated time between flushes [ns].
+pub const FLUSH_EVERY_NS: u64 = 1_000_000_000;
+
+/// Channels of a run log.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Topic {
+    PlantState,
+    Disturbance,
+    Measurement,
+    Command,
+    ReceiverFix,
+    SupplyFix,
+    Control,
+}
+
+impl Topic {
+    pub const ALL: [Topic; 7] = [
+        Topic::PlantState,
+        Topic::Disturbance,
+        Topic::Measurement,
+        Topic::Command,
+        Topic::ReceiverFix,
+        Topic::SupplyFix,
+        Topic::Control,
+    ];
+    /// MCAP topic name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Topic::PlantState => "/plant/state",
+            Topic::Disturbance => "/disturbance/forces",
+            Topic::Measurement => "/sensor/measurement",
+            Topic::Command => "/controller/command",
+            Topic::ReceiverFix => "/receiver/fix",
+            Topic::SupplyFix => "/supply/fix",
+            Topic::Control => "/lockstep/control",
+        }
+    }
+    /// The node whose output this topic carries, if any.
+    pub fn node(self) -> Option<&'static str> {
+        match self {
+            Topic::PlantState => Some("plant"),
+            Topic::Disturbance => Some("disturbance"),
+            Topic::Measurement => Some("sensor"),
+            Topic::Command => Some("controller"),
+            _ => None,
+        }
+    }
+    pub fn for_node(node: &str) -> Option<Topic> {
+        Topic::ALL.into_iter().find(|t| t.node() == Some(node))
+    }
+    fn schema(self) -> (&'static str, String) {
+        fn of<T: schemars::JsonSchema>() -> String {
+            serde_json::to_string(&schemars::schema_for!(T)).expect("schema serialises")
+        }
+        match self {
+            Topic::PlantState => ("unrep.ShipState", of::<ShipState>()),
+            Topic::Disturbance => ("unrep.Disturbance", of::<Disturbance>()),
+            Topic::Measurement => ("unrep.Measurement", of::<Measurement>()),
+            Topic::Command => ("unrep.Command", of::<Command>()),
+            Topic::ReceiverFix | Topic::SupplyFix => ("foxglove.LocationFix", LOCATION_FIX_SCHEMA.to_string()),
+            Topic::Control => ("unrep.Control", CONTROL_SCHEMA.to_string()),
+        }
+    }
+}
+
+/// JSON schema of foxglove.LocationFix (the fields Foxglove requires, plus heading).
+pub const LOCATION_FIX_SCHEMA: &str = r#"{"title":"foxglove.LocationFix","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}},"frame_id":{"type":"string"},"latitude":{"type":"number"},"longitude":{"type":"number"},"altitude":{"type":"number"},"position_covariance":{"type":"array","items":{"type":"number"},"minItems":9,"maxItems":9},"position_covariance_type":{"type":"integer","minimum":0,"maximum":3},"heading":{"type":"number","description":"clockwise from north [rad]"}},"required":["timestamp","frame_id","latitude","longitude","altitude","position_covariance","position_covariance_type"]}"#;
+
+/// JSON schema of the lockstep control records.
+pub const CONTROL_SCHEMA: &str = r#"{"title":"unrep.Control","type":"object","properties":{"event":{"type":"string","description":"start, join, leave, stop, failed"},"node":{"type":"string"},"detail":{"type":"string"},"step":{"type":"integer"}},"required":["event"]}"#;
+
+/// Latitude and longitude [deg] of an earth-fixed point (north, east) [ft].
+pub fn lat_lon_deg(north_ft: f64, east_ft: f64) -> (f64, f64) {
+    let lat = ORIGIN_LAT_DEG + (north_ft * M_PER_FT / EARTH_RADIUS_M).to_degrees();
+    let lon = ORIGIN_LON_DEG
+        + (east_ft * M_PER_FT / (EARTH_RADIUS_M * ORIGIN_LAT_DEG.to_radians().cos())).to_degrees();
+    (lat, lon)
+}
+
+/// A foxglove.LocationFix message (JSON) for a ship at (north, east) [ft].
+pub fn location_fix_json(t_ns: i64, frame: &str, north_ft: f64, east_ft: f64, heading_rad: f64) -> Vec<u8> {
+    let (lat, lon) = lat_lon_deg(north_ft, east_ft);
+    let t = t_ns.max(0) as u64;
+    serde_json::to_vec(&serde_json::json!({
+        "timestamp": {"sec": t / 1_000_000_000, "nsec": t % 1_000_000_000},
+        "frame_id": frame,
+        "latitude": lat,
+        "longitude": lon,
+        "altitude": 0.0,
+        "position_covariance": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        "position_covariance_type": 0,
+        "heading": heading_rad,
+    }))
+    .expect("json")
+}
+
+/// An open run log.
+pub struct McapLog {
+    w: Writer<BufWriter<File>>,
+    channels: BTreeMap<Topic, u16>,
+    next_flush_ns: u64,
+    messages: u64,
+}
+
+impl McapLog {
+    /// Creates `path` and writes the metadata record.
+    pub fn create(path: &Path, metadata: BTreeMap<String, String>) -> anyhow::Result<McapLog> {
+        let f = File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        let opts = WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(256 * 1024));
+        let mut w = Writer::with_options(BufWriter::new(f), opts)?;
+        w.write_metadata(&Metadata {
+            name: "unrep.run".into(),
+            metadata,
+        })?;
+        let mut channels = BTreeMap::new();
+        for t in Topic::ALL {
+            let (name, schema) = t.schema();
+            let sid = w.add_schema(name, "jsonschema", schema.as_bytes())?;
+            let cid = w.add_channel(sid, t.name(), "json", &BTreeMap::new())?;
+            channels.insert(t, cid);
+        }
+        Ok(McapLog {
+            w,
+            channels,
+            next_flush_ns: FLUSH_EVERY_NS,
+            messages: 0,
+        })
+    }
+
+    /// Writes one message; flushes once per simulated second.
+    pub fn write(&mut self, topic: Topic, step: u64, t_ns: i64, json: &[u8]) -> anyhow::Result<()> {
+        let t = t_ns.max(0) as u64;
+        self.w.write_to_known_channel(
+            &MessageHeader {
+                channel_id: self.channels[&topic],
+                sequence: step as u32,
+                log_time: t,
+                publish_time: t,
+            },
+            json,
+        )?;
+        self.messages += 1;
+        if t >= self.next_flush_ns {
+            self.w.flush()?;
+            self.next_flush_ns = (t / FLUSH_EVERY_NS + 1) * FLUSH_EVERY_NS;
+        }
+        Ok(())
+    }
+
+    pub fn messages(&self) -> u64 {
+        self.messages
+    }
+
+    /// Writes the summary and footer; the file is valid after this.
+    pub fn finish(mut self) -> anyhow::Result<u64> {
+        self.w.finish()?;
+        Ok(self.messages)
+    }
+}
+
+/// True when `path` is a complete MCAP file (summary and end magic readable).
+pub fn is_complete(path: &Path) -> bool {
+    std::fs::read(path)
+        .ok()
+        .and_then(|b| mcap::Summary::read(&b).ok().flatten())
+        .is_some()
+}
+
+/// Rewrites a possibly unfinished MCAP file into a valid one: its metadata and
+/// every message up to the first damaged record. Returns the number of messages kept.
+pub fn recover(input: &Path, output: &Path) -> anyhow::Result<u64> {
+    let buf = std::fs::read(input).with_context(|| format!("reading {}", input.display()))?;
+    let opts = enumset_ignore_end();
+    let mut metadata = Vec::new();
+    if let Ok(reader) = mcap::read::LinearReader::new_with_options(&buf, opts) {
+        for r in reader {
+            match r {
+                Ok(mcap::records::Record::Metadata(m)) => metadata.push(m),
+                Ok(_) => {}
+                Err(_) => break,
+            }
+        }
+    }
+    let tmp = output.with_extension("mcap.partial");
+    let mut out = Writer::new(BufWriter::new(File::create(&tmp)?))?;
+    for m in &metadata {
+        out.write_metadata(m)?;
+    }
+    let mut n = 0;
+    if let Ok(stream) = mcap::MessageStream::new_with_options(&buf, opts) {
+        for m in stream {
+            match m {
+                Ok(m) => {
+                    out.write(&m)?;
+                    n += 1;
+                }
+                Err(_) => break,
+            }
+        }
+    }
+    out.finish()?;
+    drop(out);
+    std::fs::rename(&tmp, output)?;
+    Ok(n)
+}
+
+fn enumset_ignore_end() -> enumset::EnumSet<mcap::read::Options> {
+    enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lat_lon_moves_by_one_minute_per_nautical_mile_north() {
+        // 1 nmi = 1852 m = one minute of latitude on a sphere of radius 6366.7 km;
+        // on 6371 km, 1852 m is 0.99932'.
+        let (lat, lon) = lat_lon_deg(1852.0 / M_PER_FT, 0.0);
+        assert!(((lat - ORIGIN_LAT_DEG) * 60.0 - 1852.0 / (EARTH_RADIUS_M * std::f64::consts::PI / 10800.0)).abs() < 1e-9);
+        assert_eq!(lon, ORIGIN_LON_DEG);
+    }
+
+    #[test]
+    fn a_killed_log_recovers_its_metadata_and_flushed_messages() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.mcap");
+        let mut log = McapLog::create(&p, BTreeMap::from([("k".to_string(), "v".to_string())])).unwrap();
+        for k in 0..100u64 {
+            log.write(Topic::Control, k, k as i64 * 50_000_000, br#"{"event":"x"}"#).unwrap();
+        }
+        // Simulate a kill: the writer is never finished (forget skips Drop's finish).
+        std::mem::forget(log);
+        assert!(!is_complete(&p));
+        let q = dir.path().join("b.mcap");
+        let n = recover(&p, &q).unwrap();
+        // Flushed at 1 s, 2 s, ..., 4 s: the messages of steps 0..=80 are on disk.
+        assert!(n >= 81, "recovered {n}");
+        assert!(is_complete(&q));
+        let buf = std::fs::read(&q).unwrap();
+        let meta: Vec<_> = mcap::read::LinearReader::new(&buf)
+            .unwrap()
+            .filter_map(|r| match r.unwrap() {
+                mcap::records::Record::Metadata(m) => Some(m),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(meta.len(), 1);
+        assert_eq!(meta[0].metadata["k"], "v");
+    }
+}

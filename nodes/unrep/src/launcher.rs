@@ -1,0 +1,366 @@
+//! `unrep run` over zenoh: spawns every node as its own process, starts the
+//! run when all have joined, follows it to the end, and fails (never hangs)
+//! when a node crashes, stalls or reports an error.
+
+use crate::bus::{self, Failed, Start, Stop, LAUNCHER, RECORDER};
+use crate::net::{period_of, Conn, Event, Members, Store};
+use crate::runner::current_step;
+use crate::summary::{metrics, Row};
+use crate::RunRecord;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Stdio};
+use std::time::{Duration, Instant};
+use unrep_msgs::{ResolvedScenario, StateHash, StepOutputs, NODE_NAMES};
+
+/// Options of a zenoh run.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// Zenoh config of the launcher (JSON5); `None` = embedded peer mode on loopback.
+    pub zenoh: Option<PathBuf>,
+    pub run_id: Option<String>,
+    /// No step completes for this long: the run fails naming the node it waits for.
+    pub step_timeout: Duration,
+    /// How long to wait for every node to join.
+    pub join_timeout: Duration,
+    /// Nodes not spawned: the launcher waits for them to be started by hand.
+    pub manual: Vec<String>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            zenoh: None,
+            run_id: None,
+            step_timeout: Duration::from_secs(5),
+            join_timeout: Duration::from_secs(30),
+            manual: vec![],
+        }
+    }
+}
+
+/// A process of the run.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Process {
+    pub node: String,
+    pub pid: u32,
+    pub host: String,
+}
+
+/// A completed zenoh run.
+pub struct ZenohRun {
+    pub record: RunRecord,
+    pub processes: Vec<Process>,
+    pub run_id: String,
+    /// Samples on the run's keys that were refused (malformed, off-clock, duplicate).
+    pub rejected: u64,
+}
+
+/// A failed zenoh run: the message names the node and the simulated time.
+#[derive(Debug, thiserror::Error)]
+#[error("{message}")]
+pub struct RunFailed {
+    pub message: String,
+}
+
+fn failed(message: impl Into<String>) -> RunFailed {
+    RunFailed { message: message.into() }
+}
+
+struct Children {
+    procs: BTreeMap<String, Child>,
+}
+
+impl Children {
+    /// The first child that has exited, with its status.
+    fn exited(&mut self) -> Option<(String, std::process::ExitStatus)> {
+        for (n, c) in self.procs.iter_mut() {
+            if let Ok(Some(st)) = c.try_wait() {
+                return Some((n.clone(), st));
+            }
+        }
+        None
+    }
+    /// Waits for `node` to exit until `deadline`.
+    fn wait_for(&mut self, node: &str, deadline: Instant) -> bool {
+        if let Some(c) = self.procs.get_mut(node) {
+            while Instant::now() < deadline {
+                if let Ok(Some(_)) = c.try_wait() {
+                    return true;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            return false;
+        }
+        true
+    }
+    fn kill_all(&mut self) {
+        for c in self.procs.values_mut() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+    /// Waits for every child until `deadline`, then kills the rest.
+    fn reap(&mut self, deadline: Instant) {
+        let names: Vec<String> = self.procs.keys().cloned().collect();
+        for n in names {
+            self.wait_for(&n, deadline);
+        }
+        self.kill_all();
+    }
+}
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        self.kill_all();
+    }
+}
+
+/// The last lines of a child's log, for error messages.
+fn log_tail(logs: &Path, node: &str) -> String {
+    let text = std::fs::read_to_string(logs.join(format!("{node}.log"))).unwrap_or_default();
+    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    lines[lines.len().saturating_sub(3)..].join(" | ")
+}
+
+/// Runs `s` with every node as its own process. `dir` receives `run.mcap`
+/// and `logs/NODE.log` (on failure too: the log is valid up to the failure).
+pub fn run(s: &ResolvedScenario, dir: &Path, opts: &Options) -> Result<ZenohRun, RunFailed> {
+    let run_id = opts.run_id.clone().unwrap_or_else(|| {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.subsec_nanos())
+            .unwrap_or(0);
+        format!("r{}-{nanos:x}", std::process::id())
+    });
+    bus::check_run_id(&run_id).map_err(|e| failed(e.to_string()))?;
+    let cfg = match &opts.zenoh {
+        Some(f) => bus::read_config(f).map_err(|e| failed(format!("{e:#}")))?,
+        None => bus::embedded_config(bus::free_port().map_err(|e| failed(e.to_string()))?),
+    };
+    let child_cfg = std::env::temp_dir().join(format!("unrep-{run_id}-zenoh.json5"));
+    std::fs::write(&child_cfg, serde_json::to_string_pretty(&bus::child_config(&cfg)).unwrap())
+        .map_err(|e| failed(format!("writing {}: {e}", child_cfg.display())))?;
+    let r = run_inner(s, dir, opts, &run_id, &cfg, &child_cfg);
+    let _ = std::fs::remove_file(&child_cfg);
+    r
+}
+
+fn run_inner(
+    s: &ResolvedScenario,
+    dir: &Path,
+    opts: &Options,
+    run_id: &str,
+    cfg: &serde_json::Value,
+    child_cfg: &Path,
+) -> Result<ZenohRun, RunFailed> {
+    let conn = Conn::open(LAUNCHER, run_id, cfg, None).map_err(|e| failed(format!("{e:#}")))?;
+    let logs = dir.join("logs");
+    std::fs::create_dir_all(&logs).map_err(|e| failed(e.to_string()))?;
+    let mcap = dir.join("run.mcap");
+    let mut members_list: Vec<String> = NODE_NAMES.iter().map(|s| s.to_string()).collect();
+    members_list.push(RECORDER.to_string());
+    let exe = std::env::current_exe().map_err(|e| failed(e.to_string()))?;
+    let mut children = Children { procs: BTreeMap::new() };
+    for n in &members_list {
+        if opts.manual.contains(n) {
+            continue;
+        }
+        let log = std::fs::File::create(logs.join(format!("{n}.log"))).map_err(|e| failed(e.to_string()))?;
+        let mut cmd = std::process::Command::new(&exe);
+        cmd.args(["node", n, "--run-id", run_id, "--zenoh"])
+            .arg(child_cfg)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(log);
+        if n == RECORDER {
+            cmd.arg("--mcap").arg(&mcap);
+        }
+        let child = cmd.spawn().map_err(|e| failed(format!("starting node `{n}`: {e}")))?;
+        children.procs.insert(n.clone(), child);
+    }
+
+    // ---- join
+    let mut members = Members::default();
+    let mut store = Store::default();
+    let mut pending: Vec<(String, Vec<u8>)> = vec![];
+    let join_deadline = Instant::now() + opts.join_timeout;
+    while !members.has_all(&members_list) {
+        if let Some((n, st)) = children.exited() {
+            return Err(failed(format!("node `{n}` exited before the run started ({st}): {}", log_tail(&logs, &n))));
+        }
+        if Instant::now() > join_deadline {
+            let missing: Vec<_> = members_list.iter().filter(|n| !members.up.contains_key(*n)).collect();
+            return Err(failed(format!(
+                "nodes {missing:?} did not join run `{run_id}` within {} s",
+                opts.join_timeout.as_secs()
+            )));
+        }
+        match conn.next(Instant::now() + Duration::from_millis(50)) {
+            Some(Event::Alive { key, up }) => {
+                members.apply(&conn.keys, &key, up);
+            }
+            Some(Event::Out { node, bytes }) => pending.push((node, bytes)),
+            _ => {}
+        }
+    }
+    let processes: Vec<Process> = members_list
+        .iter()
+        .map(|n| {
+            let (pid, host) = members.up[n].clone();
+            Process { node: n.clone(), pid, host }
+        })
+        .collect();
+    let input_timeout_ms = (opts.step_timeout.as_millis() as u64) * 2;
+    let start = Start::new(run_id, s, members_list.clone(), input_timeout_ms);
+    conn.put(conn.keys.start(), serde_json::to_vec(&start).unwrap())
+        .map_err(|e| failed(format!("{e:#}")))?;
+
+    // ---- follow the run
+    let clock = s.clock();
+    let last = s.steps();
+    let mut hash = StateHash::new();
+    let mut rows: Vec<Row> = Vec::with_capacity(last as usize + 1);
+    let mut next: u64 = 0; // the next step to complete
+    let mut latest: BTreeMap<String, Option<u64>> = NODE_NAMES.iter().map(|n| (n.to_string(), None)).collect();
+    let mut last_progress = Instant::now();
+    let wall = Instant::now();
+    let bar = indicatif::ProgressBar::new(last + 1);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let t_of = |k: u64| clock.at(k).t_s();
+    let outcome: Result<(), String> = loop {
+        if next > last {
+            break Ok(());
+        }
+        let mut events: Vec<Event> = pending.drain(..).map(|(node, bytes)| Event::Out { node, bytes }).collect();
+        if events.is_empty() {
+            match conn.next(Instant::now() + Duration::from_millis(20)) {
+                Some(e) => events.push(e),
+                None => {}
+            }
+        }
+        let done_t = if next == 0 { 0.0 } else { t_of(next - 1) };
+        let mut fail: Option<String> = None;
+        for ev in events {
+            match ev {
+                Event::Out { node, bytes } => {
+                    let p = period_of(s, &node);
+                    match store.insert(&node, &bytes, &clock, p, last) {
+                        Ok(m) => {
+                            let e = latest.entry(node.clone()).or_insert(None);
+                            *e = Some(e.map_or(m.time().step, |x: u64| x.max(m.time().step)));
+                        }
+                        Err(why) => crate::net::log_reject("launcher", &node, why, store.rejected),
+                    }
+                }
+                Event::Alive { key, up } => {
+                    if let Some(n) = members.apply(&conn.keys, &key, up) {
+                        if !up && members_list.contains(&n) {
+                            fail = Some(format!(
+                                "node `{n}` left the run (its process died) at t = {done_t:.2} s (step {})",
+                                next.saturating_sub(1)
+                            ));
+                        }
+                    }
+                }
+                Event::Failed { node, bytes } => {
+                    let m = serde_json::from_slice::<Failed>(&bytes)
+                        .map(|f| f.message)
+                        .unwrap_or_else(|_| format!("node `{node}` reported a failure"));
+                    fail = Some(m);
+                }
+                _ => {}
+            }
+        }
+        if let Some(f) = fail {
+            break Err(f);
+        }
+        // Complete every step whose outputs are all here.
+        let before = next;
+        while next <= last {
+            let mut out = StepOutputs::default();
+            if store.assemble(&mut out, next, &NODE_NAMES, |n| period_of(s, n)).is_none() {
+                break;
+            }
+            hash.feed_step(&out);
+            rows.push(Row::from_step(s, &out));
+            if next > 0 {
+                for n in NODE_NAMES {
+                    store.prune(n, current_step(next - 1, period_of(s, n)));
+                }
+            }
+            next += 1;
+        }
+        if next > before {
+            last_progress = Instant::now();
+            if next % 200 == 0 || next > last {
+                let sim = t_of(next - 1);
+                let speedup = sim / wall.elapsed().as_secs_f64().max(1e-9);
+                bar.set_position(next);
+                bar.set_message(format!("{sim:.0} s simulated, {speedup:.0}x real time"));
+            }
+        } else if last_progress.elapsed() > opts.step_timeout {
+            // The node that owes the earliest output is the one the run waits for.
+            let owed = |n: &str| latest[n].map_or(0, |x| x + period_of(s, n));
+            let min = NODE_NAMES.iter().map(|n| owed(n)).min().unwrap_or(0);
+            let stalled: Vec<&str> = NODE_NAMES.iter().copied().filter(|n| owed(n) == min).collect();
+            break Err(format!(
+                "node `{}` stalled at t = {:.2} s (step {min}): no output for {:.1} s",
+                stalled.join("`, `"),
+                t_of(min),
+                opts.step_timeout.as_secs_f64()
+            ));
+        }
+        if let Some((n, st)) = children.exited() {
+            let t = if next == 0 { 0.0 } else { t_of(next - 1) };
+            if n != RECORDER || next <= last {
+                break Err(format!(
+                    "node `{n}` exited ({st}) at t = {t:.2} s (step {}): {}",
+                    next.saturating_sub(1),
+                    log_tail(&logs, &n)
+                ));
+            }
+        }
+    };
+    bar.finish_and_clear();
+    let ok = outcome.is_ok();
+    let stop = Stop {
+        ok,
+        reason: outcome.clone().err().unwrap_or_else(|| "run complete".into()),
+    };
+    let _ = conn.put(conn.keys.stop(), serde_json::to_vec(&stop).unwrap());
+    // The recorder finishes its file on stop; give it time, then end everyone.
+    let grace = if ok { Duration::from_secs(10) } else { Duration::from_millis(1500) };
+    children.wait_for(RECORDER, Instant::now() + grace);
+    children.reap(Instant::now() + if ok { Duration::from_secs(5) } else { Duration::from_millis(200) });
+    drop(conn);
+    if mcap.exists() && !unrep_recorder::is_complete(&mcap) {
+        let tmp = dir.join("run.recovered.mcap");
+        match unrep_recorder::recover(&mcap, &tmp) {
+            Ok(n) => {
+                let _ = std::fs::rename(&tmp, &mcap);
+                eprintln!("unrep: run.mcap was unfinished; recovered {n} messages");
+            }
+            Err(e) => eprintln!("unrep: run.mcap could not be recovered: {e:#}"),
+        }
+    }
+    if let Err(m) = outcome {
+        return Err(failed(m));
+    }
+    let st = &s.scenario.station;
+    Ok(ZenohRun {
+        record: RunRecord {
+            metrics: metrics(&rows, st.sep_long_ft, st.sep_lat_ft),
+            state_hash: hash.hex(),
+            steps: last + 1,
+            rows,
+        },
+        processes,
+        run_id: run_id.to_string(),
+        rejected: store.rejected,
+    })
+}

@@ -1,0 +1,184 @@
+//! A node as its own process: `unrep node NAME --run-id R [--zenoh FILE]`.
+//!
+//! Sequence: open the session and subscriptions, declare the liveliness
+//! token, wait for `ctl/start` (which carries the resolved scenario), wait
+//! until every member of the run is alive, then for each step the node runs
+//! at: wait for the upstream outputs of step k-1, step the (pure) node
+//! model, publish. After the last step, wait for `ctl/stop`.
+
+use crate::bus::{Failed, Start, Stop, LAUNCHER};
+use crate::net::{log_reject, period_of, Conn, Event, Members, Store};
+use crate::runner;
+use anyhow::{anyhow, bail, Context};
+use serde::Serialize;
+use std::time::{Duration, Instant};
+use unrep_msgs::{initial_messages, Node, ResolvedScenario, StepOutputs, MSGS_VERSION};
+use zenoh::Wait;
+
+/// How long a node waits for the launcher's start.
+pub const JOIN_TIMEOUT: Duration = Duration::from_secs(60);
+
+/// Waits for `ctl/start`; outputs that arrive early are kept in `store` later.
+pub fn wait_start(conn: &Conn, members: &mut Members, early: &mut Vec<(String, Vec<u8>)>) -> anyhow::Result<Option<Start>> {
+    let deadline = Instant::now() + JOIN_TIMEOUT;
+    loop {
+        match conn.next(deadline) {
+            None => bail!("no start from the launcher of run `{}` within {} s", conn.keys.run_id(), JOIN_TIMEOUT.as_secs()),
+            Some(Event::Start(b)) => match serde_json::from_slice::<Start>(&b) {
+                Ok(s) if s.msgs_version == MSGS_VERSION => return Ok(Some(s)),
+                Ok(s) => bail!("the launcher speaks message version {}, this node {MSGS_VERSION}", s.msgs_version),
+                Err(e) => eprintln!("unrep {}: ignored a malformed start message: {e}", conn.name),
+            },
+            Some(Event::Stop(_)) => return Ok(None),
+            Some(Event::Out { node, bytes }) => early.push((node, bytes)),
+            Some(Event::Alive { key, up }) => {
+                members.apply(&conn.keys, &key, up);
+            }
+            Some(Event::Failed { .. }) => {}
+        }
+    }
+}
+
+/// Waits until every member (and the launcher) is alive.
+pub fn wait_members(conn: &Conn, members: &mut Members, start: &Start, store_early: &mut Vec<(String, Vec<u8>)>) -> anyhow::Result<()> {
+    let mut need = start.members.clone();
+    need.push(LAUNCHER.to_string());
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !members.has_all(&need) {
+        match conn.next(deadline) {
+            None => {
+                let missing: Vec<_> = need.iter().filter(|n| !members.up.contains_key(*n)).collect();
+                bail!("members {missing:?} not visible within 20 s");
+            }
+            Some(Event::Alive { key, up }) => {
+                members.apply(&conn.keys, &key, up);
+            }
+            Some(Event::Out { node, bytes }) => store_early.push((node, bytes)),
+            Some(_) => {}
+        }
+    }
+    Ok(())
+}
+
+/// Runs a compute node to the end of the run.
+fn drive<N>(conn: Conn, make: impl FnOnce(&ResolvedScenario) -> N, input: fn(&StepOutputs) -> N::Input) -> anyhow::Result<()>
+where
+    N: Node,
+    N::Output: Serialize,
+{
+    let name = conn.name.clone();
+    let mut members = Members::default();
+    let mut early = Vec::new();
+    let Some(start) = wait_start(&conn, &mut members, &mut early)? else {
+        return Ok(());
+    };
+    wait_members(&conn, &mut members, &start, &mut early)?;
+    let s = &start.scenario;
+    let clock = s.clock();
+    let last = s.steps();
+    let my_period = period_of(s, &name);
+    let ups = runner::upstream(&name);
+    let input_timeout = Duration::from_millis(start.input_timeout_ms);
+    let mut node = make(s);
+    let publisher = conn.publisher()?;
+    let mut store = Store::default();
+    for (n, b) in early {
+        if ups.contains(&n.as_str()) {
+            if let Err(why) = store.insert(&n, &b, &clock, period_of(s, &n), last) {
+                log_reject(&name, &n, why, store.rejected);
+            }
+        }
+    }
+    let initial = initial_messages(s);
+    let mut k = 0;
+    while k <= last {
+        // The outputs current at step k-1 (the initial messages at step 0).
+        let mut prev = initial;
+        if k > 0 {
+            let deadline = Instant::now() + input_timeout;
+            while store.assemble(&mut prev, k - 1, ups, |n| period_of(s, n)).is_none() {
+                match conn.next(deadline) {
+                    None => {
+                        let missing: Vec<_> = ups
+                            .iter()
+                            .filter(|u| store.get(u, runner::current_step(k - 1, period_of(s, u))).is_none())
+                            .collect();
+                        bail!(
+                            "node `{name}` waited {} s at t = {:.2} s (step {k}) for {missing:?}",
+                            input_timeout.as_secs_f64(),
+                            clock.at(k).t_s()
+                        );
+                    }
+                    Some(Event::Out { node, bytes }) if ups.contains(&node.as_str()) => {
+                        if let Err(why) = store.insert(&node, &bytes, &clock, period_of(s, &node), last) {
+                            log_reject(&name, &node, why, store.rejected);
+                        }
+                    }
+                    Some(Event::Stop(_)) => return Ok(()),
+                    Some(Event::Alive { key, up }) => {
+                        if members.apply(&conn.keys, &key, up).as_deref() == Some(LAUNCHER) && !up {
+                            bail!("the launcher left the run at t = {:.2} s", clock.at(k).t_s());
+                        }
+                    }
+                    Some(_) => {}
+                }
+            }
+        }
+        let out = match node.step(clock.at(k), &input(&prev)) {
+            Ok(o) => o,
+            Err(e) => {
+                let f = Failed {
+                    node: name.clone(),
+                    message: e.to_string(),
+                };
+                let _ = conn.put(conn.keys.failed(&name), serde_json::to_vec(&f)?);
+                return Err(anyhow!(e));
+            }
+        };
+        crate::bus::z(publisher.put(serde_json::to_vec(&out)?).wait()).context("publishing")?;
+        if k > 0 {
+            for u in ups {
+                store.prune(u, runner::current_step(k - 1, period_of(s, u)));
+            }
+        }
+        k += my_period;
+    }
+    // Done: wait for the launcher's stop (or its departure).
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        match conn.next(deadline) {
+            None => return Ok(()),
+            Some(Event::Stop(b)) => {
+                if let Ok(st) = serde_json::from_slice::<Stop>(&b) {
+                    if !st.ok {
+                        eprintln!("unrep {name}: run stopped: {}", st.reason);
+                    }
+                }
+                return Ok(());
+            }
+            Some(Event::Alive { key, up }) => {
+                if members.apply(&conn.keys, &key, up).as_deref() == Some(LAUNCHER) && !up {
+                    return Ok(());
+                }
+            }
+            Some(_) => {}
+        }
+    }
+}
+
+/// The compute nodes that can run as processes.
+pub const COMPUTE: [&str; 4] = unrep_msgs::NODE_NAMES;
+
+/// Runs node `name` of run `run_id` until the run ends.
+pub fn run(name: &str, run_id: &str, cfg: &serde_json::Value) -> anyhow::Result<()> {
+    let ups = runner::upstream(name);
+    let conn = Conn::open(name, run_id, cfg, Some(ups))?;
+    let r = match name {
+        "plant" => drive(conn, unrep_plant::Plant::new, runner::plant_input),
+        "disturbance" => drive(conn, unrep_disturbance::DisturbanceNode::new, runner::disturbance_input),
+        "sensor" => drive(conn, unrep_sensor::Sensor::new, runner::sensor_input),
+        "controller" => drive(conn, unrep_controller::ConningOfficer::new, runner::controller_input),
+        other => bail!("unknown node `{other}` (known: plant, disturbance, sensor, controller, recorder)"),
+    };
+    r
+}

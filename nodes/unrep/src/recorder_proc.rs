@@ -1,0 +1,151 @@
+//! The recorder as its own process: `unrep node recorder --run-id R --mcap FILE`.
+//! Every output of every node and the lockstep control traffic go into an
+//! MCAP file (nodes/recorder); it finishes the file on `ctl/stop` or when the
+//! launcher leaves, so the log is valid up to the last step it saw.
+
+use crate::bus::{Failed, Msg, Stop, LAUNCHER};
+use crate::net::{log_reject, period_of, Conn, Event, Members, Store};
+use crate::node_proc::{wait_members, wait_start};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::{Duration, Instant};
+use unrep_msgs::geometry;
+use unrep_recorder::{location_fix_json, McapLog, Topic};
+
+fn control(log: &mut McapLog, step: u64, t_ns: i64, event: &str, node: &str, detail: &str) -> anyhow::Result<()> {
+    let j = serde_json::json!({"event": event, "node": node, "detail": detail, "step": step});
+    log.write(Topic::Control, step, t_ns, &serde_json::to_vec(&j)?)
+}
+
+/// What the recorder has written so far.
+struct Rec {
+    log: McapLog,
+    store: Store,
+    written: u64,
+    last_t_ns: i64,
+    last_step: u64,
+}
+
+impl Rec {
+    /// Validates and writes one node output (and, for the plant, both ships' map fixes).
+    fn record(&mut self, s: &unrep_msgs::ResolvedScenario, node: &str, bytes: &[u8]) -> anyhow::Result<()> {
+        match self.store.insert(node, bytes, &s.clock(), period_of(s, node), s.steps()) {
+            Ok(msg) => {
+                let t = msg.time();
+                let topic = Topic::for_node(node).expect("compute node");
+                self.log.write(topic, t.step, t.t_ns, bytes)?;
+                self.written += 1;
+                if let Msg::Plant(p) = msg {
+                    self.log.write(
+                        Topic::ReceiverFix,
+                        t.step,
+                        t.t_ns,
+                        &location_fix_json(t.t_ns, "receiver", p.x_north_ft, p.y_east_ft, p.heading_rad),
+                    )?;
+                    let (sn, se) = geometry::supply_position_ft(s, t.t_s());
+                    self.log.write(
+                        Topic::SupplyFix,
+                        t.step,
+                        t.t_ns,
+                        &location_fix_json(t.t_ns, "supply", sn, se, s.scenario.supply.course_deg.to_radians()),
+                    )?;
+                    self.last_t_ns = self.last_t_ns.max(t.t_ns);
+                    self.last_step = self.last_step.max(t.step);
+                }
+                self.store.prune(node, t.step);
+            }
+            Err(why) => log_reject("recorder", node, why, self.store.rejected),
+        }
+        Ok(())
+    }
+}
+
+/// Runs the recorder of `run_id`, writing `mcap`.
+pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result<()> {
+    let conn = Conn::open(crate::bus::RECORDER, run_id, cfg, None)?;
+    let mut members = Members::default();
+    let mut early = Vec::new();
+    let Some(start) = wait_start(&conn, &mut members, &mut early)? else {
+        return Ok(());
+    };
+    let s = start.scenario.clone();
+    let metadata = BTreeMap::from([
+        ("run_id".to_string(), run_id.to_string()),
+        ("scenario".to_string(), serde_json::to_string(&s.scenario)?),
+        ("scenario_file".to_string(), s.scenario_file.display().to_string()),
+        ("scenario_text".to_string(), s.scenario_text.clone()),
+        ("profile".to_string(), s.profile().to_string()),
+        ("seed".to_string(), s.seed().to_string()),
+        ("hull_file".to_string(), s.hull_file.display().to_string()),
+        ("hull_text".to_string(), s.hull_text.clone()),
+        ("program_version".to_string(), start.program_version.clone()),
+        ("msgs_version".to_string(), start.msgs_version.to_string()),
+        ("resolved_scenario".to_string(), serde_json::to_string(&s)?),
+    ]);
+    let mut log = McapLog::create(mcap, metadata)?;
+    control(&mut log, 0, 0, "start", LAUNCHER, &format!("scenario {}, members {:?}", s.scenario.name, start.members))?;
+    wait_members(&conn, &mut members, &start, &mut early)?;
+    for (n, _) in members.up.clone() {
+        control(&mut log, 0, 0, "join", &n, "")?;
+    }
+    let last = s.steps();
+    let expected: u64 = unrep_msgs::NODE_NAMES
+        .iter()
+        .map(|n| last / period_of(&s, n) + 1)
+        .sum();
+    let mut st = Rec {
+        log,
+        store: Store::default(),
+        written: 0,
+        last_t_ns: 0,
+        last_step: 0,
+    };
+    for (n, b) in early {
+        st.record(&s, &n, &b)?;
+    }
+    let mut stop: Option<(Stop, Instant)> = None;
+    loop {
+        // After stop, drain what is still in flight for up to 1 s.
+        let deadline = match &stop {
+            Some((_, at)) => *at + Duration::from_secs(1),
+            None => Instant::now() + Duration::from_secs(3600),
+        };
+        if stop.is_some() && (st.written >= expected || Instant::now() >= deadline) {
+            break;
+        }
+        match conn.next(deadline) {
+            None => {
+                if stop.is_some() {
+                    break;
+                }
+            }
+            Some(Event::Out { node, bytes }) => st.record(&s, &node, &bytes)?,
+            Some(Event::Stop(b)) => {
+                let msg = serde_json::from_slice::<Stop>(&b).unwrap_or(Stop {
+                    ok: false,
+                    reason: "malformed stop".into(),
+                });
+                control(&mut st.log, st.last_step, st.last_t_ns, "stop", LAUNCHER, &msg.reason)?;
+                stop = Some((msg, Instant::now()));
+            }
+            Some(Event::Failed { node, bytes }) => {
+                let f = serde_json::from_slice::<Failed>(&bytes).map(|f| f.message).unwrap_or_default();
+                control(&mut st.log, st.last_step, st.last_t_ns, "failed", &node, &f)?;
+            }
+            Some(Event::Alive { key, up }) => {
+                if let Some(n) = members.apply(&conn.keys, &key, up) {
+                    control(&mut st.log, st.last_step, st.last_t_ns, if up { "join" } else { "leave" }, &n, "")?;
+                    if n == LAUNCHER && !up {
+                        break;
+                    }
+                }
+            }
+            Some(Event::Start(_)) => {}
+        }
+    }
+    let lost = expected.saturating_sub(st.written);
+    let detail = format!("{} node messages, {lost} missing, {} refused", st.written, st.store.rejected);
+    control(&mut st.log, st.last_step, st.last_t_ns, "recorded", crate::bus::RECORDER, &detail)?;
+    st.log.finish()?;
+    Ok(())
+}
