@@ -9,7 +9,18 @@ use serde::{Deserialize, Serialize};
 
 /// A point of simulated time on the base-step grid.
 #[derive(
-    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize, Default, JsonSchema,
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    PartialOrd,
+    Ord,
+    Hash,
+    Serialize,
+    Deserialize,
+    Default,
+    JsonSchema,
 )]
 pub struct SimTime {
     /// Base-step index k (0 at the start of the run).

@@ -87,7 +87,9 @@ impl Topic {
             Topic::Disturbance => ("unrep.Disturbance", of::<Disturbance>()),
             Topic::Measurement => ("unrep.Measurement", of::<Measurement>()),
             Topic::Command => ("unrep.Command", of::<Command>()),
-            Topic::ReceiverFix | Topic::SupplyFix => ("foxglove.LocationFix", LOCATION_FIX_SCHEMA.to_string()),
+            Topic::ReceiverFix | Topic::SupplyFix => {
+                ("foxglove.LocationFix", LOCATION_FIX_SCHEMA.to_string())
+            }
             Topic::Control => ("unrep.Control", CONTROL_SCHEMA.to_string()),
         }
     }
@@ -108,7 +110,13 @@ pub fn lat_lon_deg(north_ft: f64, east_ft: f64) -> (f64, f64) {
 }
 
 /// A foxglove.LocationFix message (JSON) for a ship at (north, east) [ft].
-pub fn location_fix_json(t_ns: i64, frame: &str, north_ft: f64, east_ft: f64, heading_rad: f64) -> Vec<u8> {
+pub fn location_fix_json(
+    t_ns: i64,
+    frame: &str,
+    north_ft: f64,
+    east_ft: f64,
+    heading_rad: f64,
+) -> Vec<u8> {
     let (lat, lon) = lat_lon_deg(north_ft, east_ft);
     let t = t_ns.max(0) as u64;
     serde_json::to_vec(&serde_json::json!({
@@ -249,7 +257,12 @@ mod tests {
         // 1 nmi = 1852 m = one minute of latitude on a sphere of radius 6366.7 km;
         // on 6371 km, 1852 m is 0.99932'.
         let (lat, lon) = lat_lon_deg(1852.0 / M_PER_FT, 0.0);
-        assert!(((lat - ORIGIN_LAT_DEG) * 60.0 - 1852.0 / (EARTH_RADIUS_M * std::f64::consts::PI / 10800.0)).abs() < 1e-9);
+        assert!(
+            ((lat - ORIGIN_LAT_DEG) * 60.0
+                - 1852.0 / (EARTH_RADIUS_M * std::f64::consts::PI / 10800.0))
+                .abs()
+                < 1e-9
+        );
         assert_eq!(lon, ORIGIN_LON_DEG);
     }
 
@@ -257,9 +270,16 @@ mod tests {
     fn a_killed_log_recovers_its_metadata_and_flushed_messages() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.mcap");
-        let mut log = McapLog::create(&p, BTreeMap::from([("k".to_string(), "v".to_string())])).unwrap();
+        let mut log =
+            McapLog::create(&p, BTreeMap::from([("k".to_string(), "v".to_string())])).unwrap();
         for k in 0..100u64 {
-            log.write(Topic::Control, k, k as i64 * 50_000_000, br#"{"event":"x"}"#).unwrap();
+            log.write(
+                Topic::Control,
+                k,
+                k as i64 * 50_000_000,
+                br#"{"event":"x"}"#,
+            )
+            .unwrap();
         }
         // Simulate a kill: the writer is never finished (forget skips Drop's finish).
         std::mem::forget(log);

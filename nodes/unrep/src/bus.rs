@@ -30,7 +30,11 @@ pub fn z<T>(r: Result<T, zenoh::Error>) -> anyhow::Result<T> {
 
 /// Checks a run id: letters, digits, `-` and `_` only (it becomes a key chunk).
 pub fn check_run_id(id: &str) -> anyhow::Result<()> {
-    if id.is_empty() || !id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
+    if id.is_empty()
+        || !id
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+    {
         bail!("run id `{id}`: use letters, digits, `-` and `_` only");
     }
     Ok(())
@@ -44,7 +48,9 @@ pub struct Keys {
 
 impl Keys {
     pub fn new(run_id: &str) -> Keys {
-        Keys { run: run_id.to_string() }
+        Keys {
+            run: run_id.to_string(),
+        }
     }
     pub fn run_id(&self) -> &str {
         &self.run
@@ -97,7 +103,13 @@ pub fn host_name() -> String {
     let h: String = h
         .trim()
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     if h.is_empty() {
         "localhost".into()
@@ -140,7 +152,12 @@ pub struct Failed {
 }
 
 impl Start {
-    pub fn new(run_id: &str, scenario: &ResolvedScenario, members: Vec<String>, input_timeout_ms: u64) -> Start {
+    pub fn new(
+        run_id: &str,
+        scenario: &ResolvedScenario,
+        members: Vec<String>,
+        input_timeout_ms: u64,
+    ) -> Start {
         Start {
             msgs_version: MSGS_VERSION,
             program_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -214,8 +231,10 @@ pub fn free_port() -> anyhow::Result<u16> {
 
 /// Reads a zenoh JSON5 configuration file.
 pub fn read_config(path: &Path) -> anyhow::Result<Value> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading zenoh config {}", path.display()))?;
-    let v: Value = json5::from_str(&text).map_err(|e| anyhow!("{}: invalid JSON5: {e}", path.display()))?;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading zenoh config {}", path.display()))?;
+    let v: Value =
+        json5::from_str(&text).map_err(|e| anyhow!("{}: invalid JSON5: {e}", path.display()))?;
     // zenoh itself must accept it, so errors surface here, not in a child.
     z(zenoh::Config::from_json5(&v.to_string())).with_context(|| format!("{}", path.display()))?;
     Ok(v)
@@ -225,7 +244,11 @@ fn endpoints(v: &Value, section: &str) -> Vec<String> {
     v.get(section)
         .and_then(|s| s.get("endpoints"))
         .and_then(|e| e.as_array())
-        .map(|a| a.iter().filter_map(|x| x.as_str().map(str::to_string)).collect())
+        .map(|a| {
+            a.iter()
+                .filter_map(|x| x.as_str().map(str::to_string))
+                .collect()
+        })
         .unwrap_or_default()
 }
 
@@ -234,19 +257,28 @@ fn endpoints(v: &Value, section: &str) -> Vec<String> {
 /// loopback port and connects to the launcher's listen endpoints (an
 /// unspecified address taken as loopback) and to whatever the launcher connects to.
 pub fn child_config(launcher: &Value) -> Value {
-    let mode = launcher.get("mode").and_then(|m| m.as_str()).unwrap_or("peer");
+    let mode = launcher
+        .get("mode")
+        .and_then(|m| m.as_str())
+        .unwrap_or("peer");
     if mode == "client" {
         return launcher.clone();
     }
     let mut connect: Vec<String> = endpoints(launcher, "listen")
         .into_iter()
-        .map(|e| e.replace("0.0.0.0", "127.0.0.1").replace("[::]", "127.0.0.1"))
+        .map(|e| {
+            e.replace("0.0.0.0", "127.0.0.1")
+                .replace("[::]", "127.0.0.1")
+        })
         .collect();
     connect.extend(endpoints(launcher, "connect"));
     let mut c = launcher.clone();
     let o = c.as_object_mut().expect("config is an object");
     o.insert("mode".into(), "peer".into());
-    o.insert("listen".into(), serde_json::json!({ "endpoints": ["tcp/127.0.0.1:0"] }));
+    o.insert(
+        "listen".into(),
+        serde_json::json!({ "endpoints": ["tcp/127.0.0.1:0"] }),
+    );
     o.insert(
         "connect".into(),
         serde_json::json!({ "endpoints": connect, "timeout_ms": 10000, "exit_on_failure": true }),
@@ -282,9 +314,13 @@ mod tests {
     #[test]
     fn children_of_a_peer_connect_to_its_listen_endpoints() {
         let c = child_config(&embedded_config(7600));
-        assert_eq!(endpoints(&c, "connect"), vec!["tcp/127.0.0.1:7600".to_string()]);
+        assert_eq!(
+            endpoints(&c, "connect"),
+            vec!["tcp/127.0.0.1:7600".to_string()]
+        );
         assert_eq!(endpoints(&c, "listen"), vec!["tcp/127.0.0.1:0".to_string()]);
-        let client = serde_json::json!({"mode": "client", "connect": {"endpoints": ["tcp/127.0.0.1:9"]}});
+        let client =
+            serde_json::json!({"mode": "client", "connect": {"endpoints": ["tcp/127.0.0.1:9"]}});
         assert_eq!(child_config(&client), client);
     }
 }

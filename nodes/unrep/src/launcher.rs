@@ -65,7 +65,9 @@ pub struct RunFailed {
 }
 
 fn failed(message: impl Into<String>) -> RunFailed {
-    RunFailed { message: message.into() }
+    RunFailed {
+        message: message.into(),
+    }
 }
 
 struct Children {
@@ -140,8 +142,11 @@ pub fn run(s: &ResolvedScenario, dir: &Path, opts: &Options) -> Result<ZenohRun,
         None => bus::embedded_config(bus::free_port().map_err(|e| failed(e.to_string()))?),
     };
     let child_cfg = std::env::temp_dir().join(format!("unrep-{run_id}-zenoh.json5"));
-    std::fs::write(&child_cfg, serde_json::to_string_pretty(&bus::child_config(&cfg)).unwrap())
-        .map_err(|e| failed(format!("writing {}: {e}", child_cfg.display())))?;
+    std::fs::write(
+        &child_cfg,
+        serde_json::to_string_pretty(&bus::child_config(&cfg)).unwrap(),
+    )
+    .map_err(|e| failed(format!("writing {}: {e}", child_cfg.display())))?;
     let r = run_inner(s, dir, opts, &run_id, &cfg, &child_cfg);
     let _ = std::fs::remove_file(&child_cfg);
     r
@@ -162,12 +167,15 @@ fn run_inner(
     let mut members_list: Vec<String> = NODE_NAMES.iter().map(|s| s.to_string()).collect();
     members_list.push(RECORDER.to_string());
     let exe = std::env::current_exe().map_err(|e| failed(e.to_string()))?;
-    let mut children = Children { procs: BTreeMap::new() };
+    let mut children = Children {
+        procs: BTreeMap::new(),
+    };
     for n in &members_list {
         if opts.manual.contains(n) {
             continue;
         }
-        let log = std::fs::File::create(logs.join(format!("{n}.log"))).map_err(|e| failed(e.to_string()))?;
+        let log = std::fs::File::create(logs.join(format!("{n}.log")))
+            .map_err(|e| failed(e.to_string()))?;
         let mut cmd = std::process::Command::new(&exe);
         cmd.args(["node", n, "--run-id", run_id, "--zenoh"])
             .arg(child_cfg)
@@ -177,7 +185,9 @@ fn run_inner(
         if n == RECORDER {
             cmd.arg("--mcap").arg(&mcap);
         }
-        let child = cmd.spawn().map_err(|e| failed(format!("starting node `{n}`: {e}")))?;
+        let child = cmd
+            .spawn()
+            .map_err(|e| failed(format!("starting node `{n}`: {e}")))?;
         children.procs.insert(n.clone(), child);
     }
 
@@ -188,10 +198,16 @@ fn run_inner(
     let join_deadline = Instant::now() + opts.join_timeout;
     while !members.has_all(&members_list) {
         if let Some((n, st)) = children.exited() {
-            return Err(failed(format!("node `{n}` exited before the run started ({st}): {}", log_tail(&logs, &n))));
+            return Err(failed(format!(
+                "node `{n}` exited before the run started ({st}): {}",
+                log_tail(&logs, &n)
+            )));
         }
         if Instant::now() > join_deadline {
-            let missing: Vec<_> = members_list.iter().filter(|n| !members.up.contains_key(*n)).collect();
+            let missing: Vec<_> = members_list
+                .iter()
+                .filter(|n| !members.up.contains_key(*n))
+                .collect();
             return Err(failed(format!(
                 "nodes {missing:?} did not join run `{run_id}` within {} s",
                 opts.join_timeout.as_secs()
@@ -209,7 +225,11 @@ fn run_inner(
         .iter()
         .map(|n| {
             let (pid, host) = members.up[n].clone();
-            Process { node: n.clone(), pid, host }
+            Process {
+                node: n.clone(),
+                pid,
+                host,
+            }
         })
         .collect();
     let input_timeout_ms = (opts.step_timeout.as_millis() as u64) * 2;
@@ -223,7 +243,8 @@ fn run_inner(
     let mut hash = StateHash::new();
     let mut rows: Vec<Row> = Vec::with_capacity(last as usize + 1);
     let mut next: u64 = 0; // the next step to complete
-    let mut latest: BTreeMap<String, Option<u64>> = NODE_NAMES.iter().map(|n| (n.to_string(), None)).collect();
+    let mut latest: BTreeMap<String, Option<u64>> =
+        NODE_NAMES.iter().map(|n| (n.to_string(), None)).collect();
     let mut last_progress = Instant::now();
     let wall = Instant::now();
     let bar = indicatif::ProgressBar::new(last + 1);
@@ -236,7 +257,10 @@ fn run_inner(
         if next > last {
             break Ok(());
         }
-        let mut events: Vec<Event> = pending.drain(..).map(|(node, bytes)| Event::Out { node, bytes }).collect();
+        let mut events: Vec<Event> = pending
+            .drain(..)
+            .map(|(node, bytes)| Event::Out { node, bytes })
+            .collect();
         if events.is_empty() {
             match conn.next(Instant::now() + Duration::from_millis(20)) {
                 Some(e) => events.push(e),
@@ -267,12 +291,12 @@ fn run_inner(
                         }
                     }
                 }
-                Event::Failed { node, bytes } => {
-                    let m = serde_json::from_slice::<Failed>(&bytes)
-                        .map(|f| f.message)
-                        .unwrap_or_else(|_| format!("node `{node}` reported a failure"));
-                    fail = Some(m);
-                }
+                Event::Failed { node, bytes } => match serde_json::from_slice::<Failed>(&bytes) {
+                    Ok(f) => fail = Some(f.message),
+                    Err(_) => eprintln!(
+                        "unrep launcher: ignored a malformed failure report on ctl/failed/{node}"
+                    ),
+                },
                 _ => {}
             }
         }
@@ -283,7 +307,10 @@ fn run_inner(
         let before = next;
         while next <= last {
             let mut out = StepOutputs::default();
-            if store.assemble(&mut out, next, &NODE_NAMES, |n| period_of(s, n)).is_none() {
+            if store
+                .assemble(&mut out, next, &NODE_NAMES, |n| period_of(s, n))
+                .is_none()
+            {
                 break;
             }
             hash.feed_step(&out);
@@ -307,7 +334,11 @@ fn run_inner(
             // The node that owes the earliest output is the one the run waits for.
             let owed = |n: &str| latest[n].map_or(0, |x| x + period_of(s, n));
             let min = NODE_NAMES.iter().map(|n| owed(n)).min().unwrap_or(0);
-            let stalled: Vec<&str> = NODE_NAMES.iter().copied().filter(|n| owed(n) == min).collect();
+            let stalled: Vec<&str> = NODE_NAMES
+                .iter()
+                .copied()
+                .filter(|n| owed(n) == min)
+                .collect();
             break Err(format!(
                 "node `{}` stalled at t = {:.2} s (step {min}): no output for {:.1} s",
                 stalled.join("`, `"),
@@ -330,13 +361,27 @@ fn run_inner(
     let ok = outcome.is_ok();
     let stop = Stop {
         ok,
-        reason: outcome.clone().err().unwrap_or_else(|| "run complete".into()),
+        reason: outcome
+            .clone()
+            .err()
+            .unwrap_or_else(|| "run complete".into()),
     };
     let _ = conn.put(conn.keys.stop(), serde_json::to_vec(&stop).unwrap());
     // The recorder finishes its file on stop; give it time, then end everyone.
-    let grace = if ok { Duration::from_secs(10) } else { Duration::from_millis(1500) };
+    let grace = if ok {
+        Duration::from_secs(10)
+    } else {
+        Duration::from_millis(1500)
+    };
     children.wait_for(RECORDER, Instant::now() + grace);
-    children.reap(Instant::now() + if ok { Duration::from_secs(5) } else { Duration::from_millis(200) });
+    children.reap(
+        Instant::now()
+            + if ok {
+                Duration::from_secs(5)
+            } else {
+                Duration::from_millis(200)
+            },
+    );
     drop(conn);
     if mcap.exists() && !unrep_recorder::is_complete(&mcap) {
         let tmp = dir.join("run.recovered.mcap");

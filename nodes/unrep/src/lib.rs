@@ -11,9 +11,9 @@ pub mod launcher;
 pub mod maneuver;
 pub mod net;
 pub mod node_proc;
-pub mod recorder_proc;
 pub mod output;
 pub mod plots;
+pub mod recorder_proc;
 pub mod runner;
 pub mod summary;
 

@@ -93,10 +93,7 @@ enum Cmd {
         mcap: Option<PathBuf>,
     },
     /// Rewrite an unfinished MCAP log (a killed recorder) into a valid one.
-    Recover {
-        input: PathBuf,
-        output: PathBuf,
-    },
+    Recover { input: PathBuf, output: PathBuf },
     /// Run a zenoh router (what zenohd does without plugins), for client-mode runs.
     Router {
         /// Endpoint to listen on.
@@ -249,13 +246,19 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
                 unrep::bus::read_config(z).map_err(bad)?;
             }
             if !(step_timeout_s.is_finite() && step_timeout_s > 0.0) {
-                return Err(bad(format!("--step-timeout-s = {step_timeout_s}: must be a positive number")));
+                return Err(bad(format!(
+                    "--step-timeout-s = {step_timeout_s}: must be a positive number"
+                )));
             }
             let staged = Staged::new(&out)
                 .with_context(|| format!("creating output directory {}", out.display()))?;
             let wall = Instant::now();
             let (rec, processes, run_id) = if inproc {
-                (unrep::run_inproc(&s).map_err(anyhow::Error::from)?, None, None)
+                (
+                    unrep::run_inproc(&s).map_err(anyhow::Error::from)?,
+                    None,
+                    None,
+                )
             } else {
                 let opts = unrep::launcher::Options {
                     zenoh,
@@ -281,7 +284,12 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
                 dt_s: s.clock().dt_s(),
                 steps: rec.steps,
                 sim_time_s: rec.rows.last().map(|r| r.t_s).unwrap_or(0.0),
-                transport: if processes.is_some() { "zenoh" } else { "inproc" }.into(),
+                transport: if processes.is_some() {
+                    "zenoh"
+                } else {
+                    "inproc"
+                }
+                .into(),
                 metrics: rec.metrics.clone(),
                 state_hash: rec.state_hash.clone(),
                 wall_s,

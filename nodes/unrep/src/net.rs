@@ -14,12 +14,21 @@ use zenoh::{sample::SampleKind, Wait};
 #[derive(Debug)]
 pub enum Event {
     /// A node output on `out/<node>`.
-    Out { node: String, bytes: Vec<u8> },
+    Out {
+        node: String,
+        bytes: Vec<u8>,
+    },
     Start(Vec<u8>),
     Stop(Vec<u8>),
-    Failed { node: String, bytes: Vec<u8> },
+    Failed {
+        node: String,
+        bytes: Vec<u8>,
+    },
     /// A liveliness token appeared (`up`) or vanished.
-    Alive { key: String, up: bool },
+    Alive {
+        key: String,
+        up: bool,
+    },
 }
 
 /// A process's zenoh session, its subscriptions and its liveliness token.
@@ -37,7 +46,12 @@ impl Conn {
     /// outputs when `None`), to the control keys and to liveliness, then
     /// declares this process's token (last, so whoever sees the token can
     /// rely on the subscriptions being in place).
-    pub fn open(name: &str, run_id: &str, cfg: &serde_json::Value, outputs: Option<&[&str]>) -> anyhow::Result<Conn> {
+    pub fn open(
+        name: &str,
+        run_id: &str,
+        cfg: &serde_json::Value,
+        outputs: Option<&[&str]>,
+    ) -> anyhow::Result<Conn> {
         bus::check_run_id(run_id)?;
         let keys = Keys::new(run_id);
         let session = bus::open(cfg)?;
@@ -72,7 +86,10 @@ impl Conn {
                         0 => Event::Start(bytes),
                         1 => Event::Stop(bytes),
                         _ => Event::Failed {
-                            node: k.suffix(s.key_expr().as_str(), "ctl/failed").unwrap_or("?").to_string(),
+                            node: k
+                                .suffix(s.key_expr().as_str(), "ctl/failed")
+                                .unwrap_or("?")
+                                .to_string(),
                             bytes,
                         },
                     };
@@ -185,14 +202,24 @@ pub struct Store {
 
 impl Store {
     /// Decodes and keeps an output; reports why it was refused.
-    pub fn insert(&mut self, node: &str, bytes: &[u8], clock: &Clock, period: u64, last_step: u64) -> Result<Msg, Reject> {
+    pub fn insert(
+        &mut self,
+        node: &str,
+        bytes: &[u8],
+        clock: &Clock,
+        period: u64,
+        last_step: u64,
+    ) -> Result<Msg, Reject> {
         let r = (|| {
             let msg = match Msg::decode(node, bytes) {
                 Some(Ok(m)) => m,
                 _ => return Err(Reject::Malformed),
             };
             let t = msg.time();
-            if t.step > last_step || !t.step.is_multiple_of(period) || clock.at(t.step).t_ns != t.t_ns {
+            if t.step > last_step
+                || !t.step.is_multiple_of(period)
+                || clock.at(t.step).t_ns != t.t_ns
+            {
                 return Err(Reject::BadTime);
             }
             let m = self.by_node.entry(node.to_string()).or_default();
@@ -222,7 +249,13 @@ impl Store {
     }
     /// Fills `out` with the outputs of `nodes` current at step `k` (their
     /// periods in `periods`); `None` if one is missing.
-    pub fn assemble(&self, out: &mut StepOutputs, k: u64, nodes: &[&str], period: impl Fn(&str) -> u64) -> Option<()> {
+    pub fn assemble(
+        &self,
+        out: &mut StepOutputs,
+        k: u64,
+        nodes: &[&str],
+        period: impl Fn(&str) -> u64,
+    ) -> Option<()> {
         for n in nodes {
             let s = crate::runner::current_step(k, period(n));
             self.get(n, s)?.place(out);

@@ -19,35 +19,57 @@ use zenoh::Wait;
 pub const JOIN_TIMEOUT: Duration = Duration::from_secs(60);
 
 /// Waits for `ctl/start`; outputs that arrive early are kept in `store` later.
-pub fn wait_start(conn: &Conn, members: &mut Members, early: &mut Vec<(String, Vec<u8>)>) -> anyhow::Result<Option<Start>> {
+pub fn wait_start(
+    conn: &Conn,
+    members: &mut Members,
+    early: &mut Vec<(String, Vec<u8>)>,
+) -> anyhow::Result<Option<Start>> {
     let deadline = Instant::now() + JOIN_TIMEOUT;
     loop {
         match conn.next(deadline) {
-            None => bail!("no start from the launcher of run `{}` within {} s", conn.keys.run_id(), JOIN_TIMEOUT.as_secs()),
+            None => bail!(
+                "no start from the launcher of run `{}` within {} s",
+                conn.keys.run_id(),
+                JOIN_TIMEOUT.as_secs()
+            ),
             Some(Event::Start(b)) => match serde_json::from_slice::<Start>(&b) {
                 Ok(s) if s.msgs_version == MSGS_VERSION => return Ok(Some(s)),
-                Ok(s) => bail!("the launcher speaks message version {}, this node {MSGS_VERSION}", s.msgs_version),
-                Err(e) => eprintln!("unrep {}: ignored a malformed start message: {e}", conn.name),
+                Ok(s) => bail!(
+                    "the launcher speaks message version {}, this node {MSGS_VERSION}",
+                    s.msgs_version
+                ),
+                Err(e) => eprintln!(
+                    "unrep {}: ignored a malformed start message: {e}",
+                    conn.name
+                ),
             },
-            Some(Event::Stop(_)) => return Ok(None),
+            Some(Event::Stop(b)) if serde_json::from_slice::<Stop>(&b).is_ok() => return Ok(None),
             Some(Event::Out { node, bytes }) => early.push((node, bytes)),
             Some(Event::Alive { key, up }) => {
                 members.apply(&conn.keys, &key, up);
             }
-            Some(Event::Failed { .. }) => {}
+            Some(Event::Failed { .. }) | Some(Event::Stop(_)) => {}
         }
     }
 }
 
 /// Waits until every member (and the launcher) is alive.
-pub fn wait_members(conn: &Conn, members: &mut Members, start: &Start, store_early: &mut Vec<(String, Vec<u8>)>) -> anyhow::Result<()> {
+pub fn wait_members(
+    conn: &Conn,
+    members: &mut Members,
+    start: &Start,
+    store_early: &mut Vec<(String, Vec<u8>)>,
+) -> anyhow::Result<()> {
     let mut need = start.members.clone();
     need.push(LAUNCHER.to_string());
     let deadline = Instant::now() + Duration::from_secs(20);
     while !members.has_all(&need) {
         match conn.next(deadline) {
             None => {
-                let missing: Vec<_> = need.iter().filter(|n| !members.up.contains_key(*n)).collect();
+                let missing: Vec<_> = need
+                    .iter()
+                    .filter(|n| !members.up.contains_key(*n))
+                    .collect();
                 bail!("members {missing:?} not visible within 20 s");
             }
             Some(Event::Alive { key, up }) => {
@@ -61,7 +83,11 @@ pub fn wait_members(conn: &Conn, members: &mut Members, start: &Start, store_ear
 }
 
 /// Runs a compute node to the end of the run.
-fn drive<N>(conn: Conn, make: impl FnOnce(&ResolvedScenario) -> N, input: fn(&StepOutputs) -> N::Input) -> anyhow::Result<()>
+fn drive<N>(
+    conn: Conn,
+    make: impl FnOnce(&ResolvedScenario) -> N,
+    input: fn(&StepOutputs) -> N::Input,
+) -> anyhow::Result<()>
 where
     N: Node,
     N::Output: Serialize,
@@ -96,12 +122,19 @@ where
         let mut prev = initial;
         if k > 0 {
             let deadline = Instant::now() + input_timeout;
-            while store.assemble(&mut prev, k - 1, ups, |n| period_of(s, n)).is_none() {
+            while store
+                .assemble(&mut prev, k - 1, ups, |n| period_of(s, n))
+                .is_none()
+            {
                 match conn.next(deadline) {
                     None => {
                         let missing: Vec<_> = ups
                             .iter()
-                            .filter(|u| store.get(u, runner::current_step(k - 1, period_of(s, u))).is_none())
+                            .filter(|u| {
+                                store
+                                    .get(u, runner::current_step(k - 1, period_of(s, u)))
+                                    .is_none()
+                            })
                             .collect();
                         bail!(
                             "node `{name}` waited {} s at t = {:.2} s (step {k}) for {missing:?}",
@@ -110,14 +143,21 @@ where
                         );
                     }
                     Some(Event::Out { node, bytes }) if ups.contains(&node.as_str()) => {
-                        if let Err(why) = store.insert(&node, &bytes, &clock, period_of(s, &node), last) {
+                        if let Err(why) =
+                            store.insert(&node, &bytes, &clock, period_of(s, &node), last)
+                        {
                             log_reject(&name, &node, why, store.rejected);
                         }
                     }
-                    Some(Event::Stop(_)) => return Ok(()),
+                    Some(Event::Stop(b)) if serde_json::from_slice::<Stop>(&b).is_ok() => {
+                        return Ok(())
+                    }
                     Some(Event::Alive { key, up }) => {
                         if members.apply(&conn.keys, &key, up).as_deref() == Some(LAUNCHER) && !up {
-                            bail!("the launcher left the run at t = {:.2} s", clock.at(k).t_s());
+                            bail!(
+                                "the launcher left the run at t = {:.2} s",
+                                clock.at(k).t_s()
+                            );
                         }
                     }
                     Some(_) => {}
@@ -153,8 +193,8 @@ where
                     if !st.ok {
                         eprintln!("unrep {name}: run stopped: {}", st.reason);
                     }
+                    return Ok(());
                 }
-                return Ok(());
             }
             Some(Event::Alive { key, up }) => {
                 if members.apply(&conn.keys, &key, up).as_deref() == Some(LAUNCHER) && !up {
@@ -175,10 +215,20 @@ pub fn run(name: &str, run_id: &str, cfg: &serde_json::Value) -> anyhow::Result<
     let conn = Conn::open(name, run_id, cfg, Some(ups))?;
     let r = match name {
         "plant" => drive(conn, unrep_plant::Plant::new, runner::plant_input),
-        "disturbance" => drive(conn, unrep_disturbance::DisturbanceNode::new, runner::disturbance_input),
+        "disturbance" => drive(
+            conn,
+            unrep_disturbance::DisturbanceNode::new,
+            runner::disturbance_input,
+        ),
         "sensor" => drive(conn, unrep_sensor::Sensor::new, runner::sensor_input),
-        "controller" => drive(conn, unrep_controller::ConningOfficer::new, runner::controller_input),
-        other => bail!("unknown node `{other}` (known: plant, disturbance, sensor, controller, recorder)"),
+        "controller" => drive(
+            conn,
+            unrep_controller::ConningOfficer::new,
+            runner::controller_input,
+        ),
+        other => bail!(
+            "unknown node `{other}` (known: plant, disturbance, sensor, controller, recorder)"
+        ),
     };
     r
 }

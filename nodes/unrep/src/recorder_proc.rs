@@ -12,7 +12,14 @@ use std::time::{Duration, Instant};
 use unrep_msgs::geometry;
 use unrep_recorder::{location_fix_json, McapLog, Topic};
 
-fn control(log: &mut McapLog, step: u64, t_ns: i64, event: &str, node: &str, detail: &str) -> anyhow::Result<()> {
+fn control(
+    log: &mut McapLog,
+    step: u64,
+    t_ns: i64,
+    event: &str,
+    node: &str,
+    detail: &str,
+) -> anyhow::Result<()> {
     let j = serde_json::json!({"event": event, "node": node, "detail": detail, "step": step});
     log.write(Topic::Control, step, t_ns, &serde_json::to_vec(&j)?)
 }
@@ -28,8 +35,16 @@ struct Rec {
 
 impl Rec {
     /// Validates and writes one node output (and, for the plant, both ships' map fixes).
-    fn record(&mut self, s: &unrep_msgs::ResolvedScenario, node: &str, bytes: &[u8]) -> anyhow::Result<()> {
-        match self.store.insert(node, bytes, &s.clock(), period_of(s, node), s.steps()) {
+    fn record(
+        &mut self,
+        s: &unrep_msgs::ResolvedScenario,
+        node: &str,
+        bytes: &[u8],
+    ) -> anyhow::Result<()> {
+        match self
+            .store
+            .insert(node, bytes, &s.clock(), period_of(s, node), s.steps())
+        {
             Ok(msg) => {
                 let t = msg.time();
                 let topic = Topic::for_node(node).expect("compute node");
@@ -40,14 +55,26 @@ impl Rec {
                         Topic::ReceiverFix,
                         t.step,
                         t.t_ns,
-                        &location_fix_json(t.t_ns, "receiver", p.x_north_ft, p.y_east_ft, p.heading_rad),
+                        &location_fix_json(
+                            t.t_ns,
+                            "receiver",
+                            p.x_north_ft,
+                            p.y_east_ft,
+                            p.heading_rad,
+                        ),
                     )?;
                     let (sn, se) = geometry::supply_position_ft(s, t.t_s());
                     self.log.write(
                         Topic::SupplyFix,
                         t.step,
                         t.t_ns,
-                        &location_fix_json(t.t_ns, "supply", sn, se, s.scenario.supply.course_deg.to_radians()),
+                        &location_fix_json(
+                            t.t_ns,
+                            "supply",
+                            sn,
+                            se,
+                            s.scenario.supply.course_deg.to_radians(),
+                        ),
                     )?;
                     self.last_t_ns = self.last_t_ns.max(t.t_ns);
                     self.last_step = self.last_step.max(t.step);
@@ -72,7 +99,10 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result
     let metadata = BTreeMap::from([
         ("run_id".to_string(), run_id.to_string()),
         ("scenario".to_string(), serde_json::to_string(&s.scenario)?),
-        ("scenario_file".to_string(), s.scenario_file.display().to_string()),
+        (
+            "scenario_file".to_string(),
+            s.scenario_file.display().to_string(),
+        ),
         ("scenario_text".to_string(), s.scenario_text.clone()),
         ("profile".to_string(), s.profile().to_string()),
         ("seed".to_string(), s.seed().to_string()),
@@ -83,7 +113,14 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result
         ("resolved_scenario".to_string(), serde_json::to_string(&s)?),
     ]);
     let mut log = McapLog::create(mcap, metadata)?;
-    control(&mut log, 0, 0, "start", LAUNCHER, &format!("scenario {}, members {:?}", s.scenario.name, start.members))?;
+    control(
+        &mut log,
+        0,
+        0,
+        "start",
+        LAUNCHER,
+        &format!("scenario {}, members {:?}", s.scenario.name, start.members),
+    )?;
     wait_members(&conn, &mut members, &start, &mut early)?;
     for (n, _) in members.up.clone() {
         control(&mut log, 0, 0, "join", &n, "")?;
@@ -121,20 +158,42 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result
             }
             Some(Event::Out { node, bytes }) => st.record(&s, &node, &bytes)?,
             Some(Event::Stop(b)) => {
-                let msg = serde_json::from_slice::<Stop>(&b).unwrap_or(Stop {
-                    ok: false,
-                    reason: "malformed stop".into(),
-                });
-                control(&mut st.log, st.last_step, st.last_t_ns, "stop", LAUNCHER, &msg.reason)?;
+                let Ok(msg) = serde_json::from_slice::<Stop>(&b) else {
+                    eprintln!("unrep recorder: ignored a malformed stop message");
+                    continue;
+                };
+                control(
+                    &mut st.log,
+                    st.last_step,
+                    st.last_t_ns,
+                    "stop",
+                    LAUNCHER,
+                    &msg.reason,
+                )?;
                 stop = Some((msg, Instant::now()));
             }
             Some(Event::Failed { node, bytes }) => {
-                let f = serde_json::from_slice::<Failed>(&bytes).map(|f| f.message).unwrap_or_default();
-                control(&mut st.log, st.last_step, st.last_t_ns, "failed", &node, &f)?;
+                if let Ok(f) = serde_json::from_slice::<Failed>(&bytes) {
+                    control(
+                        &mut st.log,
+                        st.last_step,
+                        st.last_t_ns,
+                        "failed",
+                        &node,
+                        &f.message,
+                    )?;
+                }
             }
             Some(Event::Alive { key, up }) => {
                 if let Some(n) = members.apply(&conn.keys, &key, up) {
-                    control(&mut st.log, st.last_step, st.last_t_ns, if up { "join" } else { "leave" }, &n, "")?;
+                    control(
+                        &mut st.log,
+                        st.last_step,
+                        st.last_t_ns,
+                        if up { "join" } else { "leave" },
+                        &n,
+                        "",
+                    )?;
                     if n == LAUNCHER && !up {
                         break;
                     }
@@ -144,8 +203,18 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result
         }
     }
     let lost = expected.saturating_sub(st.written);
-    let detail = format!("{} node messages, {lost} missing, {} refused", st.written, st.store.rejected);
-    control(&mut st.log, st.last_step, st.last_t_ns, "recorded", crate::bus::RECORDER, &detail)?;
+    let detail = format!(
+        "{} node messages, {lost} missing, {} refused",
+        st.written, st.store.rejected
+    );
+    control(
+        &mut st.log,
+        st.last_step,
+        st.last_t_ns,
+        "recorded",
+        crate::bus::RECORDER,
+        &detail,
+    )?;
     st.log.finish()?;
     Ok(())
 }

@@ -114,7 +114,14 @@ impl InProcess {
         let prev = self.last;
         let c = &self.clock;
         let out = StepOutputs {
-            plant: step_node(&mut self.plant, self.periods[0], c, k, &plant_input(&prev), prev.plant)?,
+            plant: step_node(
+                &mut self.plant,
+                self.periods[0],
+                c,
+                k,
+                &plant_input(&prev),
+                prev.plant,
+            )?,
             disturbance: step_node(
                 &mut self.disturbance,
                 self.periods[1],
@@ -123,7 +130,14 @@ impl InProcess {
                 &disturbance_input(&prev),
                 prev.disturbance,
             )?,
-            sensor: step_node(&mut self.sensor, self.periods[2], c, k, &sensor_input(&prev), prev.sensor)?,
+            sensor: step_node(
+                &mut self.sensor,
+                self.periods[2],
+                c,
+                k,
+                &sensor_input(&prev),
+                prev.sensor,
+            )?,
             controller: step_node(
                 &mut self.controller,
                 self.periods[3],
