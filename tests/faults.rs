@@ -174,3 +174,35 @@ fn a_stopped_node_fails_the_run_within_the_step_timeout() {
     assert!(err.contains("node `sensor` stalled at t = "), "{err}");
     check_log(dir.path(), &err);
 }
+
+#[test]
+fn a_diverging_node_over_zenoh_names_itself_and_the_time() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let hull = std::fs::read_to_string(common::hull()).unwrap().replacen(
+        "shaft_inertia_slug_ft2 = 1.9e5",
+        "shaft_inertia_slug_ft2 = 1e-9",
+        1,
+    );
+    let h = dir.path().join("hull.toml");
+    std::fs::write(&h, hull).unwrap();
+    let s = dir.path().join("s.toml");
+    std::fs::write(
+        &s,
+        format!(
+            "name = \"t\"\nhull = \"{}\"\nprofile = \"thesis-1996\"\nduration_s = 20.0\n",
+            h.display()
+        ),
+    )
+    .unwrap();
+    let o = common::unrep(&[
+        "run",
+        s.to_str().unwrap(),
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
+    ]);
+    let err = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("node `plant` failed at t = "), "{err}");
+    assert!(!dir.path().join("o/summary.json").exists());
+}

@@ -291,3 +291,71 @@ fn garbage_on_the_run_keys_is_ignored() {
         "the refusals are logged: {logs}"
     );
 }
+
+#[test]
+fn client_mode_through_a_router_gives_the_same_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = unrep::bus::free_port().unwrap();
+    let mut router = Command::new(env!("CARGO_BIN_EXE_unrep"))
+        .args(["router", "--listen", &format!("tcp/127.0.0.1:{port}")])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let cfg = dir.path().join("client.json5");
+    let text = std::fs::read_to_string(common::root().join("config/zenoh/client.json5"))
+        .unwrap()
+        .replace("tcp/127.0.0.1:7448", &format!("tcp/127.0.0.1:{port}"));
+    std::fs::write(&cfg, text).unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let v = run_zenoh(
+        &common::scenario("unrep-calm"),
+        &dir.path().join("c"),
+        &["--zenoh", cfg.to_str().unwrap()],
+    );
+    let _ = router.kill();
+    let _ = router.wait();
+    assert_eq!(
+        v["state_hash"].as_str().unwrap(),
+        inproc_hash("unrep-calm", Profile::Thesis1996, None)
+    );
+}
+
+#[test]
+fn a_node_started_by_hand_joins_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = unrep::bus::free_port().unwrap();
+    let launcher = dir.path().join("launcher.json5");
+    let peer = dir.path().join("peer.json5");
+    for (src, dst) in [("launcher.json5", &launcher), ("peer.json5", &peer)] {
+        let text = std::fs::read_to_string(common::root().join("config/zenoh").join(src))
+            .unwrap()
+            .replace("tcp/127.0.0.1:7447", &format!("tcp/127.0.0.1:{port}"));
+        std::fs::write(dst, text).unwrap();
+    }
+    let out = dir.path().join("m");
+    let run = Command::new(env!("CARGO_BIN_EXE_unrep"))
+        .arg("run")
+        .arg(common::scenario("unrep-noise"))
+        .arg("--out")
+        .arg(&out)
+        .args(["--run-id", "by-hand", "--manual", "controller", "--zenoh"])
+        .arg(&launcher)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    let mut node = Command::new(env!("CARGO_BIN_EXE_unrep"))
+        .args(["node", "controller", "--run-id", "by-hand", "--zenoh"])
+        .arg(&peer)
+        .spawn()
+        .unwrap();
+    let o = run.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(node.wait().unwrap().success());
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(
+        v["state_hash"].as_str().unwrap(),
+        inproc_hash("unrep-noise", Profile::Thesis1996, None)
+    );
+}

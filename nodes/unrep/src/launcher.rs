@@ -262,9 +262,8 @@ fn run_inner(
             .map(|(node, bytes)| Event::Out { node, bytes })
             .collect();
         if events.is_empty() {
-            match conn.next(Instant::now() + Duration::from_millis(20)) {
-                Some(e) => events.push(e),
-                None => {}
+            if let Some(e) = conn.next(Instant::now() + Duration::from_millis(20)) {
+                events.push(e);
             }
         }
         let done_t = if next == 0 { 0.0 } else { t_of(next - 1) };
@@ -324,7 +323,7 @@ fn run_inner(
         }
         if next > before {
             last_progress = Instant::now();
-            if next % 200 == 0 || next > last {
+            if next.is_multiple_of(200) || next > last {
                 let sim = t_of(next - 1);
                 let speedup = sim / wall.elapsed().as_secs_f64().max(1e-9);
                 bar.set_position(next);
