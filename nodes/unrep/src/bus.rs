@@ -23,6 +23,20 @@ pub const RECORDER: &str = "recorder";
 /// The launcher's name in the key space.
 pub const LAUNCHER: &str = "launcher";
 
+/// zenoh's runtime threads for a lockstep process, unless `ZENOH_RUNTIME` is
+/// already set: every runtime handed over to one application worker. On the
+/// 2-core reference machine this cut the wall time of a 900 s run by 20 %
+/// (docs/performance.md). Must run before the first zenoh call.
+pub const LOCKSTEP_RUNTIME: &str =
+    "(rx: (handover: app), acc: (handover: app), net: (handover: app), tx: (handover: app), app: (worker_threads: 1, max_blocking_threads: 1))";
+
+pub fn default_runtime() {
+    if std::env::var_os("ZENOH_RUNTIME").is_none() {
+        // Single-threaded at this point: main() calls this first.
+        std::env::set_var("ZENOH_RUNTIME", LOCKSTEP_RUNTIME);
+    }
+}
+
 /// Zenoh error to anyhow.
 pub fn z<T>(r: Result<T, zenoh::Error>) -> anyhow::Result<T> {
     r.map_err(|e| anyhow!("zenoh: {e}"))

@@ -55,6 +55,11 @@ pub struct ZenohRun {
     pub run_id: String,
     /// Samples on the run's keys that were refused (malformed, off-clock, duplicate).
     pub rejected: u64,
+    /// Wall time between the completions of consecutive steps, from the
+    /// start message on (step 0's entry is start to its completion) [us].
+    pub step_wall_us: Vec<f64>,
+    /// Wall time from the start message to the last step's completion [s].
+    pub lockstep_wall_s: f64,
 }
 
 /// A failed zenoh run: the message names the node and the simulated time.
@@ -247,6 +252,8 @@ fn run_inner(
         NODE_NAMES.iter().map(|n| (n.to_string(), None)).collect();
     let mut last_progress = Instant::now();
     let wall = Instant::now();
+    let mut step_wall_us: Vec<f64> = Vec::with_capacity(last as usize + 1);
+    let mut last_done = wall;
     let bar = indicatif::ProgressBar::new(last + 1);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {msg}")
@@ -320,6 +327,9 @@ fn run_inner(
                 }
             }
             next += 1;
+            let now = Instant::now();
+            step_wall_us.push((now - last_done).as_secs_f64() * 1e6);
+            last_done = now;
         }
         if next > before {
             last_progress = Instant::now();
@@ -357,6 +367,7 @@ fn run_inner(
         }
     };
     bar.finish_and_clear();
+    let lockstep_wall_s = (last_done - wall).as_secs_f64();
     let ok = outcome.is_ok();
     let stop = Stop {
         ok,
@@ -406,5 +417,7 @@ fn run_inner(
         processes,
         run_id: run_id.to_string(),
         rejected: store.rejected,
+        step_wall_us,
+        lockstep_wall_s,
     })
 }

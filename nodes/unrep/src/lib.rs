@@ -6,6 +6,7 @@
 //! - [`maneuver`]: turning circle, zig-zag and the IMO MSC.137(76) criteria;
 //! - [`output`]: all-or-nothing output directories.
 
+pub mod bench;
 pub mod bus;
 pub mod launcher;
 pub mod maneuver;

@@ -100,6 +100,38 @@ enum Cmd {
         #[arg(long, default_value = "tcp/127.0.0.1:7447")]
         listen: String,
     },
+    /// Measure what lockstep costs over zenoh against zenoh's own round trip.
+    ///
+    /// In one invocation: the zenoh pub/sub round trip between two processes;
+    /// the full UNREP scenario with every node its own process and the recorder
+    /// on (wall time per lockstep step); the in-process runner (node-steps per
+    /// second); the recorder (messages per second, messages lost). Repeated and
+    /// interleaved so machine noise shows as min/median/max.
+    Bench {
+        /// Print one JSON object instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Lockstep steps per run (18000 = the 900 s scenario at 20 Hz).
+        #[arg(long, default_value_t = 18_000)]
+        steps: u64,
+        /// Repetitions.
+        #[arg(long, default_value_t = 3)]
+        reps: usize,
+        /// Round trips per repetition.
+        #[arg(long, default_value_t = 5000)]
+        rtt_samples: usize,
+        /// Scenario to run.
+        #[arg(long, default_value = "config/scenarios/unrep-full.toml")]
+        scenario: PathBuf,
+    },
+    /// The echo side of `unrep bench` (started by it).
+    #[command(hide = true)]
+    BenchPong {
+        #[arg(long)]
+        run_id: String,
+        #[arg(long)]
+        zenoh: PathBuf,
+    },
     /// Standard maneuvering trials of a hull.
     Maneuver {
         #[command(subcommand)]
@@ -191,6 +223,7 @@ fn bad(e: impl std::fmt::Display) -> Failure {
 }
 
 fn main() -> ExitCode {
+    unrep::bus::default_runtime();
     let cli = Cli::parse();
     match dispatch(cli.cmd) {
         Ok(()) => ExitCode::SUCCESS,
@@ -326,6 +359,33 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
                 }
                 unrep::node_proc::run(&name, &run_id, &cfg)?;
             }
+            Ok(())
+        }
+        Cmd::Bench {
+            json,
+            steps,
+            reps,
+            rtt_samples,
+            scenario,
+        } => {
+            let s = config::load_scenario(&scenario, None, None)?;
+            if steps == 0 || reps == 0 || rtt_samples == 0 {
+                return Err(bad("--steps, --reps and --rtt-samples must be at least 1"));
+            }
+            let r = unrep::bench::run(&s, steps, reps, rtt_samples, !json)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&r).map_err(anyhow::Error::from)?
+                );
+            } else {
+                print!("{}", r.table());
+            }
+            Ok(())
+        }
+        Cmd::BenchPong { run_id, zenoh } => {
+            let cfg = unrep::bus::read_config(&zenoh).map_err(bad)?;
+            unrep::bench::pong(&run_id, &cfg)?;
             Ok(())
         }
         Cmd::Recover { input, output } => {
