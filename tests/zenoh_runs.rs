@@ -138,7 +138,7 @@ fn the_log_reads_back_in_rust_and_python_and_rebuilds_the_trajectory() {
     let resolved: unrep_msgs::ResolvedScenario =
         serde_json::from_str(&m["resolved_scenario"]).unwrap();
     // The trajectory rebuilt from the log equals the in-process run's, bit for bit.
-    let mut r = unrep::runner::InProcess::new(&resolved);
+    let mut r = unrep::runner::InProcess::new(&resolved).unwrap();
     let mut expect = vec![];
     r.run(steps, |o| expect.push(o.plant)).unwrap();
     let logged: Vec<(u64, unrep_msgs::ShipState)> = topic(&buf, "/plant/state");

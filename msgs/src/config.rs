@@ -300,6 +300,8 @@ pub struct Scenario {
     #[serde(default)]
     pub conning_officer: ConningOfficer,
     #[serde(default)]
+    pub station_keeper: StationKeeper,
+    #[serde(default)]
     pub periods: Periods,
 }
 
@@ -455,6 +457,25 @@ impl Default for ConningOfficer {
             engine_gain_lbf_ft_per_fps: 100_000.0,
         }
     }
+}
+
+/// Gains of the station keeper (docs/controllers.md). Every gain left out
+/// takes the profile's default (unrep_controller::station_keeper::defaults).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct StationKeeper {
+    /// Lateral position gain: lateral speed ordered per ft of error [1/s].
+    pub lat_gain_per_s: Option<f64>,
+    /// Lateral integral gain [1/s^2].
+    pub lat_integral_per_s2: Option<f64>,
+    /// Rudder per unit heading error [deg/deg].
+    pub heading_gain: Option<f64>,
+    /// Rudder per unit yaw rate [deg per deg/s].
+    pub yaw_damping_s: Option<f64>,
+    /// Largest heading offset from base course ordered in station keeping [deg].
+    pub max_heading_offset_deg: Option<f64>,
+    /// Correction gain alpha of the separation trackers, per step [-] (drift gain beta = alpha^2/(2 - alpha)).
+    pub filter_alpha: Option<f64>,
 }
 
 /// Period of each node as a multiple of the base step (multi-rate).

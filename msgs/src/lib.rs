@@ -20,8 +20,10 @@ pub use time::{Clock, SimTime};
 
 use sha2::{Digest, Sha256};
 
-/// Controllers a scenario may name.
-pub const CONTROLLERS: &[&str] = &["conning-officer"];
+/// Controllers a scenario may name: the thesis's conning officer, the
+/// station keeper (docs/controllers.md), or `external` (a controller process
+/// started separately, in any language, that speaks this contract).
+pub const CONTROLLERS: &[&str] = &["conning-officer", "station-keeper", "external"];
 
 /// The names of the nodes, in hash and data-flow order.
 pub const NODE_NAMES: [&str; 4] = ["plant", "disturbance", "sensor", "controller"];

@@ -5,6 +5,8 @@
 //! root-locus engine loop of Ch. IV B. Input at step k: the measurement of
 //! step k-1.
 
+pub mod station_keeper;
+
 use unrep_msgs::{
     config::{ConningOfficer as Params, Engine, FPS_PER_KN},
     Command, Measurement, Node, NodeError, Phase, Profile, ResolvedScenario, SimTime,
@@ -78,6 +80,39 @@ impl TorqueSchedule {
             q[q.len() - 1]
         } else {
             unrep_plant::derive::interp1(v, q, speed_kn)
+        }
+    }
+}
+
+/// The controller a scenario names (`controller = "..."`), as one node type.
+#[derive(Debug, Clone)]
+pub enum Controller {
+    ConningOfficer(ConningOfficer),
+    StationKeeper(station_keeper::StationKeeper),
+}
+
+impl Controller {
+    /// Builds the scenario's controller; `external` has no model in this
+    /// process (it is a separate program that joins a zenoh run).
+    pub fn new(s: &ResolvedScenario) -> Result<Controller, String> {
+        match s.scenario.controller.as_str() {
+            "conning-officer" => Ok(Controller::ConningOfficer(ConningOfficer::new(s))),
+            "station-keeper" => Ok(Controller::StationKeeper(station_keeper::StationKeeper::new(s))),
+            other => Err(format!(
+                "controller `{other}` runs as its own process: use `unrep run` (zenoh) and start it by hand"
+            )),
+        }
+    }
+}
+
+impl Node for Controller {
+    const NAME: &'static str = "controller";
+    type Input = Measurement;
+    type Output = Command;
+    fn step(&mut self, time: SimTime, m: &Measurement) -> Result<Command, NodeError> {
+        match self {
+            Controller::ConningOfficer(c) => c.step(time, m),
+            Controller::StationKeeper(c) => c.step(time, m),
         }
     }
 }

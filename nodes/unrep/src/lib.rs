@@ -8,6 +8,7 @@
 
 pub mod bench;
 pub mod bus;
+pub mod campaign;
 pub mod launcher;
 pub mod maneuver;
 pub mod net;
@@ -32,7 +33,7 @@ pub struct RunRecord {
 /// Runs a scenario to its end in one process.
 pub fn run_inproc(s: &ResolvedScenario) -> Result<RunRecord, NodeError> {
     let steps = s.steps() + 1; // steps 0..=N: the state at t = 0 and at every base step to the end
-    let mut r = runner::InProcess::new(s);
+    let mut r = runner::InProcess::new(s)?;
     let mut rows = Vec::with_capacity(steps as usize);
     r.run(steps, |o| rows.push(Row::from_step(s, o)))?;
     let st = &s.scenario.station;

@@ -100,6 +100,25 @@ enum Cmd {
         #[arg(long, default_value = "tcp/127.0.0.1:7447")]
         listen: String,
     },
+    /// Run a scenario over many seeds with several controllers (in process):
+    /// campaign.json, campaign.md and plots in DIR.
+    Campaign {
+        scenario: PathBuf,
+        /// Controllers to compare.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "conning-officer,station-keeper"
+        )]
+        controllers: Vec<String>,
+        /// Seeds: a range and/or a list, e.g. 1-10 or 1,4,9.
+        #[arg(long, default_value = "1-10")]
+        seeds: String,
+        #[arg(long)]
+        profile: Option<Profile>,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Measure what lockstep costs over zenoh against zenoh's own round trip.
     ///
     /// In one invocation: the zenoh pub/sub round trip between two processes;
@@ -381,6 +400,32 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             } else {
                 print!("{}", r.table());
             }
+            Ok(())
+        }
+        Cmd::Campaign {
+            scenario,
+            controllers,
+            seeds,
+            profile,
+            out,
+        } => {
+            let s = config::load_scenario(&scenario, profile, None)?;
+            let seeds =
+                unrep::campaign::parse_seeds(&seeds).map_err(|e| bad(format!("--seeds: {e}")))?;
+            for c in &controllers {
+                if !["conning-officer", "station-keeper"].contains(&c.as_str()) {
+                    return Err(bad(format!("--controllers: `{c}` cannot run in process")));
+                }
+            }
+            let c = unrep::campaign::run(&s, &controllers, &seeds)?;
+            let staged =
+                Staged::new(&out).with_context(|| format!("creating {}", out.display()))?;
+            write_json(&staged.path().join("campaign.json"), &c)?;
+            std::fs::write(staged.path().join("campaign.md"), c.markdown())
+                .map_err(anyhow::Error::from)?;
+            c.plot(staged.path())?;
+            staged.commit().context("moving results into place")?;
+            print!("{}", c.markdown());
             Ok(())
         }
         Cmd::BenchPong { run_id, zenoh } => {

@@ -85,7 +85,7 @@ pub fn wait_members(
 /// Runs a compute node to the end of the run.
 fn drive<N>(
     conn: Conn,
-    make: impl FnOnce(&ResolvedScenario) -> N,
+    make: impl FnOnce(&ResolvedScenario) -> anyhow::Result<N>,
     input: fn(&StepOutputs) -> N::Input,
 ) -> anyhow::Result<()>
 where
@@ -105,7 +105,7 @@ where
     let my_period = period_of(s, &name);
     let ups = runner::upstream(&name);
     let input_timeout = Duration::from_millis(start.input_timeout_ms);
-    let mut node = make(s);
+    let mut node = make(s)?;
     let publisher = conn.publisher()?;
     let mut store = Store::default();
     for (n, b) in early {
@@ -214,16 +214,24 @@ pub fn run(name: &str, run_id: &str, cfg: &serde_json::Value) -> anyhow::Result<
     let ups = runner::upstream(name);
     let conn = Conn::open(name, run_id, cfg, Some(ups))?;
     let r = match name {
-        "plant" => drive(conn, unrep_plant::Plant::new, runner::plant_input),
+        "plant" => drive(
+            conn,
+            |s| Ok(unrep_plant::Plant::new(s)),
+            runner::plant_input,
+        ),
         "disturbance" => drive(
             conn,
-            unrep_disturbance::DisturbanceNode::new,
+            |s| Ok(unrep_disturbance::DisturbanceNode::new(s)),
             runner::disturbance_input,
         ),
-        "sensor" => drive(conn, unrep_sensor::Sensor::new, runner::sensor_input),
+        "sensor" => drive(
+            conn,
+            |s| Ok(unrep_sensor::Sensor::new(s)),
+            runner::sensor_input,
+        ),
         "controller" => drive(
             conn,
-            unrep_controller::ConningOfficer::new,
+            |s| unrep_controller::Controller::new(s).map_err(|e| anyhow!(e)),
             runner::controller_input,
         ),
         other => bail!(

@@ -12,7 +12,7 @@
 //! A node whose period is p steps runs at steps 0, p, 2p, ...; in between its
 //! last output is held.
 
-use unrep_controller::ConningOfficer;
+use unrep_controller::Controller;
 use unrep_disturbance::DisturbanceNode;
 use unrep_msgs::{
     initial_messages, Clock, Measurement, Node, NodeError, ResolvedScenario, ShipState, StateHash,
@@ -62,7 +62,7 @@ pub struct InProcess {
     pub plant: Plant,
     pub disturbance: DisturbanceNode,
     pub sensor: Sensor,
-    pub controller: ConningOfficer,
+    pub controller: Controller,
     periods: [u64; 4],
     clock: Clock,
     /// Outputs of the last completed step (or the initial messages before step 0).
@@ -88,13 +88,17 @@ fn step_node<N: Node>(
 }
 
 impl InProcess {
-    pub fn new(s: &ResolvedScenario) -> InProcess {
+    /// Builds every node; fails only for a controller that cannot run in
+    /// process (`external`).
+    pub fn new(s: &ResolvedScenario) -> Result<InProcess, NodeError> {
         let p = &s.scenario.periods;
-        InProcess {
+        let controller =
+            Controller::new(s).map_err(|e| NodeError::new("controller", s.clock().at(0), e))?;
+        Ok(InProcess {
             plant: Plant::new(s),
             disturbance: DisturbanceNode::new(s),
             sensor: Sensor::new(s),
-            controller: ConningOfficer::new(s),
+            controller,
             periods: [
                 p.plant as u64,
                 p.disturbance as u64,
@@ -105,7 +109,7 @@ impl InProcess {
             last: initial_messages(s),
             next_step: 0,
             hash: StateHash::new(),
-        }
+        })
     }
 
     /// Computes step `k` (the next one) from the outputs of step k-1.

@@ -1,0 +1,249 @@
+//! The station keeper: a controller designed for holding station in wind
+//! and seas (the thesis's own recommendation, Ch. VI B). Design notes and
+//! gains: docs/controllers.md.
+//!
+//! - A kinematic tracker on each separation takes the measurement noise out
+//!   (variance 20 ft^2 in sea state 6): it predicts with the own ship's
+//!   velocity, known from gyro and log, and corrects slowly.
+//! - Approach as the conning officer (pure pursuit of the moving station, the
+//!   same speed schedule with its run-out), so time to station is comparable.
+//! - Station keeping: lateral PI on the filtered error, whose output is a
+//!   heading offset (lateral speed = u sin psi):
+//!   psi_cmd = base + asin((k_y e + k_i int e) / u), limited;
+//!   the engine holds the longitudinal station by the conning officer's fine
+//!   speed regulation, on the filtered error.
+//! - Heading loop with yaw-rate damping in both profiles (a PD helm).
+
+use crate::{run_out_ft, wrap_pi, TorqueSchedule};
+use unrep_msgs::{
+    config::{StationKeeper as Params, FPS_PER_KN},
+    Command, Measurement, Node, NodeError, Phase, Profile, ResolvedScenario, SimTime,
+};
+
+/// Gains of the station keeper.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gains {
+    pub lat_gain_per_s: f64,
+    pub lat_integral_per_s2: f64,
+    pub heading_gain: f64,
+    pub yaw_damping_s: f64,
+    pub max_heading_offset_deg: f64,
+    pub filter_alpha: f64,
+}
+
+/// Defaults per profile (docs/controllers.md): the lateral loop is set a
+/// quarter of the heading loop's natural frequency, which is 17 times slower
+/// in the real-time corrected ship than in the per-second thesis ship.
+pub fn defaults(p: Profile) -> Gains {
+    match p {
+        Profile::Thesis1996 => Gains {
+            lat_gain_per_s: 0.08,
+            lat_integral_per_s2: 0.0008,
+            heading_gain: 1.0,
+            yaw_damping_s: 2.5,
+            max_heading_offset_deg: 3.0,
+            filter_alpha: 0.002,
+        },
+        Profile::Corrected => Gains {
+            lat_gain_per_s: 0.02,
+            lat_integral_per_s2: 0.00005,
+            heading_gain: 8.0,
+            yaw_damping_s: 150.0,
+            max_heading_offset_deg: 3.0,
+            filter_alpha: 0.002,
+        },
+    }
+}
+
+fn resolve(p: Profile, o: &Params) -> Gains {
+    let d = defaults(p);
+    Gains {
+        lat_gain_per_s: o.lat_gain_per_s.unwrap_or(d.lat_gain_per_s),
+        lat_integral_per_s2: o.lat_integral_per_s2.unwrap_or(d.lat_integral_per_s2),
+        heading_gain: o.heading_gain.unwrap_or(d.heading_gain),
+        yaw_damping_s: o.yaw_damping_s.unwrap_or(d.yaw_damping_s),
+        max_heading_offset_deg: o.max_heading_offset_deg.unwrap_or(d.max_heading_offset_deg),
+        filter_alpha: o.filter_alpha.unwrap_or(d.filter_alpha),
+    }
+}
+
+/// A kinematic tracker of one separation: the prediction uses the own
+/// ship's velocity along that axis (known exactly from gyro and log), so the
+/// correction from the noisy measurement can be small without lag; a drift
+/// term (sway, current, the guide's own error) is learnt from the residuals.
+/// x+ = x + (w + b) dt;  r = z - x+;  x = x+ + alpha r;  b += beta r / dt,
+/// beta = alpha^2 / (2 - alpha).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tracker {
+    /// Estimated separation [ft].
+    pub x: f64,
+    /// Estimated drift rate not explained by the own velocity [ft/s].
+    pub drift_fps: f64,
+    alpha: f64,
+    beta: f64,
+    started: bool,
+}
+
+impl Tracker {
+    pub fn new(alpha: f64) -> Tracker {
+        Tracker {
+            x: 0.0,
+            drift_fps: 0.0,
+            alpha,
+            beta: alpha * alpha / (2.0 - alpha),
+            started: false,
+        }
+    }
+    /// Takes measurement `z`, `dt_s` after the last, the own velocity along the axis `w_fps`.
+    pub fn update(&mut self, z: f64, dt_s: f64, w_fps: f64) {
+        if !self.started {
+            self.x = z;
+            self.started = true;
+            return;
+        }
+        let pred = self.x + (w_fps + self.drift_fps) * dt_s;
+        let r = z - pred;
+        self.x = pred + self.alpha * r;
+        self.drift_fps += self.beta * r / dt_s;
+    }
+}
+
+/// The station keeper node.
+#[derive(Debug, Clone)]
+pub struct StationKeeper {
+    g: Gains,
+    co: unrep_msgs::config::ConningOfficer,
+    torque: TorqueSchedule,
+    run_out_ft: f64,
+    base_course_rad: f64,
+    base_speed_fps: f64,
+    base_speed_kn: f64,
+    station_long_ft: f64,
+    station_lat_ft: f64,
+    rudder_stop_deg: f64,
+    dt_s: f64,
+    long: Tracker,
+    lat: Tracker,
+    lat_integral_ft_s: f64,
+    phase: Phase,
+}
+
+impl StationKeeper {
+    pub fn new(s: &ResolvedScenario) -> StationKeeper {
+        let sc = &s.scenario;
+        let g = resolve(sc.profile, &sc.station_keeper);
+        let d = unrep_plant::derive(&s.hull, sc.profile);
+        StationKeeper {
+            run_out_ft: run_out_ft(
+                &d,
+                sc.conning_officer.approach_speed_kn,
+                sc.supply.speed_kn + sc.conning_officer.slow_margin_kn,
+                sc.supply.speed_kn,
+            ),
+            torque: TorqueSchedule::new(&s.hull.engine, d),
+            co: sc.conning_officer.clone(),
+            base_course_rad: sc.supply.course_deg.to_radians(),
+            base_speed_fps: sc.supply.speed_kn * FPS_PER_KN,
+            base_speed_kn: sc.supply.speed_kn,
+            station_long_ft: sc.station.sep_long_ft,
+            station_lat_ft: sc.station.sep_lat_ft,
+            rudder_stop_deg: s.hull.rudder.stop_deg,
+            dt_s: s.clock().dt_s() * sc.periods.controller as f64,
+            long: Tracker::new(g.filter_alpha),
+            lat: Tracker::new(g.filter_alpha),
+            lat_integral_ft_s: 0.0,
+            phase: Phase::Approach,
+            g,
+        }
+    }
+
+    pub fn gains(&self) -> Gains {
+        self.g
+    }
+
+    fn speed_order_kn(&self, ahead_ft: f64) -> f64 {
+        let p = &self.co;
+        if ahead_ft > p.slow_within_ft + self.run_out_ft {
+            p.approach_speed_kn
+        } else if ahead_ft > p.fine_long_band_ft {
+            self.base_speed_kn + p.slow_margin_kn
+        } else {
+            self.base_speed_kn
+                + p.slow_margin_kn * (ahead_ft / p.fine_long_band_ft).clamp(-1.0, 1.0)
+        }
+    }
+}
+
+impl Node for StationKeeper {
+    const NAME: &'static str = "controller";
+    type Input = Measurement;
+    type Output = Command;
+
+    fn step(&mut self, time: SimTime, m: &Measurement) -> Result<Command, NodeError> {
+        let g = self.g;
+        // Own velocity relative to the guide, in the guide's frame (sway is
+        // left to the drift term).
+        let rel = m.heading_rad - self.base_course_rad;
+        self.long.update(
+            m.sep_long_ft,
+            self.dt_s,
+            m.surge_fps * rel.cos() - self.base_speed_fps,
+        );
+        self.lat
+            .update(m.sep_lat_ft, self.dt_s, m.surge_fps * rel.sin());
+        let dx = self.station_long_ft - self.long.x; // to go ahead
+        let dy = self.station_lat_ft - self.lat.x; // to go to starboard
+        if self.phase == Phase::Approach && dy.abs() <= self.co.station_lat_tol_ft {
+            self.phase = Phase::StationKeeping;
+        }
+        let u = m.surge_fps.max(1.0);
+        let (heading_cmd_rad, ahead_ft, limit_deg) = match self.phase {
+            Phase::Approach => (
+                self.base_course_rad + dy.atan2(dx),
+                dx.hypot(dy),
+                self.rudder_stop_deg,
+            ),
+            Phase::StationKeeping => {
+                self.lat_integral_ft_s += dy * self.dt_s;
+                let max = g.max_heading_offset_deg.to_radians();
+                // Anti-windup: the integral alone may not ask for more than the limit.
+                let i_max = max.sin() * u / g.lat_integral_per_s2.max(1e-12);
+                self.lat_integral_ft_s = self.lat_integral_ft_s.clamp(-i_max, i_max);
+                // Lateral speed wanted: PI on the filtered error. Lateral speed
+                // is u sin(psi) (plus the sway drift the integral takes out),
+                // so the loop is first order with rate lat_gain_per_s.
+                let want_fps =
+                    g.lat_gain_per_s * dy + g.lat_integral_per_s2 * self.lat_integral_ft_s;
+                let offset = (want_fps / u).clamp(-max.sin(), max.sin()).asin();
+                (
+                    self.base_course_rad + offset,
+                    dx,
+                    self.rudder_stop_deg.min(15.0),
+                )
+            }
+        };
+        let err_deg = wrap_pi(heading_cmd_rad - m.heading_rad).to_degrees();
+        let rudder_cmd_deg = (-g.heading_gain * err_deg
+            + g.yaw_damping_s * m.yaw_rate_rad_s.to_degrees())
+        .clamp(-limit_deg, limit_deg);
+        let speed_cmd_kn = self.speed_order_kn(ahead_ft);
+        let torque = self.torque.torque_lbf_ft(speed_cmd_kn)
+            - self.co.engine_gain_lbf_ft_per_fps * (m.surge_fps - speed_cmd_kn * FPS_PER_KN);
+        let out = Command {
+            time,
+            rudder_cmd_deg,
+            torque_cmd_lbf_ft: torque.max(0.0),
+            speed_cmd_kn,
+            heading_cmd_rad,
+            phase: self.phase,
+        };
+        if let Some((f, v)) = unrep_msgs::first_non_finite(&out) {
+            return Err(NodeError::new(
+                Self::NAME,
+                time,
+                format!("output `{f}` is {v}"),
+            ));
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,206 @@
+//! `unrep campaign`: one scenario over many seeds and several controllers,
+//! in process; a table (JSON and Markdown) and a plot of the results.
+
+use crate::plots::{self, Chart, Series};
+use serde::Serialize;
+use std::path::Path;
+use unrep_msgs::ResolvedScenario;
+
+/// One run of a campaign.
+#[derive(Debug, Clone, Serialize)]
+pub struct CampaignRun {
+    pub controller: String,
+    pub seed: u64,
+    pub time_to_station_s: Option<f64>,
+    pub rms_lat_err_ft: f64,
+    pub rms_long_err_ft: f64,
+    pub min_lat_sep_alongside_ft: Option<f64>,
+    pub max_rudder_deg: f64,
+}
+
+/// Per-controller aggregates.
+#[derive(Debug, Clone, Serialize)]
+pub struct CampaignRow {
+    pub controller: String,
+    pub runs: usize,
+    pub reached: usize,
+    pub time_to_station_s_mean: f64,
+    pub time_to_station_s_max: f64,
+    pub rms_lat_err_ft_mean: f64,
+    pub rms_lat_err_ft_max: f64,
+    pub rms_long_err_ft_mean: f64,
+    pub min_lat_sep_alongside_ft_min: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Campaign {
+    pub scenario: String,
+    pub profile: String,
+    pub seeds: Vec<u64>,
+    pub rows: Vec<CampaignRow>,
+    pub runs: Vec<CampaignRun>,
+}
+
+/// Runs `s` with each controller and seed.
+pub fn run(
+    s: &ResolvedScenario,
+    controllers: &[String],
+    seeds: &[u64],
+) -> anyhow::Result<Campaign> {
+    let mut runs = Vec::new();
+    for c in controllers {
+        for &seed in seeds {
+            let mut r = s.clone();
+            r.scenario.controller = c.clone();
+            r.scenario.seed = seed;
+            let rec = crate::run_inproc(&r)?;
+            let m = rec.metrics;
+            runs.push(CampaignRun {
+                controller: c.clone(),
+                seed,
+                time_to_station_s: m.time_to_station_s,
+                rms_lat_err_ft: m.rms_lat_err_ft,
+                rms_long_err_ft: m.rms_long_err_ft,
+                min_lat_sep_alongside_ft: m.min_lat_sep_alongside_ft,
+                max_rudder_deg: m.max_rudder_deg,
+            });
+        }
+    }
+    let rows = controllers
+        .iter()
+        .map(|c| {
+            let rs: Vec<&CampaignRun> = runs.iter().filter(|r| &r.controller == c).collect();
+            let n = rs.len() as f64;
+            let times: Vec<f64> = rs.iter().filter_map(|r| r.time_to_station_s).collect();
+            CampaignRow {
+                controller: c.clone(),
+                runs: rs.len(),
+                reached: times.len(),
+                time_to_station_s_mean: times.iter().sum::<f64>() / times.len().max(1) as f64,
+                time_to_station_s_max: times.iter().copied().fold(f64::NAN, f64::max),
+                rms_lat_err_ft_mean: rs.iter().map(|r| r.rms_lat_err_ft).sum::<f64>() / n,
+                rms_lat_err_ft_max: rs.iter().map(|r| r.rms_lat_err_ft).fold(f64::NAN, f64::max),
+                rms_long_err_ft_mean: rs.iter().map(|r| r.rms_long_err_ft).sum::<f64>() / n,
+                min_lat_sep_alongside_ft_min: rs
+                    .iter()
+                    .filter_map(|r| r.min_lat_sep_alongside_ft)
+                    .fold(f64::NAN, f64::min),
+            }
+        })
+        .collect();
+    Ok(Campaign {
+        scenario: s.scenario.name.clone(),
+        profile: s.profile().to_string(),
+        seeds: seeds.to_vec(),
+        rows,
+        runs,
+    })
+}
+
+impl Campaign {
+    /// A Markdown table of the aggregates.
+    pub fn markdown(&self) -> String {
+        let mut t = format!(
+            "{} ({}), seeds {:?}\n\n| controller | reached | time to station mean / max [s] | rms lateral mean / max [ft] | rms longitudinal mean [ft] | closest lateral alongside [ft] |\n|---|---|---|---|---|---|\n",
+            self.scenario, self.profile, self.seeds
+        );
+        for r in &self.rows {
+            t += &format!(
+                "| {} | {}/{} | {:.1} / {:.1} | {:.3} / {:.3} | {:.3} | {:.1} |\n",
+                r.controller,
+                r.reached,
+                r.runs,
+                r.time_to_station_s_mean,
+                r.time_to_station_s_max,
+                r.rms_lat_err_ft_mean,
+                r.rms_lat_err_ft_max,
+                r.rms_long_err_ft_mean,
+                r.min_lat_sep_alongside_ft_min
+            );
+        }
+        t
+    }
+
+    /// RMS lateral error and time to station per seed, one line per controller.
+    pub fn plot(&self, dir: &Path) -> anyhow::Result<()> {
+        let colors = [plots::BLUE_, plots::ORANGE_, plots::GREEN_, plots::RED_];
+        let per = |f: &dyn Fn(&CampaignRun) -> f64| -> Vec<Series<'_>> {
+            self.rows
+                .iter()
+                .enumerate()
+                .map(|(i, row)| Series {
+                    label: row.controller.as_str(),
+                    points: self
+                        .runs
+                        .iter()
+                        .filter(|r| r.controller == row.controller)
+                        .map(|r| (r.seed as f64, f(r)))
+                        .collect(),
+                    color: colors[i % colors.len()],
+                })
+                .collect()
+        };
+        let title = format!(
+            "{} ({}): RMS lateral error, last 200 s",
+            self.scenario, self.profile
+        );
+        plots::draw(
+            &dir.join("campaign-rms-lateral.png"),
+            &Chart {
+                title: &title,
+                x_label: "seed",
+                y_label: "RMS lateral error [ft]",
+                series: per(&|r| r.rms_lat_err_ft),
+                hlines: vec![],
+                equal_aspect: false,
+            },
+            900,
+            500,
+        )?;
+        let title = format!("{} ({}): time to station", self.scenario, self.profile);
+        plots::draw(
+            &dir.join("campaign-time-to-station.png"),
+            &Chart {
+                title: &title,
+                x_label: "seed",
+                y_label: "time to station [s]",
+                series: per(&|r| r.time_to_station_s.unwrap_or(f64::NAN)),
+                hlines: vec![],
+                equal_aspect: false,
+            },
+            900,
+            500,
+        )
+    }
+}
+
+/// Parses `1-10` or `1,2,5` into seeds.
+pub fn parse_seeds(text: &str) -> Result<Vec<u64>, String> {
+    let mut out = vec![];
+    for part in text.split(',') {
+        let part = part.trim();
+        if let Some((a, b)) = part.split_once('-') {
+            let (a, b): (u64, u64) = (
+                a.trim().parse().map_err(|_| format!("bad seed `{a}`"))?,
+                b.trim().parse().map_err(|_| format!("bad seed `{b}`"))?,
+            );
+            if a > b {
+                return Err(format!("empty seed range `{part}`"));
+            }
+            out.extend(a..=b);
+        } else {
+            out.push(part.parse().map_err(|_| format!("bad seed `{part}`"))?);
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn seeds_parse_as_ranges_and_lists() {
+        assert_eq!(super::parse_seeds("1-3,7").unwrap(), vec![1, 2, 3, 7]);
+        assert!(super::parse_seeds("3-1").is_err());
+        assert!(super::parse_seeds("x").is_err());
+    }
+}

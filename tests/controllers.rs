@@ -1,0 +1,79 @@
+//! Issue 5: the station keeper against the conning officer on unrep-full,
+//! both profiles, seeds 1-10 (in process; the same node code runs over zenoh).
+
+mod common;
+use unrep_msgs::{config::load_scenario, Profile};
+
+#[test]
+fn station_keeper_beats_the_conning_officer_in_wind_and_seas() {
+    for p in [Profile::Thesis1996, Profile::Corrected] {
+        let calm = load_scenario(&common::scenario("unrep-calm"), Some(p), None).unwrap();
+        let calm_t = unrep::run_inproc(&calm)
+            .unwrap()
+            .metrics
+            .time_to_station_s
+            .unwrap();
+        let full = load_scenario(&common::scenario("unrep-full"), Some(p), None).unwrap();
+        let seeds: Vec<u64> = (1..=10).collect();
+        let c = unrep::campaign::run(
+            &full,
+            &["conning-officer".into(), "station-keeper".into()],
+            &seeds,
+        )
+        .unwrap();
+        let sk: Vec<_> = c
+            .runs
+            .iter()
+            .filter(|r| r.controller == "station-keeper")
+            .collect();
+        assert_eq!(sk.len(), 10);
+        for r in &sk {
+            let t = r
+                .time_to_station_s
+                .unwrap_or_else(|| panic!("{p} seed {}: never on station", r.seed));
+            assert!(
+                t <= 1.1 * calm_t,
+                "{p} seed {}: {t} s vs calm {calm_t} s",
+                r.seed
+            );
+            let min = r.min_lat_sep_alongside_ft.unwrap();
+            assert!(min >= 100.0, "{p} seed {}: {min} ft", r.seed);
+        }
+        let mean = |name: &str| {
+            c.rows
+                .iter()
+                .find(|r| r.controller == name)
+                .unwrap()
+                .rms_lat_err_ft_mean
+        };
+        let (co, skm) = (mean("conning-officer"), mean("station-keeper"));
+        assert!(
+            skm <= 0.7 * co,
+            "{p}: station keeper {skm:.3} ft vs conning officer {co:.3} ft"
+        );
+    }
+}
+
+#[test]
+fn campaign_command_writes_table_json_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c");
+    let o = common::unrep(&[
+        "campaign",
+        common::scenario("unrep-noise").to_str().unwrap(),
+        "--seeds",
+        "1-2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("campaign.json")).unwrap()).unwrap();
+    assert_eq!(v["runs"].as_array().unwrap().len(), 4);
+    assert!(std::fs::read_to_string(out.join("campaign.md"))
+        .unwrap()
+        .contains("| station-keeper | 2/2 |"));
+    for f in ["campaign-rms-lateral.png", "campaign-time-to-station.png"] {
+        assert_eq!(&std::fs::read(out.join(f)).unwrap()[1..4], b"PNG");
+    }
+}
