@@ -9,6 +9,7 @@
 //! | `alive/<node>/<pid>/<host>` | liveliness token | every process |
 //! | `ctl/start` | [`Start`] (JSON) | launcher -> every node |
 //! | `ctl/stop` | [`Stop`] (JSON) | launcher -> every node |
+//! | `ctl/grant` | [`Grant`] (JSON), real-time runs only | launcher -> every node |
 //! | `ctl/failed/<node>` | [`Failed`] (JSON) | a node that failed -> launcher |
 //! | `out/<node>` | the node's message (JSON, `unrep_msgs` types) | node -> consumers, launcher, recorder |
 
@@ -84,6 +85,9 @@ impl Keys {
     pub fn start(&self) -> String {
         format!("unrep/{}/ctl/start", self.run)
     }
+    pub fn grant(&self) -> String {
+        format!("unrep/{}/ctl/grant", self.run)
+    }
     pub fn stop(&self) -> String {
         format!("unrep/{}/ctl/stop", self.run)
     }
@@ -147,6 +151,17 @@ pub struct Start {
     pub members: Vec<String>,
     /// How long a node waits for one input before it gives up [ms].
     pub input_timeout_ms: u64,
+    /// Real-time pacing factor: nodes compute a step only once the launcher
+    /// has granted it on `ctl/grant` (None: as fast as lockstep allows).
+    #[serde(default)]
+    pub realtime: Option<f64>,
+}
+
+/// Real-time pacing: every step up to `until_step` may be computed.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Grant {
+    pub until_step: u64,
 }
 
 /// Sent by the launcher at the end of a run (or when it fails).
@@ -171,6 +186,7 @@ impl Start {
         scenario: &ResolvedScenario,
         members: Vec<String>,
         input_timeout_ms: u64,
+        realtime: Option<f64>,
     ) -> Start {
         Start {
             msgs_version: MSGS_VERSION,
@@ -179,6 +195,7 @@ impl Start {
             scenario: scenario.clone(),
             members,
             input_timeout_ms,
+            realtime,
         }
     }
 }

@@ -26,6 +26,8 @@ pub struct Options {
     pub join_timeout: Duration,
     /// Nodes not spawned: the launcher waits for them to be started by hand.
     pub manual: Vec<String>,
+    /// Pace simulated time at this factor of wall time (None: as fast as possible).
+    pub realtime: Option<f64>,
 }
 
 impl Default for Options {
@@ -36,6 +38,7 @@ impl Default for Options {
             step_timeout: Duration::from_secs(5),
             join_timeout: Duration::from_secs(30),
             manual: vec![],
+            realtime: None,
         }
     }
 }
@@ -60,6 +63,11 @@ pub struct ZenohRun {
     pub step_wall_us: Vec<f64>,
     /// Wall time from the start message to the last step's completion [s].
     pub lockstep_wall_s: f64,
+    /// Real-time runs: steps that completed after their wall-clock deadline
+    /// (the moment the next step was due).
+    pub overruns: Option<u64>,
+    /// Real-time runs: the latest completion past a deadline [ms] (0 if none).
+    pub max_lateness_ms: Option<f64>,
 }
 
 /// A failed zenoh run: the message names the node and the simulated time.
@@ -238,7 +246,13 @@ fn run_inner(
         })
         .collect();
     let input_timeout_ms = (opts.step_timeout.as_millis() as u64) * 2;
-    let start = Start::new(run_id, s, members_list.clone(), input_timeout_ms);
+    let start = Start::new(
+        run_id,
+        s,
+        members_list.clone(),
+        input_timeout_ms,
+        opts.realtime,
+    );
     conn.put(conn.keys.start(), serde_json::to_vec(&start).unwrap())
         .map_err(|e| failed(format!("{e:#}")))?;
 
@@ -254,6 +268,11 @@ fn run_inner(
     let wall = Instant::now();
     let mut step_wall_us: Vec<f64> = Vec::with_capacity(last as usize + 1);
     let mut last_done = wall;
+    // Real-time pacing: step k is granted at wall time t_k / factor after the start.
+    let pace = opts.realtime;
+    let due = |k: u64| wall + Duration::from_secs_f64(clock.at(k).t_s() / pace.unwrap_or(1.0));
+    let mut next_grant: u64 = 0;
+    let (mut overruns, mut max_late_ms) = (0u64, 0.0f64);
     let bar = indicatif::ProgressBar::new(last + 1);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {msg}")
@@ -264,12 +283,30 @@ fn run_inner(
         if next > last {
             break Ok(());
         }
+        let mut wait_until = Instant::now() + Duration::from_millis(20);
+        if pace.is_some() && next_grant <= last {
+            let now = Instant::now();
+            if now >= due(next_grant) {
+                let mut until = next_grant;
+                while until < last && now >= due(until + 1) {
+                    until += 1;
+                }
+                let g = bus::Grant { until_step: until };
+                if let Err(e) = conn.put(conn.keys.grant(), serde_json::to_vec(&g).unwrap()) {
+                    break Err(format!("publishing a grant: {e:#}"));
+                }
+                next_grant = until + 1;
+            }
+            if next_grant <= last {
+                wait_until = wait_until.min(due(next_grant));
+            }
+        }
         let mut events: Vec<Event> = pending
             .drain(..)
             .map(|(node, bytes)| Event::Out { node, bytes })
             .collect();
         if events.is_empty() {
-            if let Some(e) = conn.next(Instant::now() + Duration::from_millis(20)) {
+            if let Some(e) = conn.next(wait_until) {
                 events.push(e);
             }
         }
@@ -330,6 +367,14 @@ fn run_inner(
             let now = Instant::now();
             step_wall_us.push((now - last_done).as_secs_f64() * 1e6);
             last_done = now;
+            if pace.is_some() {
+                // Deadline of step k: when step k+1 is due.
+                let deadline = due(next);
+                if now > deadline {
+                    overruns += 1;
+                    max_late_ms = max_late_ms.max((now - deadline).as_secs_f64() * 1e3);
+                }
+            }
         }
         if next > before {
             last_progress = Instant::now();
@@ -419,5 +464,7 @@ fn run_inner(
         rejected: store.rejected,
         step_wall_us,
         lockstep_wall_s,
+        overruns: pace.map(|_| overruns),
+        max_lateness_ms: pace.map(|_| max_late_ms),
     })
 }

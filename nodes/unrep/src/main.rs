@@ -71,6 +71,14 @@ enum Cmd {
         /// Nodes not to spawn: wait for them to be started by hand (`unrep node NAME --run-id ...`).
         #[arg(long, value_delimiter = ',')]
         manual: Vec<String>,
+        /// Override the scenario's controller: conning-officer, station-keeper, or external
+        /// (the run waits for a controller process started separately, e.g. nodes/controller-py).
+        #[arg(long)]
+        controller: Option<String>,
+        /// Pace simulated time at X times wall time (1.0 for hardware in the loop); summary.json
+        /// then reports overruns and max_lateness_ms. Default: as fast as lockstep allows.
+        #[arg(long)]
+        realtime: Option<f64>,
         /// Override the scenario's seed.
         #[arg(long)]
         seed: Option<u64>,
@@ -286,9 +294,38 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             zenoh,
             run_id,
             step_timeout_s,
-            manual,
+            mut manual,
+            controller,
+            realtime,
         } => {
-            let s = config::load_scenario(&scenario, profile, seed)?;
+            let mut s = config::load_scenario(&scenario, profile, seed)?;
+            if let Some(c) = controller {
+                if !unrep_msgs::CONTROLLERS.contains(&c.as_str()) {
+                    return Err(bad(format!(
+                        "--controller: unknown controller `{c}` (known: {})",
+                        unrep_msgs::CONTROLLERS.join(", ")
+                    )));
+                }
+                s.scenario.controller = c;
+            }
+            if s.scenario.controller == "external" {
+                if inproc {
+                    return Err(bad(
+                        "controller `external` is a separate process: run without --inproc",
+                    ));
+                }
+                if !manual.iter().any(|m| m == "controller") {
+                    manual.push("controller".into());
+                }
+            }
+            if let Some(x) = realtime {
+                if !(x.is_finite() && x > 0.0) {
+                    return Err(bad(format!("--realtime = {x}: must be a positive factor")));
+                }
+                if inproc {
+                    return Err(bad("--realtime paces the zenoh run: run without --inproc"));
+                }
+            }
             for m in &manual {
                 if !unrep::node_proc::COMPUTE.contains(&m.as_str()) && m != unrep::bus::RECORDER {
                     return Err(bad(format!("--manual: unknown node `{m}`")));
@@ -305,9 +342,10 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             let staged = Staged::new(&out)
                 .with_context(|| format!("creating output directory {}", out.display()))?;
             let wall = Instant::now();
-            let (rec, processes, run_id) = if inproc {
+            let (rec, processes, run_id, paced) = if inproc {
                 (
                     unrep::run_inproc(&s).map_err(anyhow::Error::from)?,
+                    None,
                     None,
                     None,
                 )
@@ -316,11 +354,23 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
                     zenoh,
                     run_id,
                     step_timeout: std::time::Duration::from_secs_f64(step_timeout_s),
+                    join_timeout: std::time::Duration::from_secs(
+                        if s.scenario.controller == "external" {
+                            120
+                        } else {
+                            30
+                        },
+                    ),
                     manual,
-                    ..Default::default()
+                    realtime,
                 };
                 match unrep::launcher::run(&s, staged.path(), &opts) {
-                    Ok(r) => (r.record, Some(r.processes), Some(r.run_id)),
+                    Ok(r) => (
+                        r.record,
+                        Some(r.processes),
+                        Some(r.run_id),
+                        r.overruns.zip(r.max_lateness_ms),
+                    ),
                     Err(e) => {
                         // Keep what explains the failure: run.mcap (valid to the failure) and the node logs.
                         let _ = staged.commit();
@@ -347,6 +397,9 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
                 wall_s,
                 processes,
                 run_id,
+                realtime,
+                overruns: paced.map(|p| p.0),
+                max_lateness_ms: paced.map(|p| p.1),
             };
             write_json(&staged.path().join("summary.json"), &summary)?;
             unrep::plot_run(staged.path(), &s, &rec.rows)?;

@@ -20,6 +20,7 @@ pub enum Event {
     },
     Start(Vec<u8>),
     Stop(Vec<u8>),
+    Grant(Vec<u8>),
     Failed {
         node: String,
         bytes: Vec<u8>,
@@ -76,7 +77,12 @@ impl Conn {
                 })
                 .wait())?);
         }
-        for (key, kind) in [(keys.start(), 0), (keys.stop(), 1), (keys.failed_all(), 2)] {
+        for (key, kind) in [
+            (keys.start(), 0),
+            (keys.stop(), 1),
+            (keys.failed_all(), 2),
+            (keys.grant(), 3),
+        ] {
             let (tx, k) = (tx.clone(), keys.clone());
             subs.push(z(session
                 .declare_subscriber(key)
@@ -85,6 +91,7 @@ impl Conn {
                     let ev = match kind {
                         0 => Event::Start(bytes),
                         1 => Event::Stop(bytes),
+                        3 => Event::Grant(bytes),
                         _ => Event::Failed {
                             node: k
                                 .suffix(s.key_expr().as_str(), "ctl/failed")

@@ -6,7 +6,7 @@
 //! at: wait for the upstream outputs of step k-1, step the (pure) node
 //! model, publish. After the last step, wait for `ctl/stop`.
 
-use crate::bus::{Failed, Start, Stop, LAUNCHER};
+use crate::bus::{Failed, Grant, Start, Stop, LAUNCHER};
 use crate::net::{log_reject, period_of, Conn, Event, Members, Store};
 use crate::runner;
 use anyhow::{anyhow, bail, Context};
@@ -48,7 +48,7 @@ pub fn wait_start(
             Some(Event::Alive { key, up }) => {
                 members.apply(&conn.keys, &key, up);
             }
-            Some(Event::Failed { .. }) | Some(Event::Stop(_)) => {}
+            Some(Event::Failed { .. }) | Some(Event::Stop(_)) | Some(Event::Grant(_)) => {}
         }
     }
 }
@@ -116,8 +116,45 @@ where
         }
     }
     let initial = initial_messages(s);
+    let mut granted: Option<u64> = None;
     let mut k = 0;
     while k <= last {
+        // Real-time runs: wait until the launcher grants step k.
+        if start.realtime.is_some() {
+            let deadline = Instant::now() + input_timeout;
+            while granted.is_none_or(|g| g < k) {
+                match conn.next(deadline) {
+                    None => bail!(
+                        "node `{name}` waited {} s for the grant of step {k}",
+                        input_timeout.as_secs_f64()
+                    ),
+                    Some(Event::Grant(b)) => {
+                        if let Ok(g) = serde_json::from_slice::<Grant>(&b) {
+                            granted = Some(granted.map_or(g.until_step, |x| x.max(g.until_step)));
+                        }
+                    }
+                    Some(Event::Out { node, bytes }) if ups.contains(&node.as_str()) => {
+                        if let Err(why) =
+                            store.insert(&node, &bytes, &clock, period_of(s, &node), last)
+                        {
+                            log_reject(&name, &node, why, store.rejected);
+                        }
+                    }
+                    Some(Event::Stop(b)) if serde_json::from_slice::<Stop>(&b).is_ok() => {
+                        return Ok(())
+                    }
+                    Some(Event::Alive { key, up }) => {
+                        if members.apply(&conn.keys, &key, up).as_deref() == Some(LAUNCHER) && !up {
+                            bail!(
+                                "the launcher left the run at t = {:.2} s",
+                                clock.at(k).t_s()
+                            );
+                        }
+                    }
+                    Some(_) => {}
+                }
+            }
+        }
         // The outputs current at step k-1 (the initial messages at step 0).
         let mut prev = initial;
         if k > 0 {

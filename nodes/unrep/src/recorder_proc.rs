@@ -199,7 +199,7 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result
                     }
                 }
             }
-            Some(Event::Start(_)) => {}
+            Some(Event::Start(_)) | Some(Event::Grant(_)) => {}
         }
     }
     let lost = expected.saturating_sub(st.written);

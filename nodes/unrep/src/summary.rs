@@ -131,6 +131,14 @@ pub struct Summary {
     /// The zenoh run id.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub run_id: Option<String>,
+    /// Real-time runs: the pacing factor, the steps that finished after their
+    /// wall-clock deadline, and the worst lateness.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub realtime: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub overruns: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_lateness_ms: Option<f64>,
 }
 
 #[cfg(test)]
