@@ -16,6 +16,7 @@ pub mod node_proc;
 pub mod output;
 pub mod plots;
 pub mod recorder_proc;
+pub mod replay;
 pub mod runner;
 pub mod summary;
 

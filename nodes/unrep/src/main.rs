@@ -100,6 +100,33 @@ enum Cmd {
         #[arg(long)]
         mcap: Option<PathBuf>,
     },
+    /// Re-run the scenario a log carries (config, profile, seed) and compare every message.
+    ///
+    /// Prints `identical` (exit 0) or the first diverging step, topic and field (exit 1).
+    Verify {
+        /// A run.mcap written by `unrep run`.
+        log: PathBuf,
+    },
+    /// Replay a log with one node live: the logged messages of every other node
+    /// are played back onto zenoh in lockstep (the live node cannot tell a replay
+    /// from a run) while the live node runs as its own process.
+    ///
+    /// Replay is open loop: the logged plant, disturbance and sensor do not react
+    /// to the live node, so the report measures how differently it would have
+    /// ordered, not how the ship would then have moved. Writes DIR/replay.mcap
+    /// and DIR/replay.json (per output field of the live node: max and RMS
+    /// difference from the log, first step that differs).
+    Replay {
+        log: PathBuf,
+        /// The live node, optionally with a controller: `controller=station-keeper`, `sensor`.
+        #[arg(long)]
+        live: String,
+        #[arg(long)]
+        out: PathBuf,
+        /// Fail when the live node gives no output for this long [s].
+        #[arg(long, default_value_t = 5.0)]
+        step_timeout_s: f64,
+    },
     /// Rewrite an unfinished MCAP log (a killed recorder) into a valid one.
     Recover { input: PathBuf, output: PathBuf },
     /// Run a zenoh router (what zenohd does without plugins), for client-mode runs.
@@ -484,6 +511,64 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
         Cmd::BenchPong { run_id, zenoh } => {
             let cfg = unrep::bus::read_config(&zenoh).map_err(bad)?;
             unrep::bench::pong(&run_id, &cfg)?;
+            Ok(())
+        }
+        Cmd::Verify { log } => {
+            if !log.exists() {
+                return Err(bad(format!("{}: cannot read file", log.display())));
+            }
+            match unrep::replay::verify(&log).map_err(bad)? {
+                unrep::replay::Verdict::Identical { messages, steps } => {
+                    println!("identical ({messages} messages over {steps} steps)");
+                    Ok(())
+                }
+                unrep::replay::Verdict::Diverged(d) => {
+                    println!(
+                        "diverges at step {} (t = {:.2} s): topic {}, field {}: logged {}, re-run {}",
+                        d.step, d.t_s, d.topic, d.field, d.logged, d.rerun
+                    );
+                    Err(Failure {
+                        code: EXIT_RUN_FAILED,
+                        err: anyhow::anyhow!("the log differs from a re-run at step {}", d.step),
+                    })
+                }
+            }
+        }
+        Cmd::Replay {
+            log,
+            live,
+            out,
+            step_timeout_s,
+        } => {
+            let (node, controller) = match live.split_once('=') {
+                Some((n, c)) => (n.to_string(), Some(c.to_string())),
+                None => (live.clone(), None),
+            };
+            if let Some(c) = &controller {
+                if !["conning-officer", "station-keeper"].contains(&c.as_str()) {
+                    return Err(bad(format!(
+                        "--live: controller `{c}` cannot be started by replay"
+                    )));
+                }
+            }
+            if !log.exists() {
+                return Err(bad(format!("{}: cannot read file", log.display())));
+            }
+            let staged =
+                Staged::new(&out).with_context(|| format!("creating {}", out.display()))?;
+            let r = unrep::replay::replay(
+                &log,
+                &node,
+                controller.as_deref(),
+                staged.path(),
+                std::time::Duration::from_secs_f64(step_timeout_s),
+            )?;
+            write_json(&staged.path().join("replay.json"), &r)?;
+            staged.commit().context("moving results into place")?;
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&r).map_err(anyhow::Error::from)?
+            );
             Ok(())
         }
         Cmd::Recover { input, output } => {
