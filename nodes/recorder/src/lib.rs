@@ -78,7 +78,8 @@ impl Topic {
     pub fn for_node(node: &str) -> Option<Topic> {
         Topic::ALL.into_iter().find(|t| t.node() == Some(node))
     }
-    fn schema(self) -> (&'static str, String) {
+    /// Schema name and JSON schema of the topic's messages.
+    pub fn schema(self) -> (&'static str, String) {
         fn of<T: schemars::JsonSchema>() -> String {
             serde_json::to_string(&schemars::schema_for!(T)).expect("schema serialises")
         }

@@ -23,6 +23,25 @@ pub mod summary;
 use summary::{Metrics, Row};
 use unrep_msgs::{NodeError, ResolvedScenario};
 
+/// The JSON schemas of the contract, as (file name, pretty JSON): the four
+/// node messages, the control messages, and the log's LocationFix.
+pub fn schema_files() -> Vec<(String, String)> {
+    fn pretty(text: &str) -> String {
+        let v: serde_json::Value = serde_json::from_str(text).expect("schema is JSON");
+        serde_json::to_string_pretty(&v).expect("json") + "\n"
+    }
+    let mut out: Vec<(String, String)> = unrep_recorder::Topic::ALL
+        .iter()
+        .map(|t| {
+            let (name, schema) = t.schema();
+            (format!("{name}.json"), pretty(&schema))
+        })
+        .collect();
+    out.sort();
+    out.dedup();
+    out
+}
+
 /// What an in-process run produced.
 pub struct RunRecord {
     pub rows: Vec<Row>,
@@ -188,4 +207,16 @@ pub fn plot_run(dir: &std::path::Path, s: &ResolvedScenario, rows: &[Row]) -> an
         500,
     )?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn docs_schemas_match_the_contract() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/schemas");
+        for (file, text) in super::schema_files() {
+            let on_disk = std::fs::read_to_string(dir.join(&file)).unwrap_or_default();
+            assert_eq!(on_disk, text, "docs/schemas/{file} is stale: run `unrep schemas`");
+        }
+    }
 }

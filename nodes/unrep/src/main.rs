@@ -127,6 +127,11 @@ enum Cmd {
         #[arg(long, default_value_t = 5.0)]
         step_timeout_s: f64,
     },
+    /// Write the JSON schema of every message of the contract into DIR (docs/schemas).
+    Schemas {
+        #[arg(long, default_value = "docs/schemas")]
+        out: PathBuf,
+    },
     /// Rewrite an unfinished MCAP log (a killed recorder) into a valid one.
     Recover { input: PathBuf, output: PathBuf },
     /// Run a zenoh router (what zenohd does without plugins), for client-mode runs.
@@ -569,6 +574,13 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
                 "{}",
                 serde_json::to_string_pretty(&r).map_err(anyhow::Error::from)?
             );
+            Ok(())
+        }
+        Cmd::Schemas { out } => {
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            for (file, text) in unrep::schema_files() {
+                std::fs::write(out.join(file), text).map_err(anyhow::Error::from)?;
+            }
             Ok(())
         }
         Cmd::Recover { input, output } => {
