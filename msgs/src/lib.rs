@@ -85,6 +85,24 @@ pub fn first_non_finite(msg: &dyn Fields) -> Option<(&'static str, f64)> {
     bad
 }
 
+/// `Ok(out)` if every field of `out` is finite, else the error naming `node`,
+/// the simulated time and the field (what = "output" or "state").
+pub fn finite_or_fail<T: Fields>(
+    node: &'static str,
+    time: SimTime,
+    what: &str,
+    out: T,
+) -> Result<T, NodeError> {
+    match first_non_finite(&out) {
+        None => Ok(out),
+        Some((field, v)) => Err(NodeError::new(
+            node,
+            time,
+            format!("{what} `{field}` became {v}"),
+        )),
+    }
+}
+
 pub fn initial_messages(s: &ResolvedScenario) -> StepOutputs {
     let plant = geometry::initial_ship_state(s);
     let sensor = Measurement {

@@ -146,15 +146,11 @@ pub fn wrap_pi(a: f64) -> f64 {
 #[derive(Debug, Clone)]
 pub struct ConningOfficer {
     p: Params,
-    torque: TorqueSchedule,
+    speed: SpeedSchedule,
     helm: HelmGains,
     base_course_rad: f64,
-    base_speed_kn: f64,
     station_long_ft: f64,
     station_lat_ft: f64,
-    /// Distance (relative to the supply ship) the ship runs while slowing from
-    /// approach speed to base + margin with the engine off [ft].
-    run_out_ft: f64,
     /// Initial aim angle psi0 [rad] (Fig. 2).
     psi0_rad: f64,
     rudder_stop_deg: f64,
@@ -179,20 +175,10 @@ impl ConningOfficer {
                 }
             },
             p: sc.conning_officer.clone(),
-            torque: TorqueSchedule::new(&s.hull.engine, unrep_plant::derive(&s.hull, sc.profile)),
+            speed: SpeedSchedule::new(s),
             base_course_rad: sc.supply.course_deg.to_radians(),
-            base_speed_kn: sc.supply.speed_kn,
             station_long_ft: sc.station.sep_long_ft,
             station_lat_ft: sc.station.sep_lat_ft,
-            run_out_ft: {
-                let d = unrep_plant::derive(&s.hull, sc.profile);
-                run_out_ft(
-                    &d,
-                    sc.conning_officer.approach_speed_kn,
-                    sc.supply.speed_kn + sc.conning_officer.slow_margin_kn,
-                    sc.supply.speed_kn,
-                )
-            },
             psi0_rad: dy0.atan2(dx0),
             rudder_stop_deg: s.hull.rudder.stop_deg,
             phase: Phase::Approach,
@@ -202,6 +188,46 @@ impl ConningOfficer {
     /// psi0, the initial aim angle [rad].
     pub fn psi0_rad(&self) -> f64 {
         self.psi0_rad
+    }
+
+    /// Speed order for a distance still to go ahead (Ch. IV A).
+    pub fn speed_order_kn(&self, ahead_ft: f64) -> f64 {
+        self.speed.speed_order_kn(ahead_ft)
+    }
+}
+
+/// The conning officer's speed orders (Ch. IV A) and the root-locus engine
+/// loop (Ch. IV B), shared by every controller that orders speed this way.
+#[derive(Debug, Clone)]
+pub struct SpeedSchedule {
+    p: Params,
+    base_speed_kn: f64,
+    /// Distance (relative to the supply ship) the ship runs while slowing from
+    /// approach speed to base + margin with the engine off [ft].
+    run_out_ft: f64,
+    torque: TorqueSchedule,
+}
+
+impl SpeedSchedule {
+    pub fn new(s: &ResolvedScenario) -> SpeedSchedule {
+        let sc = &s.scenario;
+        let d = unrep_plant::derive(&s.hull, sc.profile);
+        let p = sc.conning_officer.clone();
+        SpeedSchedule {
+            run_out_ft: run_out_ft(
+                &d,
+                p.approach_speed_kn,
+                sc.supply.speed_kn + p.slow_margin_kn,
+                sc.supply.speed_kn,
+            ),
+            torque: TorqueSchedule::new(&s.hull.engine, d),
+            base_speed_kn: sc.supply.speed_kn,
+            p,
+        }
+    }
+
+    pub fn run_out_ft(&self) -> f64 {
+        self.run_out_ft
     }
 
     /// Speed order for a distance still to go ahead, `ahead_ft` (negative when past the station).
@@ -221,6 +247,13 @@ impl ConningOfficer {
             self.base_speed_kn
                 + p.slow_margin_kn * (ahead_ft / p.fine_long_band_ft).clamp(-1.0, 1.0)
         }
+    }
+
+    /// Ch. IV B: torque from the table, plus delta Q_T = -K (u - u_cmd) (Eqs. 28-30), never negative.
+    pub fn torque_order_lbf_ft(&self, speed_cmd_kn: f64, surge_fps: f64) -> f64 {
+        (self.torque.torque_lbf_ft(speed_cmd_kn)
+            - self.p.engine_gain_lbf_ft_per_fps * (surge_fps - speed_cmd_kn * FPS_PER_KN))
+            .max(0.0)
     }
 }
 
@@ -258,26 +291,16 @@ impl Node for ConningOfficer {
         let rudder_cmd_deg = (-self.helm.heading_gain * err_deg
             + self.helm.yaw_damping_s * m.yaw_rate_rad_s.to_degrees())
         .clamp(-rudder_limit_deg, rudder_limit_deg);
-        let speed_cmd_kn = self.speed_order_kn(ahead_ft);
-        // Ch. IV B: torque from the table, plus delta Q_T = -K (u - u_cmd) (Eqs. 28-30).
-        let torque = self.torque.torque_lbf_ft(speed_cmd_kn)
-            - p.engine_gain_lbf_ft_per_fps * (m.surge_fps - speed_cmd_kn * FPS_PER_KN);
+        let speed_cmd_kn = self.speed.speed_order_kn(ahead_ft);
         let out = Command {
             time,
             rudder_cmd_deg,
-            torque_cmd_lbf_ft: torque.max(0.0),
+            torque_cmd_lbf_ft: self.speed.torque_order_lbf_ft(speed_cmd_kn, m.surge_fps),
             speed_cmd_kn,
             heading_cmd_rad,
             phase: self.phase,
         };
-        if let Some((f, v)) = unrep_msgs::first_non_finite(&out) {
-            return Err(NodeError::new(
-                Self::NAME,
-                time,
-                format!("output `{f}` is {v}"),
-            ));
-        }
-        Ok(out)
+        unrep_msgs::finite_or_fail(Self::NAME, time, "output", out)
     }
 }
 
@@ -353,7 +376,7 @@ mod tests {
     fn speed_orders_follow_the_200_ft_and_40_ft_thresholds() {
         let s = scenario(Profile::Thesis1996);
         let c = ConningOfficer::new(&s);
-        let ro = c.run_out_ft;
+        let ro = c.speed.run_out_ft();
         assert!(ro > 0.0 && ro < 10.0, "thesis run-out {ro}");
         assert_eq!(c.speed_order_kn(1000.0), 20.0);
         assert_eq!(c.speed_order_kn(200.0 + ro + 0.1), 20.0);

@@ -14,7 +14,7 @@
 //!   speed regulation, on the filtered error.
 //! - Heading loop with yaw-rate damping in both profiles (a PD helm).
 
-use crate::{run_out_ft, wrap_pi, TorqueSchedule};
+use crate::{wrap_pi, SpeedSchedule};
 use unrep_msgs::{
     config::{StationKeeper as Params, FPS_PER_KN},
     Command, Measurement, Node, NodeError, Phase, Profile, ResolvedScenario, SimTime,
@@ -113,11 +113,9 @@ impl Tracker {
 pub struct StationKeeper {
     g: Gains,
     co: unrep_msgs::config::ConningOfficer,
-    torque: TorqueSchedule,
-    run_out_ft: f64,
+    speed: SpeedSchedule,
     base_course_rad: f64,
     base_speed_fps: f64,
-    base_speed_kn: f64,
     station_long_ft: f64,
     station_lat_ft: f64,
     rudder_stop_deg: f64,
@@ -132,19 +130,11 @@ impl StationKeeper {
     pub fn new(s: &ResolvedScenario) -> StationKeeper {
         let sc = &s.scenario;
         let g = resolve(sc.profile, &sc.station_keeper);
-        let d = unrep_plant::derive(&s.hull, sc.profile);
         StationKeeper {
-            run_out_ft: run_out_ft(
-                &d,
-                sc.conning_officer.approach_speed_kn,
-                sc.supply.speed_kn + sc.conning_officer.slow_margin_kn,
-                sc.supply.speed_kn,
-            ),
-            torque: TorqueSchedule::new(&s.hull.engine, d),
+            speed: SpeedSchedule::new(s),
             co: sc.conning_officer.clone(),
             base_course_rad: sc.supply.course_deg.to_radians(),
             base_speed_fps: sc.supply.speed_kn * FPS_PER_KN,
-            base_speed_kn: sc.supply.speed_kn,
             station_long_ft: sc.station.sep_long_ft,
             station_lat_ft: sc.station.sep_lat_ft,
             rudder_stop_deg: s.hull.rudder.stop_deg,
@@ -159,18 +149,6 @@ impl StationKeeper {
 
     pub fn gains(&self) -> Gains {
         self.g
-    }
-
-    fn speed_order_kn(&self, ahead_ft: f64) -> f64 {
-        let p = &self.co;
-        if ahead_ft > p.slow_within_ft + self.run_out_ft {
-            p.approach_speed_kn
-        } else if ahead_ft > p.fine_long_band_ft {
-            self.base_speed_kn + p.slow_margin_kn
-        } else {
-            self.base_speed_kn
-                + p.slow_margin_kn * (ahead_ft / p.fine_long_band_ft).clamp(-1.0, 1.0)
-        }
     }
 }
 
@@ -226,24 +204,15 @@ impl Node for StationKeeper {
         let rudder_cmd_deg = (-g.heading_gain * err_deg
             + g.yaw_damping_s * m.yaw_rate_rad_s.to_degrees())
         .clamp(-limit_deg, limit_deg);
-        let speed_cmd_kn = self.speed_order_kn(ahead_ft);
-        let torque = self.torque.torque_lbf_ft(speed_cmd_kn)
-            - self.co.engine_gain_lbf_ft_per_fps * (m.surge_fps - speed_cmd_kn * FPS_PER_KN);
+        let speed_cmd_kn = self.speed.speed_order_kn(ahead_ft);
         let out = Command {
             time,
             rudder_cmd_deg,
-            torque_cmd_lbf_ft: torque.max(0.0),
+            torque_cmd_lbf_ft: self.speed.torque_order_lbf_ft(speed_cmd_kn, m.surge_fps),
             speed_cmd_kn,
             heading_cmd_rad,
             phase: self.phase,
         };
-        if let Some((f, v)) = unrep_msgs::first_non_finite(&out) {
-            return Err(NodeError::new(
-                Self::NAME,
-                time,
-                format!("output `{f}` is {v}"),
-            ));
-        }
-        Ok(out)
+        unrep_msgs::finite_or_fail(Self::NAME, time, "output", out)
     }
 }

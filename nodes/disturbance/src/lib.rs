@@ -178,14 +178,7 @@ impl Node for DisturbanceNode {
             out.venturi_y_nd = y;
             out.venturi_n_nd = n;
         }
-        if let Some((f, v)) = unrep_msgs::first_non_finite(&out) {
-            return Err(NodeError::new(
-                Self::NAME,
-                time,
-                format!("output `{f}` is {v}"),
-            ));
-        }
-        Ok(out)
+        unrep_msgs::finite_or_fail(Self::NAME, time, "output", out)
     }
 }
 

@@ -265,14 +265,7 @@ impl Node for Plant {
             self.x = next;
         }
         let out = self.output(time);
-        if let Some((field, v)) = unrep_msgs::first_non_finite(&out) {
-            return Err(NodeError::new(
-                Self::NAME,
-                time,
-                format!("state `{field}` became {v} (integration diverged)"),
-            ));
-        }
-        Ok(out)
+        unrep_msgs::finite_or_fail(Self::NAME, time, "state", out)
     }
 }
 

@@ -62,14 +62,7 @@ impl Node for Sensor {
             surge_fps: ship.surge_fps,
             yaw_rate_rad_s: ship.yaw_rate_rad_s,
         };
-        if let Some((f, v)) = unrep_msgs::first_non_finite(&out) {
-            return Err(NodeError::new(
-                Self::NAME,
-                time,
-                format!("output `{f}` is {v}"),
-            ));
-        }
-        Ok(out)
+        unrep_msgs::finite_or_fail(Self::NAME, time, "output", out)
     }
 }
 

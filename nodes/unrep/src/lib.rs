@@ -216,7 +216,10 @@ mod tests {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/schemas");
         for (file, text) in super::schema_files() {
             let on_disk = std::fs::read_to_string(dir.join(&file)).unwrap_or_default();
-            assert_eq!(on_disk, text, "docs/schemas/{file} is stale: run `unrep schemas`");
+            assert_eq!(
+                on_disk, text,
+                "docs/schemas/{file} is stale: run `unrep schemas`"
+            );
         }
     }
 }

@@ -107,99 +107,65 @@ where
     let input_timeout = Duration::from_millis(start.input_timeout_ms);
     let mut node = make(s)?;
     let publisher = conn.publisher()?;
-    let mut store = Store::default();
+    let mut inbox = Inbox {
+        conn: &conn,
+        s,
+        ups,
+        store: Store::default(),
+        members,
+        granted: None,
+    };
     for (n, b) in early {
-        if ups.contains(&n.as_str()) {
-            if let Err(why) = store.insert(&n, &b, &clock, period_of(s, &n), last) {
-                log_reject(&name, &n, why, store.rejected);
-            }
-        }
+        inbox.take(Event::Out { node: n, bytes: b }, 0)?;
     }
     let initial = initial_messages(s);
-    let mut granted: Option<u64> = None;
     let mut k = 0;
     while k <= last {
         // Real-time runs: wait until the launcher grants step k.
-        if start.realtime.is_some() {
-            let deadline = Instant::now() + input_timeout;
-            while granted.is_none_or(|g| g < k) {
-                match conn.next(deadline) {
-                    None => bail!(
+        if start.realtime.is_some()
+            && !inbox.wait(
+                k,
+                input_timeout,
+                |i| i.granted.is_some_and(|g| g >= k),
+                |_| {
+                    format!(
                         "node `{name}` waited {} s for the grant of step {k}",
                         input_timeout.as_secs_f64()
-                    ),
-                    Some(Event::Grant(b)) => {
-                        if let Ok(g) = serde_json::from_slice::<Grant>(&b) {
-                            granted = Some(granted.map_or(g.until_step, |x| x.max(g.until_step)));
-                        }
-                    }
-                    Some(Event::Out { node, bytes }) if ups.contains(&node.as_str()) => {
-                        if let Err(why) =
-                            store.insert(&node, &bytes, &clock, period_of(s, &node), last)
-                        {
-                            log_reject(&name, &node, why, store.rejected);
-                        }
-                    }
-                    Some(Event::Stop(b)) if serde_json::from_slice::<Stop>(&b).is_ok() => {
-                        return Ok(())
-                    }
-                    Some(Event::Alive { key, up }) => {
-                        if members.apply(&conn.keys, &key, up).as_deref() == Some(LAUNCHER) && !up {
-                            bail!(
-                                "the launcher left the run at t = {:.2} s",
-                                clock.at(k).t_s()
-                            );
-                        }
-                    }
-                    Some(_) => {}
-                }
-            }
+                    )
+                },
+            )?
+        {
+            return Ok(());
         }
         // The outputs current at step k-1 (the initial messages at step 0).
         let mut prev = initial;
         if k > 0 {
-            let deadline = Instant::now() + input_timeout;
-            while store
-                .assemble(&mut prev, k - 1, ups, |n| period_of(s, n))
-                .is_none()
-            {
-                match conn.next(deadline) {
-                    None => {
-                        let missing: Vec<_> = ups
-                            .iter()
-                            .filter(|u| {
-                                store
-                                    .get(u, runner::current_step(k - 1, period_of(s, u)))
-                                    .is_none()
-                            })
-                            .collect();
-                        bail!(
-                            "node `{name}` waited {} s at t = {:.2} s (step {k}) for {missing:?}",
-                            input_timeout.as_secs_f64(),
-                            clock.at(k).t_s()
-                        );
-                    }
-                    Some(Event::Out { node, bytes }) if ups.contains(&node.as_str()) => {
-                        if let Err(why) =
-                            store.insert(&node, &bytes, &clock, period_of(s, &node), last)
-                        {
-                            log_reject(&name, &node, why, store.rejected);
-                        }
-                    }
-                    Some(Event::Stop(b)) if serde_json::from_slice::<Stop>(&b).is_ok() => {
-                        return Ok(())
-                    }
-                    Some(Event::Alive { key, up }) => {
-                        if members.apply(&conn.keys, &key, up).as_deref() == Some(LAUNCHER) && !up {
-                            bail!(
-                                "the launcher left the run at t = {:.2} s",
-                                clock.at(k).t_s()
-                            );
-                        }
-                    }
-                    Some(_) => {}
-                }
+            let ready = |i: &Inbox| {
+                i.store
+                    .assemble(&mut prev.clone(), k - 1, ups, |n| period_of(s, n))
+                    .is_some()
+            };
+            let why = |i: &Inbox| {
+                let missing: Vec<_> = ups
+                    .iter()
+                    .filter(|u| {
+                        i.store
+                            .get(u, runner::current_step(k - 1, period_of(s, u)))
+                            .is_none()
+                    })
+                    .collect();
+                format!(
+                    "node `{name}` waited {} s at t = {:.2} s (step {k}) for {missing:?}",
+                    input_timeout.as_secs_f64(),
+                    clock.at(k).t_s()
+                )
+            };
+            if !inbox.wait(k, input_timeout, ready, why)? {
+                return Ok(());
             }
+            inbox
+                .store
+                .assemble(&mut prev, k - 1, ups, |n| period_of(s, n));
         }
         let out = match node.step(clock.at(k), &input(&prev)) {
             Ok(o) => o,
@@ -215,7 +181,9 @@ where
         crate::bus::z(publisher.put(serde_json::to_vec(&out)?).wait()).context("publishing")?;
         if k > 0 {
             for u in ups {
-                store.prune(u, runner::current_step(k - 1, period_of(s, u)));
+                inbox
+                    .store
+                    .prune(u, runner::current_step(k - 1, period_of(s, u)));
             }
         }
         k += my_period;
@@ -234,12 +202,82 @@ where
                 }
             }
             Some(Event::Alive { key, up }) => {
-                if members.apply(&conn.keys, &key, up).as_deref() == Some(LAUNCHER) && !up {
+                if inbox.members.apply(&conn.keys, &key, up).as_deref() == Some(LAUNCHER) && !up {
                     return Ok(());
                 }
             }
             Some(_) => {}
         }
+    }
+}
+
+/// What a compute node has received: its upstream outputs, who is alive,
+/// how far real-time pacing has granted.
+struct Inbox<'a> {
+    conn: &'a Conn,
+    s: &'a ResolvedScenario,
+    ups: &'static [&'static str],
+    store: Store,
+    members: Members,
+    granted: Option<u64>,
+}
+
+impl Inbox<'_> {
+    /// Takes one event; `Ok(false)` when the launcher has stopped the run.
+    fn take(&mut self, ev: Event, k: u64) -> anyhow::Result<bool> {
+        let s = self.s;
+        match ev {
+            Event::Out { node, bytes } if self.ups.contains(&node.as_str()) => {
+                if let Err(why) =
+                    self.store
+                        .insert(&node, &bytes, &s.clock(), period_of(s, &node), s.steps())
+                {
+                    log_reject(&self.conn.name, &node, why, self.store.rejected);
+                }
+            }
+            Event::Grant(b) => {
+                if let Ok(g) = serde_json::from_slice::<Grant>(&b) {
+                    self.granted = Some(self.granted.map_or(g.until_step, |x| x.max(g.until_step)));
+                }
+            }
+            Event::Stop(b) if serde_json::from_slice::<Stop>(&b).is_ok() => return Ok(false),
+            Event::Alive { key, up } => {
+                let gone = self.members.apply(&self.conn.keys, &key, up).as_deref()
+                    == Some(LAUNCHER)
+                    && !up;
+                if gone {
+                    bail!(
+                        "the launcher left the run at t = {:.2} s",
+                        s.clock().at(k).t_s()
+                    );
+                }
+            }
+            _ => {}
+        }
+        Ok(true)
+    }
+
+    /// Takes events until `ready`; `Ok(false)` if the run was stopped, an
+    /// error (`why`) after `timeout`.
+    fn wait(
+        &mut self,
+        k: u64,
+        timeout: Duration,
+        ready: impl Fn(&Self) -> bool,
+        why: impl Fn(&Self) -> String,
+    ) -> anyhow::Result<bool> {
+        let deadline = Instant::now() + timeout;
+        while !ready(self) {
+            match self.conn.next(deadline) {
+                None => bail!("{}", why(self)),
+                Some(ev) => {
+                    if !self.take(ev, k)? {
+                        return Ok(false);
+                    }
+                }
+            }
+        }
+        Ok(true)
     }
 }
 
