@@ -296,11 +296,20 @@ fn garbage_on_the_run_keys_is_ignored() {
 fn client_mode_through_a_router_gives_the_same_run() {
     let dir = tempfile::tempdir().unwrap();
     let port = unrep::bus::free_port().unwrap();
-    let mut router = Command::new(env!("CARGO_BIN_EXE_unrep"))
-        .args(["router", "--listen", &format!("tcp/127.0.0.1:{port}")])
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    struct KillOnDrop(std::process::Child);
+    impl Drop for KillOnDrop {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let _router = KillOnDrop(
+        Command::new(env!("CARGO_BIN_EXE_unrep"))
+            .args(["router", "--listen", &format!("tcp/127.0.0.1:{port}")])
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
     let cfg = dir.path().join("client.json5");
     let text = std::fs::read_to_string(common::root().join("config/zenoh/client.json5"))
         .unwrap()
@@ -312,8 +321,6 @@ fn client_mode_through_a_router_gives_the_same_run() {
         &dir.path().join("c"),
         &["--zenoh", cfg.to_str().unwrap()],
     );
-    let _ = router.kill();
-    let _ = router.wait();
     assert_eq!(
         v["state_hash"].as_str().unwrap(),
         inproc_hash("unrep-calm", Profile::Thesis1996, None)
@@ -357,5 +364,47 @@ fn a_node_started_by_hand_joins_the_run() {
     assert_eq!(
         v["state_hash"].as_str().unwrap(),
         inproc_hash("unrep-noise", Profile::Thesis1996, None)
+    );
+}
+
+#[test]
+fn multi_rate_periods_give_the_same_run_over_zenoh() {
+    // Sensor every 2 base steps, disturbance every 4, controller every 10 (2 Hz).
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(common::scenario("unrep-full"))
+        .unwrap()
+        .replace("duration_s = 900.0", "duration_s = 120.0")
+        .replace(
+            "\"../hulls/rds2010.toml\"",
+            &format!("\"{}\"", common::hull().display()),
+        )
+        + "\n[periods]\nplant = 1\ndisturbance = 4\nsensor = 2\ncontroller = 10\n";
+    let s = dir.path().join("multirate.toml");
+    std::fs::write(&s, &text).unwrap();
+    let out = dir.path().join("mr");
+    let v = run_zenoh(&s, &out, &[]);
+    let r = load_scenario(&s, None, None).unwrap();
+    assert_eq!(
+        v["state_hash"].as_str().unwrap(),
+        unrep::run_inproc(&r).unwrap().state_hash
+    );
+    // One message per topic per node period in the log.
+    let buf = std::fs::read(out.join("run.mcap")).unwrap();
+    let count = |t: &str| {
+        mcap::MessageStream::new(&buf)
+            .unwrap()
+            .filter(|m| m.as_ref().unwrap().channel.topic == t)
+            .count()
+    };
+    assert_eq!(count("/plant/state"), 2401);
+    assert_eq!(count("/disturbance/forces"), 601);
+    assert_eq!(count("/sensor/measurement"), 1201);
+    assert_eq!(count("/controller/command"), 241);
+    // The slower loop still holds the run together: the same verdict from verify.
+    let o = common::unrep(&["verify", out.join("run.mcap").to_str().unwrap()]);
+    assert!(
+        common::stdout(&o).starts_with("identical"),
+        "{}",
+        common::stdout(&o)
     );
 }

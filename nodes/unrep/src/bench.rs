@@ -88,6 +88,8 @@ pub struct Rep {
     pub inproc_node_steps_per_s: f64,
     pub recorder_msgs_per_s: f64,
     pub recorder_lost: u64,
+    /// serde_json encode + decode of one ShipState (float_roundtrip) [us].
+    pub json_encode_decode_us: f64,
 }
 
 /// The report (`--json` prints it).
@@ -103,6 +105,8 @@ pub struct Report {
     pub inproc_node_steps_per_s: f64,
     pub recorder_msgs_per_s: f64,
     pub recorder_lost: u64,
+    /// serde_json encode + decode of one ShipState [us] (median over repetitions).
+    pub json_encode_decode_us: f64,
     pub machine: Machine,
     pub steps: u64,
     pub repetitions: usize,
@@ -123,7 +127,8 @@ impl Report {
     ) -> Report {
         let col = |f: &dyn Fn(&Rep) -> f64| runs.iter().map(f).collect::<Vec<f64>>();
         let mut spread = std::collections::BTreeMap::new();
-        let cols: [(&str, Vec<f64>); 8] = [
+        let cols: [(&str, Vec<f64>); 9] = [
+            ("json_encode_decode_us", col(&|r| r.json_encode_decode_us)),
             ("zenoh_rtt_us_median", col(&|r| r.zenoh_rtt_us_median)),
             ("zenoh_rtt_us_p99", col(&|r| r.zenoh_rtt_us_p99)),
             ("lockstep_step_us_mean", col(&|r| r.lockstep_step_us_mean)),
@@ -156,6 +161,7 @@ impl Report {
             inproc_node_steps_per_s: m("inproc_node_steps_per_s"),
             recorder_msgs_per_s: m("recorder_msgs_per_s"),
             recorder_lost: runs.iter().map(|r| r.recorder_lost).sum(),
+            json_encode_decode_us: m("json_encode_decode_us"),
             machine: Machine::here(),
             steps,
             repetitions: runs.len(),
@@ -186,6 +192,21 @@ impl Report {
         s += &format!("  ratio lockstep step / zenoh RTT = {:.2}\n", self.ratio);
         s
     }
+}
+
+/// Wall time of one JSON encode + decode of a plant state [us] (the wire
+/// format's cost per message on each side).
+pub fn json_cost_us(n: usize) -> f64 {
+    let bytes = state_payload();
+    let t = Instant::now();
+    let mut acc = 0.0;
+    for _ in 0..n {
+        let s: unrep_msgs::ShipState =
+            serde_json::from_slice(std::hint::black_box(&bytes)).expect("parses");
+        acc += serde_json::to_vec(&s).expect("json").len() as f64;
+    }
+    std::hint::black_box(acc);
+    t.elapsed().as_secs_f64() * 1e6 / n as f64
 }
 
 /// The payload of the round trip: a plant state as it travels.
@@ -393,6 +414,7 @@ pub fn run(
             inproc_node_steps_per_s: 4.0 * inproc.steps as f64 / inproc_s,
             recorder_msgs_per_s: msgs as f64 / z.lockstep_wall_s,
             recorder_lost: lost,
+            json_encode_decode_us: json_cost_us(20_000),
         });
     }
     Ok(Report::from_reps(
@@ -429,6 +451,7 @@ mod tests {
             inproc_node_steps_per_s: 1e6,
             recorder_msgs_per_s: 1e4,
             recorder_lost: lost,
+            json_encode_decode_us: 1.0,
         };
         let r = Report::from_reps(
             vec![

@@ -24,15 +24,19 @@ pub const RECORDER: &str = "recorder";
 /// The launcher's name in the key space.
 pub const LAUNCHER: &str = "launcher";
 
-/// zenoh's runtime threads for a lockstep process, unless `ZENOH_RUNTIME` is
+/// zenoh's runtime threads for a lockstep peer, unless `ZENOH_RUNTIME` is
 /// already set: every runtime handed over to one application worker. On the
 /// 2-core reference machine this cut the wall time of a 900 s run by 20 %
-/// (docs/performance.md). Must run before the first zenoh call.
+/// (docs/performance.md). Peers only: with a router in the path (client mode)
+/// the handed-over runtimes stalled runs (samples never delivered), so
+/// clients and routers keep zenoh's defaults. Must run before the first zenoh
+/// call of the process, which spawned children inherit.
 pub const LOCKSTEP_RUNTIME: &str =
     "(rx: (handover: app), acc: (handover: app), net: (handover: app), tx: (handover: app), app: (worker_threads: 1, max_blocking_threads: 1))";
 
-pub fn default_runtime() {
-    if std::env::var_os("ZENOH_RUNTIME").is_none() {
+pub fn default_runtime(cfg: &Value) {
+    let peer = cfg.get("mode").and_then(|m| m.as_str()).unwrap_or("peer") == "peer";
+    if peer && std::env::var_os("ZENOH_RUNTIME").is_none() {
         // Single-threaded at this point: main() calls this first.
         std::env::set_var("ZENOH_RUNTIME", LOCKSTEP_RUNTIME);
     }

@@ -282,7 +282,6 @@ fn bad(e: impl std::fmt::Display) -> Failure {
 }
 
 fn main() -> ExitCode {
-    unrep::bus::default_runtime();
     let cli = Cli::parse();
     match dispatch(cli.cmd) {
         Ok(()) => ExitCode::SUCCESS,
@@ -363,8 +362,12 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
                     return Err(bad(format!("--manual: unknown node `{m}`")));
                 }
             }
-            if let Some(z) = &zenoh {
-                unrep::bus::read_config(z).map_err(bad)?;
+            if !inproc {
+                let cfg = match &zenoh {
+                    Some(z) => unrep::bus::read_config(z).map_err(bad)?,
+                    None => unrep::bus::embedded_config(0),
+                };
+                unrep::bus::default_runtime(&cfg);
             }
             if !(step_timeout_s.is_finite() && step_timeout_s > 0.0) {
                 return Err(bad(format!(
@@ -452,6 +455,7 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
                 Some(f) => unrep::bus::read_config(f).map_err(bad)?,
                 None => unrep::bus::child_config(&unrep::bus::embedded_config(7447)),
             };
+            unrep::bus::default_runtime(&cfg);
             if name == unrep::bus::RECORDER {
                 let mcap = mcap.ok_or_else(|| bad("the recorder needs --mcap FILE".to_string()))?;
                 unrep::recorder_proc::run(&run_id, &cfg, &mcap)?;
@@ -476,6 +480,7 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             if steps == 0 || reps == 0 || rtt_samples == 0 {
                 return Err(bad("--steps, --reps and --rtt-samples must be at least 1"));
             }
+            unrep::bus::default_runtime(&unrep::bus::embedded_config(0));
             let r = unrep::bench::run(&s, steps, reps, rtt_samples, !json)?;
             if json {
                 println!(
@@ -515,6 +520,7 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
         }
         Cmd::BenchPong { run_id, zenoh } => {
             let cfg = unrep::bus::read_config(&zenoh).map_err(bad)?;
+            unrep::bus::default_runtime(&cfg);
             unrep::bench::pong(&run_id, &cfg)?;
             Ok(())
         }
@@ -559,6 +565,7 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             if !log.exists() {
                 return Err(bad(format!("{}: cannot read file", log.display())));
             }
+            unrep::bus::default_runtime(&unrep::bus::embedded_config(0));
             let staged =
                 Staged::new(&out).with_context(|| format!("creating {}", out.display()))?;
             let r = unrep::replay::replay(

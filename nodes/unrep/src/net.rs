@@ -40,6 +40,32 @@ pub struct Conn {
     _subs: Vec<zenoh::pubsub::Subscriber<()>>,
     _alive: zenoh::liveliness::LivelinessToken,
     pub name: String,
+    /// Publishers of control keys, declared on first use.
+    ctl: std::cell::RefCell<HashMap<String, zenoh::pubsub::Publisher<'static>>>,
+}
+
+/// Waits until `p` knows at least one subscriber of its key, up to `timeout`.
+///
+/// A zenoh publisher learns which subscribers it can reach only once its
+/// declaration has been answered; in client mode (through a router) a put
+/// made before that is dropped at the source. Every key a process publishes
+/// on has subscribers that joined before the start (their tokens were
+/// visible), so once the answer is in, it names all of them.
+pub fn wait_matching(p: &zenoh::pubsub::Publisher<'_>, timeout: Duration) -> bool {
+    let end = Instant::now() + timeout;
+    loop {
+        if p.matching_status()
+            .wait()
+            .map(|m| m.matching())
+            .unwrap_or(false)
+        {
+            return true;
+        }
+        if Instant::now() >= end {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
 }
 
 impl Conn {
@@ -129,6 +155,7 @@ impl Conn {
             _subs: subs,
             _alive: token,
             name: name.to_string(),
+            ctl: Default::default(),
         })
     }
 
@@ -142,25 +169,38 @@ impl Conn {
         }
     }
 
-    /// Publishes a control message.
+    /// Publishes a control message (on a publisher that has found its subscribers).
     pub fn put(&self, key: String, bytes: Vec<u8>) -> anyhow::Result<()> {
-        z(self
-            .session
-            .put(key, bytes)
-            .congestion_control(zenoh::qos::CongestionControl::Block)
-            .priority(zenoh::qos::Priority::RealTime)
-            .wait())
+        let mut ctl = self.ctl.borrow_mut();
+        if !ctl.contains_key(&key) {
+            let p = z(self
+                .session
+                .declare_publisher(key.clone())
+                .congestion_control(zenoh::qos::CongestionControl::Block)
+                .priority(zenoh::qos::Priority::RealTime)
+                .wait())?;
+            wait_matching(&p, Duration::from_secs(2));
+            ctl.insert(key.clone(), p);
+        }
+        z(ctl[&key].put(bytes).wait())
     }
 
-    /// A lockstep publisher for this process's output.
-    pub fn publisher(&self) -> anyhow::Result<zenoh::pubsub::Publisher<'static>> {
-        z(self
+    /// A lockstep publisher for `node`'s output, once it has found its subscribers.
+    pub fn output_publisher(
+        &self,
+        node: &str,
+    ) -> anyhow::Result<zenoh::pubsub::Publisher<'static>> {
+        let p = z(self
             .session
-            .declare_publisher(self.keys.out(&self.name))
+            .declare_publisher(self.keys.out(node))
             .congestion_control(zenoh::qos::CongestionControl::Block)
             .priority(zenoh::qos::Priority::RealTime)
             .express(true)
-            .wait())
+            .wait())?;
+        if !wait_matching(&p, Duration::from_secs(10)) {
+            anyhow::bail!("no subscriber of out/{node} within 10 s");
+        }
+        Ok(p)
     }
 }
 

@@ -106,7 +106,7 @@ where
     let ups = runner::upstream(&name);
     let input_timeout = Duration::from_millis(start.input_timeout_ms);
     let mut node = make(s)?;
-    let publisher = conn.publisher()?;
+    let publisher = conn.output_publisher(&name)?;
     let mut inbox = Inbox {
         conn: &conn,
         s,

@@ -37,7 +37,13 @@ impl Staged {
     pub fn commit(mut self) -> std::io::Result<()> {
         for e in std::fs::read_dir(&self.staging)? {
             let e = e?;
-            std::fs::rename(e.path(), self.dir.join(e.file_name()))?;
+            let dst = self.dir.join(e.file_name());
+            // A folder of ours from an earlier run (logs/) is replaced whole;
+            // files are replaced by the rename itself.
+            if e.file_type()?.is_dir() && dst.is_dir() {
+                std::fs::remove_dir_all(&dst)?;
+            }
+            std::fs::rename(e.path(), dst)?;
         }
         std::fs::remove_dir(&self.staging)?;
         self.committed = true;
