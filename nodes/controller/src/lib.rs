@@ -249,6 +249,29 @@ impl SpeedSchedule {
         }
     }
 
+    /// The controller's output: the given heading and rudder orders, the
+    /// speed order for `ahead_ft` and its torque.
+    pub fn command(
+        &self,
+        time: SimTime,
+        m: &Measurement,
+        heading_cmd_rad: f64,
+        rudder_cmd_deg: f64,
+        ahead_ft: f64,
+        phase: Phase,
+    ) -> Result<Command, NodeError> {
+        let speed_cmd_kn = self.speed_order_kn(ahead_ft);
+        let out = Command {
+            time,
+            rudder_cmd_deg,
+            torque_cmd_lbf_ft: self.torque_order_lbf_ft(speed_cmd_kn, m.surge_fps),
+            speed_cmd_kn,
+            heading_cmd_rad,
+            phase,
+        };
+        unrep_msgs::finite_or_fail("controller", time, "output", out)
+    }
+
     /// Ch. IV B: torque from the table, plus delta Q_T = -K (u - u_cmd) (Eqs. 28-30), never negative.
     pub fn torque_order_lbf_ft(&self, speed_cmd_kn: f64, surge_fps: f64) -> f64 {
         (self.torque.torque_lbf_ft(speed_cmd_kn)
@@ -286,22 +309,37 @@ impl Node for ConningOfficer {
                 (self.psi0_rad.to_degrees() * self.helm.rudder_limit_fraction_psi0).abs(),
             ),
         };
-        let err_deg = wrap_pi(heading_cmd_rad - m.heading_rad).to_degrees();
-        // Positive rudder turns to port: a heading error to starboard needs negative rudder.
-        let rudder_cmd_deg = (-self.helm.heading_gain * err_deg
-            + self.helm.yaw_damping_s * m.yaw_rate_rad_s.to_degrees())
-        .clamp(-rudder_limit_deg, rudder_limit_deg);
-        let speed_cmd_kn = self.speed.speed_order_kn(ahead_ft);
-        let out = Command {
-            time,
-            rudder_cmd_deg,
-            torque_cmd_lbf_ft: self.speed.torque_order_lbf_ft(speed_cmd_kn, m.surge_fps),
-            speed_cmd_kn,
+        let rudder_cmd_deg = helm_deg(
             heading_cmd_rad,
-            phase: self.phase,
-        };
-        unrep_msgs::finite_or_fail(Self::NAME, time, "output", out)
+            m,
+            self.helm.heading_gain,
+            self.helm.yaw_damping_s,
+            rudder_limit_deg,
+        );
+        self.speed.command(
+            time,
+            m,
+            heading_cmd_rad,
+            rudder_cmd_deg,
+            ahead_ft,
+            self.phase,
+        )
     }
+}
+
+/// The helm: rudder = -K_psi (psi_cmd - psi) + K_r r, within +-`limit_deg` [deg].
+/// Positive rudder turns to port, so a heading error to starboard needs
+/// negative rudder, and a swing to starboard is checked with positive rudder.
+pub fn helm_deg(
+    heading_cmd_rad: f64,
+    m: &Measurement,
+    heading_gain: f64,
+    yaw_damping_s: f64,
+    limit_deg: f64,
+) -> f64 {
+    let err_deg = wrap_pi(heading_cmd_rad - m.heading_rad).to_degrees();
+    (-heading_gain * err_deg + yaw_damping_s * m.yaw_rate_rad_s.to_degrees())
+        .clamp(-limit_deg, limit_deg)
 }
 
 #[cfg(test)]

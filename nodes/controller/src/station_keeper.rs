@@ -14,7 +14,7 @@
 //!   speed regulation, on the filtered error.
 //! - Heading loop with yaw-rate damping in both profiles (a PD helm).
 
-use crate::{wrap_pi, SpeedSchedule};
+use crate::{helm_deg, SpeedSchedule};
 use unrep_msgs::{
     config::{StationKeeper as Params, FPS_PER_KN},
     Command, Measurement, Node, NodeError, Phase, Profile, ResolvedScenario, SimTime,
@@ -200,19 +200,20 @@ impl Node for StationKeeper {
                 )
             }
         };
-        let err_deg = wrap_pi(heading_cmd_rad - m.heading_rad).to_degrees();
-        let rudder_cmd_deg = (-g.heading_gain * err_deg
-            + g.yaw_damping_s * m.yaw_rate_rad_s.to_degrees())
-        .clamp(-limit_deg, limit_deg);
-        let speed_cmd_kn = self.speed.speed_order_kn(ahead_ft);
-        let out = Command {
-            time,
-            rudder_cmd_deg,
-            torque_cmd_lbf_ft: self.speed.torque_order_lbf_ft(speed_cmd_kn, m.surge_fps),
-            speed_cmd_kn,
+        let rudder_cmd_deg = helm_deg(
             heading_cmd_rad,
-            phase: self.phase,
-        };
-        unrep_msgs::finite_or_fail(Self::NAME, time, "output", out)
+            m,
+            g.heading_gain,
+            g.yaw_damping_s,
+            limit_deg,
+        );
+        self.speed.command(
+            time,
+            m,
+            heading_cmd_rad,
+            rudder_cmd_deg,
+            ahead_ft,
+            self.phase,
+        )
     }
 }
