@@ -146,10 +146,6 @@ impl StationKeeper {
             g,
         }
     }
-
-    pub fn gains(&self) -> Gains {
-        self.g
-    }
 }
 
 impl Node for StationKeeper {

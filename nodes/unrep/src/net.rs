@@ -4,7 +4,7 @@
 //! network; the lockstep data flow bounds how far ahead anyone can get.
 
 use crate::bus::{self, z, Keys, Msg};
-use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::collections::{BTreeMap, HashMap};
 use std::sync::mpsc::{channel, Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 use unrep_msgs::{Clock, StepOutputs};
@@ -208,8 +208,6 @@ impl Conn {
 #[derive(Debug, Default, Clone)]
 pub struct Members {
     pub up: BTreeMap<String, (u32, String)>,
-    /// Nodes whose token has vanished.
-    pub gone: BTreeSet<String>,
 }
 
 impl Members {
@@ -220,7 +218,6 @@ impl Members {
             self.up.insert(node.clone(), (pid, host));
         } else if self.up.get(&node).map(|(p, _)| *p) == Some(pid) {
             self.up.remove(&node);
-            self.gone.insert(node.clone());
         }
         Some(node)
     }
@@ -328,9 +325,4 @@ pub fn period_of(s: &unrep_msgs::ResolvedScenario, node: &str) -> u64 {
         "controller" => p.controller,
         _ => 1,
     }) as u64
-}
-
-/// Sleeps briefly; used between polls of child processes.
-pub fn tick() -> Duration {
-    Duration::from_millis(50)
 }
