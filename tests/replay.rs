@@ -143,3 +143,25 @@ fn replay_with_the_logging_controller_is_exact_and_another_one_differs() {
     }
     assert_eq!(b.scenario.scenario.controller, "station-keeper");
 }
+
+#[test]
+fn any_node_can_run_live_and_replays_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = noisy_log(dir.path());
+    for node in ["sensor", "plant"] {
+        let r = replay(&log, node, &dir.path().join(node));
+        assert_eq!(r["live_node"], node);
+        assert_eq!(r["identical"], true, "{node}: {r}");
+        assert_eq!(r["compared_messages"], 1201);
+    }
+    // Only the controller has variants.
+    let o = common::unrep(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--live",
+        "plant=station-keeper",
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+}
