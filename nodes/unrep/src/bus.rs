@@ -288,9 +288,11 @@ fn endpoints(v: &Value, section: &str) -> Vec<String> {
 }
 
 /// The config of a process the launcher spawns: a client keeps the launcher's
-/// config (it talks through the same router); a peer listens on a random
-/// loopback port and connects to the launcher's listen endpoints (an
-/// unspecified address taken as loopback) and to whatever the launcher connects to.
+/// config (it talks through the same router); a peer listens on a random port
+/// of the address the launcher listens on (so nodes on other hosts can reach
+/// it too; loopback when the launcher listens on none) and connects to the
+/// launcher's listen endpoints (an unspecified address taken as loopback) and
+/// to whatever the launcher connects to.
 pub fn child_config(launcher: &Value) -> Value {
     let mode = launcher
         .get("mode")
