@@ -303,6 +303,8 @@ pub struct Scenario {
     pub station_keeper: StationKeeper,
     #[serde(default)]
     pub periods: Periods,
+    #[serde(default)]
+    pub network: Network,
 }
 
 fn one() -> u64 {
@@ -494,6 +496,23 @@ impl Default for Periods {
             disturbance: 1,
             sensor: 1,
             controller: 1,
+        }
+    }
+}
+
+/// How a distributed run lives with its network (docs/protocol.md, "Partitions").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Network {
+    /// A node that cannot be heard (no heartbeat, no output) holds simulated
+    /// time for at most this long; the run resumes if it comes back sooner,
+    /// and fails naming it otherwise [s].
+    pub partition_grace_s: f64,
+}
+impl Default for Network {
+    fn default() -> Self {
+        Network {
+            partition_grace_s: 10.0,
         }
     }
 }
@@ -873,6 +892,14 @@ impl Scenario {
             if p == 0 {
                 return Err(c.fail(name, p, "must be at least 1 base step"));
             }
+        }
+        c.positive("network.partition_grace_s", self.network.partition_grace_s)?;
+        if self.network.partition_grace_s > 3600.0 {
+            return Err(c.fail(
+                "network.partition_grace_s",
+                self.network.partition_grace_s,
+                "must be at most 3600 s",
+            ));
         }
         if self.periods.plant != 1 {
             return Err(c.fail(

@@ -12,6 +12,8 @@
 //! | `ctl/grant` | [`Grant`] (JSON), real-time runs only | launcher -> every node |
 //! | `ctl/failed/<node>` | [`Failed`] (JSON) | a node that failed -> launcher |
 //! | `out/<node>` | the node's message (JSON, `unrep_msgs` types) | node -> consumers, launcher, recorder |
+//! | `hist/<node>?step=K` | queryable: the node's output of step K, again | node -> whoever missed it |
+//! | `hb/<node>` | [`Heartbeat`] (JSON) every 250 ms | every process -> launcher (nodes follow the launcher's) |
 
 use anyhow::{anyhow, bail, Context};
 use serde::{Deserialize, Serialize};
@@ -95,6 +97,15 @@ impl Keys {
     pub fn stop(&self) -> String {
         format!("unrep/{}/ctl/stop", self.run)
     }
+    pub fn hist(&self, node: &str) -> String {
+        format!("unrep/{}/hist/{node}", self.run)
+    }
+    pub fn hb(&self, node: &str) -> String {
+        format!("unrep/{}/hb/{node}", self.run)
+    }
+    pub fn hb_all(&self) -> String {
+        format!("unrep/{}/hb/*", self.run)
+    }
     pub fn failed(&self, node: &str) -> String {
         format!("unrep/{}/ctl/failed/{node}", self.run)
     }
@@ -175,6 +186,23 @@ pub struct Stop {
     pub ok: bool,
     pub reason: String,
 }
+
+/// Sent by every process every [`HEARTBEAT`]: who can still be heard while
+/// simulated time stands still (docs/protocol.md, "Partitions").
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Heartbeat {
+    pub pid: u32,
+    /// The launcher: how many steps are complete. A node: the next step it computes.
+    pub step: u64,
+}
+
+/// How often every process says it is there.
+pub const HEARTBEAT: std::time::Duration = std::time::Duration::from_millis(250);
+/// A process not heard (heartbeat or output) for this long is unreachable.
+pub const SILENCE: std::time::Duration = std::time::Duration::from_millis(2000);
+/// How long a missing output is waited for before it is asked for again.
+pub const REFETCH_AFTER: std::time::Duration = std::time::Duration::from_millis(250);
 
 /// Sent by a node whose step failed, just before it exits.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -273,6 +301,45 @@ pub fn read_config(path: &Path) -> anyhow::Result<Value> {
     // zenoh itself must accept it, so errors surface here, not in a child.
     z(zenoh::Config::from_json5(&v.to_string())).with_context(|| format!("{}", path.display()))?;
     Ok(v)
+}
+
+/// A config path for `node`: `{node}` in it replaced by the node's name, so
+/// one template names a config per node (config/zenoh/secure/{node}.json5).
+pub fn config_for(path: &Path, node: &str) -> std::path::PathBuf {
+    path.to_string_lossy().replace("{node}", node).into()
+}
+
+/// True when a config path is a per-node template.
+pub fn is_template(path: &Path) -> bool {
+    path.to_string_lossy().contains("{node}")
+}
+
+/// Replaces the config's connect endpoints (each checked by zenoh).
+pub fn set_connect(cfg: &mut Value, endpoints: &[String]) -> anyhow::Result<()> {
+    let o = cfg
+        .as_object_mut()
+        .ok_or_else(|| anyhow!("zenoh config is not an object"))?;
+    let c = o
+        .entry("connect")
+        .or_insert_with(|| serde_json::json!({}));
+    c.as_object_mut()
+        .ok_or_else(|| anyhow!("zenoh config: connect is not an object"))?
+        .insert("endpoints".into(), serde_json::json!(endpoints));
+    z(zenoh::Config::from_json5(&cfg.to_string())).context("--connect")?;
+    Ok(())
+}
+
+/// Replaces the config's listen endpoints (each checked by zenoh).
+pub fn set_listen(cfg: &mut Value, endpoints: &[String]) -> anyhow::Result<()> {
+    let o = cfg
+        .as_object_mut()
+        .ok_or_else(|| anyhow!("zenoh config is not an object"))?;
+    let c = o.entry("listen").or_insert_with(|| serde_json::json!({}));
+    c.as_object_mut()
+        .ok_or_else(|| anyhow!("zenoh config: listen is not an object"))?
+        .insert("endpoints".into(), serde_json::json!(endpoints));
+    z(zenoh::Config::from_json5(&cfg.to_string())).context("--listen")?;
+    Ok(())
 }
 
 fn endpoints(v: &Value, section: &str) -> Vec<String> {

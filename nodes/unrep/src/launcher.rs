@@ -2,8 +2,8 @@
 //! run when all have joined, follows it to the end, and fails (never hangs)
 //! when a node crashes, stalls or reports an error.
 
-use crate::bus::{self, Failed, Start, Stop, LAUNCHER, RECORDER};
-use crate::net::{period_of, Conn, Event, Members, Store};
+use crate::bus::{self, Failed, Start, Stop, LAUNCHER, RECORDER, REFETCH_AFTER, SILENCE};
+use crate::net::{period_of, Conn, Event, Members, ProcState, Store};
 use crate::runner::current_step;
 use crate::summary::{metrics, Row};
 use crate::RunRecord;
@@ -17,8 +17,12 @@ use unrep_msgs::{ResolvedScenario, StateHash, StepOutputs, NODE_NAMES};
 /// Options of a zenoh run.
 #[derive(Debug, Clone)]
 pub struct Options {
-    /// Zenoh config of the launcher (JSON5); `None` = embedded peer mode on loopback.
+    /// Zenoh config of the launcher (JSON5); `None` = embedded peer mode on
+    /// loopback. A path with `{node}` is a per-node template: the launcher
+    /// reads its own (`launcher`), each spawned node its own.
     pub zenoh: Option<PathBuf>,
+    /// Connect endpoints replacing the config's (for the launcher and every spawned node).
+    pub connect: Vec<String>,
     pub run_id: Option<String>,
     /// No step completes for this long: the run fails naming the node it waits for.
     pub step_timeout: Duration,
@@ -34,6 +38,7 @@ impl Default for Options {
     fn default() -> Self {
         Options {
             zenoh: None,
+            connect: vec![],
             run_id: None,
             step_timeout: Duration::from_secs(5),
             join_timeout: Duration::from_secs(30),
@@ -150,10 +155,18 @@ pub fn run(s: &ResolvedScenario, dir: &Path, opts: &Options) -> Result<ZenohRun,
         format!("r{}-{nanos:x}", std::process::id())
     });
     bus::check_run_id(&run_id).map_err(|e| failed(e.to_string()))?;
-    let cfg = match &opts.zenoh {
-        Some(f) => bus::read_config(f).map_err(|e| failed(format!("{e:#}")))?,
+    let mut cfg = match &opts.zenoh {
+        Some(f) => bus::read_config(&bus::config_for(f, LAUNCHER))
+            .map_err(|e| failed(format!("{e:#}")))?,
         None => bus::embedded_config(bus::free_port().map_err(|e| failed(e.to_string()))?),
     };
+    if !opts.connect.is_empty() {
+        bus::set_connect(&mut cfg, &opts.connect).map_err(|e| failed(format!("{e:#}")))?;
+    }
+    // A template names every node's own config: the children read theirs.
+    if let Some(t) = opts.zenoh.as_ref().filter(|f| bus::is_template(f)) {
+        return run_inner(s, dir, opts, &run_id, &cfg, t);
+    }
     let child_cfg = std::env::temp_dir().join(format!("unrep-{run_id}-zenoh.json5"));
     std::fs::write(
         &child_cfg,
@@ -197,6 +210,9 @@ fn run_inner(
             .stderr(log);
         if n == RECORDER {
             cmd.arg("--mcap").arg(&mcap);
+        }
+        if bus::is_template(child_cfg) && !opts.connect.is_empty() {
+            cmd.arg("--connect").arg(opts.connect.join(","));
         }
         let child = cmd
             .spawn()
@@ -245,7 +261,10 @@ fn run_inner(
             }
         })
         .collect();
-    let input_timeout_ms = (opts.step_timeout.as_millis() as u64) * 2;
+    // A node gives up on an input only well after the launcher would have
+    // failed the run (stall or partition): the launcher decides.
+    let grace = Duration::from_secs_f64(s.scenario.network.partition_grace_s);
+    let input_timeout_ms = (opts.step_timeout.as_millis() as u64) * 2 + grace.as_millis() as u64;
     let start = Start::new(
         run_id,
         s,
@@ -279,6 +298,15 @@ fn run_inner(
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let t_of = |k: u64| clock.at(k).t_s();
+    // Who was heard when (heartbeat or output), whose token is gone, and
+    // since when some member has been out of reach.
+    let mut heard: BTreeMap<String, Instant> = members_list
+        .iter()
+        .map(|n| (n.clone(), Instant::now()))
+        .collect();
+    let mut token_lost: Vec<String> = vec![];
+    let mut partition: Option<Vec<String>> = None;
+    let mut last_ask = Instant::now();
     let outcome: Result<(), String> = loop {
         if next > last {
             break Ok(());
@@ -314,7 +342,15 @@ fn run_inner(
         let mut fail: Option<String> = None;
         for ev in events {
             match ev {
+                Event::Heartbeat { node, hb } => {
+                    if members.known.get(&node).is_some_and(|(pid, _)| *pid == hb.pid) {
+                        heard.insert(node, Instant::now());
+                    }
+                }
                 Event::Out { node, bytes } => {
+                    if let Some(h) = heard.get_mut(&node) {
+                        *h = Instant::now();
+                    }
                     let p = period_of(s, &node);
                     match store.insert(&node, &bytes, &clock, p, last) {
                         Ok(m) => {
@@ -326,11 +362,11 @@ fn run_inner(
                 }
                 Event::Alive { key, up } => {
                     if let Some(n) = members.apply(&conn.keys, &key, up) {
-                        if !up && members_list.contains(&n) {
-                            fail = Some(format!(
-                                "node `{n}` left the run (its process died) at t = {done_t:.2} s (step {})",
-                                next.saturating_sub(1)
-                            ));
+                        if members_list.contains(&n) {
+                            token_lost.retain(|x| *x != n);
+                            if !up {
+                                token_lost.push(n);
+                            }
                         }
                     }
                 }
@@ -341,6 +377,16 @@ fn run_inner(
                     ),
                 },
                 _ => {}
+            }
+        }
+        // A token gone with its process (on this host) is a death; gone
+        // from another host it may be a partition, which the grace decides.
+        for n in &token_lost {
+            if members.state(n) == ProcState::Gone {
+                fail = Some(format!(
+                    "node `{n}` left the run (its process died) at t = {done_t:.2} s (step {})",
+                    next.saturating_sub(1)
+                ));
             }
         }
         if let Some(f) = fail {
@@ -376,7 +422,62 @@ fn run_inner(
                 }
             }
         }
+        let now = Instant::now();
+        // Out of reach: not heard for SILENCE, or its token gone, unless it
+        // is a stopped process on this host (hung, which the step timeout
+        // catches).
+        let unreachable: Vec<String> = members_list
+            .iter()
+            .filter(|n| {
+                (now - heard[*n] > SILENCE || token_lost.contains(n))
+                    && members.state(n) != ProcState::Stopped
+            })
+            .cloned()
+            .collect();
+        if unreachable.is_empty() {
+            if let Some(who) = partition.take() {
+                eprintln!(
+                    "unrep: {} reachable again at t = {done_t:.2} s; resuming",
+                    who.join(", ")
+                );
+                last_progress = last_progress.max(now);
+            }
+        } else {
+            let since = unreachable.iter().map(|n| heard[n]).min().unwrap_or(now);
+            if partition.as_ref() != Some(&unreachable) {
+                eprintln!(
+                    "unrep: cannot reach {} at t = {done_t:.2} s; holding simulated time (grace {:.0} s)",
+                    unreachable.join(", "),
+                    grace.as_secs_f64()
+                );
+                partition = Some(unreachable.clone());
+            }
+            if now - since > grace {
+                break Err(format!(
+                    "node `{}` unreachable for {:.1} s (partition grace {:.0} s) at t = {done_t:.2} s (step {})",
+                    unreachable.join("`, `"),
+                    (now - since).as_secs_f64(),
+                    grace.as_secs_f64(),
+                    next.saturating_sub(1)
+                ));
+            }
+        }
+        // Outputs of the next step still missing a while after the last
+        // progress: ask for them again (lost in a partition, say).
+        if next <= last
+            && now - last_progress >= REFETCH_AFTER
+            && now - last_ask >= REFETCH_AFTER
+        {
+            last_ask = now;
+            for n in NODE_NAMES {
+                let st = current_step(next, period_of(s, n));
+                if store.get(n, st).is_none() {
+                    conn.refetch(n, st);
+                }
+            }
+        }
         if next > before {
+            conn.set_beat(next);
             last_progress = Instant::now();
             if next.is_multiple_of(200) || next > last {
                 let sim = t_of(next - 1);
@@ -384,7 +485,7 @@ fn run_inner(
                 bar.set_position(next);
                 bar.set_message(format!("{sim:.0} s simulated, {speedup:.0}x real time"));
             }
-        } else if last_progress.elapsed() > opts.step_timeout {
+        } else if partition.is_none() && last_progress.elapsed() > opts.step_timeout {
             // The node that owes the earliest output is the one the run waits for.
             let owed = |n: &str| latest[n].map_or(0, |x| x + period_of(s, n));
             let min = NODE_NAMES.iter().map(|n| owed(n)).min().unwrap_or(0);

@@ -59,9 +59,15 @@ enum Cmd {
         /// Run every node in this process (the in-process runner; no zenoh, no run.mcap).
         #[arg(long)]
         inproc: bool,
-        /// Zenoh configuration (JSON5) of the launcher, e.g. config/zenoh/client.json5 to go through a router.
+        /// Zenoh configuration (JSON5) of the launcher, e.g. config/zenoh/client.json5 to go
+        /// through a router. `{node}` in the path makes it a per-node template
+        /// (config/zenoh/secure/{node}.json5): every process reads its own.
         #[arg(long)]
         zenoh: Option<PathBuf>,
+        /// Connect to these endpoints instead of the config's (launcher and spawned nodes),
+        /// e.g. tcp/192.0.2.10:7447 for a router on another machine.
+        #[arg(long, value_delimiter = ',')]
+        connect: Vec<String>,
         /// Run id: every key of the run is under unrep/<run-id>/ (default: generated).
         #[arg(long)]
         run_id: Option<String>,
@@ -93,12 +99,22 @@ enum Cmd {
         /// The run to join (the launcher prints it, or pass --run-id to `unrep run`).
         #[arg(long)]
         run_id: String,
-        /// Zenoh configuration (JSON5), e.g. config/zenoh/peer.json5.
+        /// Zenoh configuration (JSON5), e.g. config/zenoh/peer.json5, or
+        /// config/zenoh/client.json5 to go through a router. `{node}` in the
+        /// path is replaced by the node's name (config/zenoh/secure/{node}.json5).
         #[arg(long)]
         zenoh: Option<PathBuf>,
+        /// Connect to these endpoints instead of the config's, e.g.
+        /// tcp/192.0.2.10:7447 for a router on another machine.
+        #[arg(long, value_delimiter = ',')]
+        connect: Vec<String>,
         /// Recorder only: the MCAP file to write.
         #[arg(long)]
         mcap: Option<PathBuf>,
+        /// Fault injection for tests: do not publish the outputs of these
+        /// steps (they stay in the node's history, so consumers must ask again).
+        #[arg(long, value_delimiter = ',', hide = true)]
+        drop_steps: Vec<u64>,
     },
     /// Re-run the scenario a log carries (config, profile, seed) and compare every message.
     ///
@@ -134,11 +150,19 @@ enum Cmd {
     },
     /// Rewrite an unfinished MCAP log (a killed recorder) into a valid one.
     Recover { input: PathBuf, output: PathBuf },
-    /// Run a zenoh router (what zenohd does without plugins), for client-mode runs.
+    /// Run a zenoh router (what zenohd does without plugins), the hub of
+    /// distributed runs: nodes on every host connect to it in client mode
+    /// (config/zenoh/client.json5). With config/zenoh/secure/router.json5 it
+    /// checks TLS certificates, passwords and each node's access rights
+    /// (docs/security.md).
     Router {
-        /// Endpoint to listen on.
-        #[arg(long, default_value = "tcp/127.0.0.1:7447")]
-        listen: String,
+        /// Router configuration (JSON5), e.g. config/zenoh/router.json5. Default:
+        /// listen on tcp/127.0.0.1:7447, multicast scouting off.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Endpoints to listen on, replacing the config's (e.g. tcp/0.0.0.0:7447).
+        #[arg(long, value_delimiter = ',')]
+        listen: Vec<String>,
     },
     /// Run a scenario over many seeds with several controllers (in process):
     /// campaign.json, campaign.md and plots in DIR.
@@ -323,6 +347,7 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             seed,
             profile,
             zenoh,
+            connect,
             run_id,
             step_timeout_s,
             mut manual,
@@ -364,7 +389,11 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             }
             if !inproc {
                 let cfg = match &zenoh {
-                    Some(z) => unrep::bus::read_config(z).map_err(bad)?,
+                    Some(z) => unrep::bus::read_config(&unrep::bus::config_for(
+                        z,
+                        unrep::bus::LAUNCHER,
+                    ))
+                    .map_err(bad)?,
                     None => unrep::bus::embedded_config(0),
                 };
                 unrep::bus::default_runtime(&cfg);
@@ -387,6 +416,7 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             } else {
                 let opts = unrep::launcher::Options {
                     zenoh,
+                    connect,
                     run_id,
                     step_timeout: std::time::Duration::from_secs_f64(step_timeout_s),
                     join_timeout: std::time::Duration::from_secs(
@@ -449,12 +479,19 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             name,
             run_id,
             zenoh,
+            connect,
             mcap,
+            drop_steps,
         } => {
-            let cfg = match &zenoh {
-                Some(f) => unrep::bus::read_config(f).map_err(bad)?,
+            let mut cfg = match &zenoh {
+                Some(f) => {
+                    unrep::bus::read_config(&unrep::bus::config_for(f, &name)).map_err(bad)?
+                }
                 None => unrep::bus::child_config(&unrep::bus::embedded_config(7447)),
             };
+            if !connect.is_empty() {
+                unrep::bus::set_connect(&mut cfg, &connect).map_err(bad)?;
+            }
             unrep::bus::default_runtime(&cfg);
             if name == unrep::bus::RECORDER {
                 let mcap = mcap.ok_or_else(|| bad("the recorder needs --mcap FILE".to_string()))?;
@@ -465,7 +502,7 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
                         "unknown node `{name}` (known: plant, disturbance, sensor, controller, recorder)"
                     )));
                 }
-                unrep::node_proc::run(&name, &run_id, &cfg)?;
+                unrep::node_proc::run(&name, &run_id, &cfg, drop_steps)?;
             }
             Ok(())
         }
@@ -595,14 +632,30 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             println!("recovered {n} messages into {}", output.display());
             Ok(())
         }
-        Cmd::Router { listen } => {
-            let cfg = serde_json::json!({
-                "mode": "router",
-                "scouting": { "multicast": { "enabled": false } },
-                "listen": { "endpoints": [listen] },
-            });
-            let _session = unrep::bus::open(&cfg)?;
-            eprintln!("unrep router listening on {listen}");
+        Cmd::Router { config, listen } => {
+            let mut cfg = match &config {
+                Some(f) => unrep::bus::read_config(f).map_err(bad)?,
+                None => serde_json::json!({
+                    "mode": "router",
+                    "scouting": { "multicast": { "enabled": false } },
+                    "listen": { "endpoints": ["tcp/127.0.0.1:7447"] },
+                }),
+            };
+            if cfg.get("mode").and_then(|m| m.as_str()) != Some("router") {
+                return Err(bad(format!(
+                    "{}: mode must be \"router\"",
+                    config.as_deref().unwrap_or(Path::new("?")).display()
+                )));
+            }
+            if !listen.is_empty() {
+                unrep::bus::set_listen(&mut cfg, &listen).map_err(bad)?;
+            }
+            let session = unrep::bus::open(&cfg)?;
+            let eps = cfg
+                .pointer("/listen/endpoints")
+                .map(|e| e.to_string())
+                .unwrap_or_default();
+            eprintln!("unrep router {} listening on {eps}", session.zid());
             loop {
                 std::thread::park();
             }

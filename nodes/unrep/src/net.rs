@@ -3,9 +3,12 @@
 //! (they never block zenoh's threads), so a slow process cannot stall the
 //! network; the lockstep data flow bounds how far ahead anyone can get.
 
-use crate::bus::{self, z, Keys, Msg};
-use std::collections::{BTreeMap, HashMap};
-use std::sync::mpsc::{channel, Receiver, RecvTimeoutError};
+use crate::bus::{self, z, Heartbeat, Keys, Msg, HEARTBEAT, LAUNCHER, REFETCH_AFTER};
+use std::cell::{Cell, RefCell};
+use std::collections::{BTreeMap, BTreeSet, HashMap, VecDeque};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use unrep_msgs::{Clock, StepOutputs};
 use zenoh::{sample::SampleKind, Wait};
@@ -30,6 +33,11 @@ pub enum Event {
         key: String,
         up: bool,
     },
+    /// A process said it is there (`hb/<node>`).
+    Heartbeat {
+        node: String,
+        hb: Heartbeat,
+    },
 }
 
 /// A process's zenoh session, its subscriptions and its liveliness token.
@@ -41,7 +49,60 @@ pub struct Conn {
     _alive: zenoh::liveliness::LivelinessToken,
     pub name: String,
     /// Publishers of control keys, declared on first use.
-    ctl: std::cell::RefCell<HashMap<String, zenoh::pubsub::Publisher<'static>>>,
+    ctl: RefCell<HashMap<String, zenoh::pubsub::Publisher<'static>>>,
+    tx: Sender<Event>,
+    /// The step this process's heartbeats report.
+    beat: Arc<AtomicU64>,
+    heart: Option<(Sender<()>, std::thread::JoinHandle<()>)>,
+    /// When each (node, step) was last asked for again.
+    asked: RefCell<HashMap<(String, u64), Instant>>,
+    /// How many outputs this process asked for again.
+    pub refetched: Cell<u64>,
+    /// How many of those asks were answered.
+    pub answered: Arc<AtomicU64>,
+}
+
+impl Drop for Conn {
+    fn drop(&mut self) {
+        if let Some((stop, th)) = self.heart.take() {
+            drop(stop);
+            let _ = th.join();
+        }
+    }
+}
+
+/// Outputs a node keeps for whoever missed them (`hist/<node>`): about
+/// 13 minutes at 20 Hz.
+pub const HISTORY_LEN: usize = 16_384;
+
+/// A node's output: its lockstep publisher and the queryable that serves
+/// what it published again, so that samples lost in a partition are asked
+/// for, not skipped.
+pub struct OutputPort {
+    publisher: zenoh::pubsub::Publisher<'static>,
+    history: Arc<Mutex<VecDeque<(u64, Vec<u8>)>>>,
+    _queryable: zenoh::query::Queryable<()>,
+    /// Fault injection (`unrep node --drop-steps`): steps not published,
+    /// only kept for the queryable.
+    drop_steps: Vec<u64>,
+}
+
+impl OutputPort {
+    /// Publishes the output of `step` and keeps it for re-requests.
+    pub fn publish(&self, step: u64, bytes: Vec<u8>) -> anyhow::Result<()> {
+        {
+            let mut h = self.history.lock().expect("history lock");
+            h.push_back((step, bytes.clone()));
+            if h.len() > HISTORY_LEN {
+                h.pop_front();
+            }
+        }
+        if self.drop_steps.contains(&step) {
+            eprintln!("unrep: fault injection: step {step} not published");
+            return Ok(());
+        }
+        z(self.publisher.put(bytes).wait())
+    }
 }
 
 /// Waits until `p` knows at least one subscriber of its key, up to `timeout`.
@@ -131,6 +192,29 @@ impl Conn {
                 .wait())?);
         }
         {
+            let (tx, k) = (tx.clone(), keys.clone());
+            let key = if name == LAUNCHER {
+                keys.hb_all()
+            } else {
+                keys.hb(LAUNCHER)
+            };
+            subs.push(z(session
+                .declare_subscriber(key)
+                .callback(move |s| {
+                    let (Some(node), Ok(hb)) = (
+                        k.suffix(s.key_expr().as_str(), "hb"),
+                        serde_json::from_slice::<Heartbeat>(&s.payload().to_bytes()),
+                    ) else {
+                        return;
+                    };
+                    let _ = tx.send(Event::Heartbeat {
+                        node: node.to_string(),
+                        hb,
+                    });
+                })
+                .wait())?);
+        }
+        {
             let tx = tx.clone();
             subs.push(z(session
                 .liveliness()
@@ -148,6 +232,38 @@ impl Conn {
             .liveliness()
             .declare_token(keys.alive(name, std::process::id(), &bus::host_name()))
             .wait())?;
+        let beat = Arc::new(AtomicU64::new(0));
+        let heart = {
+            let (stop, stopped) = channel::<()>();
+            let (sess, key, beat) = (session.clone(), keys.hb(name), beat.clone());
+            let th = std::thread::Builder::new()
+                .name("heartbeat".into())
+                .spawn(move || {
+                    let Ok(p) = sess
+                        .declare_publisher(key)
+                        .congestion_control(zenoh::qos::CongestionControl::Drop)
+                        .priority(zenoh::qos::Priority::DataHigh)
+                        .wait()
+                    else {
+                        return;
+                    };
+                    let pid = std::process::id();
+                    loop {
+                        let hb = Heartbeat {
+                            pid,
+                            step: beat.load(Ordering::Relaxed),
+                        };
+                        let _ = p.put(serde_json::to_vec(&hb).unwrap_or_default()).wait();
+                        if !matches!(
+                            stopped.recv_timeout(HEARTBEAT),
+                            Err(RecvTimeoutError::Timeout)
+                        ) {
+                            break;
+                        }
+                    }
+                })?;
+            Some((stop, th))
+        };
         Ok(Conn {
             session,
             keys,
@@ -156,7 +272,61 @@ impl Conn {
             _alive: token,
             name: name.to_string(),
             ctl: Default::default(),
+            tx,
+            beat,
+            heart,
+            asked: Default::default(),
+            refetched: Cell::new(0),
+            answered: Default::default(),
         })
+    }
+
+    /// The step this process's heartbeats report from now on.
+    pub fn set_beat(&self, step: u64) {
+        self.beat.store(step, Ordering::Relaxed);
+    }
+
+    /// Asks `node` for its output of `step` again (`hist/<node>?step=K`);
+    /// the answer arrives as an ordinary [`Event::Out`]. At most once per
+    /// [`REFETCH_AFTER`] for the same output.
+    pub fn refetch(&self, node: &str, step: u64) {
+        let now = Instant::now();
+        {
+            let mut asked = self.asked.borrow_mut();
+            let key = (node.to_string(), step);
+            if asked.get(&key).is_some_and(|t| now - *t < REFETCH_AFTER) {
+                return;
+            }
+            if asked.len() > 4096 {
+                asked.retain(|_, t| now - *t < Duration::from_secs(10));
+            }
+            asked.insert(key, now);
+        }
+        self.refetched.set(self.refetched.get() + 1);
+        let (tx, who, me) = (self.tx.clone(), node.to_string(), self.name.clone());
+        let answered = self.answered.clone();
+        let r = self
+            .session
+            .get(format!("{}?step={step}", self.keys.hist(node)))
+            .timeout(Duration::from_secs(2))
+            .callback(move |reply| {
+                if let Ok(s) = reply.result() {
+                    let n = answered.fetch_add(1, Ordering::Relaxed) + 1;
+                    if n <= 5 || n.is_multiple_of(100) {
+                        eprintln!(
+                            "unrep {me}: out/{who} step {step} arrived on asking again ({n} so far)"
+                        );
+                    }
+                    let _ = tx.send(Event::Out {
+                        node: who.clone(),
+                        bytes: s.payload().to_bytes().into_owned(),
+                    });
+                }
+            })
+            .wait();
+        if let Err(e) = r {
+            eprintln!("unrep {}: asking out/{node} again failed: {e}", self.name);
+        }
     }
 
     /// The next event, waiting until `deadline`; `None` on time-out.
@@ -185,11 +355,45 @@ impl Conn {
         z(ctl[&key].put(bytes).wait())
     }
 
+    /// `node`'s output port: the queryable of its history, then the
+    /// lockstep publisher, once it has found its subscribers.
+    pub fn output_port(&self, node: &str, drop_steps: Vec<u64>) -> anyhow::Result<OutputPort> {
+        let history: Arc<Mutex<VecDeque<(u64, Vec<u8>)>>> = Default::default();
+        let h = history.clone();
+        let queryable = z(self
+            .session
+            .declare_queryable(self.keys.hist(node))
+            .callback(move |q| {
+                let Some(step) = q.parameters().get("step").and_then(|x| x.parse::<u64>().ok())
+                else {
+                    let _ = q.reply_err("expected ?step=K").wait();
+                    return;
+                };
+                let found = {
+                    let h = h.lock().expect("history lock");
+                    let (a, b) = h.as_slices();
+                    let hit = [a, b].into_iter().find_map(|part| {
+                        part.binary_search_by_key(&step, |(s, _)| *s)
+                            .ok()
+                            .map(|i| part[i].1.clone())
+                    });
+                    hit
+                };
+                if let Some(bytes) = found {
+                    let _ = q.reply(q.key_expr().clone(), bytes).wait();
+                }
+            })
+            .wait())?;
+        Ok(OutputPort {
+            publisher: self.output_publisher(node)?,
+            history,
+            _queryable: queryable,
+            drop_steps,
+        })
+    }
+
     /// A lockstep publisher for `node`'s output, once it has found its subscribers.
-    pub fn output_publisher(
-        &self,
-        node: &str,
-    ) -> anyhow::Result<zenoh::pubsub::Publisher<'static>> {
+    fn output_publisher(&self, node: &str) -> anyhow::Result<zenoh::pubsub::Publisher<'static>> {
         let p = z(self
             .session
             .declare_publisher(self.keys.out(node))
@@ -208,6 +412,8 @@ impl Conn {
 #[derive(Debug, Default, Clone)]
 pub struct Members {
     pub up: BTreeMap<String, (u32, String)>,
+    /// Every process seen, gone or not.
+    pub known: BTreeMap<String, (u32, String)>,
 }
 
 impl Members {
@@ -215,11 +421,19 @@ impl Members {
     pub fn apply(&mut self, keys: &Keys, key: &str, up: bool) -> Option<String> {
         let (node, pid, host) = keys.parse_alive(key)?;
         if up {
+            self.known.insert(node.clone(), (pid, host.clone()));
             self.up.insert(node.clone(), (pid, host));
         } else if self.up.get(&node).map(|(p, _)| *p) == Some(pid) {
             self.up.remove(&node);
         }
         Some(node)
+    }
+    /// The state of `node`'s process as seen from here.
+    pub fn state(&self, node: &str) -> ProcState {
+        match self.known.get(node) {
+            Some((pid, host)) => proc_state(*pid, host),
+            None => ProcState::Remote,
+        }
     }
     pub fn has_all(&self, names: &[String]) -> bool {
         names.iter().all(|n| self.up.contains_key(n))
@@ -233,8 +447,10 @@ pub enum Reject {
     Malformed,
     /// Its time stamp is not a step the node runs at (or past the end, or off the clock).
     BadTime,
-    /// A second message for a step already held.
+    /// A second, different message for a step already held.
     Duplicate,
+    /// The same message again (a re-request crossed the original): not counted.
+    Again,
 }
 
 /// Node outputs by producer and step, validated against the run's clock and periods.
@@ -267,13 +483,17 @@ impl Store {
                 return Err(Reject::BadTime);
             }
             let m = self.by_node.entry(node.to_string()).or_default();
-            if m.contains_key(&t.step) {
-                return Err(Reject::Duplicate);
+            if let Some(held) = m.get(&t.step) {
+                return Err(if *held == msg {
+                    Reject::Again
+                } else {
+                    Reject::Duplicate
+                });
             }
             m.insert(t.step, msg);
             Ok(msg)
         })();
-        if r.is_err() {
+        if matches!(r, Err(e) if e != Reject::Again) {
             self.rejected += 1;
         }
         r
@@ -310,8 +530,78 @@ impl Store {
 
 /// Log lines for refused samples: the first few in full, then every 1000th.
 pub fn log_reject(who: &str, node: &str, why: Reject, count: u64) {
+    if why == Reject::Again {
+        return;
+    }
     if count <= 5 || count.is_multiple_of(1000) {
         eprintln!("unrep {who}: ignored a sample on out/{node}: {why:?} ({count} ignored so far)");
+    }
+}
+
+/// Which outputs of each node have arrived: a watermark below which all
+/// have, and the ones above it. What the recorder asks for again.
+#[derive(Debug, Default)]
+pub struct Seen {
+    by_node: HashMap<String, (u64, BTreeSet<u64>)>,
+}
+
+impl Seen {
+    /// Notes `step` of `node` (period `period`); false if it was seen already.
+    pub fn see(&mut self, node: &str, step: u64, period: u64) -> bool {
+        let (next, ahead) = self.by_node.entry(node.to_string()).or_default();
+        if step < *next || !ahead.insert(step) {
+            return false;
+        }
+        while ahead.remove(next) {
+            *next += period;
+        }
+        true
+    }
+    /// Up to `max` steps of `node` at or before `upto` that have not arrived.
+    pub fn missing(&self, node: &str, upto: u64, period: u64, max: usize) -> Vec<u64> {
+        let (next, ahead) = self
+            .by_node
+            .get(node)
+            .map(|(n, a)| (*n, Some(a)))
+            .unwrap_or((0, None));
+        (next..=upto)
+            .step_by(period as usize)
+            .filter(|s| ahead.is_none_or(|a| !a.contains(s)))
+            .take(max)
+            .collect()
+    }
+}
+
+/// What is known of a process from this machine: the run's tokens carry
+/// its pid and host name, so a process on this host can be looked at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProcState {
+    /// On another host: only the network can tell.
+    Remote,
+    /// On this host, and gone (or a zombie).
+    Gone,
+    /// On this host, stopped (SIGSTOP, a debugger): hung, not partitioned.
+    Stopped,
+    Running,
+}
+
+/// The state of process `pid` on `host`, from /proc when `host` is this one.
+pub fn proc_state(pid: u32, host: &str) -> ProcState {
+    if host != bus::host_name() {
+        return ProcState::Remote;
+    }
+    let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+        return if cfg!(target_os = "linux") {
+            ProcState::Gone
+        } else {
+            ProcState::Remote
+        };
+    };
+    // "pid (comm) S ...": the state follows the last ')'.
+    match stat.rsplit(')').next().and_then(|r| r.trim().chars().next()) {
+        Some('Z') | Some('X') => ProcState::Gone,
+        Some('T') | Some('t') => ProcState::Stopped,
+        _ => ProcState::Running,
     }
 }
 

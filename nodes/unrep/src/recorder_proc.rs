@@ -3,8 +3,8 @@
 //! MCAP file (nodes/recorder); it finishes the file on `ctl/stop` or when the
 //! launcher leaves, so the log is valid up to the last step it saw.
 
-use crate::bus::{Failed, Msg, Stop, LAUNCHER};
-use crate::net::{log_reject, period_of, Conn, Event, Members, Store};
+use crate::bus::{Failed, Msg, Stop, LAUNCHER, REFETCH_AFTER, SILENCE};
+use crate::net::{log_reject, period_of, Conn, Event, Members, ProcState, Seen, Store};
 use crate::node_proc::{wait_members, wait_start};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -28,6 +28,8 @@ fn control(
 struct Rec {
     log: McapLog,
     store: Store,
+    /// Every output written, so one that arrives twice (asked for again) is written once.
+    seen: Seen,
     written: u64,
     last_t_ns: i64,
     last_step: u64,
@@ -47,6 +49,9 @@ impl Rec {
         {
             Ok(msg) => {
                 let t = msg.time();
+                if !self.seen.see(node, t.step, period_of(s, node)) {
+                    return Ok(());
+                }
                 let topic = Topic::for_node(node).expect("compute node");
                 self.log.write(topic, t.step, t.t_ns, bytes)?;
                 self.written += 1;
@@ -133,6 +138,7 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result
     let mut st = Rec {
         log,
         store: Store::default(),
+        seen: Seen::default(),
         written: 0,
         last_t_ns: 0,
         last_step: 0,
@@ -140,20 +146,50 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result
     for (n, b) in early {
         st.record(&s, &n, &b)?;
     }
+    let grace = Duration::from_secs_f64(s.scenario.network.partition_grace_s);
     let mut stop: Option<(Stop, Instant)> = None;
+    // Steps the launcher has completed: every output before them exists,
+    // so one not recorded was lost on the way and is asked for again.
+    let mut done: u64 = 0;
+    let mut launcher_heard = Instant::now();
+    let mut last_ask = Instant::now();
     loop {
-        // After stop, drain what is still in flight for up to 1 s.
+        // After a stop, ask for what is still missing for up to 3 s (1 s
+        // after a failure: what is missing then may never have existed).
         let deadline = match &stop {
-            Some((_, at)) => *at + Duration::from_secs(1),
-            None => Instant::now() + Duration::from_secs(3600),
+            Some((m, at)) => *at + Duration::from_secs(if m.ok { 3 } else { 1 }),
+            None => Instant::now() + REFETCH_AFTER,
         };
-        if stop.is_some() && (st.written >= expected || Instant::now() >= deadline) {
+        let now = Instant::now();
+        if stop.is_some() && (st.written >= expected || now >= deadline) {
             break;
         }
-        match conn.next(deadline) {
-            None => {
-                if stop.is_some() {
-                    break;
+        if stop.is_none() && now - launcher_heard > grace + SILENCE {
+            control(
+                &mut st.log,
+                st.last_step,
+                st.last_t_ns,
+                "lost",
+                LAUNCHER,
+                &format!("not heard for {:.1} s", (now - launcher_heard).as_secs_f64()),
+            )?;
+            eprintln!("unrep recorder: lost the launcher; finishing the log");
+            break;
+        }
+        if now - last_ask >= REFETCH_AFTER && done > 0 {
+            last_ask = now;
+            for n in unrep_msgs::NODE_NAMES {
+                for step in st.seen.missing(n, (done - 1).min(last), period_of(&s, n), 64) {
+                    conn.refetch(n, step);
+                }
+            }
+        }
+        match conn.next(deadline.min(now + REFETCH_AFTER)) {
+            None => {}
+            Some(Event::Heartbeat { node, hb }) => {
+                if node == LAUNCHER {
+                    launcher_heard = Instant::now();
+                    done = done.max(hb.step);
                 }
             }
             Some(Event::Out { node, bytes }) => st.record(&s, &node, &bytes)?,
@@ -170,6 +206,9 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result
                     LAUNCHER,
                     &msg.reason,
                 )?;
+                if msg.ok {
+                    done = last + 1;
+                }
                 stop = Some((msg, Instant::now()));
             }
             Some(Event::Failed { node, bytes }) => {
@@ -194,7 +233,7 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result
                         &n,
                         "",
                     )?;
-                    if n == LAUNCHER && !up {
+                    if n == LAUNCHER && !up && members.state(LAUNCHER) == ProcState::Gone {
                         break;
                     }
                 }
