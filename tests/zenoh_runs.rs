@@ -303,23 +303,28 @@ fn client_mode_through_a_router_gives_the_same_run() {
             let _ = self.0.wait();
         }
     }
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let root = common::root();
     let _router = KillOnDrop(
         Command::new(env!("CARGO_BIN_EXE_unrep"))
-            .args(["router", "--listen", &format!("tcp/127.0.0.1:{port}")])
+            .args(["router", "--config"])
+            .arg(root.join("config/zenoh/router.json5"))
+            .args(["--listen", &endpoint])
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap(),
     );
-    let cfg = dir.path().join("client.json5");
-    let text = std::fs::read_to_string(common::root().join("config/zenoh/client.json5"))
-        .unwrap()
-        .replace("tcp/127.0.0.1:7448", &format!("tcp/127.0.0.1:{port}"));
-    std::fs::write(&cfg, text).unwrap();
     std::thread::sleep(std::time::Duration::from_millis(500));
+    // The shipped client config, pointed at this router as README says.
     let v = run_zenoh(
         &common::scenario("unrep-calm"),
         &dir.path().join("c"),
-        &["--zenoh", cfg.to_str().unwrap()],
+        &[
+            "--zenoh",
+            root.join("config/zenoh/client.json5").to_str().unwrap(),
+            "--connect",
+            &endpoint,
+        ],
     );
     assert_eq!(
         v["state_hash"].as_str().unwrap(),
@@ -327,43 +332,119 @@ fn client_mode_through_a_router_gives_the_same_run() {
     );
 }
 
-#[test]
-fn a_node_started_by_hand_joins_the_run() {
-    let dir = tempfile::tempdir().unwrap();
+/// Runs unrep-noise with `nodes` started by hand (each with its extra
+/// arguments) on the shipped launcher/peer configs; returns the launcher's
+/// stderr, the hand-started nodes' stderr and the output directory.
+fn run_with_hand_started(
+    dir: &Path,
+    run_id: &str,
+    nodes: &[(&str, &[&str])],
+) -> (String, String, std::path::PathBuf) {
     let port = unrep::bus::free_port().unwrap();
-    let launcher = dir.path().join("launcher.json5");
-    let peer = dir.path().join("peer.json5");
+    let launcher = dir.join("launcher.json5");
+    let peer = dir.join("peer.json5");
     for (src, dst) in [("launcher.json5", &launcher), ("peer.json5", &peer)] {
         let text = std::fs::read_to_string(common::root().join("config/zenoh").join(src))
             .unwrap()
             .replace("tcp/127.0.0.1:7447", &format!("tcp/127.0.0.1:{port}"));
         std::fs::write(dst, text).unwrap();
     }
-    let out = dir.path().join("m");
+    let out = dir.join("m");
+    let manual: Vec<&str> = nodes.iter().map(|(n, _)| *n).collect();
     let run = Command::new(env!("CARGO_BIN_EXE_unrep"))
         .arg("run")
         .arg(common::scenario("unrep-noise"))
         .arg("--out")
         .arg(&out)
-        .args(["--run-id", "by-hand", "--manual", "controller", "--zenoh"])
+        .args(["--run-id", run_id, "--manual", &manual.join(","), "--zenoh"])
         .arg(&launcher)
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
     std::thread::sleep(std::time::Duration::from_secs(1));
-    let mut node = Command::new(env!("CARGO_BIN_EXE_unrep"))
-        .args(["node", "controller", "--run-id", "by-hand", "--zenoh"])
-        .arg(&peer)
-        .spawn()
-        .unwrap();
+    let hand: Vec<_> = nodes
+        .iter()
+        .map(|(n, extra)| {
+            Command::new(env!("CARGO_BIN_EXE_unrep"))
+                .args(["node", n, "--run-id", run_id, "--zenoh"])
+                .arg(&peer)
+                .args(*extra)
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
     let o = run.wait_with_output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(node.wait().unwrap().success());
+    let mut node_err = String::new();
+    for h in hand {
+        let no = h.wait_with_output().unwrap();
+        node_err += &String::from_utf8_lossy(&no.stderr);
+        assert!(no.status.success(), "{node_err}");
+    }
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{err}");
+    (err, node_err, out)
+}
+
+fn hash_of(out: &Path) -> String {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    v["state_hash"].as_str().unwrap().to_string()
+}
+
+#[test]
+fn a_node_started_by_hand_joins_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, _, out) = run_with_hand_started(dir.path(), "by-hand", &[("controller", &[])]);
     assert_eq!(
-        v["state_hash"].as_str().unwrap(),
+        hash_of(&out),
         inproc_hash("unrep-noise", Profile::Thesis1996, None)
+    );
+}
+
+/// Issue 6: lost samples are asked for again, not skipped. The plant and
+/// the sensor leave some outputs unpublished (fault injection); every
+/// consumer and the recorder must fetch them from the producer's history.
+#[test]
+fn outputs_lost_on_the_way_are_asked_for_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let (err, node_err, out) = run_with_hand_started(
+        dir.path(),
+        "lossy",
+        &[
+            ("plant", &["--drop-steps", "0,7,3000"]),
+            ("sensor", &["--drop-steps", "100,101,17999,18000"]),
+        ],
+    );
+    assert_eq!(
+        hash_of(&out),
+        inproc_hash("unrep-noise", Profile::Thesis1996, None)
+    );
+    assert_eq!(node_err.matches("not published").count(), 7, "{node_err}");
+    // The launcher and the recorder asked too (the consumers of the plant
+    // and the sensor, in their own logs).
+    assert!(err.contains("arrived on asking again"), "{err}");
+    let logs: String = ["recorder", "controller", "disturbance"]
+        .iter()
+        .map(|n| std::fs::read_to_string(out.join(format!("logs/{n}.log"))).unwrap())
+        .collect();
+    for (who, what) in [
+        ("recorder", "out/plant step 0 "),
+        ("recorder", "out/sensor step 18000 "),
+        ("controller", "out/sensor step 100 "),
+        ("disturbance", "out/plant step 3000 "),
+    ] {
+        assert!(
+            logs.contains(&format!("unrep {who}: {what}arrived on asking again")),
+            "{who} {what}: {logs}"
+        );
+    }
+    // The log holds every output exactly once.
+    let o = common::unrep(&["verify", out.join("run.mcap").to_str().unwrap()]);
+    assert!(
+        common::stdout(&o).starts_with("identical (72004 messages"),
+        "{}",
+        common::stdout(&o)
     );
 }
 

@@ -444,13 +444,19 @@ fn run_inner(
             }
         } else {
             let since = unreachable.iter().map(|n| heard[n]).min().unwrap_or(now);
-            if partition.as_ref() != Some(&unreachable) {
+            let who = partition.get_or_insert_with(Vec::new);
+            let new: Vec<String> = unreachable
+                .iter()
+                .filter(|n| !who.contains(n))
+                .cloned()
+                .collect();
+            if !new.is_empty() {
                 eprintln!(
                     "unrep: cannot reach {} at t = {done_t:.2} s; holding simulated time (grace {:.0} s)",
-                    unreachable.join(", "),
+                    new.join(", "),
                     grace.as_secs_f64()
                 );
-                partition = Some(unreachable.clone());
+                who.extend(new);
             }
             if now - since > grace {
                 break Err(format!(

@@ -54,8 +54,8 @@ pub struct Conn {
     /// The step this process's heartbeats report.
     beat: Arc<AtomicU64>,
     heart: Option<(Sender<()>, std::thread::JoinHandle<()>)>,
-    /// When each (node, step) was last asked for again.
-    asked: RefCell<HashMap<(String, u64), Instant>>,
+    /// When each (node, step) was last asked for again, and how long to wait before the next ask.
+    asked: RefCell<HashMap<(String, u64), (Instant, Duration)>>,
     /// How many outputs this process asked for again.
     pub refetched: Cell<u64>,
     /// How many of those asks were answered.
@@ -292,16 +292,21 @@ impl Conn {
     pub fn refetch(&self, node: &str, step: u64) {
         let now = Instant::now();
         {
+            // Backing off (0.25, 0.5, 1, 2, 2 ... s): a partition must not
+            // queue up asks that all come back when it heals.
             let mut asked = self.asked.borrow_mut();
             let key = (node.to_string(), step);
-            if asked.get(&key).is_some_and(|t| now - *t < REFETCH_AFTER) {
-                return;
-            }
+            let wait = match asked.get(&key) {
+                Some((t, wait)) if now - *t < *wait => return,
+                Some((_, wait)) => (*wait * 2).min(Duration::from_secs(2)),
+                None => REFETCH_AFTER,
+            };
             if asked.len() > 4096 {
-                asked.retain(|_, t| now - *t < Duration::from_secs(10));
+                asked.retain(|_, (t, _)| now - *t < Duration::from_secs(10));
             }
-            asked.insert(key, now);
+            asked.insert(key, (now, wait));
         }
+        let first = self.asked.borrow()[&(node.to_string(), step)].1 == REFETCH_AFTER;
         self.refetched.set(self.refetched.get() + 1);
         let (tx, who, me) = (self.tx.clone(), node.to_string(), self.name.clone());
         let answered = self.answered.clone();
@@ -312,7 +317,7 @@ impl Conn {
             .callback(move |reply| {
                 if let Ok(s) = reply.result() {
                     let n = answered.fetch_add(1, Ordering::Relaxed) + 1;
-                    if n <= 5 || n.is_multiple_of(100) {
+                    if first && (n <= 20 || n.is_multiple_of(100)) {
                         eprintln!(
                             "unrep {me}: out/{who} step {step} arrived on asking again ({n} so far)"
                         );
