@@ -292,15 +292,38 @@ pub fn free_port() -> anyhow::Result<u16> {
     Ok(l.local_addr()?.port())
 }
 
-/// Reads a zenoh JSON5 configuration file.
-pub fn read_config(path: &Path) -> anyhow::Result<Value> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("reading zenoh config {}", path.display()))?;
-    let v: Value =
+/// Reads a zenoh JSON5 configuration file for process `node`. `{node}` in
+/// the path or the text becomes the node's name, and a string value
+/// `"@file:PATH"` the trimmed contents of PATH (a secret kept out of the
+/// config, e.g. a password written by `unrep certs`).
+pub fn read_config(path: &Path, node: &str) -> anyhow::Result<Value> {
+    let path = config_for(path, node);
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("reading zenoh config {}", path.display()))?
+        .replace("{node}", node);
+    let mut v: Value =
         json5::from_str(&text).map_err(|e| anyhow!("{}: invalid JSON5: {e}", path.display()))?;
+    resolve_files(&mut v).with_context(|| format!("{}", path.display()))?;
     // zenoh itself must accept it, so errors surface here, not in a child.
     z(zenoh::Config::from_json5(&v.to_string())).with_context(|| format!("{}", path.display()))?;
     Ok(v)
+}
+
+fn resolve_files(v: &mut Value) -> anyhow::Result<()> {
+    match v {
+        Value::String(s) => {
+            if let Some(f) = s.strip_prefix("@file:") {
+                *s = std::fs::read_to_string(f)
+                    .with_context(|| format!("reading {f} (named by \"@file:{f}\")"))?
+                    .trim()
+                    .to_string();
+            }
+        }
+        Value::Array(a) => a.iter_mut().try_for_each(resolve_files)?,
+        Value::Object(o) => o.values_mut().try_for_each(resolve_files)?,
+        _ => {}
+    }
+    Ok(())
 }
 
 /// A config path for `node`: `{node}` in it replaced by the node's name, so
@@ -309,9 +332,11 @@ pub fn config_for(path: &Path, node: &str) -> std::path::PathBuf {
     path.to_string_lossy().replace("{node}", node).into()
 }
 
-/// True when a config path is a per-node template.
+/// True when a config is a per-node template (`{node}` in its path or text):
+/// every process of the run reads it for itself.
 pub fn is_template(path: &Path) -> bool {
     path.to_string_lossy().contains("{node}")
+        || std::fs::read_to_string(path).is_ok_and(|t| t.contains("{node}"))
 }
 
 /// Replaces the config's connect endpoints (each checked by zenoh).

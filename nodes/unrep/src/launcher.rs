@@ -156,7 +156,7 @@ pub fn run(s: &ResolvedScenario, dir: &Path, opts: &Options) -> Result<ZenohRun,
     });
     bus::check_run_id(&run_id).map_err(|e| failed(e.to_string()))?;
     let mut cfg = match &opts.zenoh {
-        Some(f) => bus::read_config(&bus::config_for(f, LAUNCHER))
+        Some(f) => bus::read_config(f, LAUNCHER)
             .map_err(|e| failed(format!("{e:#}")))?,
         None => bus::embedded_config(bus::free_port().map_err(|e| failed(e.to_string()))?),
     };

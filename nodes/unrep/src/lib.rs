@@ -9,6 +9,7 @@
 pub mod bench;
 pub mod bus;
 pub mod campaign;
+pub mod certs;
 pub mod launcher;
 pub mod maneuver;
 pub mod net;

@@ -164,6 +164,26 @@ enum Cmd {
         #[arg(long, value_delimiter = ',')]
         listen: Vec<String>,
     },
+    /// Write the credentials of a secured run (docs/security.md): a CA, a
+    /// key and certificate for the router and for every process (the node's
+    /// name as common name), a random password per process, and the
+    /// router's dictionary. Test credentials: regenerate them for each
+    /// deployment, and keep DIR private.
+    Certs {
+        /// Where to write them; config/zenoh/secure/*.json5 read them from here.
+        #[arg(long, default_value = "config/zenoh/secure/certs")]
+        out: PathBuf,
+        /// Names clients use to reach the router (DNS names or IP addresses).
+        #[arg(long, value_delimiter = ',', default_value = "localhost,127.0.0.1,router")]
+        san: Vec<String>,
+        /// Processes to give credentials (default: every node and the launcher).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "launcher,plant,disturbance,sensor,controller,recorder"
+        )]
+        names: Vec<String>,
+    },
     /// Run a scenario over many seeds with several controllers (in process):
     /// campaign.json, campaign.md and plots in DIR.
     Campaign {
@@ -389,10 +409,7 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             }
             if !inproc {
                 let cfg = match &zenoh {
-                    Some(z) => unrep::bus::read_config(&unrep::bus::config_for(
-                        z,
-                        unrep::bus::LAUNCHER,
-                    ))
+                    Some(z) => unrep::bus::read_config(z, unrep::bus::LAUNCHER)
                     .map_err(bad)?,
                     None => unrep::bus::embedded_config(0),
                 };
@@ -485,7 +502,7 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
         } => {
             let mut cfg = match &zenoh {
                 Some(f) => {
-                    unrep::bus::read_config(&unrep::bus::config_for(f, &name)).map_err(bad)?
+                    unrep::bus::read_config(f, &name).map_err(bad)?
                 }
                 None => unrep::bus::child_config(&unrep::bus::embedded_config(7447)),
             };
@@ -556,7 +573,7 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             Ok(())
         }
         Cmd::BenchPong { run_id, zenoh } => {
-            let cfg = unrep::bus::read_config(&zenoh).map_err(bad)?;
+            let cfg = unrep::bus::read_config(&zenoh, "bench-pong").map_err(bad)?;
             unrep::bus::default_runtime(&cfg);
             unrep::bench::pong(&run_id, &cfg)?;
             Ok(())
@@ -634,7 +651,7 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
         }
         Cmd::Router { config, listen } => {
             let mut cfg = match &config {
-                Some(f) => unrep::bus::read_config(f).map_err(bad)?,
+                Some(f) => unrep::bus::read_config(f, "router").map_err(bad)?,
                 None => serde_json::json!({
                     "mode": "router",
                     "scouting": { "multicast": { "enabled": false } },
@@ -659,6 +676,15 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             loop {
                 std::thread::park();
             }
+        }
+        Cmd::Certs { out, san, names } => {
+            unrep::certs::generate(&out, &san, &names)?;
+            println!(
+                "wrote a CA, router and {} process credentials into {}",
+                names.len(),
+                out.display()
+            );
+            Ok(())
         }
         Cmd::Maneuver { trial } => unrep::maneuver::cli(trial_args(trial)).map_err(|e| match e {
             unrep::maneuver::Error::Config(c) => Failure::from(c),

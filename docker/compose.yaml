@@ -1,0 +1,38 @@
+# A distributed run with one container per process, the way they would sit on
+# several hosts, all meeting at one zenoh router (README "Distributed runs"):
+#   docker compose -f docker/compose.yaml up --build --abort-on-container-exit
+# Results land in ./out/compose (summary, plots) and ./out/compose.mcap.
+# To spread it over machines, run the router and some services on each host
+# and point --connect at the router's address instead of tcp/router:7447.
+# Secured variant: see docs/security.md (config/zenoh/secure/, quic/router:7447).
+# Every command here must parse with the current CLI: tests/compose.rs.
+x-unrep: &unrep
+  image: unrep:dev
+  build: { context: .., dockerfile: docker/Dockerfile }
+  depends_on: [router]
+
+services:
+  router:
+    image: unrep:dev
+    build: { context: .., dockerfile: docker/Dockerfile }
+    command: ["router", "--config", "config/zenoh/router.json5"]
+  launcher:
+    <<: *unrep
+    command: ["run", "config/scenarios/unrep-full.toml", "--out", "/out/compose", "--run-id", "compose", "--zenoh", "config/zenoh/client.json5", "--connect", "tcp/router:7447", "--manual", "plant,disturbance,sensor,controller,recorder"]
+    volumes: ["../out:/out"]
+  plant:
+    <<: *unrep
+    command: ["node", "plant", "--run-id", "compose", "--zenoh", "config/zenoh/client.json5", "--connect", "tcp/router:7447"]
+  disturbance:
+    <<: *unrep
+    command: ["node", "disturbance", "--run-id", "compose", "--zenoh", "config/zenoh/client.json5", "--connect", "tcp/router:7447"]
+  sensor:
+    <<: *unrep
+    command: ["node", "sensor", "--run-id", "compose", "--zenoh", "config/zenoh/client.json5", "--connect", "tcp/router:7447"]
+  controller:
+    <<: *unrep
+    command: ["node", "controller", "--run-id", "compose", "--zenoh", "config/zenoh/client.json5", "--connect", "tcp/router:7447"]
+  recorder:
+    <<: *unrep
+    command: ["node", "recorder", "--run-id", "compose", "--zenoh", "config/zenoh/client.json5", "--connect", "tcp/router:7447", "--mcap", "/out/compose.mcap"]
+    volumes: ["../out:/out"]
