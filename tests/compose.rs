@@ -19,7 +19,15 @@ fn every_compose_command_parses_and_names_existing_files() {
     let root = common::root();
     let text = std::fs::read_to_string(root.join("docker/compose.yaml")).unwrap();
     let cmds = commands(&text);
-    let services = ["router", "launcher", "plant", "disturbance", "sensor", "controller", "recorder"];
+    let services = [
+        "router",
+        "launcher",
+        "plant",
+        "disturbance",
+        "sensor",
+        "controller",
+        "recorder",
+    ];
     assert_eq!(cmds.len(), services.len(), "one command per service");
     for s in services {
         assert!(text.contains(&format!("\n  {s}:\n")), "service {s}");
@@ -30,7 +38,10 @@ fn every_compose_command_parses_and_names_existing_files() {
         let o = common::unrep(&args);
         assert!(o.status.success(), "{c:?}: {}", common::stderr(&o));
         for a in c.iter().filter(|a| a.starts_with("config/")) {
-            assert!(root.join(a).is_file(), "{c:?} names {a}, which does not exist");
+            assert!(
+                root.join(a).is_file(),
+                "{c:?} names {a}, which does not exist"
+            );
         }
     }
     let docker = std::fs::read_to_string(root.join("docker/Dockerfile")).unwrap();

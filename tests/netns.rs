@@ -150,7 +150,13 @@ struct Distributed {
 }
 
 impl Distributed {
-    fn start(scenario: &Path, out: &Path, run_id: &str, client: &str, router: &str) -> Option<Self> {
+    fn start(
+        scenario: &Path,
+        out: &Path,
+        run_id: &str,
+        client: &str,
+        router: &str,
+    ) -> Option<Self> {
         let lan = Lan::new(&["r", "sim", "bench"])?;
         let at = format!("tcp/{}:7447", lan.addr_of("r"));
         let router = KillOnDrop(lan.unrep(
@@ -443,7 +449,10 @@ fn a_cut_longer_than_the_grace_fails_naming_the_unreachable_nodes() {
         .and_then(|r| r.split(' ').next())
         .and_then(|x| x.parse().ok())
         .unwrap_or_else(|| panic!("no simulated time in: {err}"));
-    assert!(last_s > 10.0 && last_s >= t - 0.051, "log ends at {last_s} s, failure at {t} s");
+    assert!(
+        last_s > 10.0 && last_s >= t - 0.051,
+        "log ends at {last_s} s, failure at {t} s"
+    );
     assert!(!out.join("summary.json").exists());
 }
 

@@ -136,7 +136,12 @@ fn a_peer_without_credentials_cannot_connect() {
 
 /// Publishes forged measurements for every step of `s` on `out/sensor`
 /// of `run_id`, over and over, until `stop`.
-fn forge(session: zenoh::Session, s: &unrep_msgs::ResolvedScenario, run_id: &str, stop: Arc<AtomicBool>) {
+fn forge(
+    session: zenoh::Session,
+    s: &unrep_msgs::ResolvedScenario,
+    run_id: &str,
+    stop: Arc<AtomicBool>,
+) {
     let clock = s.clock();
     let mut m = unrep_msgs::initial_messages(s).sensor;
     let key = unrep::bus::Keys::new(run_id).out("sensor");
@@ -156,7 +161,12 @@ fn forge(session: zenoh::Session, s: &unrep_msgs::ResolvedScenario, run_id: &str
 /// Runs unrep-30s on the secure site while a forger with `forger`'s
 /// identity floods `out/sensor`; returns (run succeeded, its hash or stderr,
 /// forged samples in the log, sensor samples in the log).
-fn run_with_forger(dir: &Path, endpoint: &str, forger: &str, run_id: &str) -> (bool, String, usize, usize) {
+fn run_with_forger(
+    dir: &Path,
+    endpoint: &str,
+    forger: &str,
+    run_id: &str,
+) -> (bool, String, usize, usize) {
     let scenario = common::scenario("unrep-30s");
     let s = unrep_msgs::config::load_scenario(&scenario, None, None).unwrap();
     let out = dir.join(format!("out-{run_id}"));
@@ -224,7 +234,11 @@ fn forged_sensor_data_from_a_peer_without_rights_never_reaches_the_run() {
     assert!(ok, "{hash}");
     assert_eq!(hash, inproc, "the forgeries changed the run");
     assert_eq!(forged, 0, "forged samples in the log");
-    assert_eq!(sensor as u64, s.steps() + 1, "one real measurement per step");
+    assert_eq!(
+        sensor as u64,
+        s.steps() + 1,
+        "one real measurement per step"
+    );
 
     // The control: the same forger holding the sensor's credentials is let
     // through, and the run no longer is the in-process one (or fails).

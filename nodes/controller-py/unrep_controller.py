@@ -21,6 +21,7 @@ import os
 import queue
 import socket
 import sys
+import threading
 import time
 
 import zenoh
@@ -168,6 +169,29 @@ def main():
 
         sensors, granted, start = {}, -1, None
 
+        # Heartbeat every 250 ms and the history of published commands
+        # (docs/protocol.md, "Partitions"): the launcher hears this process
+        # while it waits, and a command lost on the way can be asked for again.
+        beat = {"step": 0}
+        history = {}
+        stopped = threading.Event()
+        hb = session.declare_publisher(f"{base}/hb/controller")
+
+        def heartbeat():
+            while not stopped.wait(0.25):
+                hb.put(json.dumps({"pid": os.getpid(), "step": beat["step"]}).encode())
+
+        def on_query(q):
+            try:
+                step = int(q.parameters.get("step"))
+            except (TypeError, ValueError):
+                return
+            if step in history:
+                q.reply(q.key_expr, history[step])
+
+        queryable = session.declare_queryable(f"{base}/hist/controller", on_query)
+        threading.Thread(target=heartbeat, daemon=True).start()
+
         def handle(kind, payload):
             nonlocal granted, start
             if kind == "sensor":
@@ -245,14 +269,19 @@ def main():
                 m = sensors[src]
                 for old in [s for s in sensors if s < src]:
                     del sensors[old]
+            beat["step"] = k
             out = ctrl.step({"step": k, "t_ns": k * dt_ns}, m)
-            pub.put(json.dumps(out).encode())
+            payload = json.dumps(out).encode()
+            history[k] = payload
+            history.pop(k - 16384 * p_ctrl, None)
+            pub.put(payload)
         # Wait for the launcher's stop.
         try:
             pump(lambda: False)
         except (TimeoutError, RuntimeError):
             pass
-        del token, subs
+        stopped.set()
+        del token, subs, queryable
     return 0
 
 

@@ -344,9 +344,7 @@ pub fn set_connect(cfg: &mut Value, endpoints: &[String]) -> anyhow::Result<()> 
     let o = cfg
         .as_object_mut()
         .ok_or_else(|| anyhow!("zenoh config is not an object"))?;
-    let c = o
-        .entry("connect")
-        .or_insert_with(|| serde_json::json!({}));
+    let c = o.entry("connect").or_insert_with(|| serde_json::json!({}));
     c.as_object_mut()
         .ok_or_else(|| anyhow!("zenoh config: connect is not an object"))?
         .insert("endpoints".into(), serde_json::json!(endpoints));

@@ -12,15 +12,6 @@ use rcgen::{
 };
 use std::path::Path;
 
-/// Every process of a run that authenticates.
-pub const PROCESSES: [&str; 6] = [
-    "launcher",
-    "plant",
-    "disturbance",
-    "sensor",
-    "controller",
-    "recorder",
-];
 
 fn san(name: &str) -> anyhow::Result<SanType> {
     Ok(match name.parse::<std::net::IpAddr>() {

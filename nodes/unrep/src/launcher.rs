@@ -156,8 +156,7 @@ pub fn run(s: &ResolvedScenario, dir: &Path, opts: &Options) -> Result<ZenohRun,
     });
     bus::check_run_id(&run_id).map_err(|e| failed(e.to_string()))?;
     let mut cfg = match &opts.zenoh {
-        Some(f) => bus::read_config(f, LAUNCHER)
-            .map_err(|e| failed(format!("{e:#}")))?,
+        Some(f) => bus::read_config(f, LAUNCHER).map_err(|e| failed(format!("{e:#}")))?,
         None => bus::embedded_config(bus::free_port().map_err(|e| failed(e.to_string()))?),
     };
     if !opts.connect.is_empty() {
@@ -342,10 +341,13 @@ fn run_inner(
         let mut fail: Option<String> = None;
         for ev in events {
             match ev {
-                Event::Heartbeat { node, hb } => {
-                    if members.known.get(&node).is_some_and(|(pid, _)| *pid == hb.pid) {
-                        heard.insert(node, Instant::now());
-                    }
+                Event::Heartbeat { node, hb }
+                    if members
+                        .known
+                        .get(&node)
+                        .is_some_and(|(pid, _)| *pid == hb.pid) =>
+                {
+                    heard.insert(node, Instant::now());
                 }
                 Event::Out { node, bytes } => {
                     if let Some(h) = heard.get_mut(&node) {
@@ -470,10 +472,7 @@ fn run_inner(
         }
         // Outputs of the next step still missing a while after the last
         // progress: ask for them again (lost in a partition, say).
-        if next <= last
-            && now - last_progress >= REFETCH_AFTER
-            && now - last_ask >= REFETCH_AFTER
-        {
+        if next <= last && now - last_progress >= REFETCH_AFTER && now - last_ask >= REFETCH_AFTER {
             last_ask = now;
             for n in NODE_NAMES {
                 let st = current_step(next, period_of(s, n));

@@ -174,7 +174,11 @@ enum Cmd {
         #[arg(long, default_value = "config/zenoh/secure/certs")]
         out: PathBuf,
         /// Names clients use to reach the router (DNS names or IP addresses).
-        #[arg(long, value_delimiter = ',', default_value = "localhost,127.0.0.1,router")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "localhost,127.0.0.1,router"
+        )]
         san: Vec<String>,
         /// Processes to give credentials (default: every node and the launcher).
         #[arg(
@@ -409,8 +413,7 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             }
             if !inproc {
                 let cfg = match &zenoh {
-                    Some(z) => unrep::bus::read_config(z, unrep::bus::LAUNCHER)
-                    .map_err(bad)?,
+                    Some(z) => unrep::bus::read_config(z, unrep::bus::LAUNCHER).map_err(bad)?,
                     None => unrep::bus::embedded_config(0),
                 };
                 unrep::bus::default_runtime(&cfg);
@@ -501,9 +504,7 @@ fn dispatch(cmd: Cmd) -> Result<(), Failure> {
             drop_steps,
         } => {
             let mut cfg = match &zenoh {
-                Some(f) => {
-                    unrep::bus::read_config(f, &name).map_err(bad)?
-                }
+                Some(f) => unrep::bus::read_config(f, &name).map_err(bad)?,
                 None => unrep::bus::child_config(&unrep::bus::embedded_config(7447)),
             };
             if !connect.is_empty() {

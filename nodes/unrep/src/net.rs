@@ -75,12 +75,15 @@ impl Drop for Conn {
 /// 13 minutes at 20 Hz.
 pub const HISTORY_LEN: usize = 16_384;
 
+/// A node's published outputs by step (oldest first), shared with its queryable.
+type History = Arc<Mutex<VecDeque<(u64, Vec<u8>)>>>;
+
 /// A node's output: its lockstep publisher and the queryable that serves
 /// what it published again, so that samples lost in a partition are asked
 /// for, not skipped.
 pub struct OutputPort {
     publisher: zenoh::pubsub::Publisher<'static>,
-    history: Arc<Mutex<VecDeque<(u64, Vec<u8>)>>>,
+    history: History,
     _queryable: zenoh::query::Queryable<()>,
     /// Fault injection (`unrep node --drop-steps`): steps not published,
     /// only kept for the queryable.
@@ -363,26 +366,26 @@ impl Conn {
     /// `node`'s output port: the queryable of its history, then the
     /// lockstep publisher, once it has found its subscribers.
     pub fn output_port(&self, node: &str, drop_steps: Vec<u64>) -> anyhow::Result<OutputPort> {
-        let history: Arc<Mutex<VecDeque<(u64, Vec<u8>)>>> = Default::default();
+        let history: History = Default::default();
         let h = history.clone();
         let queryable = z(self
             .session
             .declare_queryable(self.keys.hist(node))
             .callback(move |q| {
-                let Some(step) = q.parameters().get("step").and_then(|x| x.parse::<u64>().ok())
+                let Some(step) = q
+                    .parameters()
+                    .get("step")
+                    .and_then(|x| x.parse::<u64>().ok())
                 else {
                     let _ = q.reply_err("expected ?step=K").wait();
                     return;
                 };
                 let found = {
                     let h = h.lock().expect("history lock");
-                    let (a, b) = h.as_slices();
-                    let hit = [a, b].into_iter().find_map(|part| {
-                        part.binary_search_by_key(&step, |(s, _)| *s)
-                            .ok()
-                            .map(|i| part[i].1.clone())
-                    });
-                    hit
+                    // Steps increase along the ring: a binary search over its index.
+                    h.binary_search_by_key(&step, |(s, _)| *s)
+                        .ok()
+                        .map(|i| h[i].1.clone())
                 };
                 if let Some(bytes) = found {
                     let _ = q.reply(q.key_expr().clone(), bytes).wait();
@@ -603,7 +606,11 @@ pub fn proc_state(pid: u32, host: &str) -> ProcState {
         };
     };
     // "pid (comm) S ...": the state follows the last ')'.
-    match stat.rsplit(')').next().and_then(|r| r.trim().chars().next()) {
+    match stat
+        .rsplit(')')
+        .next()
+        .and_then(|r| r.trim().chars().next())
+    {
         Some('Z') | Some('X') => ProcState::Gone,
         Some('T') | Some('t') => ProcState::Stopped,
         _ => ProcState::Running,

@@ -207,7 +207,11 @@ where
                 return Ok(());
             }
         }
-        match conn.next(linger.unwrap_or(deadline).min(Instant::now() + REFETCH_AFTER)) {
+        match conn.next(
+            linger
+                .unwrap_or(deadline)
+                .min(Instant::now() + REFETCH_AFTER),
+        ) {
             None if Instant::now() >= deadline => return Ok(()),
             None => {}
             Some(Event::Stop(b)) => {

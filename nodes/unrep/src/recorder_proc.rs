@@ -171,7 +171,10 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result
                 st.last_t_ns,
                 "lost",
                 LAUNCHER,
-                &format!("not heard for {:.1} s", (now - launcher_heard).as_secs_f64()),
+                &format!(
+                    "not heard for {:.1} s",
+                    (now - launcher_heard).as_secs_f64()
+                ),
             )?;
             eprintln!("unrep recorder: lost the launcher; finishing the log");
             break;
@@ -179,19 +182,21 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result
         if now - last_ask >= REFETCH_AFTER && done > 0 {
             last_ask = now;
             for n in unrep_msgs::NODE_NAMES {
-                for step in st.seen.missing(n, (done - 1).min(last), period_of(&s, n), 64) {
+                for step in st
+                    .seen
+                    .missing(n, (done - 1).min(last), period_of(&s, n), 64)
+                {
                     conn.refetch(n, step);
                 }
             }
         }
         match conn.next(deadline.min(now + REFETCH_AFTER)) {
             None => {}
-            Some(Event::Heartbeat { node, hb }) => {
-                if node == LAUNCHER {
-                    launcher_heard = Instant::now();
-                    done = done.max(hb.step);
-                }
+            Some(Event::Heartbeat { node, hb }) if node == LAUNCHER => {
+                launcher_heard = Instant::now();
+                done = done.max(hb.step);
             }
+            Some(Event::Heartbeat { .. }) => {}
             Some(Event::Out { node, bytes }) => st.record(&s, &node, &bytes)?,
             Some(Event::Stop(b)) => {
                 let Ok(msg) = serde_json::from_slice::<Stop>(&b) else {
