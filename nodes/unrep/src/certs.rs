@@ -12,7 +12,6 @@ use rcgen::{
 };
 use std::path::Path;
 
-
 fn san(name: &str) -> anyhow::Result<SanType> {
     Ok(match name.parse::<std::net::IpAddr>() {
         Ok(ip) => SanType::IpAddress(ip),

@@ -565,6 +565,11 @@ impl Seen {
         }
         true
     }
+    /// The latest step of `node` that has arrived.
+    pub fn latest(&self, node: &str) -> Option<u64> {
+        let (next, ahead) = self.by_node.get(node)?;
+        ahead.last().copied().or_else(|| next.checked_sub(1))
+    }
     /// Up to `max` steps of `node` at or before `upto` that have not arrived.
     pub fn missing(&self, node: &str, upto: u64, period: u64, max: usize) -> Vec<u64> {
         let (next, ahead) = self
@@ -627,4 +632,61 @@ pub fn period_of(s: &unrep_msgs::ResolvedScenario, node: &str) -> u64 {
         "controller" => p.controller,
         _ => 1,
     }) as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seen_finds_the_gaps_and_writes_each_output_once() {
+        let mut s = Seen::default();
+        // Period 2: steps 0, 2, 4, ... ; 4 and 8 lost on the way.
+        for k in [0, 2, 6, 10] {
+            assert!(s.see("sensor", k, 2));
+        }
+        assert!(!s.see("sensor", 6, 2), "a second copy is not new");
+        assert_eq!(s.latest("sensor"), Some(10));
+        assert_eq!(s.missing("sensor", 10, 2, 64), vec![4, 8]);
+        assert_eq!(s.missing("sensor", 14, 2, 1), vec![4]);
+        assert!(s.see("sensor", 4, 2));
+        assert!(s.see("sensor", 8, 2));
+        assert_eq!(s.missing("sensor", 10, 2, 64), Vec::<u64>::new());
+        assert!(!s.see("sensor", 0, 2), "below the watermark");
+        assert_eq!(
+            s.missing("plant", 2, 1, 64),
+            vec![0, 1, 2],
+            "nothing seen yet"
+        );
+        assert_eq!(s.latest("plant"), None);
+    }
+
+    #[test]
+    fn the_same_output_twice_is_not_a_refusal() {
+        let s = unrep_msgs::config::load_scenario(
+            &std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                .join("../../config/scenarios/unrep-calm.toml"),
+            None,
+            None,
+        )
+        .unwrap();
+        let clock = s.clock();
+        let mut m = unrep_msgs::initial_messages(&s).sensor;
+        m.time = clock.at(3);
+        let bytes = serde_json::to_vec(&m).unwrap();
+        let mut store = Store::default();
+        assert!(store.insert("sensor", &bytes, &clock, 1, 100).is_ok());
+        assert_eq!(
+            store.insert("sensor", &bytes, &clock, 1, 100),
+            Err(Reject::Again)
+        );
+        assert_eq!(store.rejected, 0);
+        m.sep_lat_ft += 1.0;
+        let other = serde_json::to_vec(&m).unwrap();
+        assert_eq!(
+            store.insert("sensor", &other, &clock, 1, 100),
+            Err(Reject::Duplicate)
+        );
+        assert_eq!(store.rejected, 1);
+    }
 }

@@ -153,6 +153,7 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result
     let mut done: u64 = 0;
     let mut launcher_heard = Instant::now();
     let mut last_ask = Instant::now();
+    let mut idle = false;
     loop {
         // After a stop, ask for what is still missing for up to 3 s (1 s
         // after a failure: what is missing then may never have existed).
@@ -179,18 +180,30 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result
             eprintln!("unrep recorder: lost the launcher; finishing the log");
             break;
         }
+        // A producer's samples arrive in order, so a step missing below
+        // the latest one seen from it was lost on the way. Missing above it
+        // is only sure once nothing has arrived for a while (a recorder
+        // behind the run has them still queued).
         if now - last_ask >= REFETCH_AFTER && done > 0 {
             last_ask = now;
             for n in unrep_msgs::NODE_NAMES {
-                for step in st
-                    .seen
-                    .missing(n, (done - 1).min(last), period_of(&s, n), 64)
-                {
+                let upto = (done - 1).min(last);
+                let upto = if idle {
+                    upto
+                } else {
+                    match st.seen.latest(n) {
+                        Some(l) => upto.min(l),
+                        None => continue,
+                    }
+                };
+                for step in st.seen.missing(n, upto, period_of(&s, n), 64) {
                     conn.refetch(n, step);
                 }
             }
         }
-        match conn.next(deadline.min(now + REFETCH_AFTER)) {
+        let ev = conn.next(deadline.min(now + REFETCH_AFTER));
+        idle = ev.is_none();
+        match ev {
             None => {}
             Some(Event::Heartbeat { node, hb }) if node == LAUNCHER => {
                 launcher_heard = Instant::now();
