@@ -306,6 +306,7 @@ fn run_inner(
     let mut token_lost: Vec<String> = vec![];
     let mut partition: Option<Vec<String>> = None;
     let mut last_ask = Instant::now();
+    let mut last_check = Instant::now();
     let outcome: Result<(), String> = loop {
         if next > last {
             break Ok(());
@@ -425,49 +426,53 @@ fn run_inner(
             }
         }
         let now = Instant::now();
-        // Out of reach: not heard for SILENCE, or its token gone, unless it
-        // is a stopped process on this host (hung, which the step timeout
-        // catches).
-        let unreachable: Vec<String> = members_list
-            .iter()
-            .filter(|n| {
-                (now - heard[*n] > SILENCE || token_lost.contains(n))
-                    && members.state(n) != ProcState::Stopped
-            })
-            .cloned()
-            .collect();
-        if unreachable.is_empty() {
-            if let Some(who) = partition.take() {
-                eprintln!(
-                    "unrep: {} reachable again at t = {done_t:.2} s; resuming",
-                    who.join(", ")
-                );
-                last_progress = last_progress.max(now);
-            }
-        } else {
-            let since = unreachable.iter().map(|n| heard[n]).min().unwrap_or(now);
-            let who = partition.get_or_insert_with(Vec::new);
-            let new: Vec<String> = unreachable
+        // Reachability is looked at every 50 ms, not at every sample.
+        if now - last_check >= Duration::from_millis(50) {
+            last_check = now;
+            // Out of reach: not heard for SILENCE, or its token gone, unless it
+            // is a stopped process on this host (hung, which the step timeout
+            // catches).
+            let unreachable: Vec<String> = members_list
                 .iter()
-                .filter(|n| !who.contains(n))
+                .filter(|n| {
+                    (now - heard[*n] > SILENCE || token_lost.contains(n))
+                        && members.state(n) != ProcState::Stopped
+                })
                 .cloned()
                 .collect();
-            if !new.is_empty() {
-                eprintln!(
-                    "unrep: cannot reach {} at t = {done_t:.2} s; holding simulated time (grace {:.0} s)",
-                    new.join(", "),
-                    grace.as_secs_f64()
-                );
-                who.extend(new);
-            }
-            if now - since > grace {
-                break Err(format!(
-                    "node `{}` unreachable for {:.1} s (partition grace {:.0} s) at t = {done_t:.2} s (step {})",
-                    unreachable.join("`, `"),
-                    (now - since).as_secs_f64(),
-                    grace.as_secs_f64(),
-                    next.saturating_sub(1)
-                ));
+            if unreachable.is_empty() {
+                if let Some(who) = partition.take() {
+                    eprintln!(
+                        "unrep: {} reachable again at t = {done_t:.2} s; resuming",
+                        who.join(", ")
+                    );
+                    last_progress = last_progress.max(now);
+                }
+            } else {
+                let since = unreachable.iter().map(|n| heard[n]).min().unwrap_or(now);
+                let who = partition.get_or_insert_with(Vec::new);
+                let new: Vec<String> = unreachable
+                    .iter()
+                    .filter(|n| !who.contains(n))
+                    .cloned()
+                    .collect();
+                if !new.is_empty() {
+                    eprintln!(
+                        "unrep: cannot reach {} at t = {done_t:.2} s; holding simulated time (grace {:.0} s)",
+                        new.join(", "),
+                        grace.as_secs_f64()
+                    );
+                    who.extend(new);
+                }
+                if now - since > grace {
+                    break Err(format!(
+                        "node `{}` unreachable for {:.1} s (partition grace {:.0} s) at t = {done_t:.2} s (step {})",
+                        unreachable.join("`, `"),
+                        (now - since).as_secs_f64(),
+                        grace.as_secs_f64(),
+                        next.saturating_sub(1)
+                    ));
+                }
             }
         }
         // Outputs of the next step still missing a while after the last
