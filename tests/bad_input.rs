@@ -153,3 +153,37 @@ fn a_diverging_state_names_the_node_and_the_time() {
     assert!(err.contains("t = ") && err.contains(" s (step "), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn partition_grace_must_be_positive() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = scenario_for(
+        dir.path(),
+        &common::hull(),
+        "[network]\npartition_grace_s = 0.0",
+    );
+    expect_bad(&s, &["s.toml", "network.partition_grace_s", "0"]);
+}
+
+#[test]
+fn a_zenoh_config_naming_a_missing_secret_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("z.json5");
+    std::fs::write(
+        &cfg,
+        r#"{ mode: "client", transport: { auth: { usrpwd: { user: "{node}", password: "@file:/nonexistent/{node}.password" } } } }"#,
+    )
+    .unwrap();
+    let o = common::unrep(&[
+        "node",
+        "plant",
+        "--run-id",
+        "x",
+        "--zenoh",
+        cfg.to_str().unwrap(),
+    ]);
+    let err = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("z.json5"), "{err}");
+    assert!(err.contains("/nonexistent/plant.password"), "{err}");
+}
