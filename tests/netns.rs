@@ -213,10 +213,14 @@ impl Distributed {
     }
 
     /// Waits until the recorder's (staged) log has grown past `bytes`.
-    fn wait_for_log(&self, bytes: u64) {
+    fn wait_for_log(&mut self, bytes: u64) {
         let deadline = Instant::now() + Duration::from_secs(120);
         loop {
             assert!(Instant::now() < deadline, "the run did not get going");
+            if let Some(st) = self.launcher.as_mut().unwrap().try_wait().unwrap() {
+                let o = self.launcher.take().unwrap().wait_with_output().unwrap();
+                panic!("the run ended early ({st}): {}", common::stderr(&o));
+            }
             let grown = std::fs::read_dir(&self.out)
                 .into_iter()
                 .flatten()
@@ -396,13 +400,14 @@ fn a_cut_longer_than_the_zenoh_lease_is_survived_by_asking_again() {
 fn a_cut_longer_than_the_grace_fails_naming_the_unreachable_nodes() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(common::scenario("unrep-full"))
-        .unwrap()
+    let full = std::fs::read_to_string(common::scenario("unrep-full")).unwrap();
+    assert!(full.contains("partition_grace_s = 10.0"), "fixture line");
+    let text = full
         .replace(
             "\"../hulls/rds2010.toml\"",
             &format!("\"{}\"", common::hull().display()),
         )
-        + "\n[network]\npartition_grace_s = 3.0\n";
+        .replace("partition_grace_s = 10.0", "partition_grace_s = 3.0");
     let scenario = dir.path().join("short-grace.toml");
     std::fs::write(&scenario, text).unwrap();
     let out = dir.path().join("cut6");
