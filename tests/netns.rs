@@ -308,6 +308,33 @@ fn cut_mid_run(
     Some(d.finish())
 }
 
+/// A run that survived its cut: launcher and nodes succeeded, the hash is
+/// the in-process one and the log is identical under `unrep verify`.
+/// Returns the launcher's and the nodes' stderr.
+fn assert_survived(
+    o: &Output,
+    nodes: Vec<(bool, String)>,
+    out: &Path,
+    scenario: &Path,
+) -> (String, String) {
+    let err = common::stderr(o);
+    assert!(o.status.success(), "{err}");
+    let mut node_err = String::new();
+    for (ok, e) in nodes {
+        assert!(ok, "{e}");
+        node_err += &e;
+    }
+    assert!(err.contains("reachable again"), "{err}");
+    assert_eq!(summary_hash(out), inproc_hash(scenario));
+    let v = common::unrep(&["verify", out.join("run.mcap").to_str().unwrap()]);
+    assert!(
+        common::stdout(&v).starts_with("identical (72004 messages"),
+        "{}",
+        common::stdout(&v)
+    );
+    (err, node_err)
+}
+
 #[test]
 fn a_two_second_cut_holds_simulated_time_and_the_run_ends_identical() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -324,25 +351,13 @@ fn a_two_second_cut_holds_simulated_time_and_the_run_ends_identical() {
     ) else {
         return;
     };
-    let err = common::stderr(&o);
-    assert!(o.status.success(), "{err}");
-    for (ok, e) in nodes {
-        assert!(ok, "{e}");
-    }
+    let (err, _) = assert_survived(&o, nodes, &out, &scenario);
     assert!(
         err.contains("cannot reach plant, disturbance")
             || (err.contains("cannot reach plant") && err.contains("cannot reach disturbance")),
         "the launcher saw the partition: {err}"
     );
     assert!(err.contains("holding simulated time"), "{err}");
-    assert!(err.contains("reachable again"), "{err}");
-    assert_eq!(summary_hash(&out), inproc_hash(&scenario));
-    let v = common::unrep(&["verify", out.join("run.mcap").to_str().unwrap()]);
-    assert!(
-        common::stdout(&v).starts_with("identical (72004 messages"),
-        "{}",
-        common::stdout(&v)
-    );
 }
 
 /// With a 2 s zenoh lease, a 4 s cut ends the zenoh sessions across it:
@@ -374,25 +389,11 @@ fn a_cut_longer_than_the_zenoh_lease_is_survived_by_asking_again() {
     ) else {
         return;
     };
-    let err = common::stderr(&o);
-    assert!(o.status.success(), "{err}");
-    let mut node_err = String::new();
-    for (ok, e) in nodes {
-        assert!(ok, "{e}");
-        node_err += &e;
-    }
+    let (_, node_err) = assert_survived(&o, nodes, &out, &scenario);
     // The sessions did drop: the plant lost the launcher's token.
     assert!(
         node_err.contains("lost sight of the launcher"),
         "{node_err}"
-    );
-    assert!(err.contains("reachable again"), "{err}");
-    assert_eq!(summary_hash(&out), inproc_hash(&scenario));
-    let v = common::unrep(&["verify", out.join("run.mcap").to_str().unwrap()]);
-    assert!(
-        common::stdout(&v).starts_with("identical (72004 messages"),
-        "{}",
-        common::stdout(&v)
     );
 }
 

@@ -200,7 +200,7 @@ pub struct Heartbeat {
 /// How often every process says it is there.
 pub const HEARTBEAT: std::time::Duration = std::time::Duration::from_millis(250);
 /// A process not heard (heartbeat or output) for this long is unreachable.
-pub const SILENCE: std::time::Duration = std::time::Duration::from_millis(2000);
+pub const SILENCE: std::time::Duration = std::time::Duration::from_millis(1000);
 /// How long a missing output is waited for before it is asked for again.
 pub const REFETCH_AFTER: std::time::Duration = std::time::Duration::from_millis(250);
 
@@ -341,27 +341,24 @@ pub fn is_template(path: &Path) -> bool {
 
 /// Replaces the config's connect endpoints (each checked by zenoh).
 pub fn set_connect(cfg: &mut Value, endpoints: &[String]) -> anyhow::Result<()> {
-    let o = cfg
-        .as_object_mut()
-        .ok_or_else(|| anyhow!("zenoh config is not an object"))?;
-    let c = o.entry("connect").or_insert_with(|| serde_json::json!({}));
-    c.as_object_mut()
-        .ok_or_else(|| anyhow!("zenoh config: connect is not an object"))?
-        .insert("endpoints".into(), serde_json::json!(endpoints));
-    z(zenoh::Config::from_json5(&cfg.to_string())).context("--connect")?;
-    Ok(())
+    set_endpoints(cfg, "connect", endpoints)
 }
 
 /// Replaces the config's listen endpoints (each checked by zenoh).
 pub fn set_listen(cfg: &mut Value, endpoints: &[String]) -> anyhow::Result<()> {
+    set_endpoints(cfg, "listen", endpoints)
+}
+
+fn set_endpoints(cfg: &mut Value, section: &str, endpoints: &[String]) -> anyhow::Result<()> {
     let o = cfg
         .as_object_mut()
         .ok_or_else(|| anyhow!("zenoh config is not an object"))?;
-    let c = o.entry("listen").or_insert_with(|| serde_json::json!({}));
-    c.as_object_mut()
-        .ok_or_else(|| anyhow!("zenoh config: listen is not an object"))?
+    o.entry(section)
+        .or_insert_with(|| serde_json::json!({}))
+        .as_object_mut()
+        .ok_or_else(|| anyhow!("zenoh config: {section} is not an object"))?
         .insert("endpoints".into(), serde_json::json!(endpoints));
-    z(zenoh::Config::from_json5(&cfg.to_string())).context("--listen")?;
+    z(zenoh::Config::from_json5(&cfg.to_string())).with_context(|| format!("--{section}"))?;
     Ok(())
 }
 
@@ -436,6 +433,37 @@ mod tests {
         );
         assert!(check_run_id("a/b").is_err());
         assert!(check_run_id("run-1_x").is_ok());
+    }
+
+    #[test]
+    fn connect_and_listen_overrides_replace_the_endpoints() {
+        let mut c = embedded_config(7600);
+        set_connect(&mut c, &["tcp/10.0.0.1:7447".to_string()]).unwrap();
+        set_listen(&mut c, &["tcp/10.0.0.2:0".to_string()]).unwrap();
+        assert_eq!(endpoints(&c, "connect"), vec!["tcp/10.0.0.1:7447"]);
+        assert_eq!(endpoints(&c, "listen"), vec!["tcp/10.0.0.2:0"]);
+        let e = set_connect(&mut c, &["nonsense".to_string()]).unwrap_err();
+        assert!(format!("{e:#}").contains("--connect"), "{e:#}");
+    }
+
+    #[test]
+    fn per_node_templates_are_read_for_each_node() {
+        let dir = tempfile::tempdir().unwrap();
+        let secret = dir.path().join("plant.password");
+        std::fs::write(&secret, "s3cret\n").unwrap();
+        let f = dir.path().join("client.json5");
+        let pw = format!("@file:{}", dir.path().join("{node}.password").display());
+        std::fs::write(
+            &f,
+            format!(r#"{{ mode: "client", transport: {{ auth: {{ usrpwd: {{ user: "{{node}}", password: "{pw}" }} }} }} }}"#),
+        )
+        .unwrap();
+        assert!(is_template(&f));
+        let v = read_config(&f, "plant").unwrap();
+        assert_eq!(v["transport"]["auth"]["usrpwd"]["user"], "plant");
+        assert_eq!(v["transport"]["auth"]["usrpwd"]["password"], "s3cret");
+        let e = read_config(&f, "sensor").unwrap_err();
+        assert!(format!("{e:#}").contains("sensor.password"), "{e:#}");
     }
 
     #[test]
