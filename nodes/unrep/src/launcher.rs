@@ -442,10 +442,12 @@ fn run_inner(
                 .collect();
             if unreachable.is_empty() {
                 if let Some(who) = partition.take() {
-                    eprintln!(
-                        "unrep: {} reachable again at t = {done_t:.2} s; resuming",
-                        who.join(", ")
-                    );
+                    bar.suspend(|| {
+                        eprintln!(
+                            "unrep: {} reachable again at t = {done_t:.2} s; resuming",
+                            who.join(", ")
+                        )
+                    });
                     last_progress = last_progress.max(now);
                 }
             } else {
@@ -457,11 +459,13 @@ fn run_inner(
                     .cloned()
                     .collect();
                 if !new.is_empty() {
-                    eprintln!(
-                        "unrep: cannot reach {} at t = {done_t:.2} s; holding simulated time (grace {:.0} s)",
-                        new.join(", "),
-                        grace.as_secs_f64()
-                    );
+                    bar.suspend(|| {
+                        eprintln!(
+                            "unrep: cannot reach {} at t = {done_t:.2} s; holding simulated time (grace {:.0} s)",
+                            new.join(", "),
+                            grace.as_secs_f64()
+                        )
+                    });
                     who.extend(new);
                 }
                 if now - since > grace {
