@@ -6,6 +6,7 @@
 //! root, so there they run).
 
 mod common;
+use common::{summary_hash, KillOnDrop};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::Mutex;
@@ -118,31 +119,17 @@ impl Drop for Lan {
     }
 }
 
-struct KillOnDrop(Child);
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 fn inproc_hash(scenario: &Path) -> String {
     let s = unrep_msgs::config::load_scenario(scenario, None, None).unwrap();
     unrep::run_inproc(&s).unwrap().state_hash
 }
 
-fn summary_hash(out: &Path) -> String {
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    v["state_hash"].as_str().unwrap().to_string()
-}
-
-/// A router on `r`, plant and disturbance on `sim`, the launcher (with
-/// sensor, controller and recorder) on `bench`, all with the shipped
-/// router and client configs, as README's "Distributed runs" says.
+/// A run split over hosts: the launcher (with sensor, controller and
+/// recorder) on one, plant and disturbance started by hand on another, and
+/// maybe a router on a third.
 struct Distributed {
     // The router goes before its namespace does.
-    _router: KillOnDrop,
+    _router: Option<KillOnDrop>,
     lan: Lan,
     launcher: Option<Child>,
     nodes: Vec<Child>,
@@ -150,6 +137,9 @@ struct Distributed {
 }
 
 impl Distributed {
+    /// A router on `r`, plant and disturbance on `sim`, the launcher on
+    /// `bench`, all with the given router and client configs (the shipped
+    /// ones as README's "Distributed runs" says, or variants).
     fn start(
         scenario: &Path,
         out: &Path,
@@ -165,51 +155,57 @@ impl Distributed {
             Stdio::null(),
         ));
         std::thread::sleep(Duration::from_millis(500));
-        let launcher = lan.unrep(
-            "bench",
-            &[
-                "run",
-                scenario.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--run-id",
-                run_id,
-                "--manual",
-                "plant,disturbance",
-                "--zenoh",
-                client,
-                "--connect",
-                &at,
-            ],
-            Stdio::piped(),
-        );
+        let zenoh = ["--zenoh", client, "--connect", &at];
+        Some(Self::spawn(
+            lan,
+            Some(router),
+            scenario,
+            out,
+            run_id,
+            ("bench", &zenoh),
+            ("sim", &zenoh),
+        ))
+    }
+
+    /// The launcher on `launcher.0` with zenoh arguments `launcher.1`, plant
+    /// and disturbance on `nodes.0` with `nodes.1`.
+    fn spawn(
+        lan: Lan,
+        router: Option<KillOnDrop>,
+        scenario: &Path,
+        out: &Path,
+        run_id: &str,
+        launcher: (&str, &[&str]),
+        nodes: (&str, &[&str]),
+    ) -> Self {
+        let mut args = vec![
+            "run",
+            scenario.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--run-id",
+            run_id,
+            "--manual",
+            "plant,disturbance",
+        ];
+        args.extend_from_slice(launcher.1);
+        let launcher = lan.unrep(launcher.0, &args, Stdio::piped());
         std::thread::sleep(Duration::from_millis(500));
         let nodes = ["plant", "disturbance"]
             .iter()
             .map(|n| {
-                lan.unrep(
-                    "sim",
-                    &[
-                        "node",
-                        n,
-                        "--run-id",
-                        run_id,
-                        "--zenoh",
-                        client,
-                        "--connect",
-                        &at,
-                    ],
-                    Stdio::piped(),
-                )
+                let mut args = vec!["node", n, "--run-id", run_id];
+                args.extend_from_slice(nodes.1);
+                lan.unrep(nodes.0, &args, Stdio::piped())
             })
             .collect();
-        Some(Distributed {
+        Distributed {
             _router: router,
             lan,
             launcher: Some(launcher),
             nodes,
             out: out.to_path_buf(),
-        })
+        }
     }
 
     /// Waits until the recorder's (staged) log has grown past `bytes`.
@@ -489,48 +485,19 @@ fn peers_on_two_hosts_give_the_same_result() {
     .unwrap();
     let scenario = common::scenario("unrep-noise");
     let out = dir.path().join("two-hosts");
-    let run = lan.unrep(
-        "a",
-        &[
-            "run",
-            scenario.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--run-id",
-            "two-hosts",
-            "--manual",
-            "plant,disturbance",
-            "--zenoh",
-            cfg_a.to_str().unwrap(),
-        ],
-        Stdio::piped(),
+    let (cfg_a, cfg_b) = (cfg_a.to_str().unwrap(), cfg_b.to_str().unwrap());
+    let mut d = Distributed::spawn(
+        lan,
+        None,
+        &scenario,
+        &out,
+        "two-hosts",
+        ("a", &["--zenoh", cfg_a]),
+        ("b", &["--zenoh", cfg_b]),
     );
-    std::thread::sleep(Duration::from_millis(800));
-    let nodes: Vec<_> = ["plant", "disturbance"]
-        .iter()
-        .map(|n| {
-            lan.unrep(
-                "b",
-                &[
-                    "node",
-                    n,
-                    "--run-id",
-                    "two-hosts",
-                    "--zenoh",
-                    cfg_b.to_str().unwrap(),
-                ],
-                Stdio::piped(),
-            )
-        })
-        .collect();
-    let o = run.wait_with_output().unwrap();
-    for n in nodes {
-        let no = n.wait_with_output().unwrap();
-        assert!(
-            no.status.success(),
-            "{}",
-            String::from_utf8_lossy(&no.stderr)
-        );
+    let (o, nodes) = d.finish();
+    for (ok, err) in nodes {
+        assert!(ok, "{err}");
     }
     assert!(o.status.success(), "{}", common::stderr(&o));
     assert_eq!(summary_hash(&out), inproc_hash(&scenario));

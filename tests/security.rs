@@ -8,8 +8,9 @@
 //! control that stopped it.
 
 mod common;
+use common::KillOnDrop;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -19,14 +20,6 @@ static SERIAL: Mutex<()> = Mutex::new(());
 
 /// A marker no real measurement carries.
 const FORGED_LAT_FT: f64 = -4242.0;
-
-struct KillOnDrop(Child);
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 /// A copy of config/zenoh/secure/*.json5 under `dir` (the configs name
 /// their files relative to the working directory), credentials from
@@ -212,10 +205,7 @@ fn run_with_forger(
         }
     }
     let detail = if o.status.success() {
-        let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
-                .unwrap();
-        v["state_hash"].as_str().unwrap().to_string()
+        common::summary_hash(&out)
     } else {
         common::stderr(&o)
     };

@@ -296,16 +296,9 @@ fn garbage_on_the_run_keys_is_ignored() {
 fn client_mode_through_a_router_gives_the_same_run() {
     let dir = tempfile::tempdir().unwrap();
     let port = unrep::bus::free_port().unwrap();
-    struct KillOnDrop(std::process::Child);
-    impl Drop for KillOnDrop {
-        fn drop(&mut self) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let root = common::root();
-    let _router = KillOnDrop(
+    let _router = common::KillOnDrop(
         Command::new(env!("CARGO_BIN_EXE_unrep"))
             .args(["router", "--config"])
             .arg(root.join("config/zenoh/router.json5"))
@@ -386,18 +379,12 @@ fn run_with_hand_started(
     (err, node_err, out)
 }
 
-fn hash_of(out: &Path) -> String {
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    v["state_hash"].as_str().unwrap().to_string()
-}
-
 #[test]
 fn a_node_started_by_hand_joins_the_run() {
     let dir = tempfile::tempdir().unwrap();
     let (_, _, out) = run_with_hand_started(dir.path(), "by-hand", &[("controller", &[])]);
     assert_eq!(
-        hash_of(&out),
+        common::summary_hash(&out),
         inproc_hash("unrep-noise", Profile::Thesis1996, None)
     );
 }
@@ -417,7 +404,7 @@ fn outputs_lost_on_the_way_are_asked_for_again() {
         ],
     );
     assert_eq!(
-        hash_of(&out),
+        common::summary_hash(&out),
         inproc_hash("unrep-noise", Profile::Thesis1996, None)
     );
     assert_eq!(node_err.matches("not published").count(), 7, "{node_err}");

@@ -85,3 +85,19 @@ pub fn python_with(packages: &[&str]) -> PathBuf {
     }
     py
 }
+
+/// A child process killed (and reaped) when dropped: routers, runs a test abandons.
+pub struct KillOnDrop(pub std::process::Child);
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// The `state_hash` of the summary.json in `out`.
+pub fn summary_hash(out: &std::path::Path) -> String {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    v["state_hash"].as_str().unwrap().to_string()
+}
