@@ -8,8 +8,9 @@
 //! Two `foxglove.LocationFix` channels put both ships on Foxglove's map,
 //! from a local tangent plane at [`ORIGIN_LAT_DEG`], [`ORIGIN_LON_DEG`].
 //!
-//! The writer finishes a chunk and hands it to the OS every simulated second
-//! ([`FLUSH_EVERY_NS`]), so a killed recorder loses at most that much;
+//! The writer finishes a chunk and hands it to the OS every half simulated
+//! second ([`FLUSH_EVERY_NS`]), so a killed recorder loses at most that much
+//! (plus what it had not yet received when it died);
 //! [`recover`] rewrites an unfinished file into a valid one.
 
 use anyhow::Context;
@@ -29,7 +30,7 @@ pub const EARTH_RADIUS_M: f64 = 6_371_000.0;
 /// Metres per foot.
 pub const M_PER_FT: f64 = 0.3048;
 /// Simulated time between flushes [ns].
-pub const FLUSH_EVERY_NS: u64 = 1_000_000_000;
+pub const FLUSH_EVERY_NS: u64 = 500_000_000;
 
 /// Channels of a run log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -168,7 +169,7 @@ impl McapLog {
         })
     }
 
-    /// Writes one message; flushes once per simulated second.
+    /// Writes one message; flushes every [`FLUSH_EVERY_NS`] of simulated time.
     pub fn write(&mut self, topic: Topic, step: u64, t_ns: i64, json: &[u8]) -> anyhow::Result<()> {
         let t = t_ns.max(0) as u64;
         self.w.write_to_known_channel(
