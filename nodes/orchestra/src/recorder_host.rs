@@ -15,7 +15,10 @@ use std::time::{Duration, Instant};
 use unrep_bus::{Conn, Event, Members, ProcState, COORDINATOR as LAUNCHER, REFETCH_AFTER, SILENCE};
 use unrep_msgs::control::{Failed, Start, Stop, RECORDER};
 use unrep_msgs::flow::{outputs_upto, period_of, Msg};
+use unrep_msgs::ShipState;
 use unrep_msgs::{geometry, ResolvedScenario, NODE_NAMES};
+use unrep_recorder::live::Live;
+use unrep_recorder::scene::Scene;
 use unrep_recorder::{location_fix_json, McapLog, Topic};
 
 /// A run's log as it is written: every node output once, both ships' map
@@ -23,6 +26,7 @@ use unrep_recorder::{location_fix_json, McapLog, Topic};
 pub struct Recording {
     s: ResolvedScenario,
     log: McapLog,
+    scene: Scene,
     store: Store,
     /// Every output written, so one that arrives twice (asked for again) is written once.
     seen: Seen,
@@ -61,10 +65,15 @@ fn metadata(start: &Start) -> anyhow::Result<BTreeMap<String, String>> {
 
 impl Recording {
     /// Creates the log of the run `start` begins at `mcap`.
-    pub fn create(start: &Start, mcap: &Path) -> anyhow::Result<Recording> {
+    pub fn create(start: &Start, mcap: &Path, live: Option<Live>) -> anyhow::Result<Recording> {
         let s = start.scenario.clone();
+        let mut log = McapLog::create(mcap, metadata(start)?)?;
+        if let Some(l) = live {
+            log = log.with_live(l);
+        }
         let mut r = Recording {
-            log: McapLog::create(mcap, metadata(start)?)?,
+            log,
+            scene: Scene::new(&s),
             store: Store::default(),
             seen: Seen::default(),
             written: 0,
@@ -114,17 +123,39 @@ impl Recording {
         self.log.write(topic, t.step, t.t_ns, bytes)?;
         self.written += 1;
         if let Msg::Plant(p) = msg {
-            let fix =
-                location_fix_json(t.t_ns, "receiver", p.x_north_ft, p.y_east_ft, p.heading_rad);
-            self.log.write(Topic::ReceiverFix, t.step, t.t_ns, &fix)?;
-            let (sn, se) = geometry::supply_position_ft(s, t.t_s());
-            let course = s.scenario.supply.course_deg.to_radians();
-            let fix = location_fix_json(t.t_ns, "supply", sn, se, course);
-            self.log.write(Topic::SupplyFix, t.step, t.t_ns, &fix)?;
-            self.last_t_ns = self.last_t_ns.max(t.t_ns);
-            self.last_step = self.last_step.max(t.step);
+            self.ship(t.step, t.t_ns, &p)?;
         }
         self.store.prune(node, t.step);
+        Ok(())
+    }
+
+    /// What goes with every plant state: both ships' map fixes, the 3D
+    /// scene's transforms and, at their rates, its scene updates.
+    fn ship(&mut self, step: u64, t_ns: i64, p: &ShipState) -> anyhow::Result<()> {
+        let s = &self.s;
+        let t_s = p.time.t_s();
+        let fix = location_fix_json(t_ns, "receiver", p.x_north_ft, p.y_east_ft, p.heading_rad);
+        self.log.write(Topic::ReceiverFix, step, t_ns, &fix)?;
+        let (sn, se) = geometry::supply_position_ft(s, t_s);
+        let course = s.scenario.supply.course_deg.to_radians();
+        let fix = location_fix_json(t_ns, "supply", sn, se, course);
+        self.log.write(Topic::SupplyFix, step, t_ns, &fix)?;
+        let (supply, receiver) = self.scene.poses(s, t_s, p);
+        if self.scene.tf_due(t_ns) {
+            for tf in self.scene.transforms_json(t_ns, supply, receiver) {
+                self.log.write(Topic::Transforms, step, t_ns, &tf)?;
+            }
+        }
+        if let Some(j) = self.scene.ships_json(t_ns) {
+            self.log.write(Topic::SceneShips, step, t_ns, &j)?;
+            let st = self.scene.station_json();
+            self.log.write(Topic::Station, step, t_ns, &st)?;
+        }
+        if let Some(j) = self.scene.separation_json(t_ns, receiver) {
+            self.log.write(Topic::SceneSeparation, step, t_ns, &j)?;
+        }
+        self.last_t_ns = self.last_t_ns.max(t_ns);
+        self.last_step = self.last_step.max(step);
         Ok(())
     }
 
@@ -200,14 +231,27 @@ fn control_json(event: &str, node: &str, detail: &str, step: u64) -> Vec<u8> {
 }
 
 /// Runs the recorder of `run_id`, writing `mcap`.
-pub fn run(run_id: &str, cfg: &serde_json::Value, mcap: &Path) -> anyhow::Result<()> {
+/// With `live`, it also serves every message to Foxglove on that HOST:PORT
+/// (started first, so a viewer can connect before the run begins).
+pub fn run(
+    run_id: &str,
+    cfg: &serde_json::Value,
+    mcap: &Path,
+    live: Option<&str>,
+) -> anyhow::Result<()> {
+    let live = live
+        .map(|addr| Live::start(addr, &McapLog::live_channels()))
+        .transpose()?;
+    if let Some(l) = &live {
+        tracing::info!("live view on {}", l.url());
+    }
     let conn = Conn::open(RECORDER, run_id, cfg, None)?;
     let mut members = Members::default();
     let mut early = Vec::new();
     let Some(start) = wait_start(&conn, &mut members, &mut early)? else {
         return Ok(());
     };
-    let mut rec = Recording::create(&start, mcap)?;
+    let mut rec = Recording::create(&start, mcap, live)?;
     wait_members(&conn, &mut members, &start, &mut early)?;
     for (n, _) in members.up.clone() {
         rec.control("join", &n, "")?;
@@ -311,7 +355,7 @@ mod tests {
         let s = &st.scenario;
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("run.mcap");
-        let mut rec = Recording::create(&st, &path).unwrap();
+        let mut rec = Recording::create(&st, &path, None).unwrap();
         // 41 steps at 20 Hz; the sensor at every other step: 3 x 41 + 21 outputs.
         assert_eq!(rec.expected, 3 * 41 + 21);
         let mut r = unrep_sim::InProcess::new(s).unwrap();
@@ -368,7 +412,7 @@ mod tests {
     fn a_run_ended_by_a_collision_expects_outputs_only_up_to_it() {
         let st = start();
         let dir = tempfile::tempdir().unwrap();
-        let mut rec = Recording::create(&st, &dir.path().join("run.mcap")).unwrap();
+        let mut rec = Recording::create(&st, &dir.path().join("run.mcap"), None).unwrap();
         let stop = Stop {
             ok: true,
             reason: "the ships collided".into(),

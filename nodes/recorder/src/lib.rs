@@ -21,6 +21,9 @@ use std::io::BufWriter;
 use std::path::Path;
 use unrep_msgs::{Command, Disturbance, Measurement, ShipState};
 
+pub mod live;
+pub mod scene;
+
 /// Earth-fixed origin of the run on the map: Monterey Bay, off the Naval
 /// Postgraduate School where the thesis was written [deg].
 pub const ORIGIN_LAT_DEG: f64 = 36.70;
@@ -42,10 +45,18 @@ pub enum Topic {
     ReceiverFix,
     SupplyFix,
     Control,
+    /// Both `foxglove.FrameTransform`s with every plant state.
+    Transforms,
+    /// Hull outlines and the station marker (`foxglove.SceneUpdate`).
+    SceneShips,
+    /// The separation lines (`foxglove.SceneUpdate`).
+    SceneSeparation,
+    /// The station and its band, with the hulls (`unrep.Station`).
+    Station,
 }
 
 impl Topic {
-    pub const ALL: [Topic; 7] = [
+    pub const ALL: [Topic; 11] = [
         Topic::PlantState,
         Topic::Disturbance,
         Topic::Measurement,
@@ -53,6 +64,10 @@ impl Topic {
         Topic::ReceiverFix,
         Topic::SupplyFix,
         Topic::Control,
+        Topic::Transforms,
+        Topic::SceneShips,
+        Topic::SceneSeparation,
+        Topic::Station,
     ];
     /// MCAP topic name.
     pub fn name(self) -> &'static str {
@@ -64,6 +79,10 @@ impl Topic {
             Topic::ReceiverFix => "/receiver/fix",
             Topic::SupplyFix => "/supply/fix",
             Topic::Control => "/lockstep/control",
+            Topic::Transforms => "/tf",
+            Topic::SceneShips => "/scene/ships",
+            Topic::SceneSeparation => "/scene/separation",
+            Topic::Station => "/station",
         }
     }
     /// The node whose output this topic carries, if any.
@@ -93,6 +112,15 @@ impl Topic {
                 ("foxglove.LocationFix", LOCATION_FIX_SCHEMA.to_string())
             }
             Topic::Control => ("unrep.Control", CONTROL_SCHEMA.to_string()),
+            Topic::Transforms => (
+                "foxglove.FrameTransform",
+                scene::FRAME_TRANSFORM_SCHEMA.to_string(),
+            ),
+            Topic::Station => ("unrep.Station", scene::STATION_SCHEMA.to_string()),
+            Topic::SceneShips | Topic::SceneSeparation => (
+                "foxglove.SceneUpdate",
+                scene::SCENE_UPDATE_SCHEMA.to_string(),
+            ),
         }
     }
 }
@@ -111,6 +139,19 @@ pub fn lat_lon_deg(north_ft: f64, east_ft: f64) -> (f64, f64) {
     (lat, lon)
 }
 
+/// `foxglove.LocationFix`, written with every plant state (typed, like the transforms).
+#[derive(serde::Serialize)]
+struct LocationFix<'a> {
+    timestamp: scene::Stamp,
+    frame_id: &'a str,
+    latitude: f64,
+    longitude: f64,
+    altitude: f64,
+    position_covariance: [f64; 9],
+    position_covariance_type: u8,
+    heading: f64,
+}
+
 /// A foxglove.LocationFix message (JSON) for a ship at (north, east) [ft].
 pub fn location_fix_json(
     t_ns: i64,
@@ -119,18 +160,17 @@ pub fn location_fix_json(
     east_ft: f64,
     heading_rad: f64,
 ) -> Vec<u8> {
-    let (lat, lon) = lat_lon_deg(north_ft, east_ft);
-    let t = t_ns.max(0) as u64;
-    serde_json::to_vec(&serde_json::json!({
-        "timestamp": {"sec": t / 1_000_000_000, "nsec": t % 1_000_000_000},
-        "frame_id": frame,
-        "latitude": lat,
-        "longitude": lon,
-        "altitude": 0.0,
-        "position_covariance": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        "position_covariance_type": 0,
-        "heading": heading_rad,
-    }))
+    let (latitude, longitude) = lat_lon_deg(north_ft, east_ft);
+    serde_json::to_vec(&LocationFix {
+        timestamp: scene::Stamp::of(t_ns),
+        frame_id: frame,
+        latitude,
+        longitude,
+        altitude: 0.0,
+        position_covariance: [0.0; 9],
+        position_covariance_type: 0,
+        heading: heading_rad,
+    })
     .expect("json")
 }
 
@@ -140,6 +180,7 @@ pub struct McapLog {
     channels: BTreeMap<Topic, u16>,
     next_flush_ns: u64,
     messages: u64,
+    live: Option<live::Live>,
 }
 
 impl McapLog {
@@ -148,6 +189,7 @@ impl McapLog {
         let f = File::create(path).with_context(|| format!("creating {}", path.display()))?;
         let opts = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            .compression_level(1)
             .chunk_size(Some(256 * 1024));
         let mut w = Writer::with_options(BufWriter::new(f), opts)?;
         w.write_metadata(&Metadata {
@@ -166,7 +208,29 @@ impl McapLog {
             channels,
             next_flush_ns: FLUSH_EVERY_NS,
             messages: 0,
+            live: None,
         })
+    }
+
+    /// Also sends every message written to a live Foxglove server.
+    pub fn with_live(mut self, live: live::Live) -> McapLog {
+        self.live = Some(live);
+        self
+    }
+
+    /// The channels of a run log, as a live server serves them.
+    pub fn live_channels() -> Vec<live::ChannelSpec> {
+        Topic::ALL
+            .iter()
+            .map(|t| {
+                let (name, schema) = t.schema();
+                live::ChannelSpec {
+                    topic: t.name().to_string(),
+                    schema_name: name.to_string(),
+                    schema,
+                }
+            })
+            .collect()
     }
 
     /// Writes one message; flushes every [`FLUSH_EVERY_NS`] of simulated time.
@@ -182,6 +246,9 @@ impl McapLog {
             json,
         )?;
         self.messages += 1;
+        if let Some(l) = &mut self.live {
+            l.send(topic.name(), t, json);
+        }
         if t >= self.next_flush_ns {
             self.w.flush()?;
             self.next_flush_ns = (t / FLUSH_EVERY_NS + 1) * FLUSH_EVERY_NS;
@@ -196,6 +263,9 @@ impl McapLog {
     /// Writes the summary and footer; the file is valid after this.
     pub fn finish(mut self) -> anyhow::Result<u64> {
         self.w.finish()?;
+        if let Some(l) = self.live.take() {
+            l.stop();
+        }
         Ok(self.messages)
     }
 }

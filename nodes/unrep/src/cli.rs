@@ -91,6 +91,8 @@ pub enum Cmd {
     BenchPong(BenchPongArgs),
     /// Standard maneuvering trials of a hull.
     Maneuver(ManeuverArgs),
+    /// Stream a logged run to Foxglove, at X times real time (like `ros2 bag play`).
+    Play(PlayArgs),
 }
 
 /// Where a process finds the zenoh network (`run`, `node`).
@@ -158,6 +160,30 @@ pub struct RunArgs {
     /// Override the scenario's model profile (thesis-1996 or corrected).
     #[arg(long)]
     pub profile: Option<Profile>,
+    /// Serve the run live to Foxglove (Open connection -> Foxglove WebSocket,
+    /// ws://HOST:PORT; default 127.0.0.1:8765): every channel of run.mcap,
+    /// with simulated time. Pair with --realtime 1 to watch it as it happens.
+    #[arg(long, value_name = "HOST:PORT", num_args = 0..=1, default_missing_value = unrep_recorder::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
+    /// Print summary.json to stdout instead of the short report.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `unrep play`.
+#[derive(Args, Debug)]
+pub struct PlayArgs {
+    /// A run.mcap written by `unrep run`.
+    pub log: PathBuf,
+    /// Where Foxglove connects (ws://HOST:PORT); port 0 picks a free one.
+    #[arg(long, value_name = "HOST:PORT", default_value = unrep_recorder::live::DEFAULT_ADDR)]
+    pub live: String,
+    /// Playback speed: simulated seconds per wall second.
+    #[arg(long, default_value_t = 1.0)]
+    pub rate: f64,
+    /// Start playing when the first client subscribes (not at once).
+    #[arg(long)]
+    pub wait: bool,
 }
 
 /// `unrep node`.
@@ -173,6 +199,9 @@ pub struct NodeArgs {
     /// Recorder only: the MCAP file to write.
     #[arg(long)]
     pub mcap: Option<PathBuf>,
+    /// Recorder only: also serve the run live to Foxglove on HOST:PORT.
+    #[arg(long, value_name = "HOST:PORT")]
+    pub live: Option<String>,
     /// Fault injection for tests: do not publish the outputs of these
     /// steps (they stay in the node's history, so consumers must ask again).
     #[arg(long, value_delimiter = ',', hide = true)]

@@ -92,11 +92,23 @@ pub fn dispatch(cmd: Cmd) -> Done {
             crate::bench::pong(&a.run_id, &cfg)?;
             Ok(())
         }
+        Cmd::Play(a) => play(a),
         Cmd::Maneuver(a) => crate::maneuver::cli(trial_args(a.trial)).map_err(|e| match e {
             crate::maneuver::Error::Config(c) => Failure::from(c),
             crate::maneuver::Error::Other(o) => Failure::from(o),
         }),
     }
+}
+
+fn play(a: PlayArgs) -> Done {
+    if !(a.rate.is_finite() && a.rate > 0.0) {
+        return Err(bad(format!(
+            "--rate = {}: must be a positive factor",
+            a.rate
+        )));
+    }
+    unrep_recorder::live::parse_addr(&a.live).map_err(|e| bad(format!("--live: {e:#}")))?;
+    crate::play::play(&a.log, &a.live, a.rate, a.wait)
 }
 
 fn derive(a: DeriveArgs) -> Done {
@@ -144,6 +156,9 @@ fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
             return Err(bad(format!("--manual: unknown node `{m}`")));
         }
     }
+    if let Some(addr) = &a.live {
+        check_live(addr, a.inproc)?;
+    }
     let t = a.step_timeout_s;
     if !(t.is_finite() && t > 0.0) {
         return Err(bad(format!(
@@ -151,6 +166,26 @@ fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
         )));
     }
     Ok(s)
+}
+
+/// `--live HOST:PORT` names an address the recorder will be able to listen on.
+fn check_live(addr: &str, inproc: bool) -> Result<(), Failure> {
+    if inproc {
+        return Err(bad(
+            "--live is served by the recorder process: run without --inproc",
+        ));
+    }
+    let (host, port) =
+        unrep_recorder::live::parse_addr(addr).map_err(|e| bad(format!("--live: {e:#}")))?;
+    if port == 0 {
+        return Err(bad(format!(
+            "--live = {addr}: give the port Foxglove will connect to (not 0)"
+        )));
+    }
+    // Bound and released at once: a port in use is bad input, before any process starts.
+    std::net::TcpListener::bind((host.as_str(), port))
+        .map(drop)
+        .map_err(|e| bad(format!("--live = {addr}: cannot listen there: {e}")))
 }
 
 /// What a run produced, in process or over zenoh.
@@ -175,7 +210,11 @@ fn run_zenoh(a: RunArgs, s: &ResolvedScenario, staged: Staged) -> Result<(Ran, S
         join_timeout: Duration::from_secs(if external { 120 } else { 30 }),
         manual: a.manual,
         realtime: a.realtime,
+        live: a.live,
     };
+    if let Some(addr) = &opts.live {
+        eprintln!("live: open ws://{addr} in Foxglove (Open connection -> Foxglove WebSocket)");
+    }
     let log = staged.path().join("logs").join("launcher.log");
     unrep_orchestra::logging::init_launcher(Some(&log))
         .with_context(|| format!("creating {}", log.display()))?;
@@ -208,6 +247,7 @@ fn run(mut a: RunArgs) -> Done {
         unrep_bus::config::default_runtime(&cfg);
     }
     let out = a.out.clone();
+    let (json, live) = (a.json, a.live.clone());
     let staged = Staged::new(&out)
         .with_context(|| format!("creating output directory {}", out.display()))?;
     let wall = Instant::now();
@@ -229,7 +269,11 @@ fn run(mut a: RunArgs) -> Done {
     let rec = &ran.rec;
     crate::figures::plot_run(staged.path(), &s, &rec.rows, rec.metrics.collision.as_ref())?;
     staged.commit().context("moving results into place")?;
-    print_json(&summary)?;
+    if json {
+        print_json(&summary)?;
+    } else {
+        print!("{}", crate::report::short(&summary, &out, live.as_deref()));
+    }
     match &rec.metrics.collision {
         // The run ended on contact: a failed run, with its summary and plots.
         Some(c) => Err(Failure::from(anyhow::anyhow!("{c}"))),
@@ -291,7 +335,7 @@ fn node(a: NodeArgs) -> Done {
         let mcap = a
             .mcap
             .ok_or_else(|| bad("the recorder needs --mcap FILE"))?;
-        crate::recorder_host::run(&a.run_id, &cfg, &mcap)?;
+        crate::recorder_host::run(&a.run_id, &cfg, &mcap, a.live.as_deref())?;
         return Ok(());
     }
     if !crate::node_host::COMPUTE.contains(&a.name.as_str()) {

@@ -28,6 +28,7 @@ pub mod envelope;
 pub mod figures;
 pub mod maneuver;
 pub mod output;
+pub mod play;
 pub mod plots;
 pub mod report;
 

@@ -34,3 +34,70 @@ pub struct Summary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_lateness_ms: Option<f64>,
 }
+
+/// The few lines `unrep run` prints at the end (`--json` prints summary.json instead).
+pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
+    use std::fmt::Write;
+    let m = &s.metrics;
+    let mut o = String::new();
+    let transport = match &s.processes {
+        Some(p) => format!("{} processes over zenoh", p.len()),
+        None => "in process".to_string(),
+    };
+    let _ = writeln!(
+        o,
+        "{} ({}, seed {}): {:.1} s simulated in {:.2} s, {transport}",
+        s.scenario, s.profile, s.seed, s.sim_time_s, s.wall_s
+    );
+    let _ = match m.time_to_station_s {
+        Some(t) => writeln!(o, "  on station at {t:.1} s"),
+        None => writeln!(o, "  never on station"),
+    };
+    if let Some(c) = &m.collision {
+        let _ = writeln!(o, "  COLLISION: {c}");
+    }
+    let alongside = m
+        .min_lat_sep_alongside_ft
+        .map_or("never alongside".to_string(), |v| {
+            format!("{v:.1} ft lateral alongside")
+        });
+    let _ = writeln!(
+        o,
+        "  closest approach: {alongside}; hull clearance {:.1} ft",
+        m.min_clearance_ft
+    );
+    let _ = writeln!(
+        o,
+        "  RMS error on station: lateral {:.2} ft, longitudinal {:.2} ft; max rudder {:.1} deg",
+        m.rms_lat_err_ft, m.rms_long_err_ft, m.max_rudder_deg
+    );
+    let verdict = match &s.criteria.limiting {
+        None if s.criteria.passed => "pass".to_string(),
+        Some(why) => format!("FAIL: {why}"),
+        None => "FAIL".to_string(),
+    };
+    let _ = writeln!(o, "  criteria: {verdict}");
+    if let (Some(x), Some(n), Some(l)) = (s.realtime, s.overruns, s.max_lateness_ms) {
+        let _ = writeln!(o, "  real time x{x}: {n} overruns, worst {l:.1} ms late");
+    }
+    let d = dir.display();
+    let _ = writeln!(
+        o,
+        "  summary: {d}/summary.json (state hash {})",
+        &s.state_hash[..16.min(s.state_hash.len())]
+    );
+    let _ = writeln!(
+        o,
+        "  plots:   {d}/trajectory.png, lateral.png, longitudinal.png, rudder.png, speed.png"
+    );
+    if s.processes.is_some() {
+        let _ = writeln!(
+            o,
+            "  log:     {d}/run.mcap (Foxglove: import docs/foxglove/unrep-layout.json), {d}/logs/"
+        );
+    }
+    if let Some(addr) = live {
+        let _ = writeln!(o, "  live:    was served on ws://{addr}");
+    }
+    o
+}

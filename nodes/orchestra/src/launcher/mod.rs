@@ -41,6 +41,8 @@ pub struct Options {
     pub manual: Vec<String>,
     /// Pace simulated time at this factor of wall time (None: as fast as possible).
     pub realtime: Option<f64>,
+    /// The recorder also serves the run live to Foxglove on this HOST:PORT.
+    pub live: Option<String>,
 }
 
 impl Default for Options {
@@ -53,6 +55,7 @@ impl Default for Options {
             join_timeout: Duration::from_secs(30),
             manual: vec![],
             realtime: None,
+            live: None,
         }
     }
 }
@@ -221,6 +224,9 @@ impl Ctx<'_> {
             let mut extra: Vec<std::ffi::OsString> = vec![];
             if n == RECORDER {
                 extra.extend(["--mcap".into(), self.dir.join("run.mcap").into()]);
+                if let Some(addr) = &self.opts.live {
+                    extra.extend(["--live".into(), addr.into()]);
+                }
             }
             if unrep_bus::config::is_template(child_cfg) && !self.opts.connect.is_empty() {
                 extra.extend(["--connect".into(), self.opts.connect.join(",").into()]);
