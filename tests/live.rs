@@ -173,8 +173,8 @@ fn a_viewer_sees_the_live_run_as_run_mcap_has_it() {
     assert!(max_t <= 30_000_000_000 && max_t > 20_000_000_000, "{max_t}");
 }
 
-#[test]
-fn play_streams_a_log_to_a_viewer_at_its_rate() {
+/// A zenoh run of unrep-30s in a fresh directory: (the directory, its run output).
+fn run_30s() -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let o = common::unrep(&[
@@ -184,6 +184,12 @@ fn play_streams_a_log_to_a_viewer_at_its_rate() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", common::stderr(&o));
+    (dir, out)
+}
+
+#[test]
+fn play_streams_a_log_to_a_viewer_at_its_rate() {
+    let (dir, out) = run_30s();
     let log_path = out.join("run.mcap");
     let port = free_port();
     let t0 = std::time::Instant::now();
@@ -293,15 +299,7 @@ fn foxglove_schemas(dir: &Path) -> PathBuf {
 
 #[test]
 fn scene_and_transforms_validate_against_foxglove_schemas_and_the_layout_names_real_topics() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    let o = common::unrep(&[
-        "run",
-        common::scenario("unrep-30s").to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    let (dir, out) = run_30s();
     let schemas = foxglove_schemas(dir.path());
     let py = common::python_with(&["mcap", "jsonschema"]);
     let o = Command::new(py)

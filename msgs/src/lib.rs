@@ -75,6 +75,41 @@ pub trait Node {
     fn step(&mut self, time: SimTime, input: &Self::Input) -> Result<Self::Output, NodeError>;
 }
 
+/// A node's complete state at a step boundary (docs/protocol.md,
+/// "Snapshots"): what a fresh node of the same scenario needs so that its
+/// outputs from the next step on are bit-identical to the node that saved
+/// it. Everything the node rebuilds from the scenario (derivatives, tables,
+/// gains) stays out; what its steps change (integrator state, random number
+/// generator, latches, filters, integrals) goes in. JSON, with every float
+/// exact (`float_roundtrip`).
+///
+/// Call order: build the node from the scenario, `restore` the state saved
+/// after step k, then `step` at k + 1 with the inputs of step k.
+pub trait Snapshot {
+    fn save(&self) -> serde_json::Value;
+    /// Fails, naming the node, if `state` is not a state of this node.
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), SnapshotError>;
+}
+
+/// A snapshot that does not fit the node it is restored into.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("node `{node}`: cannot restore its snapshot: {reason}")]
+pub struct SnapshotError {
+    pub node: &'static str,
+    pub reason: String,
+}
+
+/// Restores a serde state for `node` (the common case of [`Snapshot::restore`]).
+pub fn restore_as<T: serde::de::DeserializeOwned>(
+    node: &'static str,
+    state: &serde_json::Value,
+) -> Result<T, SnapshotError> {
+    T::deserialize(state).map_err(|e| SnapshotError {
+        node,
+        reason: e.to_string(),
+    })
+}
+
 /// The messages every node sees at step 0 (the state "before" the run):
 /// the initial ship state, no disturbance, an exact measurement, and orders
 /// that hold base speed with the rudder amidships.

@@ -13,7 +13,7 @@ use unrep_msgs::Measurement;
 ///
 /// x_{k+1} = x_k + (dt/tau) (u_k - x_k), twice; the first sample initialises
 /// both stages. The heading is filtered unwrapped, continuous through north.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WaveFilter {
     enabled: bool,
     gain: f64,
@@ -68,7 +68,7 @@ impl WaveFilter {
 /// A notch filter (a biquad, Tustin with the centre pre-warped):
 /// H(s) = (s^2 + 2 z1 w0 s + w0^2) / (s^2 + 2 z2 w0 s + w0^2), unity at DC,
 /// z1/z2 at w0. Its centre may move from step to step.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Notch {
     x: [f64; 2],
     y: [f64; 2],
@@ -113,7 +113,7 @@ impl Notch {
 
 /// The seaway an autopilot's weather setting knows: its peak frequency
 /// [rad/s] and the direction its waves travel toward [rad].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Weather {
     pub peak_rad_s: f64,
     pub toward_rad: f64,
@@ -149,7 +149,7 @@ impl Weather {
 /// limit (anti-windup). In the corrected profile the gains are scheduled on
 /// speed ([`crate::schedule`]); thesis-1996 has no filter, no integral, no
 /// schedule (its helm is the thesis's: K_psi = 1, K_r = 0).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Helm {
     /// Rudder per unit heading error [deg/deg].
     pub heading_gain: f64,
@@ -250,7 +250,7 @@ impl Helm {
 /// station's plus `open_ft` on the station's side while more than
 /// `band_ft + close_in_ft` is still to go ahead, taken in linearly over the
 /// next `close_in_ft`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Opening {
     /// Signed opening (toward the station's side) [ft].
     pub open_ft: f64,

@@ -15,7 +15,7 @@ use unrep_msgs::{
 };
 
 /// The conning officer's helm gains for a profile (docs/model.md point 18).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HelmGains {
     /// Rudder per unit heading error [deg/deg].
     pub heading_gain: f64,
@@ -57,7 +57,7 @@ pub fn default_helm(p: Profile) -> HelmGains {
 /// K1 N^2 = K2 u^2, K5 Q = K4 N^2 + K3 N). That curve lies 6 % above the
 /// table at 16 kn; the jump does not matter because speed orders go from
 /// 15 to 20 kn directly.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TorqueSchedule {
     speed_kn: Vec<f64>,
     torque_lbf_ft: Vec<f64>,
@@ -91,7 +91,7 @@ impl TorqueSchedule {
 }
 
 /// The controller a scenario names (`controller = "..."`), as one node type.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub enum Controller {
     ConningOfficer(ConningOfficer),
     StationKeeper(station_keeper::StationKeeper),
@@ -108,6 +108,26 @@ impl Controller {
                 "controller `{other}` runs as its own process: use `unrep run` (zenoh) and start it by hand"
             )),
         }
+    }
+}
+
+/// A controller's snapshot is the whole controller: its gains are a few
+/// numbers, and its state (phase, latches, trackers, filters, integrals)
+/// is spread through it, so nothing can be left out by mistake.
+impl unrep_msgs::Snapshot for Controller {
+    fn save(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("plain data")
+    }
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), unrep_msgs::SnapshotError> {
+        let c: Controller = unrep_msgs::restore_as("controller", state)?;
+        if std::mem::discriminant(&c) != std::mem::discriminant(self) {
+            return Err(unrep_msgs::SnapshotError {
+                node: "controller",
+                reason: "the snapshot is of another controller".into(),
+            });
+        }
+        *self = c;
+        Ok(())
     }
 }
 
@@ -150,7 +170,7 @@ pub fn wrap_pi(a: f64) -> f64 {
 
 /// How the conning officer approaches and keeps station, resolved against
 /// the profile (docs/controllers.md).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Station {
     pub approach: Approach,
     pub lookahead_ft: f64,
@@ -242,7 +262,7 @@ pub fn schedule(nominal_fps: f64, surge_fps: f64) -> f64 {
 /// clear of it laterally (on the station's side, no closer than the station
 /// less the approach margin), it does not close: it holds base speed and
 /// opens laterally.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Gate {
     /// Longitudinal separation above which the gate watches [ft].
     pub zone_long_ft: f64,
@@ -272,7 +292,7 @@ impl Gate {
 }
 
 /// The conning officer with its engine loop.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ConningOfficer {
     p: Params,
     speed: SpeedSchedule,
@@ -365,7 +385,7 @@ impl ConningOfficer {
 
 /// The conning officer's speed orders (Ch. IV A) and the root-locus engine
 /// loop (Ch. IV B), shared by every controller that orders speed this way.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct SpeedSchedule {
     p: Params,
     base_speed_kn: f64,

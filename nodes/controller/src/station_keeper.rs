@@ -22,7 +22,7 @@ use unrep_msgs::{
 };
 
 /// Gains of the station keeper.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Gains {
     pub lat_gain_per_s: f64,
     pub lat_integral_per_s2: f64,
@@ -78,7 +78,7 @@ fn resolve(p: Profile, o: &Params) -> Gains {
 /// term (sway, current, the guide's own error) is learnt from the residuals.
 /// x+ = x + (w + b) dt;  r = z - x+;  x = x+ + alpha r;  b += beta r / dt,
 /// beta = alpha^2 / (2 - alpha).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Tracker {
     /// Estimated separation [ft].
     pub x: f64,
@@ -114,7 +114,7 @@ impl Tracker {
 }
 
 /// The station keeper node.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct StationKeeper {
     g: Gains,
     co: unrep_msgs::config::ConningOfficer,

@@ -236,6 +236,41 @@ impl DisturbanceNode {
     }
 }
 
+/// What the disturbance's steps change: the sea's encounter phase and
+/// random number generator (thesis-1996) and the relative wave direction whose transfer
+/// factors are in use (corrected).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct State {
+    phase_rad: f64,
+    rng: ChaCha8Rng,
+    wave_table_beta_rad: Option<f64>,
+}
+
+impl unrep_msgs::Snapshot for DisturbanceNode {
+    fn save(&self) -> serde_json::Value {
+        let beta = self
+            .corrected
+            .as_ref()
+            .and_then(|c| c.seaway.as_ref())
+            .and_then(|w| w.table_beta_rad());
+        serde_json::to_value(State {
+            phase_rad: self.phase_rad,
+            rng: self.rng.clone(),
+            wave_table_beta_rad: beta,
+        })
+        .expect("state")
+    }
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), unrep_msgs::SnapshotError> {
+        let st: State = unrep_msgs::restore_as("disturbance", state)?;
+        self.rng = st.rng;
+        self.phase_rad = st.phase_rad;
+        if let Some(w) = self.corrected.as_mut().and_then(|c| c.seaway.as_mut()) {
+            w.set_table_beta_rad(st.wave_table_beta_rad);
+        }
+        Ok(())
+    }
+}
+
 impl Node for DisturbanceNode {
     const NAME: &'static str = "disturbance";
     type Input = ShipState;

@@ -383,6 +383,12 @@ impl Seaway {
         self.table.as_ref().map(|t| t.beta_rad)
     }
 
+    /// Puts back the factors for the relative direction a snapshot carried
+    /// (rebuilt from the same inputs: the same numbers, bit for bit).
+    pub fn set_table_beta_rad(&mut self, beta_rad: Option<f64>) {
+        self.table = beta_rad.map(|b| self.table_for(b));
+    }
+
     /// First-order loads at time `t_s` on the ship at (`north_ft`, `east_ft`) heading `heading_rad`.
     pub fn first_order(
         &mut self,

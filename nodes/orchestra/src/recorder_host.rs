@@ -164,18 +164,18 @@ impl Recording {
         self.done = self.done.max(steps);
     }
 
-    /// The launcher's stop at `now`: after a success every output exists
-    /// (up to the collision that ended the run early, if any).
+    /// The launcher's stop at `now`: after a success every output exists,
+    /// and so does every output up to the stop's last step when it names
+    /// one (a collision or a signal ended the run there).
     pub fn stopped(&mut self, msg: Stop, now: Instant) -> anyhow::Result<()> {
         self.control("stop", LAUNCHER, &msg.reason)?;
         let last = self.s.steps();
-        if msg.ok {
+        if let Some(k) = msg.last_step {
+            // Ended early: nothing after step k exists.
+            self.expected = outputs_upto(&self.s, k.min(last));
+            self.done = k.min(last) + 1;
+        } else if msg.ok {
             self.done = last + 1;
-            if let Some(k) = msg.last_step {
-                // Ended early (a collision): nothing after step k exists.
-                self.expected = outputs_upto(&self.s, k.min(last));
-                self.done = k.min(last) + 1;
-            }
         }
         self.stop = Some((msg, now));
         Ok(())

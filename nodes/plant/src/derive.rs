@@ -17,7 +17,7 @@ pub const LB_PER_LT: f64 = 2240.0;
 
 /// Every quantity of HYDROGEN.M/CSGEN.M, named as in the appendix.
 #[allow(non_snake_case)]
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Derivatives {
     pub profile: Profile,
     /// Nominal speed U [ft/s].

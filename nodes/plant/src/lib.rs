@@ -25,8 +25,9 @@ pub struct PlantInput {
     pub disturbance: Disturbance,
 }
 
-/// Continuous state, in the order the integrator sees it.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Continuous state, in the order the integrator sees it: the plant's
+/// whole snapshot (everything else is rebuilt from the hull).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 struct X {
     /// X0 [ft]
     north_ft: f64,
@@ -244,6 +245,16 @@ impl Plant {
             rudder_deg: x.rudder_deg,
             shaft_rps: x.shaft_rps,
         }
+    }
+}
+
+impl unrep_msgs::Snapshot for Plant {
+    fn save(&self) -> serde_json::Value {
+        serde_json::to_value(self.x).expect("plain numbers")
+    }
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), unrep_msgs::SnapshotError> {
+        self.x = unrep_msgs::restore_as("plant", state)?;
+        Ok(())
     }
 }
 

@@ -34,6 +34,18 @@ impl Sensor {
     }
 }
 
+/// The sensor's snapshot: its noise generator (ChaCha8 key, stream and
+/// position in it).
+impl unrep_msgs::Snapshot for Sensor {
+    fn save(&self) -> serde_json::Value {
+        serde_json::to_value(&self.rng).expect("rng state")
+    }
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), unrep_msgs::SnapshotError> {
+        self.rng = unrep_msgs::restore_as("sensor", state)?;
+        Ok(())
+    }
+}
+
 impl Node for Sensor {
     const NAME: &'static str = "sensor";
     type Input = ShipState;

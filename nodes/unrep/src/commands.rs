@@ -196,6 +196,8 @@ struct Ran {
     /// Real-time runs: the pacing factor, overruns and the worst lateness [ms].
     realtime: Option<f64>,
     paced: Option<(u64, f64)>,
+    /// A signal stopped the run at a step boundary.
+    stopped: Option<crate::launcher::Interrupted>,
 }
 
 /// The zenoh run of `unrep run`; on failure the staged directory is kept
@@ -226,6 +228,7 @@ fn run_zenoh(a: RunArgs, s: &ResolvedScenario, staged: Staged) -> Result<(Ran, S
                 run_id: Some(r.run_id),
                 realtime: opts.realtime,
                 paced: r.overruns.zip(r.max_lateness_ms),
+                stopped: r.stopped,
             },
             staged,
         )),
@@ -259,6 +262,7 @@ fn run(mut a: RunArgs) -> Done {
             run_id: None,
             realtime: None,
             paced: None,
+            stopped: None,
         };
         (ran, staged)
     } else {
@@ -273,6 +277,20 @@ fn run(mut a: RunArgs) -> Done {
         print_json(&summary)?;
     } else {
         print!("{}", crate::report::short(&summary, &out, live.as_deref()));
+    }
+    if let Some(i) = &ran.stopped {
+        // Interrupted: the results up to the step reached are written; the
+        // exit code is the shell's for the signal (130 SIGINT, 143 SIGTERM).
+        return Err(Failure {
+            code: i.exit_code(),
+            err: anyhow::anyhow!(
+                "interrupted ({}) at t = {:.2} s (step {}); results up to there in {}",
+                i.signal,
+                i.t_s,
+                i.step,
+                out.display()
+            ),
+        });
     }
     match &rec.metrics.collision {
         // The run ended on contact: a failed run, with its summary and plots.
@@ -305,6 +323,7 @@ fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
         realtime: ran.realtime,
         overruns: ran.paced.map(|p| p.0),
         max_lateness_ms: ran.paced.map(|p| p.1),
+        stopped: ran.stopped.clone(),
     }
 }
 

@@ -33,6 +33,9 @@ pub struct Summary {
     pub overruns: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_lateness_ms: Option<f64>,
+    /// A signal stopped the run: `{"reason": "interrupted", "signal", "t_s", "step"}`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stopped: Option<unrep_orchestra::launcher::Interrupted>,
 }
 
 /// The few lines `unrep run` prints at the end (`--json` prints summary.json instead).
@@ -49,6 +52,13 @@ pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
         "{} ({}, seed {}): {:.1} s simulated in {:.2} s, {transport}",
         s.scenario, s.profile, s.seed, s.sim_time_s, s.wall_s
     );
+    if let Some(i) = &s.stopped {
+        let _ = writeln!(
+            o,
+            "  STOPPED by {} at t = {:.2} s (step {}): the figures below are up to there",
+            i.signal, i.t_s, i.step
+        );
+    }
     let _ = match m.time_to_station_s {
         Some(t) => writeln!(o, "  on station at {t:.1} s"),
         None => writeln!(o, "  never on station"),

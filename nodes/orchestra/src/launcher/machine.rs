@@ -135,6 +135,31 @@ pub struct Machine {
     pub step_wall_us: Vec<f64>,
     /// The failure, once there is one.
     pub failure: Option<String>,
+    /// A signal stopped the run at a step boundary (not a failure: the
+    /// results up to that step are written).
+    pub interrupted: Option<Interrupted>,
+}
+
+/// Where a signal stopped a run: the last step complete.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Interrupted {
+    /// Always "interrupted".
+    pub reason: &'static str,
+    /// SIGINT or SIGTERM.
+    pub signal: String,
+    pub t_s: f64,
+    pub step: u64,
+}
+
+impl Interrupted {
+    /// The shell's exit code for the signal (128 + its number).
+    pub fn exit_code(&self) -> u8 {
+        if self.signal == "SIGTERM" {
+            143
+        } else {
+            130
+        }
+    }
 }
 
 impl Machine {
@@ -162,6 +187,7 @@ impl Machine {
             last_done: now,
             step_wall_us: vec![],
             failure: None,
+            interrupted: None,
         }
     }
 
@@ -338,14 +364,7 @@ impl Machine {
                     return self.fail(now, m, act);
                 }
             }
-            Input::Signal(sig) => {
-                let m = format!(
-                    "interrupted ({sig}) at t = {:.2} s (step {})",
-                    self.completion.done_t_s(),
-                    self.completion.next.saturating_sub(1)
-                );
-                return self.fail(now, m, act);
-            }
+            Input::Signal(sig) => return self.interrupt(now, sig, act),
             Input::Tick => {}
         }
         if self.state == State::Running || self.state == State::Holding {
@@ -502,6 +521,26 @@ impl Machine {
         self.stop(now, true, reason, last_step, act);
     }
 
+    /// A signal: stop at the step boundary reached; every member stops, the
+    /// recorder finishes its log, and the run's results are those of the
+    /// steps complete. Nothing after the last complete step is expected.
+    fn interrupt(&mut self, now: Instant, signal: String, act: &mut Vec<Action>) {
+        let step = self.completion.next.saturating_sub(1);
+        let t_s = self.completion.done_t_s();
+        let reason = format!("interrupted ({signal}) at t = {t_s:.2} s (step {step})");
+        act.push(Action::Notice {
+            warn: false,
+            text: reason.clone(),
+        });
+        self.interrupted = Some(Interrupted {
+            reason: "interrupted",
+            signal,
+            t_s,
+            step,
+        });
+        self.stop(now, false, reason, Some(step), act);
+    }
+
     /// The run failed with `message`.
     fn fail(&mut self, now: Instant, message: String, act: &mut Vec<Action>) {
         self.failure = Some(message.clone());
@@ -540,6 +579,18 @@ impl Machine {
         let State::Stopping { until, .. } = self.state else {
             return;
         };
+        if let Input::Signal(sig) = &input {
+            // A second signal while stopping: kill every child at once.
+            act.push(Action::Notice {
+                warn: true,
+                text: format!("{sig} again: killing every process now"),
+            });
+            act.push(Action::Reap {
+                within: Duration::ZERO,
+            });
+            self.state = State::Failed;
+            return;
+        }
         let recorder_done = matches!(&input, Input::ChildExit { node, .. } if node == RECORDER);
         if recorder_done || now >= until {
             self.reap(act);

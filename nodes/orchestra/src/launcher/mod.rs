@@ -11,6 +11,7 @@ pub mod machine;
 pub mod rules;
 
 use crate::children::{Children, Exit, Spawn};
+pub use machine::Interrupted;
 use machine::{Action, Input, Machine, Plan};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -85,6 +86,8 @@ pub struct ZenohRun {
     pub overruns: Option<u64>,
     /// Real-time runs: the latest completion past a deadline [ms] (0 if none).
     pub max_lateness_ms: Option<f64>,
+    /// A signal stopped the run at this step (its results are up to it).
+    pub stopped: Option<Interrupted>,
 }
 
 /// A failed zenoh run: the message names the node and the simulated time.
@@ -313,6 +316,7 @@ impl Ctx<'_> {
             .collect();
         let lockstep_wall_s = m.lockstep_wall_s();
         let pacing = m.pacing();
+        let stopped = m.interrupted.clone();
         let c = m.completion;
         let rejected = c.rejected();
         Ok(ZenohRun {
@@ -329,6 +333,7 @@ impl Ctx<'_> {
             lockstep_wall_s,
             overruns: pacing.map(|p| p.0),
             max_lateness_ms: pacing.map(|p| p.1),
+            stopped,
         })
     }
 }

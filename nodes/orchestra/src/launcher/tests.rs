@@ -245,9 +245,13 @@ fn a_recorder_that_never_exits_is_reaped_after_10_s_or_1_5_s_after_a_failure() {
     let mut sc = Script::new(None);
     sc.join_all();
     sc.send(Input::Signal("SIGTERM".into()));
-    assert!(sc
-        .failure()
-        .starts_with("interrupted (SIGTERM) at t = 0.00 s"));
+    // Not a failure: the run stopped at a step boundary, its results stand.
+    assert!(sc.m.failure.is_none());
+    let i = sc.m.interrupted.clone().expect("interrupted");
+    assert_eq!(
+        (i.signal.as_str(), i.step, i.exit_code()),
+        ("SIGTERM", 0, 143)
+    );
     assert!(sc.tick(1_499).is_empty());
     assert_eq!(
         sc.tick(1_500),
@@ -563,4 +567,31 @@ fn a_collision_ends_the_run_at_its_step() {
         .starts_with("the ships collided at t = 0.30 s (step 6)"));
     assert_eq!(sc.m.completion.rows.len(), 7);
     assert!(sc.m.completion.collision.is_some());
+}
+
+#[test]
+fn a_signal_stops_at_the_last_complete_step_and_a_second_one_kills_at_once() {
+    let mut sc = Script::new(None);
+    sc.join_all();
+    sc.deliver(0, 30, &[]);
+    sc.send(Input::Signal("SIGINT".into()));
+    let i = sc.m.interrupted.clone().expect("interrupted");
+    assert_eq!(
+        (i.signal.as_str(), i.step, i.exit_code()),
+        ("SIGINT", 29, 130)
+    );
+    assert!((i.t_s - 29.0 / 20.0).abs() < 1e-12, "{}", i.t_s);
+    // The stop tells every member the last step: nothing after it is expected.
+    let stop = sc.stop().expect("stop published");
+    assert!(!stop.ok && stop.last_step == Some(29), "{stop:?}");
+    assert!(matches!(sc.m.state, State::Stopping { .. }));
+    let a = sc.send(Input::Signal("SIGINT".into()));
+    assert!(
+        a.contains(&Action::Reap {
+            within: Duration::ZERO
+        }),
+        "{a:?}"
+    );
+    assert_eq!(sc.m.state, State::Failed);
+    assert!(sc.m.failure.is_none());
 }
