@@ -287,6 +287,63 @@ impl Opening {
     }
 }
 
+/// How a controller approaches the station: the law of
+/// [`approach_offset_rad`] with its lane look-ahead and offset limit,
+/// resolved against the profile (corrected: lane; thesis-1996: pursuit).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ApproachLaw {
+    pub approach: Approach,
+    pub lookahead_ft: f64,
+    pub max_offset_rad: f64,
+}
+
+impl ApproachLaw {
+    pub fn resolve(s: &unrep_msgs::ResolvedScenario) -> ApproachLaw {
+        let co = &s.scenario.conning_officer;
+        let corrected = s.profile() == unrep_msgs::Profile::Corrected;
+        ApproachLaw {
+            approach: co.approach.unwrap_or(if corrected {
+                Approach::Lane
+            } else {
+                Approach::Pursuit
+            }),
+            lookahead_ft: co.lane_lookahead_ft,
+            max_offset_rad: co.max_approach_offset_deg.to_radians(),
+        }
+    }
+
+    /// The approach's heading offset from base course and, on a lane
+    /// approach, the allowance for the set the lateral tracker has learnt
+    /// (`drift_fps`: a current across the track, a steady side force) [rad];
+    /// the order is base + offset - allowance. Past the gate (`gated`) the
+    /// lane is held with the guide taken as still.
+    pub fn offset_and_allowance_rad(
+        &self,
+        gated: bool,
+        dx_ft: f64,
+        dy_ft: f64,
+        m: &Measurement,
+        guide_fps: f64,
+        drift_fps: f64,
+    ) -> (f64, f64) {
+        let offset = approach_offset_rad(
+            if gated { Approach::Lane } else { self.approach },
+            dx_ft,
+            dy_ft,
+            self.lookahead_ft,
+            m.surge_fps,
+            if gated { 0.0 } else { guide_fps },
+            self.max_offset_rad,
+        );
+        let allowance = if self.approach == Approach::Lane {
+            (drift_fps / m.surge_fps.max(1.0)).clamp(-0.5, 0.5).asin()
+        } else {
+            0.0
+        };
+        (offset, allowance)
+    }
+}
+
 /// The approach heading, relative to base course [rad].
 ///
 /// - `Pursuit`: straight at the moving station, atan2(dy, dx) (Ch. III A).

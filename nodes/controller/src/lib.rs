@@ -8,7 +8,7 @@
 pub mod guidance;
 pub mod station_keeper;
 
-use guidance::{approach_offset_rad, Helm};
+use guidance::Helm;
 use unrep_msgs::{
     config::{Approach, ConningOfficer as Params, Engine, FPS_PER_KN},
     Command, Measurement, Node, NodeError, Phase, Profile, ResolvedScenario, SimTime,
@@ -172,9 +172,7 @@ pub fn wrap_pi(a: f64) -> f64 {
 /// the profile (docs/controllers.md).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Station {
-    pub approach: Approach,
-    pub lookahead_ft: f64,
-    pub max_approach_offset_rad: f64,
+    pub law: guidance::ApproachLaw,
     /// Heading offset ordered at the edge of the lateral band [rad].
     pub offset_rad: f64,
     /// Lateral error at which the offset is reached [ft].
@@ -204,13 +202,7 @@ impl Station {
         let co = &s.scenario.conning_officer;
         let corrected = s.profile() == Profile::Corrected;
         Station {
-            approach: co.approach.unwrap_or(if corrected {
-                Approach::Lane
-            } else {
-                Approach::Pursuit
-            }),
-            lookahead_ft: co.lane_lookahead_ft,
-            max_approach_offset_rad: co.max_approach_offset_deg.to_radians(),
+            law: guidance::ApproachLaw::resolve(s),
             offset_rad: co
                 .station_heading_offset_deg
                 .map(f64::to_radians)
@@ -349,7 +341,7 @@ impl ConningOfficer {
             } else {
                 None
             }),
-            gate: (station.approach == Approach::Lane).then(|| Gate::new(s)),
+            gate: (station.law.approach == Approach::Lane).then(|| Gate::new(s)),
             opening: guidance::Opening::new(s),
             lat: station_keeper::Tracker::new(station_keeper::defaults(sc.profile).filter_alpha),
             station,
@@ -542,27 +534,21 @@ impl Node for ConningOfficer {
         let (heading_cmd_rad, ahead_ft, rudder_limit_deg) = match self.phase {
             // Approach: steer for the (moving) station, Psi(t), or onto its
             // lane (corrected); D(t) drives the engine.
-            Phase::Approach => (
-                self.base_course_rad
-                    + approach_offset_rad(
-                        if gated { Approach::Lane } else { st.approach },
-                        dx,
-                        dy,
-                        st.lookahead_ft,
-                        m.surge_fps,
-                        if gated { 0.0 } else { self.base_speed_fps },
-                        st.max_approach_offset_rad,
-                    )
-                    // Lane approach: allowance for the set the tracker has learnt
-                    // (a current across the track, a steady side force).
-                    - if st.approach == Approach::Lane {
-                        (self.lat.drift_fps / m.surge_fps.max(1.0)).clamp(-0.5, 0.5).asin()
-                    } else {
-                        0.0
-                    },
-                dx.hypot(dy),
-                self.rudder_stop_deg,
-            ),
+            Phase::Approach => {
+                let (offset, allowance) = st.law.offset_and_allowance_rad(
+                    gated,
+                    dx,
+                    dy,
+                    m,
+                    self.base_speed_fps,
+                    self.lat.drift_fps,
+                );
+                (
+                    self.base_course_rad + offset - allowance,
+                    dx.hypot(dy),
+                    self.rudder_stop_deg,
+                )
+            }
             // Station keeping: "minute adjustments" of heading within 20 ft of the
             // lateral station, rudder held to psi0/5 (thesis); the trim holds a
             // steady set (corrected); D(t) is the longitudinal separation only.

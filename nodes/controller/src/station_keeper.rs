@@ -14,7 +14,7 @@
 //!   speed regulation, on the filtered error.
 //! - Heading loop with yaw-rate damping in both profiles (a PD helm).
 
-use crate::guidance::{approach_offset_rad, Helm};
+use crate::guidance::Helm;
 use crate::{Gate, SpeedSchedule};
 use unrep_msgs::{
     config::{Approach, StationKeeper as Params, FPS_PER_KN},
@@ -129,9 +129,7 @@ pub struct StationKeeper {
     lat: Tracker,
     lat_integral_ft_s: f64,
     phase: Phase,
-    approach: Approach,
-    lookahead_ft: f64,
-    max_approach_offset_rad: f64,
+    law: crate::guidance::ApproachLaw,
     gate: Option<Gate>,
     opening: crate::guidance::Opening,
     helm: Helm,
@@ -144,17 +142,11 @@ impl StationKeeper {
         let sc = &s.scenario;
         let g = resolve(sc.profile, &sc.station_keeper);
         let corrected = sc.profile == Profile::Corrected;
-        let approach = sc.conning_officer.approach.unwrap_or(if corrected {
-            Approach::Lane
-        } else {
-            Approach::Pursuit
-        });
+        let law = crate::guidance::ApproachLaw::resolve(s);
         let dt_s = s.clock().dt_s() * sc.periods.controller as f64;
         StationKeeper {
-            approach,
-            lookahead_ft: sc.conning_officer.lane_lookahead_ft,
-            max_approach_offset_rad: sc.conning_officer.max_approach_offset_deg.to_radians(),
-            gate: (approach == Approach::Lane).then(|| Gate::new(s)),
+            law,
+            gate: (law.approach == Approach::Lane).then(|| Gate::new(s)),
             opening: crate::guidance::Opening::new(s),
             damping_rad_per_fps: sc
                 .conning_officer
@@ -227,26 +219,21 @@ impl Node for StationKeeper {
                 .gate
                 .is_some_and(|gt| gt.closed(self.long.x, self.lat.x));
         let (heading_cmd_rad, ahead_ft, limit_deg) = match self.phase {
-            Phase::Approach => (
-                self.base_course_rad
-                    + approach_offset_rad(
-                        if gated { Approach::Lane } else { self.approach },
-                        dx,
-                        dy,
-                        self.lookahead_ft,
-                        m.surge_fps,
-                        if gated { 0.0 } else { self.base_speed_fps },
-                        self.max_approach_offset_rad,
-                    )
-                    // Lane approach: allowance for the set the tracker has learnt.
-                    - if self.approach == Approach::Lane {
-                        (self.lat.drift_fps / m.surge_fps.max(1.0)).clamp(-0.5, 0.5).asin()
-                    } else {
-                        0.0
-                    },
-                dx.hypot(dy),
-                self.rudder_stop_deg,
-            ),
+            Phase::Approach => {
+                let (offset, allowance) = self.law.offset_and_allowance_rad(
+                    gated,
+                    dx,
+                    dy,
+                    m,
+                    self.base_speed_fps,
+                    self.lat.drift_fps,
+                );
+                (
+                    self.base_course_rad + offset - allowance,
+                    dx.hypot(dy),
+                    self.rudder_stop_deg,
+                )
+            }
             Phase::StationKeeping => {
                 self.lat_integral_ft_s += dy * self.dt_s;
                 let max = g.max_heading_offset_deg.to_radians();

@@ -86,6 +86,19 @@ struct Quat {
     w: f64,
 }
 
+impl Quat {
+    /// A turn of `yaw_rad` about z.
+    fn z(yaw_rad: f64) -> Quat {
+        let (s, c) = (0.5 * yaw_rad).sin_cos();
+        Quat {
+            x: 0.0,
+            y: 0.0,
+            z: s,
+            w: c,
+        }
+    }
+}
+
 /// `foxglove.FrameTransform`, written with every plant state (a typed
 /// struct: cheaper to encode than a JSON value on the recorder's path).
 #[derive(Serialize)]
@@ -111,13 +124,11 @@ fn outline_m(form: &HullForm) -> Vec<(f64, f64)> {
 }
 
 fn stamp(t_ns: i64) -> Value {
-    let t = t_ns.max(0) as u64;
-    json!({"sec": t / 1_000_000_000, "nsec": t % 1_000_000_000})
+    json!(Stamp::of(t_ns))
 }
 
 fn quat_z(yaw_rad: f64) -> Value {
-    let h = 0.5 * yaw_rad;
-    json!({"x": 0.0, "y": 0.0, "z": h.sin(), "w": h.cos()})
+    json!(Quat::z(yaw_rad))
 }
 
 /// A point of the scene, to the centimetre (drawing, not data: shorter JSON).
@@ -215,7 +226,6 @@ impl Scene {
     /// Both `foxglove.FrameTransform`s (world -> supply, supply -> receiver).
     pub fn transforms_json(&self, t_ns: i64, supply: Pose2, receiver: Pose2) -> [Vec<u8>; 2] {
         let tf = |parent: &'static str, child: &'static str, p: Pose2| {
-            let h = 0.5 * p.yaw_rad;
             let m = FrameTransform {
                 timestamp: Stamp::of(t_ns),
                 parent_frame_id: parent,
@@ -225,12 +235,7 @@ impl Scene {
                     y: p.y_m,
                     z: 0.0,
                 },
-                rotation: Quat {
-                    x: 0.0,
-                    y: 0.0,
-                    z: h.sin(),
-                    w: h.cos(),
-                },
+                rotation: Quat::z(p.yaw_rad),
             };
             serde_json::to_vec(&m).expect("json")
         };
