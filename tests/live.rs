@@ -144,7 +144,9 @@ fn a_viewer_sees_the_live_run_as_run_mcap_has_it() {
     let log = read_log(&out.join("run.mcap"));
     let per_topic = check_against_log(&seen, &log);
     // 30 s at 5 x real time = 6 s of wall; at 100 Hz of plant state the
-    // channel is thinned to 30 Hz: well over 100 each.
+    // channel is thinned to 30 Hz: at most about 180 each. The client joins
+    // when Python has started, a second or more into the run on a loaded
+    // machine (100 seen once in CI-like load): ask for 2 s of stream.
     for t in [
         "/plant/state",
         "/controller/command",
@@ -152,7 +154,7 @@ fn a_viewer_sees_the_live_run_as_run_mcap_has_it() {
         "/receiver/fix",
     ] {
         assert!(
-            per_topic.get(t).copied().unwrap_or(0) > 100,
+            per_topic.get(t).copied().unwrap_or(0) > 60,
             "{t}: {per_topic:?}"
         );
     }
