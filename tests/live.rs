@@ -127,9 +127,12 @@ fn a_viewer_sees_the_live_run_as_run_mcap_has_it() {
     let dir = tempfile::tempdir().unwrap();
     let port = free_port();
     let out = dir.path().join("run");
-    let run = run_live("unrep-30s", &out, port, &["--realtime", "5"]);
+    // The viewer first (it retries until the server is up): Python and its
+    // packages may take seconds to prepare on a fresh clone, and a viewer
+    // that joins late sees only the end of the run.
     let seen_path = dir.path().join("seen.json");
     let c = client(&format!("ws://127.0.0.1:{port}"), &seen_path, &[]);
+    let run = run_live("unrep-30s", &out, port, &["--realtime", "5"]);
     let c = c.wait_with_output().unwrap();
     assert!(c.status.success(), "client: {}", common::stderr(&c));
     let r = run.wait_with_output().unwrap();
@@ -144,9 +147,9 @@ fn a_viewer_sees_the_live_run_as_run_mcap_has_it() {
     let log = read_log(&out.join("run.mcap"));
     let per_topic = check_against_log(&seen, &log);
     // 30 s at 5 x real time = 6 s of wall; at 100 Hz of plant state the
-    // channel is thinned to 30 Hz: at most about 180 each. The client joins
-    // when Python has started, a second or more into the run on a loaded
-    // machine (100 seen once in CI-like load): ask for 2 s of stream.
+    // channel is thinned to 30 Hz: at most about 180 each. The viewer is
+    // connected before the run starts; ask for 2 s of stream all the same
+    // (a loaded machine may delay its first subscription).
     for t in [
         "/plant/state",
         "/controller/command",
@@ -238,7 +241,6 @@ fn a_viewer_that_never_reads_neither_stalls_nor_changes_the_run() {
     assert!(o.status.success(), "{}", common::stderr(&o));
     let port = free_port();
     let out = dir.path().join("run");
-    let run = run_live("unrep-calm", &out, port, &[]);
     // Connects, subscribes to everything, then reads nothing for longer than the run.
     let seen_path = dir.path().join("seen.json");
     let mut c = client(
@@ -246,6 +248,7 @@ fn a_viewer_that_never_reads_neither_stalls_nor_changes_the_run() {
         &seen_path,
         &["--stall", "300", "--timeout", "400"],
     );
+    let run = run_live("unrep-calm", &out, port, &[]);
     let r = run.wait_with_output().unwrap();
     let _ = c.kill();
     let _ = c.wait();
