@@ -392,6 +392,8 @@ pub struct Scenario {
     pub periods: Periods,
     #[serde(default)]
     pub network: Network,
+    #[serde(default)]
+    pub checkpoint: Checkpoint,
 }
 
 fn one() -> u64 {
@@ -820,6 +822,21 @@ impl Default for Network {
     }
 }
 
+/// Node state snapshots in the run log (docs/protocol.md, "Snapshots").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Checkpoint {
+    /// Every node writes a snapshot of its state every this much simulated
+    /// time, and at the end; `unrep resume` and `unrep run --from` restore
+    /// from them [s].
+    pub every_s: f64,
+}
+impl Default for Checkpoint {
+    fn default() -> Self {
+        Checkpoint { every_s: 10.0 }
+    }
+}
+
 // ------------------------------------------------------------ loading
 
 /// A scenario with its hull, after every check: what every node is built from.
@@ -852,6 +869,10 @@ impl ResolvedScenario {
     }
     pub fn steps(&self) -> u64 {
         self.clock().steps_in(self.scenario.duration_s)
+    }
+    /// Steps between checkpoints (`[checkpoint] every_s`, at least 1).
+    pub fn checkpoint_steps(&self) -> u64 {
+        self.clock().steps_in(self.scenario.checkpoint.every_s).max(1)
     }
 }
 
@@ -1467,6 +1488,7 @@ impl Scenario {
                 "must be at most 3600 s",
             ));
         }
+        c.positive("checkpoint.every_s", self.checkpoint.every_s)?;
         if self.periods.plant != 1 {
             return Err(c.fail(
                 "periods.plant",

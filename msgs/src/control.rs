@@ -3,7 +3,9 @@
 //! travel as JSON on `ctl/*` keys; node outputs travel as [`crate::flow::Msg`].
 
 use crate::{ResolvedScenario, MSGS_VERSION};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// The recorder's member name (the compute nodes are [`crate::NODE_NAMES`]).
 pub const RECORDER: &str = "recorder";
@@ -25,6 +27,9 @@ pub struct Start {
     /// has granted it on `ctl/grant` (None: as fast as lockstep allows).
     #[serde(default)]
     pub realtime: Option<f64>,
+    /// A run continued from a log's snapshots (None: from step 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resume: Option<Resume>,
 }
 
 impl Start {
@@ -43,8 +48,52 @@ impl Start {
             members,
             input_timeout_ms,
             realtime,
+            resume: None,
         }
     }
+
+    /// The first step this run computes (0, or the step it resumes at).
+    pub fn first_step(&self) -> u64 {
+        self.resume.as_ref().map_or(0, |r| r.step)
+    }
+}
+
+/// Why a node wrote a snapshot.
+pub const SNAP_CHECKPOINT: &str = "checkpoint";
+pub const SNAP_END: &str = "end";
+pub const SNAP_STOPPED: &str = "stopped";
+
+/// A node's state at a step boundary (docs/protocol.md, "Snapshots"): sent
+/// on `snap/<node>`, logged on `/snapshot/<node>`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct NodeSnapshot {
+    pub node: String,
+    /// The next step the node computes: `state` is the node after every
+    /// step before this one.
+    pub step: u64,
+    /// Simulated time of `step` [s].
+    pub t_s: f64,
+    /// `checkpoint` (every `[checkpoint] every_s`), `end` (after the last
+    /// step) or `stopped` (the run was interrupted).
+    pub reason: String,
+    /// The node's [`crate::Snapshot::save`].
+    pub state: serde_json::Value,
+}
+
+/// Where a run continues another (`unrep resume`, `unrep run --from`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Resume {
+    /// The log this run continues.
+    pub parent: String,
+    /// The first step this run computes; the parent's log holds every step before it.
+    pub step: u64,
+    /// Each compute node's state before `step` ([`NodeSnapshot::state`]).
+    pub snapshots: BTreeMap<String, serde_json::Value>,
+    /// Each compute node's output current at `step - 1`, as logged (JSON
+    /// text): what its downstream nodes read at `step`.
+    pub held: BTreeMap<String, String>,
 }
 
 /// Real-time pacing: every step up to `until_step` may be computed.

@@ -37,6 +37,11 @@ pub enum Event {
         key: String,
         up: bool,
     },
+    /// A node's state snapshot (`snap/<node>`).
+    Snapshot {
+        node: String,
+        bytes: Vec<u8>,
+    },
     /// A process said it is there (`hb/<node>`).
     Heartbeat {
         node: String,
@@ -161,6 +166,8 @@ fn subscribe(
 
 /// The subscriptions of process `name`: the outputs it reads (all when
 /// `None`), the control keys, the heartbeats it follows and liveliness.
+/// An observer of every output other than the coordinator (the recorder)
+/// also follows every node's snapshots.
 fn subscriptions(
     session: &zenoh::Session,
     keys: &Keys,
@@ -179,6 +186,16 @@ fn subscriptions(
         subs.push(subscribe(session, key, sink, move |s| {
             let node = k.suffix(s.key_expr().as_str(), "out")?.to_string();
             Some(Event::Out {
+                node,
+                bytes: bytes(s),
+            })
+        })?);
+    }
+    if outputs.is_none() && name != COORDINATOR {
+        let k = keys.clone();
+        subs.push(subscribe(session, keys.snap_all(), sink, move |s| {
+            let node = k.suffix(s.key_expr().as_str(), "snap")?.to_string();
+            Some(Event::Snapshot {
                 node,
                 bytes: bytes(s),
             })
@@ -410,6 +427,16 @@ impl Conn {
             ctl.insert(key.clone(), p);
         }
         z(ctl[&key].put(bytes).wait())
+    }
+
+    /// `node`'s snapshot publisher (reliable, below the lockstep's priority).
+    pub fn snapshot_port(&self, node: &str) -> anyhow::Result<zenoh::pubsub::Publisher<'static>> {
+        z(self
+            .session
+            .declare_publisher(self.keys.snap(node))
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .priority(zenoh::qos::Priority::Data)
+            .wait())
     }
 
     /// `node`'s output port: the queryable of its history, then the

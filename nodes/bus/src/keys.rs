@@ -54,6 +54,12 @@ impl Keys {
     pub fn hist(&self, node: &str) -> String {
         format!("unrep/{}/hist/{node}", self.run)
     }
+    pub fn snap(&self, node: &str) -> String {
+        format!("unrep/{}/snap/{node}", self.run)
+    }
+    pub fn snap_all(&self) -> String {
+        format!("unrep/{}/snap/*", self.run)
+    }
     pub fn hb(&self, node: &str) -> String {
         format!("unrep/{}/hb/{node}", self.run)
     }

@@ -23,6 +23,7 @@
 //! | `ctl/failed/<node>` | `Failed` (JSON) | a node that failed -> launcher |
 //! | `out/<node>` | the node's message (JSON, `unrep_msgs` types) | node -> consumers, launcher, recorder |
 //! | `hist/<node>?step=K` | queryable: the node's output of step K, again | node -> whoever missed it |
+//! | `snap/<node>` | `NodeSnapshot` (JSON) every checkpoint, at the end, when stopped | node -> recorder |
 //! | `hb/<node>` | [`Heartbeat`] (JSON) every 250 ms | every process -> launcher (nodes follow the launcher's) |
 
 pub mod config;

@@ -8,7 +8,9 @@
 //!   steps it, the host loop moves its inputs and outputs);
 //! - [`recorder_host`]: the recorder as a process ([`recorder_host::Recording`]
 //!   decides what goes into the log);
-//! - [`replay`]: `unrep verify` and `unrep replay` of logged runs;
+//! - [`replay`]: `unrep verify` and `unrep replay` of logged runs (and
+//!   reading logs, with their chain of parents);
+//! - [`resume`]: where a logged run can continue, and what it restores;
 //! - [`store`]: received outputs, validated against the run's clock;
 //! - [`children`]: processes started and reaped;
 //! - [`logging`]: one tracing subscriber per process.
@@ -22,6 +24,7 @@ pub mod logging;
 pub mod node_host;
 pub mod recorder_host;
 pub mod replay;
+pub mod resume;
 pub mod store;
 
 /// What the unit tests of this crate share: a shipped scenario made short,

@@ -17,12 +17,17 @@ use anyhow::{anyhow, bail, Context};
 use serde::Serialize;
 use std::time::{Duration, Instant};
 use unrep_bus::{Conn, Event, Members, ProcState, COORDINATOR as LAUNCHER, REFETCH_AFTER, SILENCE};
-use unrep_msgs::control::{Failed, Grant, Start, Stop, RECORDER};
+use unrep_msgs::control::{
+    Failed, Grant, NodeSnapshot, Resume, Start, Stop, RECORDER, SNAP_CHECKPOINT, SNAP_END,
+    SNAP_STOPPED,
+};
 use unrep_msgs::flow::{current_step, period_of, upstream};
 use unrep_msgs::{
-    initial_messages, Clock, Node, NodeError, ResolvedScenario, StepOutputs, MSGS_VERSION,
+    initial_messages, Clock, Node, NodeError, ResolvedScenario, Snapshot, StepOutputs,
+    MSGS_VERSION,
 };
 use unrep_sim::runner;
+use zenoh::Wait;
 
 /// How long a node waits for the launcher's start.
 pub const JOIN_TIMEOUT: Duration = Duration::from_secs(60);
@@ -45,13 +50,16 @@ pub struct NodeCore<N: Node> {
     /// Real-time runs: the last step granted (None: none yet).
     granted: Option<u64>,
     paced: bool,
+    /// Steps between checkpoints, and the next checkpoint's step.
+    every: u64,
+    next_checkpoint: u64,
 }
 
 fn periods_of(s: &ResolvedScenario) -> [u64; 4] {
     unrep_msgs::NODE_NAMES.map(|n| period_of(s, n))
 }
 
-impl<N: Node> NodeCore<N>
+impl<N: Node + Snapshot> NodeCore<N>
 where
     N::Output: Serialize,
 {
@@ -78,6 +86,60 @@ where
             k: 0,
             granted: None,
             paced,
+            every: s.checkpoint_steps(),
+            next_checkpoint: s.checkpoint_steps(),
+        }
+    }
+
+    /// Continues a run at `r.step`: the node's state restored from its
+    /// snapshot, its upstreams' outputs current at `r.step - 1` held as if
+    /// they had just arrived (docs/protocol.md, "Resuming").
+    pub fn resume(&mut self, r: &Resume) -> anyhow::Result<()> {
+        let state = r.snapshots.get(&self.name).with_context(|| {
+            format!(
+                "resuming at step {}: no snapshot of `{}`",
+                r.step, self.name
+            )
+        })?;
+        self.node.restore(state)?;
+        self.k = r.step.div_ceil(self.my_period) * self.my_period;
+        self.next_checkpoint = (r.step / self.every + 1) * self.every;
+        for (n, json) in &r.held {
+            self.accept(n, json.as_bytes());
+        }
+        Ok(())
+    }
+
+    /// The node's state before step `step` (every step before it computed).
+    pub fn snapshot(&self, step: u64, reason: &str) -> NodeSnapshot {
+        NodeSnapshot {
+            node: self.name.clone(),
+            step,
+            t_s: self.clock.at(step).t_s(),
+            reason: reason.to_string(),
+            state: self.node.save(),
+        }
+    }
+
+    /// The checkpoint due before step k, once: labelled with the latest
+    /// checkpoint step at or before k (a node of period p that skips over
+    /// it holds the same state there as at k).
+    pub fn due_snapshot(&mut self) -> Option<NodeSnapshot> {
+        if self.done() || self.k < self.next_checkpoint {
+            return None;
+        }
+        let c = self.k / self.every * self.every;
+        self.next_checkpoint = c + self.every;
+        Some(self.snapshot(c, SNAP_CHECKPOINT))
+    }
+
+    /// The snapshot after the last step computed: at the end of the run
+    /// (labelled with the step after the last) or when it was stopped.
+    pub fn final_snapshot(&self) -> NodeSnapshot {
+        if self.done() {
+            self.snapshot(self.last + 1, SNAP_END)
+        } else {
+            self.snapshot(self.k, SNAP_STOPPED)
         }
     }
 
@@ -265,7 +327,7 @@ enum Waited {
 
 impl Host<'_> {
     /// Takes one event; `Ok(false)` when the launcher has stopped the run.
-    fn take<N: Node>(&mut self, core: &mut NodeCore<N>, ev: Event) -> anyhow::Result<bool>
+    fn take<N: Node + Snapshot>(&mut self, core: &mut NodeCore<N>, ev: Event) -> anyhow::Result<bool>
     where
         N::Output: Serialize,
     {
@@ -307,7 +369,7 @@ impl Host<'_> {
     /// time-out, or when the launcher has not been heard for longer than the
     /// partition grace. Inputs still missing after [`REFETCH_AFTER`] are
     /// asked for again.
-    fn wait<N: Node>(&mut self, core: &mut NodeCore<N>) -> anyhow::Result<Waited>
+    fn wait<N: Node + Snapshot>(&mut self, core: &mut NodeCore<N>) -> anyhow::Result<Waited>
     where
         N::Output: Serialize,
     {
@@ -390,7 +452,7 @@ fn drive<N>(
     drop_steps: Vec<u64>,
 ) -> anyhow::Result<()>
 where
-    N: Node,
+    N: Node + Snapshot,
     N::Output: Serialize,
 {
     let name = conn.name.clone();
@@ -402,6 +464,17 @@ where
     wait_members(&conn, &mut members, &start, &mut early)?;
     let s = &start.scenario;
     let mut core = NodeCore::new(&name, s, make(s)?, input, start.realtime.is_some());
+    if let Some(r) = &start.resume {
+        core.resume(r)?;
+    }
+    let snaps = conn.snapshot_port(&name)?;
+    let put_snapshot = |snap: NodeSnapshot| -> anyhow::Result<()> {
+        let bytes = serde_json::to_vec(&snap).expect("snapshots serialise");
+        snaps
+            .put(bytes)
+            .wait()
+            .map_err(|e| anyhow!("publishing a snapshot: {e}"))
+    };
     let port = conn.output_port(&name, drop_steps)?;
     let mut host = Host {
         conn: &conn,
@@ -415,7 +488,11 @@ where
     }
     while !core.done() {
         conn.set_beat(core.k);
+        if let Some(snap) = core.due_snapshot() {
+            put_snapshot(snap)?;
+        }
         if let Waited::Stopped = host.wait(&mut core)? {
+            put_snapshot(core.final_snapshot())?;
             return Ok(());
         }
         let (k, bytes) = match core.step() {
@@ -432,6 +509,7 @@ where
         port.publish(k, bytes).context("publishing")?;
     }
     conn.set_beat(s.steps() + 1);
+    put_snapshot(core.final_snapshot())?;
     host.linger(&name);
     Ok(())
 }
@@ -535,6 +613,105 @@ mod tests {
     #[test]
     fn a_node_core_holds_outputs_of_slower_upstreams() {
         replays_the_in_process_controller(true);
+    }
+
+    /// Node `name` run alone on an in-process run's outputs: its
+    /// checkpoints, then a fresh node resumed from the middle one, whose
+    /// outputs from there on are the uninterrupted node's, bit for bit.
+    fn resumes_mid_run<N: Node + Snapshot>(
+        name: &str,
+        make: impl Fn(&ResolvedScenario) -> N,
+        input: fn(&StepOutputs) -> N::Input,
+    ) where
+        N::Output: Serialize,
+    {
+        let mut s = scenario(true);
+        s.scenario.checkpoint.every_s = 0.55; // 11 steps: not a multiple of the periods
+        let mut r = runner::InProcess::new(&s).unwrap();
+        let reference: Vec<StepOutputs> = (0..=s.steps()).map(|_| *r.step().unwrap()).collect();
+        let feed = |core: &mut NodeCore<N>, k: usize| {
+            for u in unrep_msgs::NODE_NAMES {
+                if (k as u64).is_multiple_of(period_of(&s, u)) {
+                    core.accept(u, &bytes(u, &reference[k]));
+                }
+            }
+        };
+        let mut a = NodeCore::new(name, &s, make(&s), input, false);
+        let mut snaps = vec![];
+        for k in 0..reference.len() {
+            snaps.extend(a.due_snapshot());
+            if k as u64 == a.k {
+                a.step().unwrap();
+            }
+            feed(&mut a, k);
+        }
+        let steps: Vec<u64> = snaps.iter().map(|n| n.step).collect();
+        let every_11: Vec<u64> = (1..=s.steps() / 11).map(|i| 11 * i).collect();
+        assert_eq!(steps, every_11, "{name}");
+        assert_eq!(a.final_snapshot().step, s.steps() + 1);
+        assert_eq!(a.final_snapshot().reason, SNAP_END);
+        let snap = &snaps[snaps.len() / 2];
+        let c = snap.step;
+        let resume = Resume {
+            parent: "test".into(),
+            step: c,
+            // Through JSON text, as it travels.
+            snapshots: [(
+                name.to_string(),
+                serde_json::from_str(&serde_json::to_string(&snap.state).unwrap()).unwrap(),
+            )]
+            .into(),
+            held: unrep_msgs::NODE_NAMES
+                .iter()
+                .map(|n| {
+                    let k = current_step(c - 1, period_of(&s, n)) as usize;
+                    let b = bytes(n, &reference[k]);
+                    (n.to_string(), String::from_utf8(b).unwrap())
+                })
+                .collect(),
+        };
+        let mut b = NodeCore::new(name, &s, make(&s), input, false);
+        b.resume(&resume).unwrap();
+        assert!(b.k >= c && b.k < c + period_of(&s, name), "{name}: {}", b.k);
+        let mut compared = 0;
+        for k in c as usize..reference.len() {
+            if k as u64 == b.k {
+                assert!(b.ready(), "{name} {k}: {}", b.why_waiting(Duration::ZERO));
+                let (step, out) = b.step().unwrap();
+                assert_eq!(step, k as u64);
+                assert_eq!(
+                    String::from_utf8_lossy(&out),
+                    String::from_utf8_lossy(&bytes(name, &reference[k])),
+                    "{name} step {k}"
+                );
+                compared += 1;
+            }
+            feed(&mut b, k);
+        }
+        assert!(b.done());
+        assert!(compared >= 5, "{name}: {compared}");
+        // A snapshot of another node is refused, naming the node.
+        let mut other = resume.clone();
+        other.snapshots = [(name.to_string(), serde_json::json!({"nonsense": true}))].into();
+        let mut c2 = NodeCore::new(name, &s, make(&s), input, false);
+        let e = c2.resume(&other).unwrap_err().to_string();
+        assert!(e.contains(name), "{e}");
+    }
+
+    #[test]
+    fn every_node_core_resumes_from_its_checkpoint_bit_for_bit() {
+        resumes_mid_run("plant", unrep_plant::Plant::new, runner::plant_input);
+        resumes_mid_run(
+            "disturbance",
+            unrep_disturbance::DisturbanceNode::new,
+            runner::disturbance_input,
+        );
+        resumes_mid_run("sensor", unrep_sensor::Sensor::new, runner::sensor_input);
+        resumes_mid_run(
+            "controller",
+            |s| unrep_controller::Controller::new(s).unwrap(),
+            runner::controller_input,
+        );
     }
 
     #[test]

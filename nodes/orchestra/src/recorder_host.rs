@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::{Duration, Instant};
 use unrep_bus::{Conn, Event, Members, ProcState, COORDINATOR as LAUNCHER, REFETCH_AFTER, SILENCE};
-use unrep_msgs::control::{Failed, Start, Stop, RECORDER};
+use unrep_msgs::control::{Failed, NodeSnapshot, Start, Stop, RECORDER, SNAP_CHECKPOINT};
 use unrep_msgs::flow::{outputs_upto, period_of, Msg};
 use unrep_msgs::ShipState;
 use unrep_msgs::{geometry, ResolvedScenario, NODE_NAMES};
@@ -33,6 +33,8 @@ pub struct Recording {
     pub written: u64,
     /// How many node outputs the run makes (fewer when it ends early).
     pub expected: u64,
+    /// Outputs of the steps before a resumed run's first (in the parent's log).
+    before: u64,
     last_t_ns: i64,
     last_step: u64,
     /// Steps the launcher has completed: every output before them exists,
@@ -40,6 +42,9 @@ pub struct Recording {
     done: u64,
     /// The stop message and when it came.
     pub stop: Option<(Stop, Instant)>,
+    /// Snapshots written, and those after the last step or the stop.
+    pub snapshots: u64,
+    finals: u64,
 }
 
 /// The metadata record of a run's log: what `unrep verify` re-runs.
@@ -60,7 +65,15 @@ fn metadata(start: &Start) -> anyhow::Result<BTreeMap<String, String>> {
         ("program_version".to_string(), start.program_version.clone()),
         ("msgs_version".to_string(), start.msgs_version.to_string()),
         ("resolved_scenario".to_string(), serde_json::to_string(s)?),
-    ]))
+    ])
+    .into_iter()
+    .chain(start.resume.iter().flat_map(|r| {
+        [
+            ("parent_log".to_string(), r.parent.clone()),
+            ("parent_step".to_string(), r.step.to_string()),
+        ]
+    }))
+    .collect())
 }
 
 impl Recording {
@@ -71,17 +84,26 @@ impl Recording {
         if let Some(l) = live {
             log = log.with_live(l);
         }
+        let first = start.first_step();
+        let before = first.checked_sub(1).map_or(0, |k| outputs_upto(&s, k));
+        let mut seen = Seen::default();
+        for n in NODE_NAMES {
+            seen.start_at(n, first.div_ceil(period_of(&s, n)) * period_of(&s, n));
+        }
         let mut r = Recording {
             log,
             scene: Scene::new(&s),
             store: Store::default(),
-            seen: Seen::default(),
+            seen,
             written: 0,
-            expected: outputs_upto(&s, s.steps()),
-            last_t_ns: 0,
-            last_step: 0,
-            done: 0,
+            expected: outputs_upto(&s, s.steps()) - before,
+            before,
+            last_t_ns: s.clock().at(first).t_ns,
+            last_step: first,
+            done: first,
             stop: None,
+            snapshots: 0,
+            finals: 0,
             s,
         };
         let detail = format!(
@@ -129,6 +151,27 @@ impl Recording {
         Ok(())
     }
 
+    /// Validates and writes one node snapshot.
+    pub fn snapshot(&mut self, node: &str, bytes: &[u8]) -> anyhow::Result<()> {
+        let snap = match serde_json::from_slice::<NodeSnapshot>(bytes) {
+            Ok(s) if s.node == node && s.step <= self.s.steps() + 1 => s,
+            _ => {
+                tracing::warn!("ignored a malformed snapshot on snap/{node}");
+                return Ok(());
+            }
+        };
+        let Some(topic) = Topic::snapshot_of(node) else {
+            return Ok(());
+        };
+        let t_ns = self.s.clock().at(snap.step).t_ns;
+        self.log.write(topic, snap.step, t_ns, bytes)?;
+        self.snapshots += 1;
+        if snap.reason != SNAP_CHECKPOINT {
+            self.finals += 1;
+        }
+        Ok(())
+    }
+
     /// What goes with every plant state: both ships' map fixes, the 3D
     /// scene's transforms and, at their rates, its scene updates.
     fn ship(&mut self, step: u64, t_ns: i64, p: &ShipState) -> anyhow::Result<()> {
@@ -172,7 +215,7 @@ impl Recording {
         let last = self.s.steps();
         if let Some(k) = msg.last_step {
             // Ended early: nothing after step k exists.
-            self.expected = outputs_upto(&self.s, k.min(last));
+            self.expected = outputs_upto(&self.s, k.min(last)).saturating_sub(self.before);
             self.done = k.min(last) + 1;
         } else if msg.ok {
             self.done = last + 1;
@@ -205,9 +248,10 @@ impl Recording {
 
     /// After a stop: finished once everything is written, or 3 s on (1 s
     /// after a failure: what is missing then may never have existed).
+    /// Every node's last snapshot (at the end, or when stopped) is in too.
     pub fn finished(&self, now: Instant) -> bool {
         self.stop.as_ref().is_some_and(|(m, at)| {
-            self.written >= self.expected
+            (self.written >= self.expected && self.finals >= NODE_NAMES.len() as u64)
                 || now >= *at + Duration::from_secs(if m.ok { 3 } else { 1 })
         })
     }
@@ -216,8 +260,8 @@ impl Recording {
     pub fn finish(mut self) -> anyhow::Result<()> {
         let lost = self.expected.saturating_sub(self.written);
         let detail = format!(
-            "{} node messages, {lost} missing, {} refused",
-            self.written, self.store.rejected
+            "{} node messages, {lost} missing, {} refused, {} snapshots",
+            self.written, self.store.rejected, self.snapshots
         );
         self.control("recorded", RECORDER, &detail)?;
         self.log.finish()?;
@@ -305,6 +349,7 @@ fn follow(
                 rec.completed(hb.step);
             }
             Some(Event::Out { node, bytes }) => rec.record(&node, &bytes)?,
+            Some(Event::Snapshot { node, bytes }) => rec.snapshot(&node, &bytes)?,
             Some(Event::Stop(b)) => match serde_json::from_slice::<Stop>(&b) {
                 Ok(msg) => rec.stopped(msg, Instant::now())?,
                 Err(_) => tracing::warn!("ignored a malformed stop message"),
@@ -397,9 +442,30 @@ mod tests {
         );
         rec.record("disturbance", &bytes("disturbance", &steps[8]))
             .unwrap();
+        assert!(!rec.finished(t0), "every output, but no node's last snapshot");
+        let snap = |node: &str, reason: &str| {
+            let n = NodeSnapshot {
+                node: node.into(),
+                step: s.steps() + 1,
+                t_s: 2.05,
+                reason: reason.into(),
+                state: serde_json::json!({"x": 1.5}),
+            };
+            serde_json::to_vec(&n).unwrap()
+        };
+        // Refused: another node's snapshot on this node's key, and nonsense.
+        rec.snapshot("plant", &snap("sensor", "end")).unwrap();
+        rec.snapshot("plant", b"{").unwrap();
+        rec.snapshot("plant", &snap("plant", SNAP_CHECKPOINT)).unwrap();
+        assert!(!rec.finished(t0), "a checkpoint is not the last snapshot");
+        for n in NODE_NAMES {
+            rec.snapshot(n, &snap(n, "end")).unwrap();
+        }
         assert!(rec.finished(t0), "everything is here");
         rec.finish().unwrap();
         let t = topics(&path);
+        assert_eq!(t["/snapshot/plant"], 2);
+        assert_eq!(t["/snapshot/sensor"], 1);
         assert_eq!(t["/plant/state"], 41);
         assert_eq!(t["/disturbance/forces"], 41);
         assert_eq!(t["/sensor/measurement"], 21);

@@ -10,22 +10,36 @@ use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 use unrep_bus::{Conn, Event, Members, COORDINATOR as LAUNCHER};
-use unrep_msgs::control::{Failed, Start, Stop, RECORDER};
+use unrep_msgs::control::{Failed, NodeSnapshot, Start, Stop, RECORDER};
 use unrep_msgs::flow::{current_step, period_of, Msg};
-use unrep_msgs::{ResolvedScenario, NODE_NAMES};
+use unrep_msgs::{ResolvedScenario, StepOutputs, NODE_NAMES};
 use unrep_sim::InProcess;
 use zenoh::Wait;
 
-/// A run log read back: its scenario and every node output by (node, step).
+/// A run log read back: its scenario, every node output by (node, step)
+/// and every node snapshot by (node, step). A log that continues another
+/// (`unrep resume`: metadata `parent_log`, `parent_step`) is read with its
+/// chain: the parent's outputs before that step, then its own.
 pub struct Log {
     pub scenario: ResolvedScenario,
     pub outputs: BTreeMap<(String, u64), (Msg, Vec<u8>)>,
+    pub snapshots: BTreeMap<(String, u64), NodeSnapshot>,
+    /// The logs read, the first run's first, with the step each one's own part starts at.
+    pub chain: Vec<(PathBuf, u64)>,
 }
 
-/// Reads a run.mcap written by the recorder.
+/// Reads a run.mcap written by the recorder (an unfinished one, left by a
+/// killed recorder or launcher, is read as `unrep recover` would repair it).
 pub fn read_log(path: &Path) -> anyhow::Result<Log> {
-    let buf = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut scenario = None;
+    read_chain(path, 0)
+}
+
+fn read_chain(path: &Path, depth: usize) -> anyhow::Result<Log> {
+    if depth > 64 {
+        bail!("{}: a chain of more than 64 parent logs", path.display());
+    }
+    let buf = read_mcap(path)?;
+    let mut meta = None;
     for r in mcap::read::LinearReader::new(&buf)
         .with_context(|| format!("{}: not an MCAP file", path.display()))?
     {
@@ -33,35 +47,91 @@ pub fn read_log(path: &Path) -> anyhow::Result<Log> {
             r.with_context(|| format!("{}: damaged (try `unrep recover`)", path.display()))?
         {
             if m.name == "unrep.run" {
-                let text = m
-                    .metadata
-                    .get("resolved_scenario")
-                    .context("metadata lacks resolved_scenario")?;
-                scenario = Some(serde_json::from_str::<ResolvedScenario>(text)?);
+                meta = Some(m.metadata);
             }
         }
     }
-    let scenario =
-        scenario.with_context(|| format!("{}: no unrep.run metadata", path.display()))?;
-    let mut outputs = BTreeMap::new();
+    let meta = meta.with_context(|| format!("{}: no unrep.run metadata", path.display()))?;
+    let text = meta
+        .get("resolved_scenario")
+        .with_context(|| format!("{}: metadata lacks resolved_scenario", path.display()))?;
+    let scenario = serde_json::from_str::<ResolvedScenario>(text)?;
+    let mut log = match (meta.get("parent_log"), meta.get("parent_step")) {
+        (Some(parent), Some(step)) => {
+            let step: u64 = step
+                .parse()
+                .with_context(|| format!("{}: parent_step = {step}", path.display()))?;
+            let mut p = read_chain(Path::new(parent), depth + 1)
+                .with_context(|| format!("{}: its parent log", path.display()))?;
+            if p.scenario != scenario {
+                bail!(
+                    "{}: its parent {parent} ran another scenario",
+                    path.display()
+                );
+            }
+            p.outputs.retain(|(_, k), _| *k < step);
+            p.snapshots.retain(|(_, k), _| *k <= step);
+            p.chain.push((path.to_path_buf(), step));
+            p
+        }
+        _ => Log {
+            scenario,
+            outputs: BTreeMap::new(),
+            snapshots: BTreeMap::new(),
+            chain: vec![(path.to_path_buf(), 0)],
+        },
+    };
     for m in mcap::MessageStream::new(&buf)? {
         let m = m?;
-        let Some(node) = unrep_recorder::Topic::ALL
-            .iter()
+        let Some(t) = unrep_recorder::Topic::ALL
+            .into_iter()
             .find(|t| t.name() == m.channel.topic)
-            .and_then(|t| t.node())
         else {
             continue;
         };
+        if let unrep_recorder::Topic::Snapshot(node) = t {
+            let snap: NodeSnapshot = serde_json::from_slice(&m.data)
+                .with_context(|| format!("{}: a {node} snapshot does not parse", path.display()))?;
+            log.snapshots.insert((node.to_string(), snap.step), snap);
+            continue;
+        }
+        let Some(node) = t.node() else { continue };
         let msg = Msg::decode(node, &m.data)
             .expect("compute node")
             .with_context(|| format!("{}: a {node} message does not parse", path.display()))?;
-        outputs.insert(
+        log.outputs.insert(
             (node.to_string(), msg.time().step),
             (msg, m.data.into_owned()),
         );
     }
-    Ok(Log { scenario, outputs })
+    Ok(log)
+}
+
+impl Log {
+    /// Every node's output current at step `k` (held outputs of slower
+    /// nodes included), if the log has them.
+    pub fn step(&self, k: u64) -> Option<StepOutputs> {
+        let mut out = StepOutputs::default();
+        for n in NODE_NAMES {
+            let st = current_step(k, period_of(&self.scenario, n));
+            self.outputs.get(&(n.to_string(), st))?.0.place(&mut out);
+        }
+        Some(out)
+    }
+}
+
+/// The bytes of an MCAP file, an unfinished one rewritten as `unrep recover` does.
+fn read_mcap(path: &Path) -> anyhow::Result<Vec<u8>> {
+    if !path.exists() {
+        bail!("{}: no such file", path.display());
+    }
+    if unrep_recorder::is_complete(path) {
+        return std::fs::read(path).with_context(|| format!("reading {}", path.display()));
+    }
+    let tmp = tempfile::NamedTempFile::new()?;
+    unrep_recorder::recover(path, tmp.path())
+        .with_context(|| format!("{}: unfinished and not recoverable", path.display()))?;
+    Ok(std::fs::read(tmp.path())?)
 }
 
 fn fields(m: &Msg) -> Vec<(&'static str, f64)> {
@@ -84,13 +154,19 @@ pub struct Divergence {
 /// The outcome of `unrep verify`.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub enum Verdict {
-    Identical { messages: usize, steps: u64 },
+    /// Every message of `steps` steps identical (of the `of` the scenario
+    /// has: fewer when the log ends early).
+    Identical {
+        messages: usize,
+        steps: u64,
+        of: u64,
+    },
     Diverged(Divergence),
 }
 
 /// Where `mine` (the re-run's output of `node` at step `k`) first differs
 /// from the log, if anywhere.
-fn compare(log: &Log, node: &str, k: u64, mine: &Msg) -> Option<Divergence> {
+pub fn compare(log: &Log, node: &str, k: u64, mine: &Msg) -> Option<Divergence> {
     let topic = unrep_recorder::Topic::for_node(node)?.name().to_string();
     let div = |field: &str, logged: String, rerun: String| Divergence {
         step: k,
@@ -114,13 +190,17 @@ fn compare(log: &Log, node: &str, k: u64, mine: &Msg) -> Option<Divergence> {
         .map(|((name, a), (_, b))| div(name, format!("{a:?}"), format!("{b:?}")))
 }
 
-/// Re-runs the log's scenario in process and compares every message, bit for bit.
+/// Re-runs the log's scenario in process and compares every message, bit
+/// for bit. A log that ends early (the run was stopped, or ended at a
+/// collision) is compared up to its last complete step.
 pub fn verify(path: &Path) -> anyhow::Result<Verdict> {
     let log = read_log(path)?;
     let s = &log.scenario;
     let mut r = InProcess::new(s).map_err(|e| anyhow!("cannot re-run: {e}"))?;
+    let latest = log.outputs.keys().map(|(_, k)| *k).max().unwrap_or(0);
     let mut seen = 0;
-    for k in 0..=s.steps() {
+    let mut steps = s.steps() + 1;
+    'steps: for k in 0..=s.steps() {
         let out = *r.step().map_err(|e| anyhow!("re-run failed: {e}"))?;
         for node in NODE_NAMES {
             if !k.is_multiple_of(period_of(s, node)) {
@@ -128,13 +208,20 @@ pub fn verify(path: &Path) -> anyhow::Result<Verdict> {
             }
             let mine = Msg::of(node, &out).expect("compute node");
             if let Some(d) = compare(&log, node, k, &mine) {
-                return Ok(Verdict::Diverged(d));
+                let ends = d.field == "(message)" && k >= latest;
+                if !ends {
+                    return Ok(Verdict::Diverged(d));
+                }
+                // The log ends within step k: what is in it before is compared.
+                steps = k;
+                break 'steps;
             }
             seen += 1;
         }
     }
-    if seen != log.outputs.len() {
-        let extra = log.outputs.len() - seen;
+    let logged = log.outputs.keys().filter(|(_, k)| *k < steps).count();
+    if seen != logged {
+        let extra = logged - seen;
         return Ok(Verdict::Diverged(Divergence {
             step: s.steps(),
             t_s: s.clock().at(s.steps()).t_s(),
@@ -146,7 +233,8 @@ pub fn verify(path: &Path) -> anyhow::Result<Verdict> {
     }
     Ok(Verdict::Identical {
         messages: seen,
-        steps: s.steps() + 1,
+        steps,
+        of: s.steps() + 1,
     })
 }
 
@@ -188,7 +276,7 @@ struct Stage<'a> {
 }
 
 /// Field differences of the live node from the log: max, sum of squares, first step.
-type Diffs = BTreeMap<String, (f64, f64, Option<u64>)>;
+pub type Diffs = BTreeMap<String, (f64, f64, Option<u64>)>;
 
 impl<'a> Stage<'a> {
     fn new(log: &'a Log, s: ResolvedScenario, live: &'a str, dir: &Path) -> anyhow::Result<Self> {
@@ -365,7 +453,24 @@ impl<'a> Stage<'a> {
     }
 }
 
-fn add_diffs(diffs: &mut Diffs, logged: &Msg, live: &Msg, step: u64) {
+/// Each field's differences over `n` compared messages, its name after `prefix`.
+pub fn field_diffs(diffs: Diffs, prefix: &str, n: u64) -> BTreeMap<String, FieldDiff> {
+    let n = n.max(1) as f64;
+    diffs
+        .into_iter()
+        .map(|(k, (max, sq, first))| {
+            let d = FieldDiff {
+                max_abs_diff: max,
+                rms_diff: (sq / n).sqrt(),
+                first_diff_step: first,
+            };
+            (format!("{prefix}{k}"), d)
+        })
+        .collect()
+}
+
+/// Adds the differences of `live` from `logged` (one message, at `step`).
+pub fn add_diffs(diffs: &mut Diffs, logged: &Msg, live: &Msg, step: u64) {
     for ((name, a), (_, b)) in fields(logged).into_iter().zip(fields(live)) {
         let e = diffs.entry(name.to_string()).or_insert((0.0, 0.0, None));
         let d = (b - a).abs();
@@ -403,18 +508,7 @@ pub fn replay(
         let mut alive = stage.start(step_timeout)?;
         let mut diffs = Diffs::new();
         let compared = stage.play(&mut alive, step_timeout, &mut diffs)?;
-        let n = compared.max(1) as f64;
-        let fields: BTreeMap<String, FieldDiff> = diffs
-            .into_iter()
-            .map(|(k, (max, sq, first))| {
-                let d = FieldDiff {
-                    max_abs_diff: max,
-                    rms_diff: (sq / n).sqrt(),
-                    first_diff_step: first,
-                };
-                (k, d)
-            })
-            .collect();
+        let fields = field_diffs(diffs, "", compared);
         Ok(ReplayReport {
             log: log_path.to_path_buf(),
             live_node: live.to_string(),

@@ -128,6 +128,10 @@ impl Seen {
         }
         true
     }
+    /// A run resumed at `step` (a step of `node`): nothing before it is expected.
+    pub fn start_at(&mut self, node: &str, step: u64) {
+        self.by_node.entry(node.to_string()).or_default().0 = step;
+    }
     /// The latest step of `node` that has arrived.
     pub fn latest(&self, node: &str) -> Option<u64> {
         let (next, ahead) = self.by_node.get(node)?;

@@ -53,10 +53,13 @@ pub enum Topic {
     SceneSeparation,
     /// The station and its band, with the hulls (`unrep.Station`).
     Station,
+    /// A compute node's state snapshots (`unrep.NodeSnapshot`), every
+    /// `[checkpoint] every_s`, at the end and when the run is stopped.
+    Snapshot(&'static str),
 }
 
 impl Topic {
-    pub const ALL: [Topic; 11] = [
+    pub const ALL: [Topic; 15] = [
         Topic::PlantState,
         Topic::Disturbance,
         Topic::Measurement,
@@ -68,6 +71,10 @@ impl Topic {
         Topic::SceneShips,
         Topic::SceneSeparation,
         Topic::Station,
+        Topic::Snapshot("plant"),
+        Topic::Snapshot("disturbance"),
+        Topic::Snapshot("sensor"),
+        Topic::Snapshot("controller"),
     ];
     /// MCAP topic name.
     pub fn name(self) -> &'static str {
@@ -83,6 +90,11 @@ impl Topic {
             Topic::SceneShips => "/scene/ships",
             Topic::SceneSeparation => "/scene/separation",
             Topic::Station => "/station",
+            Topic::Snapshot("plant") => "/snapshot/plant",
+            Topic::Snapshot("disturbance") => "/snapshot/disturbance",
+            Topic::Snapshot("sensor") => "/snapshot/sensor",
+            Topic::Snapshot("controller") => "/snapshot/controller",
+            Topic::Snapshot(_) => "/snapshot/other",
         }
     }
     /// The node whose output this topic carries, if any.
@@ -97,6 +109,12 @@ impl Topic {
     }
     pub fn for_node(node: &str) -> Option<Topic> {
         Topic::ALL.into_iter().find(|t| t.node() == Some(node))
+    }
+    /// The snapshot channel of a compute node.
+    pub fn snapshot_of(node: &str) -> Option<Topic> {
+        Topic::ALL
+            .into_iter()
+            .find(|t| matches!(t, Topic::Snapshot(n) if *n == node))
     }
     /// Schema name and JSON schema of the topic's messages.
     pub fn schema(self) -> (&'static str, String) {
@@ -120,6 +138,10 @@ impl Topic {
             Topic::SceneShips | Topic::SceneSeparation => (
                 "foxglove.SceneUpdate",
                 scene::SCENE_UPDATE_SCHEMA.to_string(),
+            ),
+            Topic::Snapshot(_) => (
+                "unrep.NodeSnapshot",
+                of::<unrep_msgs::control::NodeSnapshot>(),
             ),
         }
     }

@@ -15,8 +15,8 @@
 use unrep_controller::Controller;
 use unrep_disturbance::DisturbanceNode;
 use unrep_msgs::{
-    initial_messages, Clock, Measurement, Node, NodeError, ResolvedScenario, ShipState, StateHash,
-    StepOutputs,
+    initial_messages, Clock, Measurement, Node, NodeError, ResolvedScenario, ShipState, Snapshot,
+    StateHash, StepOutputs,
 };
 use unrep_plant::{Plant, PlantInput};
 use unrep_sensor::Sensor;
@@ -141,6 +141,45 @@ impl InProcess {
         self.last = out;
         self.next_step += 1;
         Ok(&self.last)
+    }
+
+    /// Continues a run at step `history.len()`: `history` holds the outputs
+    /// of every step before it (they feed the state hash, as if computed
+    /// here), `states` every node's snapshot before it (docs/protocol.md,
+    /// "Snapshots"). Call on a fresh runner.
+    pub fn resume(
+        &mut self,
+        history: &[StepOutputs],
+        states: &std::collections::BTreeMap<String, serde_json::Value>,
+    ) -> Result<(), unrep_msgs::SnapshotError> {
+        fn restore(
+            node: &mut impl Snapshot,
+            name: &'static str,
+            states: &std::collections::BTreeMap<String, serde_json::Value>,
+        ) -> Result<(), unrep_msgs::SnapshotError> {
+            let state = states.get(name).ok_or(unrep_msgs::SnapshotError {
+                node: name,
+                reason: "no snapshot".into(),
+            })?;
+            node.restore(state)
+        }
+        restore(&mut self.plant, "plant", states)?;
+        restore(&mut self.disturbance, "disturbance", states)?;
+        restore(&mut self.sensor, "sensor", states)?;
+        restore(&mut self.controller, "controller", states)?;
+        for out in history {
+            self.hash.feed_step(out);
+        }
+        if let Some(last) = history.last() {
+            self.last = *last;
+        }
+        self.next_step = history.len() as u64;
+        Ok(())
+    }
+
+    /// The next step [`Self::step`] computes.
+    pub fn next_step(&self) -> u64 {
+        self.next_step
     }
 
     /// Steps `steps` times, handing each step's outputs to `observe`.

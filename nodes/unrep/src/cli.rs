@@ -32,6 +32,18 @@ pub enum Cmd {
     /// runs as its own process and they exchange time-stamped state over zenoh
     /// in lockstep simulated time: peer mode on loopback, no router needed.
     Run(RunArgs),
+    /// Continue an interrupted or failed run from its log's last snapshots.
+    ///
+    /// RUN.mcap is the log of a run stopped by Ctrl-C or SIGTERM, whose
+    /// launcher was killed (the log in DIR/.staging-PID/, unfinished: read as
+    /// `unrep recover` repairs it) or that failed (a partition past the
+    /// grace, a crash). Every node restores its state at the latest step
+    /// where every node wrote a snapshot ([checkpoint] every_s) and the log
+    /// holds every output before it, and the run goes on over zenoh to the
+    /// end of the scenario. The finished run's state_hash and summary are
+    /// those of the whole run; DIR/run.mcap holds the resumed part, with
+    /// metadata naming the parent log and step (`unrep verify` follows the chain).
+    Resume(ResumeArgs),
     /// Run one node of a run as this process (started by `unrep run`, or by hand).
     Node(NodeArgs),
     /// Re-run the scenario a log carries (config, profile, seed) and compare every message.
@@ -124,11 +136,48 @@ pub struct DeriveArgs {
     pub json: bool,
 }
 
+/// `unrep resume`.
+#[derive(Args, Debug)]
+pub struct ResumeArgs {
+    /// The run.mcap of the run to continue.
+    pub log: PathBuf,
+    /// Output directory of the resumed run (summary.json, run.mcap, plots).
+    #[arg(long)]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub net: ZenohArgs,
+    /// Run id (default: generated).
+    #[arg(long)]
+    pub run_id: Option<String>,
+    /// Fail when no step completes for this long [s].
+    #[arg(long, default_value_t = 5.0)]
+    pub step_timeout_s: f64,
+    /// Pace simulated time at X times wall time from the resumed step on.
+    #[arg(long)]
+    pub realtime: Option<f64>,
+    /// Print summary.json to stdout instead of the short report.
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// `unrep run`.
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Scenario file, e.g. config/scenarios/unrep-full.toml.
-    pub scenario: PathBuf,
+    /// Scenario file, e.g. config/scenarios/unrep-full.toml (not with --from).
+    #[arg(required_unless_present = "from", conflicts_with = "from")]
+    pub scenario: Option<PathBuf>,
+    /// Closed-loop replay from a logged moment: restore every node from
+    /// RUN.mcap's last snapshot at or before --at, re-simulate to --at (checked
+    /// identical to the log), then go on closed loop to the end of the
+    /// scenario with --controller (default: the logged one). Runs in process;
+    /// writes fork.json (per field of every node from --at on: max and RMS
+    /// difference to the logged run; both runs' time to station and closest
+    /// approach) besides summary.json and the plots.
+    #[arg(long, value_name = "RUN.mcap", requires = "at")]
+    pub from: Option<PathBuf>,
+    /// With --from: the simulated time to fork at [s].
+    #[arg(long, requires = "from")]
+    pub at: Option<f64>,
     /// Output directory (created if missing; summary and plots appear only when the run succeeded).
     #[arg(long)]
     pub out: PathBuf,

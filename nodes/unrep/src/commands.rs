@@ -7,7 +7,9 @@ use crate::output::Staged;
 use crate::report::Summary;
 use anyhow::Context;
 use std::path::Path;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
+use unrep_orchestra::resume::Continuation;
 use unrep_msgs::{config, ResolvedScenario};
 
 /// Exit code for bad input (files, fields, values).
@@ -49,12 +51,12 @@ pub fn bad(e: impl std::fmt::Display) -> Failure {
 
 type Done = Result<(), Failure>;
 
-fn write_json(path: &Path, v: &impl serde::Serialize) -> anyhow::Result<()> {
+pub fn write_json(path: &Path, v: &impl serde::Serialize) -> anyhow::Result<()> {
     let text = serde_json::to_string_pretty(v)?;
     std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
 }
 
-fn print_json(v: &impl serde::Serialize) -> Done {
+pub fn print_json(v: &impl serde::Serialize) -> Done {
     println!(
         "{}",
         serde_json::to_string_pretty(v).map_err(anyhow::Error::from)?
@@ -67,6 +69,7 @@ pub fn dispatch(cmd: Cmd) -> Done {
     match cmd {
         Cmd::Derive(a) => derive(a),
         Cmd::Run(a) => run(a),
+        Cmd::Resume(a) => resume(a),
         Cmd::Node(a) => node(a),
         Cmd::Verify(a) => verify(a),
         Cmd::Replay(a) => replay(a),
@@ -123,7 +126,8 @@ fn derive(a: DeriveArgs) -> Done {
 
 /// The scenario of `unrep run` with its overrides, every flag checked.
 fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
-    let mut s = unrep_sim::load_scenario(&a.scenario, a.profile, a.seed)?;
+    let file = a.scenario.clone().expect("clap: a scenario without --from");
+    let mut s = unrep_sim::load_scenario(&file, a.profile, a.seed)?;
     if let Some(c) = &a.controller {
         if !unrep_msgs::CONTROLLERS.contains(&c.as_str()) {
             return Err(bad(format!(
@@ -143,6 +147,12 @@ fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
             a.manual.push("controller".into());
         }
     }
+    check_run_flags(a)?;
+    Ok(s)
+}
+
+/// The flags of a run that do not touch its scenario.
+fn check_run_flags(a: &mut RunArgs) -> Result<(), Failure> {
     if let Some(x) = a.realtime {
         if !(x.is_finite() && x > 0.0) {
             return Err(bad(format!("--realtime = {x}: must be a positive factor")));
@@ -165,7 +175,7 @@ fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
             "--step-timeout-s = {t}: must be a positive number"
         )));
     }
-    Ok(s)
+    Ok(())
 }
 
 /// `--live HOST:PORT` names an address the recorder will be able to listen on.
@@ -198,11 +208,22 @@ struct Ran {
     paced: Option<(u64, f64)>,
     /// A signal stopped the run at a step boundary.
     stopped: Option<crate::launcher::Interrupted>,
+    resumed_from: Option<crate::report::ResumedFrom>,
 }
 
 /// The zenoh run of `unrep run`; on failure the staged directory is kept
 /// (run.mcap, valid to the failure, and the node logs explain it).
-fn run_zenoh(a: RunArgs, s: &ResolvedScenario, staged: Staged) -> Result<(Ran, Staged), Failure> {
+fn run_zenoh(
+    a: RunArgs,
+    s: &ResolvedScenario,
+    staged: Staged,
+    resume: Option<Arc<Continuation>>,
+) -> Result<(Ran, Staged), Failure> {
+    let resumed_from = resume.as_ref().map(|c| crate::report::ResumedFrom {
+        log: c.resume.parent.clone(),
+        step: c.resume.step,
+        t_s: s.clock().at(c.resume.step).t_s(),
+    });
     let external = s.scenario.controller == "external";
     let opts = crate::launcher::Options {
         zenoh: a.net.zenoh,
@@ -213,6 +234,7 @@ fn run_zenoh(a: RunArgs, s: &ResolvedScenario, staged: Staged) -> Result<(Ran, S
         manual: a.manual,
         realtime: a.realtime,
         live: a.live,
+        resume,
     };
     if let Some(addr) = &opts.live {
         eprintln!("live: open ws://{addr} in Foxglove (Open connection -> Foxglove WebSocket)");
@@ -229,6 +251,7 @@ fn run_zenoh(a: RunArgs, s: &ResolvedScenario, staged: Staged) -> Result<(Ran, S
                 realtime: opts.realtime,
                 paced: r.overruns.zip(r.max_lateness_ms),
                 stopped: r.stopped,
+                resumed_from,
             },
             staged,
         )),
@@ -240,7 +263,48 @@ fn run_zenoh(a: RunArgs, s: &ResolvedScenario, staged: Staged) -> Result<(Ran, S
 }
 
 fn run(mut a: RunArgs) -> Done {
+    if let Some(from) = a.from.clone() {
+        return crate::fork::run(&a, &from);
+    }
     let s = run_scenario(&mut a)?;
+    execute(a, &s, None)
+}
+
+/// `unrep resume`: the run of the log's scenario over zenoh, continued from its snapshots.
+fn resume(r: ResumeArgs) -> Done {
+    let log = unrep_orchestra::replay::read_log(&r.log).map_err(bad)?;
+    let c = unrep_orchestra::resume::continuation(&log, &r.log, u64::MAX).map_err(bad)?;
+    let s = c.scenario.clone();
+    eprintln!(
+        "resuming {} at t = {:.2} s (step {} of {})",
+        r.log.display(),
+        s.clock().at(c.resume.step).t_s(),
+        c.resume.step,
+        s.steps() + 1
+    );
+    let mut a = RunArgs {
+        scenario: Some(r.log),
+        from: None,
+        at: None,
+        out: r.out,
+        inproc: false,
+        net: r.net,
+        run_id: r.run_id,
+        step_timeout_s: r.step_timeout_s,
+        manual: vec![],
+        controller: None,
+        realtime: r.realtime,
+        seed: None,
+        profile: None,
+        live: None,
+        json: r.json,
+    };
+    check_run_flags(&mut a)?;
+    execute(a, &s, Some(Arc::new(c)))
+}
+
+/// Runs `s` (continuing `resume`) and writes its results into `a.out`.
+fn execute(a: RunArgs, s: &ResolvedScenario, resume: Option<Arc<Continuation>>) -> Done {
     if !a.inproc {
         let cfg = zenoh_config(
             &a.net,
@@ -255,7 +319,7 @@ fn run(mut a: RunArgs) -> Done {
         .with_context(|| format!("creating output directory {}", out.display()))?;
     let wall = Instant::now();
     let (ran, staged) = if a.inproc {
-        let rec = unrep_sim::run_inproc(&s).map_err(anyhow::Error::from)?;
+        let rec = unrep_sim::run_inproc(s).map_err(anyhow::Error::from)?;
         let ran = Ran {
             rec,
             processes: None,
@@ -263,15 +327,14 @@ fn run(mut a: RunArgs) -> Done {
             realtime: None,
             paced: None,
             stopped: None,
+            resumed_from: None,
         };
         (ran, staged)
     } else {
-        run_zenoh(a, &s, staged)?
+        run_zenoh(a, s, staged, resume)?
     };
-    let summary = summary(&s, &ran, wall.elapsed().as_secs_f64());
-    write_json(&staged.path().join("summary.json"), &summary)?;
+    let summary = write_run(&staged, s, &ran, wall.elapsed().as_secs_f64())?;
     let rec = &ran.rec;
-    crate::figures::plot_run(staged.path(), &s, &rec.rows, rec.metrics.collision.as_ref())?;
     staged.commit().context("moving results into place")?;
     if json {
         print_json(&summary)?;
@@ -299,6 +362,34 @@ fn run(mut a: RunArgs) -> Done {
     }
 }
 
+/// summary.json and the plots of an in-process run into `staged`.
+pub fn write_results(
+    staged: &Staged,
+    s: &ResolvedScenario,
+    rec: unrep_sim::RunRecord,
+    wall_s: f64,
+) -> anyhow::Result<Summary> {
+    let ran = Ran {
+        rec,
+        processes: None,
+        run_id: None,
+        realtime: None,
+        paced: None,
+        stopped: None,
+        resumed_from: None,
+    };
+    write_run(staged, s, &ran, wall_s)
+}
+
+/// summary.json and the plots of `ran` into `staged`.
+fn write_run(staged: &Staged, s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> anyhow::Result<Summary> {
+    let summary = summary(s, ran, wall_s);
+    write_json(&staged.path().join("summary.json"), &summary)?;
+    let rec = &ran.rec;
+    crate::figures::plot_run(staged.path(), s, &rec.rows, rec.metrics.collision.as_ref())?;
+    Ok(summary)
+}
+
 fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
     let rec = &ran.rec;
     Summary {
@@ -324,6 +415,7 @@ fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
         overruns: ran.paced.map(|p| p.0),
         max_lateness_ms: ran.paced.map(|p| p.1),
         stopped: ran.stopped.clone(),
+        resumed_from: ran.resumed_from.clone(),
     }
 }
 
@@ -372,8 +464,18 @@ fn verify(a: VerifyArgs) -> Done {
         return Err(bad(format!("{}: cannot read file", a.log.display())));
     }
     match crate::replay::verify(&a.log).map_err(bad)? {
-        crate::replay::Verdict::Identical { messages, steps } => {
-            println!("identical ({messages} messages over {steps} steps)");
+        crate::replay::Verdict::Identical {
+            messages,
+            steps,
+            of,
+        } => {
+            if steps < of {
+                println!(
+                    "identical ({messages} messages over {steps} steps; the log ends there, of {of}: the run stopped early)"
+                );
+            } else {
+                println!("identical ({messages} messages over {steps} steps)");
+            }
             Ok(())
         }
         crate::replay::Verdict::Diverged(d) => {

@@ -36,6 +36,18 @@ pub struct Summary {
     /// A signal stopped the run: `{"reason": "interrupted", "signal", "t_s", "step"}`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stopped: Option<unrep_orchestra::launcher::Interrupted>,
+    /// A resumed run: the log it continues and the step it continued at
+    /// (the figures above are those of the whole run).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resumed_from: Option<ResumedFrom>,
+}
+
+/// Where `unrep resume` continued a run.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ResumedFrom {
+    pub log: String,
+    pub step: u64,
+    pub t_s: f64,
 }
 
 /// The few lines `unrep run` prints at the end (`--json` prints summary.json instead).
@@ -52,6 +64,13 @@ pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
         "{} ({}, seed {}): {:.1} s simulated in {:.2} s, {transport}",
         s.scenario, s.profile, s.seed, s.sim_time_s, s.wall_s
     );
+    if let Some(r) = &s.resumed_from {
+        let _ = writeln!(
+            o,
+            "  resumed {} at t = {:.2} s (step {}): the figures below are the whole run's",
+            r.log, r.t_s, r.step
+        );
+    }
     if let Some(i) = &s.stopped {
         let _ = writeln!(
             o,

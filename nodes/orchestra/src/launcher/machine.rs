@@ -191,6 +191,20 @@ impl Machine {
         }
     }
 
+    /// A resumed run: the steps before `first` completed from the parent's
+    /// log (`outputs`), pacing from `first` on.
+    pub fn resume<'a>(
+        &mut self,
+        first: u64,
+        outputs: impl IntoIterator<Item = (&'a str, &'a [u8])>,
+    ) -> anyhow::Result<()> {
+        self.completion.replay_history(first, outputs)?;
+        if let Some(p) = &mut self.pacer {
+            p.begin_at(first);
+        }
+        Ok(())
+    }
+
     /// Whether the run has reached Finished or Failed.
     pub fn is_over(&self) -> bool {
         matches!(self.state, State::Finished | State::Failed)

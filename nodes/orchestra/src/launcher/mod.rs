@@ -44,6 +44,8 @@ pub struct Options {
     pub realtime: Option<f64>,
     /// The recorder also serves the run live to Foxglove on this HOST:PORT.
     pub live: Option<String>,
+    /// Continue a logged run from its snapshots (`unrep resume`).
+    pub resume: Option<Arc<crate::resume::Continuation>>,
 }
 
 impl Default for Options {
@@ -57,6 +59,7 @@ impl Default for Options {
             manual: vec![],
             realtime: None,
             live: None,
+            resume: None,
         }
     }
 }
@@ -178,7 +181,7 @@ fn input(keys: &Keys, e: Event) -> Option<Input> {
                 Input::MemberDown { node, pid }
             }
         }
-        Event::Start(_) | Event::Stop(_) | Event::Grant(_) => return None,
+        Event::Start(_) | Event::Stop(_) | Event::Grant(_) | Event::Snapshot { .. } => return None,
     })
 }
 
@@ -270,6 +273,10 @@ impl Ctx<'_> {
             Instant::now(),
             Box::new(unrep_bus::proc_state),
         );
+        if let Some(c) = &self.opts.resume {
+            m.resume(c.resume.step, c.history())
+                .map_err(|e| failed(format!("resuming: {e:#}")))?;
+        }
         let span = progress_span(self.s.steps() + 1);
         let mut ev = EventLoop {
             ctx: self,
@@ -432,13 +439,15 @@ impl EventLoop<'_> {
         let grace = Duration::from_secs_f64(s.scenario.network.partition_grace_s);
         let input_timeout_ms =
             (opts.step_timeout.as_millis() as u64) * 2 + grace.as_millis() as u64;
-        Start::new(
+        let mut start = Start::new(
             self.ctx.run_id,
             s,
             self.ctx.members(),
             input_timeout_ms,
             opts.realtime,
-        )
+        );
+        start.resume = opts.resume.as_ref().map(|c| c.resume.clone());
+        start
     }
 
     fn stop(&self, stop: Stop) {

@@ -68,6 +68,29 @@ impl Completion {
         Ok(m)
     }
 
+    /// A resumed run: the parent log's outputs of every step before the
+    /// first, completed as if they had arrived (the hash and the summary
+    /// cover the whole run). Fails unless they complete exactly the steps
+    /// before `first`.
+    pub fn replay_history<'a>(
+        &mut self,
+        first: u64,
+        outputs: impl IntoIterator<Item = (&'a str, &'a [u8])>,
+    ) -> anyhow::Result<()> {
+        for (node, bytes) in outputs {
+            self.insert(node, bytes)
+                .map_err(|why| anyhow::anyhow!("the parent log's {node} output: {why:?}"))?;
+        }
+        self.advance();
+        if self.next != first {
+            anyhow::bail!(
+                "the parent log completes steps up to {} only, not the {first} before the resume",
+                self.next
+            );
+        }
+        Ok(())
+    }
+
     /// Samples refused so far (malformed, off the clock, a second different copy).
     pub fn rejected(&self) -> u64 {
         self.store.rejected
@@ -282,6 +305,8 @@ pub struct Pacer {
     last: u64,
     /// The first step not yet granted.
     pub next_grant: u64,
+    /// The run's first step (a resumed run's): due at the start.
+    first: u64,
     pub overruns: u64,
     pub max_late_ms: f64,
 }
@@ -294,6 +319,7 @@ impl Pacer {
             clock,
             last,
             next_grant: 0,
+            first: 0,
             overruns: 0,
             max_late_ms: 0.0,
         }
@@ -302,12 +328,19 @@ impl Pacer {
     /// Starts the pacing over from `start` (the start message).
     pub fn restart(&mut self, start: Instant) {
         self.start = start;
-        self.next_grant = 0;
+        self.next_grant = self.first;
+    }
+
+    /// A resumed run: `first` is due at the start, the steps after it paced from there.
+    pub fn begin_at(&mut self, first: u64) {
+        self.first = first;
+        self.next_grant = first;
     }
 
     /// When step `k` falls due.
     pub fn due(&self, k: u64) -> Instant {
-        self.start + Duration::from_secs_f64(self.clock.at(k).t_s() / self.factor)
+        let t_s = self.clock.at(k).t_s() - self.clock.at(self.first).t_s();
+        self.start + Duration::from_secs_f64(t_s.max(0.0) / self.factor)
     }
 
     /// The grant to send now, if a step has fallen due: every step up to

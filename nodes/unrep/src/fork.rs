@@ -1,0 +1,237 @@
+//! `unrep run --from RUN.mcap --at T [--controller NAME]`: closed-loop
+//! replay from a logged moment, in process.
+//!
+//! Sequence: read the log (with its chain of parents); restore every node
+//! from the last snapshot at or before T (the steps before it come from the
+//! log, for the hash and the figures); re-simulate to T with the logged
+//! configuration, every output checked bit for bit against the log; at T
+//! swap in the named controller (a fresh one, as a unit plugged in at that
+//! moment); go on closed loop to the end of the scenario. Unlike `unrep
+//! replay` (open loop), the ship answers the new controller.
+
+use crate::cli::RunArgs;
+use crate::commands::{bad, Failure};
+use crate::output::Staged;
+use anyhow::{anyhow, Context};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use unrep_msgs::flow::{period_of, Msg};
+use unrep_msgs::{ResolvedScenario, StepOutputs, NODE_NAMES};
+use unrep_orchestra::replay::{add_diffs, compare, field_diffs, read_log, Diffs, FieldDiff, Log};
+use unrep_sim::summary::metrics;
+use unrep_sim::{InProcess, Metrics, Observer, RunRecord};
+
+/// One run's figures in fork.json.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunFigures {
+    pub controller: String,
+    pub state_hash: String,
+    pub time_to_station_s: Option<f64>,
+    pub min_lat_sep_alongside_ft: Option<f64>,
+    pub min_clearance_ft: f64,
+    pub rms_lat_err_ft: f64,
+}
+
+/// fork.json.
+#[derive(Debug, Clone, Serialize)]
+pub struct ForkReport {
+    pub log: PathBuf,
+    pub at_s: f64,
+    pub at_step: u64,
+    /// The snapshot every node was restored from (0: none, from the start).
+    pub restored_step: u64,
+    /// Steps re-simulated from the snapshot to T, each identical to the log.
+    pub resimulated_steps: u64,
+    pub original: RunFigures,
+    pub fork: RunFigures,
+    /// The first step at which any output differs (None: the same run).
+    pub first_diff_step: Option<u64>,
+    /// Per `node.field`, from T on: max and RMS difference to the logged run.
+    pub fields: BTreeMap<String, FieldDiff>,
+}
+
+fn figures(controller: &str, hash: &str, m: &Metrics) -> RunFigures {
+    RunFigures {
+        controller: controller.to_string(),
+        state_hash: hash.to_string(),
+        time_to_station_s: m.time_to_station_s,
+        min_lat_sep_alongside_ft: m.min_lat_sep_alongside_ft,
+        min_clearance_ft: m.min_clearance_ft,
+        rms_lat_err_ft: m.rms_lat_err_ft,
+    }
+}
+
+/// The log's run, step by step, as the figures see it.
+fn logged_record(log: &Log) -> anyhow::Result<(Vec<StepOutputs>, RunRecord)> {
+    let s = &log.scenario;
+    let obs = Observer::new(s);
+    let mut steps = vec![];
+    let mut rows = vec![];
+    let mut hash = unrep_msgs::StateHash::new();
+    let mut collision = None;
+    for k in 0..=s.steps() {
+        let Some(out) = log.step(k) else { break };
+        hash.feed_step(&out);
+        let row = obs.row(&out);
+        rows.push(row);
+        steps.push(out);
+        collision = obs.collision(&row);
+        if collision.is_some() {
+            break;
+        }
+    }
+    let rec = RunRecord {
+        metrics: metrics(&rows, s, collision),
+        state_hash: hash.hex(),
+        steps: rows.len() as u64,
+        rows,
+    };
+    Ok((steps, rec))
+}
+
+/// The fork's scenario: the log's, with the named controller.
+fn fork_scenario(log: &Log, controller: Option<&str>) -> Result<ResolvedScenario, Failure> {
+    let mut s = log.scenario.clone();
+    if let Some(c) = controller {
+        if !["conning-officer", "station-keeper"].contains(&c) {
+            return Err(bad(format!(
+                "--controller = {c}: a fork runs in process (conning-officer or station-keeper)"
+            )));
+        }
+        s.scenario.controller = c.to_string();
+    }
+    Ok(s)
+}
+
+/// Runs the fork and writes summary.json, fork.json and the plots into `a.out`.
+pub fn run(a: &RunArgs, from: &Path) -> Result<(), Failure> {
+    let log = read_log(from).map_err(bad)?;
+    let s = &log.scenario;
+    let at_s = a.at.expect("clap: --at with --from");
+    if !(at_s.is_finite() && (0.0..=s.scenario.duration_s).contains(&at_s)) {
+        return Err(bad(format!(
+            "--at = {at_s}: must be within the run (0 to {} s)",
+            s.scenario.duration_s
+        )));
+    }
+    let forked = fork_scenario(&log, a.controller.as_deref())?;
+    let at = s.clock().steps_in(at_s);
+    let (logged, original) = logged_record(&log)?;
+    if (logged.len() as u64) <= at {
+        return Err(bad(format!(
+            "--at = {at_s}: the log ends at step {}",
+            logged.len()
+        )));
+    }
+    let staged = Staged::new(&a.out)
+        .with_context(|| format!("creating output directory {}", a.out.display()))?;
+    let wall = std::time::Instant::now();
+    let c = unrep_orchestra::resume::resume_points(&log, at)
+        .first()
+        .copied()
+        .unwrap_or(0);
+    let mut r = InProcess::new(s).map_err(|e| anyhow!(e))?;
+    if c > 0 {
+        let p = unrep_orchestra::resume::continuation(&log, from, c).map_err(bad)?;
+        r.resume(&logged[..c as usize], &p.resume.snapshots)
+            .map_err(|e| anyhow!(e))?;
+    }
+    let obs = Observer::new(&forked);
+    let mut rows: Vec<_> = logged[..c as usize].iter().map(|o| obs.row(o)).collect();
+    // Re-simulate to T with the logged configuration: every output as logged.
+    for k in c..at {
+        let out = *r.step().map_err(|e| anyhow!(e))?;
+        for n in NODE_NAMES {
+            if k.is_multiple_of(period_of(s, n)) {
+                if let Some(d) = compare(&log, n, k, &Msg::of(n, &out).expect("node")) {
+                    return Err(Failure::from(anyhow!(
+                        "re-simulating {} from step {c}: step {k} differs from the log ({} {}: logged {}, now {}); was it written by another build?",
+                        from.display(), d.topic, d.field, d.logged, d.rerun
+                    )));
+                }
+            }
+        }
+        rows.push(obs.row(&out));
+    }
+    if forked.scenario.controller != s.scenario.controller {
+        r.controller = unrep_controller::Controller::new(&forked).map_err(|e| anyhow!(e))?;
+    }
+    let mut diffs: BTreeMap<&str, Diffs> = BTreeMap::new();
+    let mut compared = 0;
+    let mut first_diff = None;
+    let mut collision = None;
+    for k in at..=forked.steps() {
+        let out = *r.step().map_err(|e| anyhow!(e))?;
+        let row = obs.row(&out);
+        rows.push(row);
+        if let Some(o) = logged.get(k as usize) {
+            compared += 1;
+            for n in NODE_NAMES {
+                let (a, b) = (Msg::of(n, o).expect("node"), Msg::of(n, &out).expect("node"));
+                add_diffs(diffs.entry(n).or_default(), &a, &b, k);
+                if first_diff.is_none() && compare(&log, n, k, &b).is_some() {
+                    first_diff = Some(k);
+                }
+            }
+        }
+        collision = obs.collision(&row);
+        if collision.is_some() {
+            break;
+        }
+    }
+    let rec = RunRecord {
+        metrics: metrics(&rows, &forked, collision),
+        state_hash: r.state_hash(),
+        steps: rows.len() as u64,
+        rows,
+    };
+    let fields = diffs
+        .into_iter()
+        .flat_map(|(n, d)| field_diffs(d, &format!("{n}."), compared))
+        .collect();
+    let report = ForkReport {
+        log: from.to_path_buf(),
+        at_s,
+        at_step: at,
+        restored_step: c,
+        resimulated_steps: at - c,
+        original: figures(
+            &s.scenario.controller,
+            &original.state_hash,
+            &original.metrics,
+        ),
+        fork: figures(&forked.scenario.controller, &rec.state_hash, &rec.metrics),
+        first_diff_step: first_diff,
+        fields,
+    };
+    crate::commands::write_results(&staged, &forked, rec, wall.elapsed().as_secs_f64())?;
+    crate::commands::write_json(&staged.path().join("fork.json"), &report)?;
+    staged.commit().context("moving results into place")?;
+    if a.json {
+        crate::commands::print_json(&report)?;
+    } else {
+        println!(
+            "fork of {} at t = {at_s} s (restored at step {c}, re-simulated {} steps, identical to the log)",
+            from.display(),
+            at - c
+        );
+        for f in [&report.original, &report.fork] {
+            println!(
+                "  {:16} time to station {}, closest alongside {}, hash {}",
+                f.controller,
+                f.time_to_station_s
+                    .map_or("never".into(), |t| format!("{t:.1} s")),
+                f.min_lat_sep_alongside_ft
+                    .map_or("-".into(), |d| format!("{d:.1} ft")),
+                &f.state_hash[..12]
+            );
+        }
+        println!(
+            "  first difference: {}; results in {}",
+            first_diff.map_or("none (the same run)".into(), |k| format!("step {k}")),
+            a.out.display()
+        );
+    }
+    Ok(())
+}
