@@ -451,6 +451,23 @@ fn a_cut_longer_than_the_grace_fails_naming_the_unreachable_nodes() {
         "log ends at {last_s} s, failure at {t} s"
     );
     assert!(!out.join("summary.json").exists());
+    // Issue 12: the failed run continues from its last snapshots, here on
+    // one host, to the hash of the run never cut.
+    let resumed = dir.path().join("resumed");
+    let o = common::unrep(&[
+        "resume",
+        mcap.to_str().unwrap(),
+        "--out",
+        resumed.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    assert_eq!(summary_hash(&resumed), inproc_hash(&scenario));
+    let v = common::unrep(&["verify", resumed.join("run.mcap").to_str().unwrap()]);
+    assert!(
+        common::stdout(&v).starts_with("identical (72004 messages over 18001 steps)"),
+        "{}",
+        common::stdout(&v)
+    );
 }
 
 /// Peer mode across hosts, no router: the launcher listens on `a`'s

@@ -872,7 +872,9 @@ impl ResolvedScenario {
     }
     /// Steps between checkpoints (`[checkpoint] every_s`, at least 1).
     pub fn checkpoint_steps(&self) -> u64 {
-        self.clock().steps_in(self.scenario.checkpoint.every_s).max(1)
+        self.clock()
+            .steps_in(self.scenario.checkpoint.every_s)
+            .max(1)
     }
 }
 

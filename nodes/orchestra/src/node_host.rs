@@ -23,8 +23,7 @@ use unrep_msgs::control::{
 };
 use unrep_msgs::flow::{current_step, period_of, upstream};
 use unrep_msgs::{
-    initial_messages, Clock, Node, NodeError, ResolvedScenario, Snapshot, StepOutputs,
-    MSGS_VERSION,
+    initial_messages, Clock, Node, NodeError, ResolvedScenario, Snapshot, StepOutputs, MSGS_VERSION,
 };
 use unrep_sim::runner;
 use zenoh::Wait;
@@ -327,7 +326,11 @@ enum Waited {
 
 impl Host<'_> {
     /// Takes one event; `Ok(false)` when the launcher has stopped the run.
-    fn take<N: Node + Snapshot>(&mut self, core: &mut NodeCore<N>, ev: Event) -> anyhow::Result<bool>
+    fn take<N: Node + Snapshot>(
+        &mut self,
+        core: &mut NodeCore<N>,
+        ev: Event,
+    ) -> anyhow::Result<bool>
     where
         N::Output: Serialize,
     {

@@ -442,7 +442,10 @@ mod tests {
         );
         rec.record("disturbance", &bytes("disturbance", &steps[8]))
             .unwrap();
-        assert!(!rec.finished(t0), "every output, but no node's last snapshot");
+        assert!(
+            !rec.finished(t0),
+            "every output, but no node's last snapshot"
+        );
         let snap = |node: &str, reason: &str| {
             let n = NodeSnapshot {
                 node: node.into(),
@@ -456,7 +459,8 @@ mod tests {
         // Refused: another node's snapshot on this node's key, and nonsense.
         rec.snapshot("plant", &snap("sensor", "end")).unwrap();
         rec.snapshot("plant", b"{").unwrap();
-        rec.snapshot("plant", &snap("plant", SNAP_CHECKPOINT)).unwrap();
+        rec.snapshot("plant", &snap("plant", SNAP_CHECKPOINT))
+            .unwrap();
         assert!(!rec.finished(t0), "a checkpoint is not the last snapshot");
         for n in NODE_NAMES {
             rec.snapshot(n, &snap(n, "end")).unwrap();

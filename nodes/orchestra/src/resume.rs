@@ -96,7 +96,12 @@ pub fn continuation(log: &Log, path: &Path, at: u64) -> anyhow::Result<Continuat
     }
     let snapshots = NODE_NAMES
         .iter()
-        .map(|n| (n.to_string(), log.snapshots[&(n.to_string(), c)].state.clone()))
+        .map(|n| {
+            (
+                n.to_string(),
+                log.snapshots[&(n.to_string(), c)].state.clone(),
+            )
+        })
         .collect();
     let held = NODE_NAMES
         .iter()

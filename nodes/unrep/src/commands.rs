@@ -9,8 +9,8 @@ use anyhow::Context;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use unrep_orchestra::resume::Continuation;
 use unrep_msgs::{config, ResolvedScenario};
+use unrep_orchestra::resume::Continuation;
 
 /// Exit code for bad input (files, fields, values).
 pub const EXIT_BAD_INPUT: u8 = 2;
@@ -382,7 +382,12 @@ pub fn write_results(
 }
 
 /// summary.json and the plots of `ran` into `staged`.
-fn write_run(staged: &Staged, s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> anyhow::Result<Summary> {
+fn write_run(
+    staged: &Staged,
+    s: &ResolvedScenario,
+    ran: &Ran,
+    wall_s: f64,
+) -> anyhow::Result<Summary> {
     let summary = summary(s, ran, wall_s);
     write_json(&staged.path().join("summary.json"), &summary)?;
     let rec = &ran.rec;

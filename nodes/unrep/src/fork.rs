@@ -168,7 +168,10 @@ pub fn run(a: &RunArgs, from: &Path) -> Result<(), Failure> {
         if let Some(o) = logged.get(k as usize) {
             compared += 1;
             for n in NODE_NAMES {
-                let (a, b) = (Msg::of(n, o).expect("node"), Msg::of(n, &out).expect("node"));
+                let (a, b) = (
+                    Msg::of(n, o).expect("node"),
+                    Msg::of(n, &out).expect("node"),
+                );
                 add_diffs(diffs.entry(n).or_default(), &a, &b, k);
                 if first_diff.is_none() && compare(&log, n, k, &b).is_some() {
                     first_diff = Some(k);
