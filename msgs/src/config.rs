@@ -394,6 +394,8 @@ pub struct Scenario {
     pub network: Network,
     #[serde(default)]
     pub checkpoint: Checkpoint,
+    #[serde(default)]
+    pub restart: Restart,
 }
 
 fn one() -> u64 {
@@ -819,6 +821,22 @@ impl Default for Network {
         Network {
             partition_grace_s: 10.0,
         }
+    }
+}
+
+/// What the launcher does when a node's process dies (docs/protocol.md,
+/// "Restarts").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Restart {
+    /// A node process that dies is started again this many times at most
+    /// (per node): it restores its last snapshot and catches up from the
+    /// other nodes' history. 0: the run fails at once (as `--no-restart`).
+    pub max_restarts: u32,
+}
+impl Default for Restart {
+    fn default() -> Self {
+        Restart { max_restarts: 3 }
     }
 }
 
@@ -1491,6 +1509,13 @@ impl Scenario {
             ));
         }
         c.positive("checkpoint.every_s", self.checkpoint.every_s)?;
+        if self.restart.max_restarts > 100 {
+            return Err(c.fail(
+                "restart.max_restarts",
+                self.restart.max_restarts,
+                "must be at most 100",
+            ));
+        }
         if self.periods.plant != 1 {
             return Err(c.fail(
                 "periods.plant",

@@ -30,6 +30,10 @@ pub struct Start {
     /// A run continued from a log's snapshots (None: from step 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resume: Option<Resume>,
+    /// A start for one restarted node only (the others ignore it): the
+    /// node, which restores `resume` (at step 0 without a snapshot: from the start).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub restart_of: Option<String>,
 }
 
 impl Start {
@@ -49,6 +53,7 @@ impl Start {
             input_timeout_ms,
             realtime,
             resume: None,
+            restart_of: None,
         }
     }
 
@@ -92,8 +97,13 @@ pub struct Resume {
     /// Each compute node's state before `step` ([`NodeSnapshot::state`]).
     pub snapshots: BTreeMap<String, serde_json::Value>,
     /// Each compute node's output current at `step - 1`, as logged (JSON
-    /// text): what its downstream nodes read at `step`.
+    /// text): what its downstream nodes read at `step`. Empty for a
+    /// restarted node, which asks the other nodes' history for them.
     pub held: BTreeMap<String, String>,
+    /// A restarted node: the run has outputs up to this step already, so
+    /// the node asks for its inputs at once instead of waiting for them.
+    #[serde(default)]
+    pub catch_up_to: u64,
 }
 
 /// Real-time pacing: every step up to `until_step` may be computed.

@@ -166,8 +166,8 @@ fn subscribe(
 
 /// The subscriptions of process `name`: the outputs it reads (all when
 /// `None`), the control keys, the heartbeats it follows and liveliness.
-/// An observer of every output other than the coordinator (the recorder)
-/// also follows every node's snapshots.
+/// An observer of every output (the launcher, the recorder) also follows
+/// every node's snapshots.
 fn subscriptions(
     session: &zenoh::Session,
     keys: &Keys,
@@ -191,7 +191,7 @@ fn subscriptions(
             })
         })?);
     }
-    if outputs.is_none() && name != COORDINATOR {
+    if outputs.is_none() {
         let k = keys.clone();
         subs.push(subscribe(session, keys.snap_all(), sink, move |s| {
             let node = k.suffix(s.key_expr().as_str(), "snap")?.to_string();

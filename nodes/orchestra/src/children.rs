@@ -30,9 +30,18 @@ pub struct Children {
     procs: BTreeMap<String, Handle>,
 }
 
+/// The log file of a child: `NAME.log`, `NAME.restart-N.log` for its Nth restart.
+pub fn log_name(node: &str, attempt: u32) -> String {
+    if attempt == 0 {
+        format!("{node}.log")
+    } else {
+        format!("{node}.restart-{attempt}.log")
+    }
+}
+
 /// The last lines of a child's log, for error messages.
-pub fn log_tail(logs: &Path, node: &str) -> String {
-    let text = std::fs::read_to_string(logs.join(format!("{node}.log"))).unwrap_or_default();
+pub fn log_tail(logs: &Path, file: &str) -> String {
+    let text = std::fs::read_to_string(logs.join(file)).unwrap_or_default();
     let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
     lines[lines.len().saturating_sub(3)..].join(" | ")
 }
@@ -45,6 +54,8 @@ pub struct Spawn<'a> {
     pub zenoh: &'a Path,
     pub logs: &'a Path,
     pub extra: Vec<std::ffi::OsString>,
+    /// 0 for the first process of the node, N for its Nth restart.
+    pub attempt: u32,
 }
 
 impl Children {
@@ -57,7 +68,8 @@ impl Children {
         exits: mpsc::UnboundedSender<E>,
         wrap: fn(Exit) -> E,
     ) -> std::io::Result<()> {
-        let log = std::fs::File::create(sp.logs.join(format!("{}.log", sp.node)))?;
+        let file = log_name(sp.node, sp.attempt);
+        let log = std::fs::File::create(sp.logs.join(&file))?;
         let mut cmd = tokio::process::Command::new(sp.exe);
         cmd.args(["node", sp.node, "--run-id", sp.run_id, "--zenoh"])
             .arg(sp.zenoh)
@@ -80,7 +92,7 @@ impl Children {
                 }
             };
             let status = status.map_or_else(|e| format!("unknown: {e}"), |s| s.to_string());
-            let log_tail = log_tail(&logs, &node);
+            let log_tail = log_tail(&logs, &file);
             let _ = exits.send(wrap(Exit {
                 node,
                 status,

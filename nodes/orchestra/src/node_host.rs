@@ -93,14 +93,18 @@ where
     /// Continues a run at `r.step`: the node's state restored from its
     /// snapshot, its upstreams' outputs current at `r.step - 1` held as if
     /// they had just arrived (docs/protocol.md, "Resuming").
+    /// At step 0 without a snapshot (a node restarted before its first
+    /// checkpoint) the node starts afresh.
     pub fn resume(&mut self, r: &Resume) -> anyhow::Result<()> {
-        let state = r.snapshots.get(&self.name).with_context(|| {
-            format!(
+        match r.snapshots.get(&self.name) {
+            Some(state) => self.node.restore(state)?,
+            None if r.step == 0 => {}
+            None => bail!(
                 "resuming at step {}: no snapshot of `{}`",
-                r.step, self.name
-            )
-        })?;
-        self.node.restore(state)?;
+                r.step,
+                self.name
+            ),
+        }
         self.k = r.step.div_ceil(self.my_period) * self.my_period;
         self.next_checkpoint = (r.step / self.every + 1) * self.every;
         for (n, json) in &r.held {
@@ -259,6 +263,8 @@ pub fn wait_start(
                 JOIN_TIMEOUT.as_secs()
             ),
             Some(Event::Start(b)) => match serde_json::from_slice::<Start>(&b) {
+                // Another member's restart.
+                Ok(s) if s.restart_of.as_ref().is_some_and(|n| *n != conn.name) => {}
                 Ok(s) if s.msgs_version == MSGS_VERSION => return Ok(Some(s)),
                 Ok(s) => bail!(
                     "the launcher speaks message version {}, this node {MSGS_VERSION}",
@@ -315,6 +321,9 @@ struct Host<'a> {
     /// The run's partition grace.
     grace: Duration,
     input_timeout: Duration,
+    /// A restarted node: up to this step its inputs exist already, so it
+    /// asks for them at once.
+    eager_until: u64,
 }
 
 /// What waiting ended with.
@@ -378,6 +387,11 @@ impl Host<'_> {
     {
         let since = Instant::now();
         let deadline = since + self.input_timeout;
+        if core.k <= self.eager_until {
+            for (n, st) in core.missing() {
+                self.conn.refetch(n, st);
+            }
+        }
         while !core.ready() {
             let now = Instant::now();
             if now >= deadline {
@@ -469,6 +483,14 @@ where
     let mut core = NodeCore::new(&name, s, make(s)?, input, start.realtime.is_some());
     if let Some(r) = &start.resume {
         core.resume(r)?;
+        if start.restart_of.is_some() {
+            tracing::info!(
+                node = name,
+                "restarted: from step {}, catching up to step {}",
+                r.step,
+                r.catch_up_to
+            );
+        }
     }
     let snaps = conn.snapshot_port(&name)?;
     let put_snapshot = |snap: NodeSnapshot| -> anyhow::Result<()> {
@@ -485,6 +507,7 @@ where
         launcher_heard: Instant::now(),
         grace: Duration::from_secs_f64(s.scenario.network.partition_grace_s),
         input_timeout: Duration::from_millis(start.input_timeout_ms),
+        eager_until: start.resume.as_ref().map_or(0, |r| r.catch_up_to),
     };
     for (n, b) in early {
         core.accept(&n, &b);
@@ -672,6 +695,7 @@ mod tests {
                     (n.to_string(), String::from_utf8(b).unwrap())
                 })
                 .collect(),
+            catch_up_to: 0,
         };
         let mut b = NodeCore::new(name, &s, make(&s), input, false);
         b.resume(&resume).unwrap();

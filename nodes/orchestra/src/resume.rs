@@ -124,6 +124,7 @@ pub fn continuation(log: &Log, path: &Path, at: u64) -> anyhow::Result<Continuat
             step: c,
             snapshots,
             held,
+            catch_up_to: 0,
         },
         scenario: s.clone(),
         history,

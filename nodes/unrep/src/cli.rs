@@ -155,6 +155,10 @@ pub struct ResumeArgs {
     /// Pace simulated time at X times wall time from the resumed step on.
     #[arg(long)]
     pub realtime: Option<f64>,
+    /// Fail at once when a node's process dies (default: restart it, up to
+    /// the scenario's [restart] max_restarts).
+    #[arg(long)]
+    pub no_restart: bool,
     /// Print summary.json to stdout instead of the short report.
     #[arg(long)]
     pub json: bool,
@@ -203,6 +207,12 @@ pub struct RunArgs {
     /// then reports overruns and max_lateness_ms. Default: as fast as lockstep allows.
     #[arg(long)]
     pub realtime: Option<f64>,
+    /// Fail at once when a node's process dies. Default: the launcher holds
+    /// simulated time, starts a new process of the node, which restores its
+    /// last snapshot and catches up from the other nodes' history, up to
+    /// the scenario's [restart] max_restarts (3) per node.
+    #[arg(long)]
+    pub no_restart: bool,
     /// Override the scenario's seed.
     #[arg(long)]
     pub seed: Option<u64>,

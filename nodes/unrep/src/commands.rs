@@ -209,6 +209,7 @@ struct Ran {
     /// A signal stopped the run at a step boundary.
     stopped: Option<crate::launcher::Interrupted>,
     resumed_from: Option<crate::report::ResumedFrom>,
+    restarts: Vec<crate::launcher::Restart>,
 }
 
 /// The zenoh run of `unrep run`; on failure the staged directory is kept
@@ -235,6 +236,7 @@ fn run_zenoh(
         realtime: a.realtime,
         live: a.live,
         resume,
+        no_restart: a.no_restart,
     };
     if let Some(addr) = &opts.live {
         eprintln!("live: open ws://{addr} in Foxglove (Open connection -> Foxglove WebSocket)");
@@ -252,6 +254,7 @@ fn run_zenoh(
                 paced: r.overruns.zip(r.max_lateness_ms),
                 stopped: r.stopped,
                 resumed_from,
+                restarts: r.restarts,
             },
             staged,
         )),
@@ -294,6 +297,7 @@ fn resume(r: ResumeArgs) -> Done {
         manual: vec![],
         controller: None,
         realtime: r.realtime,
+        no_restart: r.no_restart,
         seed: None,
         profile: None,
         live: None,
@@ -328,6 +332,7 @@ fn execute(a: RunArgs, s: &ResolvedScenario, resume: Option<Arc<Continuation>>) 
             paced: None,
             stopped: None,
             resumed_from: None,
+            restarts: vec![],
         };
         (ran, staged)
     } else {
@@ -377,6 +382,7 @@ pub fn write_results(
         paced: None,
         stopped: None,
         resumed_from: None,
+        restarts: vec![],
     };
     write_run(staged, s, &ran, wall_s)
 }
@@ -421,6 +427,7 @@ fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
         max_lateness_ms: ran.paced.map(|p| p.1),
         stopped: ran.stopped.clone(),
         resumed_from: ran.resumed_from.clone(),
+        restarts: ran.restarts.clone(),
     }
 }
 

@@ -40,6 +40,10 @@ pub struct Summary {
     /// (the figures above are those of the whole run).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub resumed_from: Option<ResumedFrom>,
+    /// Nodes whose process died and was started again: node, how it ended,
+    /// the step, the step restored, the wall time lost.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub restarts: Vec<unrep_orchestra::launcher::Restart>,
 }
 
 /// Where `unrep resume` continued a run.
@@ -69,6 +73,18 @@ pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
             o,
             "  resumed {} at t = {:.2} s (step {}): the figures below are the whole run's",
             r.log, r.t_s, r.step
+        );
+    }
+    for r in &s.restarts {
+        let _ = writeln!(
+            o,
+            "  restarted `{}` ({}) at t = {:.2} s from its snapshot at step {}; {} lost",
+            r.node,
+            r.status,
+            r.t_s,
+            r.restored_step,
+            r.wall_lost_s
+                .map_or("-".into(), |w| format!("{w:.2} s"))
         );
     }
     if let Some(i) = &s.stopped {

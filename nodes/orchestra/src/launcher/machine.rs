@@ -22,7 +22,7 @@
 use super::rules::{Completion, Pacer, Partition, PartitionChange, Reachability};
 use std::time::{Duration, Instant};
 use unrep_bus::{Members, ProcState, REFETCH_AFTER, SILENCE};
-use unrep_msgs::control::{Failed, Stop, RECORDER};
+use unrep_msgs::control::{Failed, NodeSnapshot, Resume, Stop, RECORDER, SNAP_CHECKPOINT};
 use unrep_msgs::ResolvedScenario;
 
 /// What the machine must know of a run, fixed before it starts.
@@ -41,6 +41,9 @@ pub struct Plan {
     pub grace: Duration,
     /// Real-time pacing factor (None: as fast as lockstep allows).
     pub realtime: Option<f64>,
+    /// A child that dies is started again this many times at most (per
+    /// node); 0: the run fails at once.
+    pub max_restarts: u32,
 }
 
 /// Something that happened to the run.
@@ -56,6 +59,8 @@ pub enum Input {
     MemberDown { node: String, pid: u32 },
     /// A node output on `out/<node>`.
     Output { node: String, bytes: Vec<u8> },
+    /// A node's snapshot on `snap/<node>`.
+    Snapshot { node: String, bytes: Vec<u8> },
     /// A process said it is there.
     Heartbeat { node: String, pid: u32 },
     /// `ctl/failed/<node>`: a node's report that its step failed.
@@ -91,6 +96,29 @@ pub enum Action {
     Stop(Stop),
     /// Wait for every child until `within` from now, then kill the rest.
     Reap { within: Duration },
+    /// Start a new process of a member whose process died (its `attempt`th).
+    Respawn { node: String, attempt: u32 },
+    /// Publish the start of a restarted member: it restores `resume` (at
+    /// step 0, with no snapshot: from the start) and catches up.
+    Restart {
+        node: String,
+        resume: unrep_msgs::control::Resume,
+    },
+}
+
+/// A member whose process died and was started again (summary.json).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Restart {
+    pub node: String,
+    /// How its process ended.
+    pub status: String,
+    /// The run's next step when it died, and its time [s].
+    pub step: u64,
+    pub t_s: f64,
+    /// The step its new process restored (its last snapshot; 0: from the start).
+    pub restored_step: u64,
+    /// Wall time from the death to the next step completed [s].
+    pub wall_lost_s: Option<f64>,
 }
 
 /// Where the run is.
@@ -135,6 +163,14 @@ pub struct Machine {
     pub step_wall_us: Vec<f64>,
     /// The failure, once there is one.
     pub failure: Option<String>,
+    /// Every restart so far, in order.
+    pub restarts: Vec<Restart>,
+    /// Members being restarted: since when (the new process not yet up).
+    restarting: std::collections::BTreeMap<String, (Instant, usize)>,
+    /// Restarts not yet followed by a completed step: (index, since).
+    unrecovered: Vec<(usize, Instant)>,
+    /// Each compute node's latest checkpoint snapshot.
+    snapshots: std::collections::BTreeMap<String, NodeSnapshot>,
     /// A signal stopped the run at a step boundary (not a failure: the
     /// results up to that step are written).
     pub interrupted: Option<Interrupted>,
@@ -188,6 +224,10 @@ impl Machine {
             step_wall_us: vec![],
             failure: None,
             interrupted: None,
+            restarts: vec![],
+            restarting: Default::default(),
+            unrecovered: vec![],
+            snapshots: Default::default(),
         }
     }
 
@@ -203,6 +243,21 @@ impl Machine {
             p.begin_at(first);
         }
         Ok(())
+    }
+
+    /// The snapshots a restarted node may restore before any of its own
+    /// arrive (a resumed run's).
+    pub fn seed_snapshots(&mut self, r: &unrep_msgs::control::Resume) {
+        for (node, state) in &r.snapshots {
+            let snap = NodeSnapshot {
+                node: node.clone(),
+                step: r.step,
+                t_s: self.completion.t_s(r.step),
+                reason: unrep_msgs::control::SNAP_CHECKPOINT.into(),
+                state: state.clone(),
+            };
+            self.snapshots.insert(node.clone(), snap);
+        }
     }
 
     /// Whether the run has reached Finished or Failed.
@@ -290,7 +345,10 @@ impl Machine {
                     act,
                 )
             }
-            Input::Heartbeat { .. } | Input::FailureReport { .. } | Input::Tick => {}
+            Input::Heartbeat { .. }
+            | Input::FailureReport { .. }
+            | Input::Snapshot { .. }
+            | Input::Tick => {}
         }
         if self.members.has_all(&self.plan.members) {
             self.start(now, act);
@@ -346,13 +404,21 @@ impl Machine {
                 }
             }
             Input::Output { node, bytes } => self.take_output(now, &node, &bytes, act),
+            Input::Snapshot { node, bytes } => self.take_snapshot(&node, &bytes),
             Input::MemberUp { node, pid, host } => {
                 self.members.up(&node, pid, &host);
                 self.reach.token(&node, true);
+                self.reach.hear(&node, now);
+                if self.restarting.contains_key(&node) {
+                    self.restarted(now, &node, act);
+                }
             }
             Input::MemberDown { node, pid } => {
-                self.members.down(&node, pid);
-                self.reach.token(&node, false);
+                // An older process of a restarted member going away changes nothing.
+                if self.members.up.get(&node).is_some_and(|(p, _)| *p == pid) {
+                    self.members.down(&node, pid);
+                    self.reach.token(&node, false);
+                }
             }
             Input::FailureReport { node, bytes } => {
                 match serde_json::from_slice::<Failed>(&bytes) {
@@ -370,12 +436,17 @@ impl Machine {
             } => {
                 // The recorder may finish once every step is complete.
                 if node != RECORDER || !self.completion.done() {
-                    let m = format!(
-                        "node `{node}` exited ({status}) at t = {:.2} s (step {}): {log_tail}",
-                        self.completion.done_t_s(),
-                        self.completion.next.saturating_sub(1)
-                    );
-                    return self.fail(now, m, act);
+                    if self.may_restart(&node) {
+                        self.restart(now, node, status, act);
+                    } else {
+                        let m = format!(
+                            "node `{node}` exited ({status}) at t = {:.2} s (step {}){}: {log_tail}",
+                            self.completion.done_t_s(),
+                            self.completion.next.saturating_sub(1),
+                            self.restarts_of(&node)
+                        );
+                        return self.fail(now, m, act);
+                    }
                 }
             }
             Input::Signal(sig) => return self.interrupt(now, sig, act),
@@ -394,6 +465,11 @@ impl Machine {
         }
         let before = self.completion.next;
         let n = self.completion.advance();
+        if n > 0 {
+            for (i, since) in self.unrecovered.drain(..) {
+                self.restarts[i].wall_lost_s = Some((now - since).as_secs_f64());
+            }
+        }
         for k in before..before + n {
             self.step_wall_us
                 .push((now - self.last_done).as_secs_f64() * 1e6);
@@ -427,7 +503,7 @@ impl Machine {
             .reach
             .token_lost
             .iter()
-            .find(|n| self.proc_state(n) == ProcState::Gone)
+            .find(|n| self.proc_state(n) == ProcState::Gone && !self.may_restart(n))
             .cloned();
         if let Some(n) = dead {
             let m = format!(
@@ -444,12 +520,107 @@ impl Machine {
             }
         }
         self.ask_again(now, act);
-        if self.stall(now, act) {
+        if self.restart_overdue(now, act) || self.stall(now, act) {
             return;
         }
         if let Some(until) = self.pacer.as_mut().and_then(|p| p.grant(now)) {
             act.push(Action::Grant(until));
         }
+    }
+
+    // ------------------------------------------------------------ restarts
+
+    /// A member the launcher started, with restarts left (the recorder once
+    /// it may finish is not restarted: it has).
+    fn may_restart(&self, node: &str) -> bool {
+        self.plan.children.iter().any(|c| c == node)
+            && node != RECORDER
+            && self.restarts.iter().filter(|r| r.node == node).count()
+                < self.plan.max_restarts as usize
+    }
+
+    /// ", after N restarts" when `node` was restarted before.
+    fn restarts_of(&self, node: &str) -> String {
+        match self.restarts.iter().filter(|r| r.node == node).count() {
+            0 => String::new(),
+            1 => " after 1 restart".into(),
+            n => format!(" after {n} restarts"),
+        }
+    }
+
+    fn take_snapshot(&mut self, node: &str, bytes: &[u8]) {
+        if let Ok(s) = serde_json::from_slice::<NodeSnapshot>(bytes) {
+            if s.node == node && s.reason == SNAP_CHECKPOINT {
+                self.snapshots.insert(node.to_string(), s);
+            }
+        }
+    }
+
+    /// `node`'s process died: simulated time holds (its consumers wait for
+    /// it) while a new process starts.
+    fn restart(&mut self, now: Instant, node: String, status: String, act: &mut Vec<Action>) {
+        let step = self.completion.next;
+        let restored_step = self.snapshots.get(&node).map_or(0, |s| s.step);
+        let attempt = self.restarts.iter().filter(|r| r.node == node).count() as u32 + 1;
+        act.push(Action::Notice {
+            warn: true,
+            text: format!(
+                "node `{node}` exited ({status}) at t = {:.2} s (step {step}); restarting it from step {restored_step} (restart {attempt} of {})",
+                self.completion.done_t_s(),
+                self.plan.max_restarts
+            ),
+        });
+        self.restarts.push(Restart {
+            node: node.clone(),
+            status,
+            step,
+            t_s: self.completion.t_s(step),
+            restored_step,
+            wall_lost_s: None,
+        });
+        self.unrecovered.push((self.restarts.len() - 1, now));
+        self.restarting
+            .insert(node.clone(), (now, self.restarts.len() - 1));
+        act.push(Action::Respawn { node, attempt });
+    }
+
+    /// The new process of `node` is up: its start, with its last snapshot.
+    fn restarted(&mut self, now: Instant, node: &str, act: &mut Vec<Action>) {
+        self.restarting.remove(node);
+        self.last_progress = now;
+        let snap = self.snapshots.get(node);
+        let resume = Resume {
+            parent: "restart".into(),
+            step: snap.map_or(0, |s| s.step),
+            snapshots: snap
+                .map(|s| (node.to_string(), s.state.clone()))
+                .into_iter()
+                .collect(),
+            held: Default::default(),
+            catch_up_to: self.completion.latest_delivered(),
+        };
+        act.push(Action::Restart {
+            node: node.to_string(),
+            resume,
+        });
+    }
+
+    /// A restarted member whose new process has not come up within the
+    /// join time-out fails the run. True when it did.
+    fn restart_overdue(&mut self, now: Instant, act: &mut Vec<Action>) -> bool {
+        let late = self
+            .restarting
+            .iter()
+            .find(|(_, (since, _))| now - *since > self.plan.join_timeout)
+            .map(|(n, _)| n.clone());
+        let Some(node) = late else { return false };
+        let m = format!(
+            "node `{node}` did not come back within {} s of its restart at t = {:.2} s",
+            self.plan.join_timeout.as_secs(),
+            self.completion.done_t_s()
+        );
+        self.fail(now, m, act);
+        true
     }
 
     /// Looks at who is out of reach; true when the run failed.
@@ -508,7 +679,10 @@ impl Machine {
     /// No step completed for the step timeout (and no partition holds the
     /// run): it fails naming the node it waits for. True when it did.
     fn stall(&mut self, now: Instant, act: &mut Vec<Action>) -> bool {
-        if self.partition.holding() || now - self.last_progress <= self.plan.step_timeout {
+        if self.partition.holding()
+            || !self.restarting.is_empty()
+            || now - self.last_progress <= self.plan.step_timeout
+        {
             return false;
         }
         let (nodes, step) = self.completion.stalled();

@@ -11,7 +11,7 @@ pub mod machine;
 pub mod rules;
 
 use crate::children::{Children, Exit, Spawn};
-pub use machine::Interrupted;
+pub use machine::{Interrupted, Restart};
 use machine::{Action, Input, Machine, Plan};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -46,6 +46,9 @@ pub struct Options {
     pub live: Option<String>,
     /// Continue a logged run from its snapshots (`unrep resume`).
     pub resume: Option<Arc<crate::resume::Continuation>>,
+    /// Fail at once when a node's process dies (`--no-restart`) instead of
+    /// restarting it (`[restart] max_restarts`).
+    pub no_restart: bool,
 }
 
 impl Default for Options {
@@ -60,6 +63,7 @@ impl Default for Options {
             realtime: None,
             live: None,
             resume: None,
+            no_restart: false,
         }
     }
 }
@@ -91,6 +95,8 @@ pub struct ZenohRun {
     pub max_lateness_ms: Option<f64>,
     /// A signal stopped the run at this step (its results are up to it).
     pub stopped: Option<Interrupted>,
+    /// Nodes whose process died and was started again.
+    pub restarts: Vec<machine::Restart>,
 }
 
 /// A failed zenoh run: the message names the node and the simulated time.
@@ -171,6 +177,7 @@ struct Ctx<'a> {
 fn input(keys: &Keys, e: Event) -> Option<Input> {
     Some(match e {
         Event::Out { node, bytes } => Input::Output { node, bytes },
+        Event::Snapshot { node, bytes } => Input::Snapshot { node, bytes },
         Event::Failed { node, bytes } => Input::FailureReport { node, bytes },
         Event::Heartbeat { node, hb } => Input::Heartbeat { node, pid: hb.pid },
         Event::Alive { key, up } => {
@@ -181,7 +188,7 @@ fn input(keys: &Keys, e: Event) -> Option<Input> {
                 Input::MemberDown { node, pid }
             }
         }
-        Event::Start(_) | Event::Stop(_) | Event::Grant(_) | Event::Snapshot { .. } => return None,
+        Event::Start(_) | Event::Stop(_) | Event::Grant(_) => return None,
     })
 }
 
@@ -214,6 +221,11 @@ impl Ctx<'_> {
             join_timeout: self.opts.join_timeout,
             grace: Duration::from_secs_f64(self.s.scenario.network.partition_grace_s),
             realtime: self.opts.realtime,
+            max_restarts: if self.opts.no_restart {
+                0
+            } else {
+                self.s.scenario.restart.max_restarts
+            },
         }
     }
 
@@ -223,33 +235,46 @@ impl Ctx<'_> {
         child_cfg: &Path,
         tx: &mpsc::UnboundedSender<Input>,
     ) -> Result<Children, RunFailed> {
-        let logs = self.dir.join("logs");
-        let exe = std::env::current_exe().map_err(|e| failed(e.to_string()))?;
         let mut children = Children::default();
         for n in self.plan().children {
-            let mut extra: Vec<std::ffi::OsString> = vec![];
-            if n == RECORDER {
-                extra.extend(["--mcap".into(), self.dir.join("run.mcap").into()]);
-                if let Some(addr) = &self.opts.live {
-                    extra.extend(["--live".into(), addr.into()]);
-                }
-            }
-            if unrep_bus::config::is_template(child_cfg) && !self.opts.connect.is_empty() {
-                extra.extend(["--connect".into(), self.opts.connect.join(",").into()]);
-            }
-            let sp = Spawn {
-                exe: &exe,
-                node: &n,
-                run_id: self.run_id,
-                zenoh: child_cfg,
-                logs: &logs,
-                extra,
-            };
-            children
-                .spawn(sp, tx.clone(), exit_input)
-                .map_err(|e| failed(format!("starting node `{n}`: {e}")))?;
+            self.spawn(&mut children, &n, 0, child_cfg, tx)?;
         }
         Ok(children)
+    }
+
+    /// Starts member `node` (its `attempt`th restart; 0: the first process).
+    fn spawn(
+        &self,
+        children: &mut Children,
+        n: &str,
+        attempt: u32,
+        child_cfg: &Path,
+        tx: &mpsc::UnboundedSender<Input>,
+    ) -> Result<(), RunFailed> {
+        let logs = self.dir.join("logs");
+        let exe = std::env::current_exe().map_err(|e| failed(e.to_string()))?;
+        let mut extra: Vec<std::ffi::OsString> = vec![];
+        if n == RECORDER {
+            extra.extend(["--mcap".into(), self.dir.join("run.mcap").into()]);
+            if let Some(addr) = &self.opts.live {
+                extra.extend(["--live".into(), addr.into()]);
+            }
+        }
+        if unrep_bus::config::is_template(child_cfg) && !self.opts.connect.is_empty() {
+            extra.extend(["--connect".into(), self.opts.connect.join(",").into()]);
+        }
+        let sp = Spawn {
+            exe: &exe,
+            node: n,
+            run_id: self.run_id,
+            zenoh: child_cfg,
+            logs: &logs,
+            extra,
+            attempt,
+        };
+        children
+            .spawn(sp, tx.clone(), exit_input)
+            .map_err(|e| failed(format!("starting node `{n}`: {e}")))
     }
 
     async fn run(&self, child_cfg: &Path) -> Result<ZenohRun, RunFailed> {
@@ -276,12 +301,15 @@ impl Ctx<'_> {
         if let Some(c) = &self.opts.resume {
             m.resume(c.resume.step, c.history())
                 .map_err(|e| failed(format!("resuming: {e:#}")))?;
+            m.seed_snapshots(&c.resume);
         }
         let span = progress_span(self.s.steps() + 1);
         let mut ev = EventLoop {
             ctx: self,
             conn: &conn,
             rx,
+            tx,
+            child_cfg,
             span: &span,
         };
         ev.run(&mut m, &mut children).await?;
@@ -324,6 +352,7 @@ impl Ctx<'_> {
         let lockstep_wall_s = m.lockstep_wall_s();
         let pacing = m.pacing();
         let stopped = m.interrupted.clone();
+        let restarts = m.restarts.clone();
         let c = m.completion;
         let rejected = c.rejected();
         Ok(ZenohRun {
@@ -341,6 +370,7 @@ impl Ctx<'_> {
             overruns: pacing.map(|p| p.0),
             max_lateness_ms: pacing.map(|p| p.1),
             stopped,
+            restarts,
         })
     }
 }
@@ -363,6 +393,9 @@ struct EventLoop<'a> {
     ctx: &'a Ctx<'a>,
     conn: &'a Conn,
     rx: mpsc::UnboundedReceiver<Input>,
+    /// Where a respawned child's exit is reported.
+    tx: mpsc::UnboundedSender<Input>,
+    child_cfg: &'a Path,
     span: &'a tracing::Span,
 }
 
@@ -428,6 +461,20 @@ impl EventLoop<'_> {
             Action::Notice { warn: false, text } => tracing::info!("{text}"),
             Action::Stop(stop) => self.stop(stop),
             Action::Reap { within } => children.reap(within).await,
+            Action::Respawn { node, attempt } => {
+                let ctx = self.ctx;
+                if let Err(e) = ctx.spawn(children, &node, attempt, self.child_cfg, &self.tx) {
+                    return Ok(Some(e.message));
+                }
+            }
+            Action::Restart { node, resume } => {
+                let mut start = self.start_message();
+                start.resume = Some(resume);
+                start.restart_of = Some(node);
+                if let Err(e) = conn.put(conn.keys.start(), serde_json::to_vec(&start).unwrap()) {
+                    return Ok(Some(format!("publishing a restart: {e:#}")));
+                }
+            }
         }
         Ok(None)
     }

@@ -91,6 +91,15 @@ impl Completion {
         Ok(())
     }
 
+    /// The step after the latest any node has delivered.
+    pub fn latest_delivered(&self) -> u64 {
+        self.latest
+            .values()
+            .filter_map(|l| *l)
+            .max()
+            .map_or(0, |l| l + 1)
+    }
+
     /// Samples refused so far (malformed, off the clock, a second different copy).
     pub fn rejected(&self) -> u64 {
         self.store.rejected
