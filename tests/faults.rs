@@ -1,7 +1,8 @@
 //! Issue 3: a crashed or hung node never hangs the run. Each test starts a
 //! real run, kills or stops one node process mid-run, and checks that
 //! `unrep run` fails quickly, naming the node and the simulated time, with
-//! run.mcap finished and valid up to the failure.
+//! run.mcap finished and valid up to the failure. With `--no-restart`, the
+//! fail-fast mode (by default a dead node is restarted: tests/restart.rs).
 
 mod common;
 use std::path::Path;
@@ -43,7 +44,7 @@ fn start(dir: &Path, run_id: &str) -> Child {
         .arg(common::scenario("unrep-calm"))
         .arg("--out")
         .arg(dir.join("out"))
-        .args(["--run-id", run_id])
+        .args(["--run-id", run_id, "--no-restart"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()

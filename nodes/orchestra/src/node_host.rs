@@ -512,8 +512,13 @@ where
     for (n, b) in early {
         core.accept(&n, &b);
     }
+    let crash_at = crash_injection(&name);
     while !core.done() {
         conn.set_beat(core.k);
+        if crash_at == Some(core.k) {
+            tracing::error!(node = name, step = core.k, "fault injection: crashing");
+            std::process::abort();
+        }
         if let Some(snap) = core.due_snapshot() {
             put_snapshot(snap)?;
         }
@@ -538,6 +543,15 @@ where
     put_snapshot(core.final_snapshot())?;
     host.linger(&name);
     Ok(())
+}
+
+/// Fault injection for tests: `UNREP_CRASH_AT=NODE@STEP` makes node NODE
+/// abort before computing step STEP, every time it gets there (restarted
+/// processes inherit it).
+fn crash_injection(name: &str) -> Option<u64> {
+    let v = std::env::var("UNREP_CRASH_AT").ok()?;
+    let (node, step) = v.split_once('@')?;
+    (node == name).then(|| step.parse().ok()).flatten()
 }
 
 /// The compute nodes that can run as processes.

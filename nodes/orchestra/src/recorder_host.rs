@@ -9,6 +9,7 @@
 
 use crate::node_host::{wait_members, wait_start};
 use crate::store::{log_reject, Seen, Store};
+use anyhow::Context;
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -47,8 +48,12 @@ pub struct Recording {
     finals: u64,
 }
 
+/// Where a log continues another: the parent log and the first step of
+/// this one (a resumed run, or a restarted recorder's part).
+pub type Continues = (String, u64);
+
 /// The metadata record of a run's log: what `unrep verify` re-runs.
-fn metadata(start: &Start) -> anyhow::Result<BTreeMap<String, String>> {
+fn metadata(start: &Start, continues: Option<&Continues>) -> anyhow::Result<BTreeMap<String, String>> {
     let s = &start.scenario;
     Ok(BTreeMap::from([
         ("run_id".to_string(), start.run_id.clone()),
@@ -67,10 +72,10 @@ fn metadata(start: &Start) -> anyhow::Result<BTreeMap<String, String>> {
         ("resolved_scenario".to_string(), serde_json::to_string(s)?),
     ])
     .into_iter()
-    .chain(start.resume.iter().flat_map(|r| {
+    .chain(continues.iter().flat_map(|(parent, step)| {
         [
-            ("parent_log".to_string(), r.parent.clone()),
-            ("parent_step".to_string(), r.step.to_string()),
+            ("parent_log".to_string(), parent.clone()),
+            ("parent_step".to_string(), step.to_string()),
         ]
     }))
     .collect())
@@ -79,12 +84,24 @@ fn metadata(start: &Start) -> anyhow::Result<BTreeMap<String, String>> {
 impl Recording {
     /// Creates the log of the run `start` begins at `mcap`.
     pub fn create(start: &Start, mcap: &Path, live: Option<Live>) -> anyhow::Result<Recording> {
+        let continues = start.resume.as_ref().map(|r| (r.parent.clone(), r.step));
+        Recording::create_continuing(start, mcap, live, continues)
+    }
+
+    /// Creates a log of the run `start` begins that holds its steps from
+    /// `continues.1` on, the steps before in the log `continues.0`.
+    pub fn create_continuing(
+        start: &Start,
+        mcap: &Path,
+        live: Option<Live>,
+        continues: Option<Continues>,
+    ) -> anyhow::Result<Recording> {
         let s = start.scenario.clone();
-        let mut log = McapLog::create(mcap, metadata(start)?)?;
+        let mut log = McapLog::create(mcap, metadata(start, continues.as_ref())?)?;
         if let Some(l) = live {
             log = log.with_live(l);
         }
-        let first = start.first_step();
+        let first = continues.as_ref().map_or(0, |c| c.1);
         let before = first.checked_sub(1).map_or(0, |k| outputs_upto(&s, k));
         let mut seen = Seen::default();
         for n in NODE_NAMES {
@@ -274,14 +291,97 @@ fn control_json(event: &str, node: &str, detail: &str, step: u64) -> Vec<u8> {
     serde_json::to_vec(&j).expect("JSON")
 }
 
+/// The first step whose output of some node the log at `path` (with its
+/// chain) lacks: where a restarted recorder's part begins.
+pub fn first_unrecorded(path: &Path) -> anyhow::Result<u64> {
+    let log = crate::replay::read_log(path)?;
+    let s = &log.scenario;
+    Ok(NODE_NAMES
+        .iter()
+        .map(|n| {
+            let p = period_of(s, n);
+            let mut k = 0;
+            while k <= s.steps() && log.outputs.contains_key(&(n.to_string(), k)) {
+                k += p;
+            }
+            k
+        })
+        .min()
+        .unwrap_or(0))
+}
+
+/// The parts of a run's log when its recorder was restarted (`run.mcap`,
+/// `run.1.mcap`, ...) merged into `run.mcap`: each part's messages before
+/// the step the next part begins at (its `parent_step`), every snapshot
+/// once. Returns the number of parts merged (1: nothing to do).
+pub fn merge_parts(dir: &Path) -> anyhow::Result<usize> {
+    let mut parts = vec![dir.join("run.mcap")];
+    while dir.join(format!("run.{}.mcap", parts.len())).exists() {
+        parts.push(dir.join(format!("run.{}.mcap", parts.len())));
+    }
+    if parts.len() == 1 {
+        return Ok(1);
+    }
+    let bufs = parts
+        .iter()
+        .map(|p| crate::replay::read_mcap(p))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let meta = |buf: &[u8]| -> anyhow::Result<BTreeMap<String, String>> {
+        for r in mcap::read::LinearReader::new(buf)? {
+            if let mcap::records::Record::Metadata(m) = r? {
+                if m.name == "unrep.run" {
+                    return Ok(m.metadata);
+                }
+            }
+        }
+        anyhow::bail!("a part of the log has no unrep.run metadata")
+    };
+    // Where each part's successor begins.
+    let mut ends = vec![];
+    for b in &bufs[1..] {
+        let m = meta(b)?;
+        let step = m.get("parent_step").and_then(|x| x.parse::<u64>().ok());
+        ends.push(step.context("a restarted recorder's part without parent_step")?);
+    }
+    ends.push(u64::MAX);
+    let tmp = dir.join("run.merged.mcap");
+    let mut log = McapLog::create(&tmp, meta(&bufs[0])?)?;
+    let mut snaps = std::collections::BTreeSet::new();
+    for (buf, end) in bufs.iter().zip(&ends) {
+        for m in mcap::MessageStream::new(buf)? {
+            let m = m?;
+            let Some(t) = Topic::ALL.into_iter().find(|t| t.name() == m.channel.topic) else {
+                continue;
+            };
+            let step = u64::from(m.sequence);
+            let keep = match t {
+                Topic::Snapshot(n) => snaps.insert((n, step)),
+                _ => step < *end,
+            };
+            if keep {
+                log.write(t, step, m.log_time as i64, &m.data)?;
+            }
+        }
+    }
+    log.finish()?;
+    std::fs::rename(&tmp, &parts[0])?;
+    for p in &parts[1..] {
+        std::fs::remove_file(p)?;
+    }
+    Ok(parts.len())
+}
+
 /// Runs the recorder of `run_id`, writing `mcap`.
 /// With `live`, it also serves every message to Foxglove on that HOST:PORT
 /// (started first, so a viewer can connect before the run begins).
+/// `continues`: a restarted recorder, whose predecessor wrote that log; this
+/// one records every step from the first that log lacks.
 pub fn run(
     run_id: &str,
     cfg: &serde_json::Value,
     mcap: &Path,
     live: Option<&str>,
+    continues: Option<&Path>,
 ) -> anyhow::Result<()> {
     let live = live
         .map(|addr| Live::start(addr, &McapLog::live_channels()))
@@ -295,7 +395,15 @@ pub fn run(
     let Some(start) = wait_start(&conn, &mut members, &mut early)? else {
         return Ok(());
     };
-    let mut rec = Recording::create(&start, mcap, live)?;
+    let mut rec = match continues {
+        Some(prev) => {
+            let first = first_unrecorded(prev)?;
+            tracing::info!("restarted: {} holds every step before {first}", prev.display());
+            let name = prev.display().to_string();
+            Recording::create_continuing(&start, mcap, live, Some((name, first)))?
+        }
+        None => Recording::create(&start, mcap, live)?,
+    };
     wait_members(&conn, &mut members, &start, &mut early)?;
     for (n, _) in members.up.clone() {
         rec.control("join", &n, "")?;

@@ -121,7 +121,7 @@ impl Log {
 }
 
 /// The bytes of an MCAP file, an unfinished one rewritten as `unrep recover` does.
-fn read_mcap(path: &Path) -> anyhow::Result<Vec<u8>> {
+pub fn read_mcap(path: &Path) -> anyhow::Result<Vec<u8>> {
     if !path.exists() {
         bail!("{}: no such file", path.display());
     }

@@ -261,6 +261,11 @@ pub struct NodeArgs {
     /// Recorder only: also serve the run live to Foxglove on HOST:PORT.
     #[arg(long, value_name = "HOST:PORT")]
     pub live: Option<String>,
+    /// Recorder only: a restarted recorder, whose predecessor wrote FILE;
+    /// the new log holds every step from the first FILE lacks (the
+    /// launcher merges the parts at the end).
+    #[arg(long, value_name = "FILE")]
+    pub continues: Option<PathBuf>,
     /// Fault injection for tests: do not publish the outputs of these
     /// steps (they stay in the node's history, so consumers must ask again).
     #[arg(long, value_delimiter = ',', hide = true)]

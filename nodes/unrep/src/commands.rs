@@ -458,7 +458,8 @@ fn node(a: NodeArgs) -> Done {
         let mcap = a
             .mcap
             .ok_or_else(|| bad("the recorder needs --mcap FILE"))?;
-        crate::recorder_host::run(&a.run_id, &cfg, &mcap, a.live.as_deref())?;
+        let continues = a.continues.as_deref();
+        crate::recorder_host::run(&a.run_id, &cfg, &mcap, a.live.as_deref(), continues)?;
         return Ok(());
     }
     if !crate::node_host::COMPUTE.contains(&a.name.as_str()) {

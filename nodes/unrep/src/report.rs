@@ -76,15 +76,18 @@ pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
         );
     }
     for r in &s.restarts {
+        let from = if r.node == unrep_msgs::control::RECORDER {
+            "its log continued".to_string()
+        } else {
+            format!("from its snapshot at step {}", r.restored_step)
+        };
         let _ = writeln!(
             o,
-            "  restarted `{}` ({}) at t = {:.2} s from its snapshot at step {}; {} lost",
+            "  restarted `{}` ({}) at t = {:.2} s, {from}; {} of wall time lost",
             r.node,
             r.status,
             r.t_s,
-            r.restored_step,
-            r.wall_lost_s
-                .map_or("-".into(), |w| format!("{w:.2} s"))
+            r.wall_lost_s.map_or("-".into(), |w| format!("{w:.2} s"))
         );
     }
     if let Some(i) = &s.stopped {

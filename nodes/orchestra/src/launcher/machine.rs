@@ -112,7 +112,7 @@ pub struct Restart {
     pub node: String,
     /// How its process ended.
     pub status: String,
-    /// The run's next step when it died, and its time [s].
+    /// The last step complete when it died, and its time [s].
     pub step: u64,
     pub t_s: f64,
     /// The step its new process restored (its last snapshot; 0: from the start).
@@ -507,9 +507,10 @@ impl Machine {
             .cloned();
         if let Some(n) = dead {
             let m = format!(
-                "node `{n}` left the run (its process died) at t = {:.2} s (step {})",
+                "node `{n}` left the run (its process died) at t = {:.2} s (step {}){}",
                 self.completion.done_t_s(),
-                self.completion.next.saturating_sub(1)
+                self.completion.next.saturating_sub(1),
+                self.restarts_of(&n)
             );
             return self.fail(now, m, act);
         }
@@ -531,10 +532,10 @@ impl Machine {
     // ------------------------------------------------------------ restarts
 
     /// A member the launcher started, with restarts left (the recorder once
-    /// it may finish is not restarted: it has).
+    /// every step is complete is not restarted: it may finish then).
     fn may_restart(&self, node: &str) -> bool {
         self.plan.children.iter().any(|c| c == node)
-            && node != RECORDER
+            && (node != RECORDER || !self.completion.done())
             && self.restarts.iter().filter(|r| r.node == node).count()
                 < self.plan.max_restarts as usize
     }
@@ -559,13 +560,18 @@ impl Machine {
     /// `node`'s process died: simulated time holds (its consumers wait for
     /// it) while a new process starts.
     fn restart(&mut self, now: Instant, node: String, status: String, act: &mut Vec<Action>) {
-        let step = self.completion.next;
+        let step = self.completion.next.saturating_sub(1);
         let restored_step = self.snapshots.get(&node).map_or(0, |s| s.step);
         let attempt = self.restarts.iter().filter(|r| r.node == node).count() as u32 + 1;
+        let from = if node == RECORDER {
+            "its new log holds every step its old one lacks".to_string()
+        } else {
+            format!("from its snapshot at step {restored_step}")
+        };
         act.push(Action::Notice {
             warn: true,
             text: format!(
-                "node `{node}` exited ({status}) at t = {:.2} s (step {step}); restarting it from step {restored_step} (restart {attempt} of {})",
+                "node `{node}` exited ({status}) at t = {:.2} s (step {step}); restarting it, {from} (restart {attempt} of {})",
                 self.completion.done_t_s(),
                 self.plan.max_restarts
             ),
@@ -574,7 +580,7 @@ impl Machine {
             node: node.clone(),
             status,
             step,
-            t_s: self.completion.t_s(step),
+            t_s: self.completion.done_t_s(),
             restored_step,
             wall_lost_s: None,
         });

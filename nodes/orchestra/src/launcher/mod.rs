@@ -255,7 +255,14 @@ impl Ctx<'_> {
         let exe = std::env::current_exe().map_err(|e| failed(e.to_string()))?;
         let mut extra: Vec<std::ffi::OsString> = vec![];
         if n == RECORDER {
-            extra.extend(["--mcap".into(), self.dir.join("run.mcap").into()]);
+            let part = |k: u32| match k {
+                0 => self.dir.join("run.mcap"),
+                k => self.dir.join(format!("run.{k}.mcap")),
+            };
+            extra.extend(["--mcap".into(), part(attempt).into()]);
+            if attempt > 0 {
+                extra.extend(["--continues".into(), part(attempt - 1).into()]);
+            }
             if let Some(addr) = &self.opts.live {
                 extra.extend(["--live".into(), addr.into()]);
             }
@@ -318,7 +325,8 @@ impl Ctx<'_> {
         self.result(m)
     }
 
-    /// A killed recorder leaves an unfinished log: rewrite it into a valid one.
+    /// A killed recorder leaves an unfinished log: rewrite it into a valid
+    /// one. A restarted recorder leaves parts: merge them into run.mcap.
     fn recover_log(&self) {
         let mcap = self.dir.join("run.mcap");
         if mcap.exists() && !unrep_recorder::is_complete(&mcap) {
@@ -330,6 +338,11 @@ impl Ctx<'_> {
                 }
                 Err(e) => tracing::error!("run.mcap could not be recovered: {e:#}"),
             }
+        }
+        match crate::recorder_host::merge_parts(self.dir) {
+            Ok(1) => {}
+            Ok(n) => tracing::info!("merged the {n} parts of the log into run.mcap"),
+            Err(e) => tracing::error!("the parts of the log could not be merged: {e:#}"),
         }
     }
 
