@@ -187,3 +187,46 @@ fn a_zenoh_config_naming_a_missing_secret_is_bad_input() {
     assert!(err.contains("z.json5"), "{err}");
     assert!(err.contains("/nonexistent/plant.password"), "{err}");
 }
+
+#[test]
+fn checkpoint_interval_and_restart_limit_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = scenario_for(dir.path(), &common::hull(), "[checkpoint]\nevery_s = 0.0");
+    expect_bad(&s, &["s.toml", "checkpoint.every_s", "0"]);
+    let s = scenario_for(
+        dir.path(),
+        &common::hull(),
+        "[restart]\nmax_restarts = 1000",
+    );
+    expect_bad(
+        &s,
+        &["s.toml", "restart.max_restarts", "1000", "at most 100"],
+    );
+}
+
+#[test]
+fn resume_and_fork_of_what_is_not_a_run_log_are_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let not_a_log = dir.path().join("x.mcap");
+    std::fs::write(&not_a_log, "not an mcap file").unwrap();
+    for args in [
+        vec!["resume", "/nonexistent/run.mcap"],
+        vec!["resume", not_a_log.to_str().unwrap()],
+        vec!["run", "--from", not_a_log.to_str().unwrap(), "--at", "10"],
+    ] {
+        let mut a = args.clone();
+        a.extend(["--out", out.to_str().unwrap()]);
+        let o = common::unrep(&a);
+        let err = common::stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(args[args.len() - 1]) || err.contains("x.mcap"),
+            "{args:?}: {err}"
+        );
+        assert!(!out.exists(), "{args:?}: output directory was created");
+    }
+    // --at without --from, and a scenario with --from, are refused by the parser.
+    let o = common::unrep(&["run", "--at", "10", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
+}

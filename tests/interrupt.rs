@@ -108,6 +108,12 @@ fn check_results(dir: &std::path::Path, signal: &str) -> u64 {
     ] {
         assert!(r["counts"][t].as_u64().unwrap() > step, "{t}: {r}");
     }
+    // Every node's final snapshot (3 s at 20 Hz is before the first
+    // checkpoint, at 10 s): what `unrep resume` restores.
+    for n in ["plant", "disturbance", "sensor", "controller"] {
+        let t = format!("/snapshot/{n}");
+        assert_eq!(r["counts"][&t].as_u64(), Some(1), "{t}: {r}");
+    }
     let buf = std::fs::read(out.join("run.mcap")).unwrap();
     assert!(
         mcap::Summary::read(&buf).unwrap().is_some(),

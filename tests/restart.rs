@@ -75,7 +75,10 @@ fn trial(node: &str, i: usize, want: &str) {
         }
         if run.try_wait().unwrap().is_some() {
             let o = run.wait_with_output().unwrap();
-            panic!("{node} trial {i}: the run ended first: {}", common::stderr(&o));
+            panic!(
+                "{node} trial {i}: the run ended first: {}",
+                common::stderr(&o)
+            );
         }
         assert!(Instant::now() < deadline, "{node} never started");
         std::thread::sleep(Duration::from_millis(10));
@@ -93,7 +96,9 @@ fn trial(node: &str, i: usize, want: &str) {
     let v: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(v["state_hash"].as_str().unwrap(), want, "{ctx}");
-    let restarts = v["restarts"].as_array().unwrap_or_else(|| panic!("{ctx}: {v}"));
+    let restarts = v["restarts"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{ctx}: {v}"));
     assert_eq!(restarts.len(), 1, "{ctx}: {v}");
     assert_eq!(restarts[0]["node"], node, "{ctx}");
     assert_eq!(restarts[0]["status"], "signal: 9 (SIGKILL)", "{ctx}");
@@ -186,14 +191,24 @@ fn a_node_that_crashes_at_the_same_step_every_time_fails_after_its_restarts() {
     let err = common::stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     // Three restarts from the checkpoint at step 200, each back to step 300.
-    assert_eq!(err.matches("restarting it, from its snapshot at step 200").count(), 3, "{err}");
+    assert_eq!(
+        err.matches("restarting it, from its snapshot at step 200")
+            .count(),
+        3,
+        "{err}"
+    );
     assert!(err.contains("(restart 3 of 3)"), "{err}");
     assert!(err.contains("node `controller`"), "{err}");
     assert!(err.contains("after 3 restarts"), "{err}");
     // The controller dies before its step 300, the run's completion a step or two behind.
-    assert!(err.contains("at t = 14.") && err.contains("(step 29"), "{err}");
+    assert!(
+        err.contains("at t = 14.") && err.contains("(step 29"),
+        "{err}"
+    );
     for k in 1..=3 {
-        assert!(out.join(format!("logs/controller.restart-{k}.log")).exists());
+        assert!(out
+            .join(format!("logs/controller.restart-{k}.log"))
+            .exists());
     }
     assert!(!out.join("logs/controller.restart-4.log").exists());
     // [restart] max_restarts = 0 in the scenario: fail-fast, as --no-restart.
@@ -212,5 +227,8 @@ fn a_node_that_crashes_at_the_same_step_every_time_fails_after_its_restarts() {
     let err = common::stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(!err.contains("restarting"), "{err}");
-    assert!(err.contains("node `controller` exited (signal: 6 (SIGABRT))"), "{err}");
+    assert!(
+        err.contains("node `controller` exited (signal: 6 (SIGABRT))"),
+        "{err}"
+    );
 }

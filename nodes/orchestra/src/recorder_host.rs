@@ -53,7 +53,10 @@ pub struct Recording {
 pub type Continues = (String, u64);
 
 /// The metadata record of a run's log: what `unrep verify` re-runs.
-fn metadata(start: &Start, continues: Option<&Continues>) -> anyhow::Result<BTreeMap<String, String>> {
+fn metadata(
+    start: &Start,
+    continues: Option<&Continues>,
+) -> anyhow::Result<BTreeMap<String, String>> {
     let s = &start.scenario;
     Ok(BTreeMap::from([
         ("run_id".to_string(), start.run_id.clone()),
@@ -398,7 +401,10 @@ pub fn run(
     let mut rec = match continues {
         Some(prev) => {
             let first = first_unrecorded(prev)?;
-            tracing::info!("restarted: {} holds every step before {first}", prev.display());
+            tracing::info!(
+                "restarted: {} holds every step before {first}",
+                prev.display()
+            );
             let name = prev.display().to_string();
             Recording::create_continuing(&start, mcap, live, Some((name, first)))?
         }

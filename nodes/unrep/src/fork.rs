@@ -104,6 +104,148 @@ fn fork_scenario(log: &Log, controller: Option<&str>) -> Result<ResolvedScenario
     Ok(s)
 }
 
+/// A finished fork: its record, the field differences from the log, the
+/// first step that differs.
+type Forked = (RunRecord, BTreeMap<String, FieldDiff>, Option<u64>);
+
+/// The fork as it runs: the runner, its rows, where it was restored.
+struct Fork<'a> {
+    log: &'a Log,
+    from: &'a Path,
+    logged: &'a [StepOutputs],
+    r: InProcess,
+    obs: Observer,
+    rows: Vec<unrep_sim::Row>,
+    /// The step every node was restored at (0: none, from the start).
+    restored: u64,
+}
+
+impl<'a> Fork<'a> {
+    /// Every node restored at the last snapshot at or before `at`.
+    fn restore(
+        log: &'a Log,
+        from: &'a Path,
+        logged: &'a [StepOutputs],
+        forked: &ResolvedScenario,
+        at: u64,
+    ) -> Result<Fork<'a>, Failure> {
+        let c = unrep_orchestra::resume::resume_points(log, at)
+            .first()
+            .copied()
+            .unwrap_or(0);
+        let mut r = InProcess::new(&log.scenario).map_err(|e| anyhow!(e))?;
+        if c > 0 {
+            let p = unrep_orchestra::resume::continuation(log, from, c).map_err(bad)?;
+            r.resume(&logged[..c as usize], &p.resume.snapshots)
+                .map_err(|e| anyhow!(e))?;
+        }
+        let obs = Observer::new(forked);
+        let rows = logged[..c as usize].iter().map(|o| obs.row(o)).collect();
+        Ok(Fork {
+            log,
+            from,
+            logged,
+            r,
+            obs,
+            rows,
+            restored: c,
+        })
+    }
+
+    /// Re-simulates to `at` with the logged configuration: every output as logged.
+    fn resimulate(&mut self, at: u64) -> Result<(), Failure> {
+        let s = &self.log.scenario;
+        for k in self.restored..at {
+            let out = *self.r.step().map_err(|e| anyhow!(e))?;
+            for n in NODE_NAMES {
+                if !k.is_multiple_of(period_of(s, n)) {
+                    continue;
+                }
+                if let Some(d) = compare(self.log, n, k, &Msg::of(n, &out).expect("node")) {
+                    return Err(Failure::from(anyhow!(
+                        "re-simulating {} from step {}: step {k} differs from the log ({} {}: logged {}, now {}); was it written by another build?",
+                        self.from.display(), self.restored, d.topic, d.field, d.logged, d.rerun
+                    )));
+                }
+            }
+            self.rows.push(self.obs.row(&out));
+        }
+        Ok(())
+    }
+
+    /// From `at` to the end with `forked`'s controller: the record, the
+    /// field differences from the log and the first step that differs.
+    fn go_on(mut self, forked: &ResolvedScenario, at: u64) -> Result<Forked, Failure> {
+        if forked.scenario.controller != self.log.scenario.scenario.controller {
+            self.r.controller =
+                unrep_controller::Controller::new(forked).map_err(|e| anyhow!(e))?;
+        }
+        let mut diffs: BTreeMap<&str, Diffs> = BTreeMap::new();
+        let (mut compared, mut first_diff, mut collision) = (0, None, None);
+        for k in at..=forked.steps() {
+            let out = *self.r.step().map_err(|e| anyhow!(e))?;
+            let row = self.obs.row(&out);
+            self.rows.push(row);
+            if let Some(o) = self.logged.get(k as usize) {
+                compared += 1;
+                for n in NODE_NAMES {
+                    let (a, b) = (
+                        Msg::of(n, o).expect("node"),
+                        Msg::of(n, &out).expect("node"),
+                    );
+                    add_diffs(diffs.entry(n).or_default(), &a, &b, k);
+                    if first_diff.is_none() && compare(self.log, n, k, &b).is_some() {
+                        first_diff = Some(k);
+                    }
+                }
+            }
+            collision = self.obs.collision(&row);
+            if collision.is_some() {
+                break;
+            }
+        }
+        let fields = diffs
+            .into_iter()
+            .flat_map(|(n, d)| field_diffs(d, &format!("{n}."), compared))
+            .collect();
+        let rec = RunRecord {
+            metrics: metrics(&self.rows, forked, collision),
+            state_hash: self.r.state_hash(),
+            steps: self.rows.len() as u64,
+            rows: self.rows,
+        };
+        Ok((rec, fields, first_diff))
+    }
+}
+
+/// The lines `unrep run --from` prints.
+fn print_report(r: &ForkReport, out: &Path) {
+    println!(
+        "fork of {} at t = {} s (restored at step {}, re-simulated {} steps, identical to the log)",
+        r.log.display(),
+        r.at_s,
+        r.restored_step,
+        r.resimulated_steps
+    );
+    for f in [&r.original, &r.fork] {
+        println!(
+            "  {:16} time to station {}, closest alongside {}, hash {}",
+            f.controller,
+            f.time_to_station_s
+                .map_or("never".into(), |t| format!("{t:.1} s")),
+            f.min_lat_sep_alongside_ft
+                .map_or("-".into(), |d| format!("{d:.1} ft")),
+            &f.state_hash[..12]
+        );
+    }
+    println!(
+        "  first difference: {}; results in {}",
+        r.first_diff_step
+            .map_or("none (the same run)".into(), |k| format!("step {k}")),
+        out.display()
+    );
+}
+
 /// Runs the fork and writes summary.json, fork.json and the plots into `a.out`.
 pub fn run(a: &RunArgs, from: &Path) -> Result<(), Failure> {
     let log = read_log(from).map_err(bad)?;
@@ -127,85 +269,23 @@ pub fn run(a: &RunArgs, from: &Path) -> Result<(), Failure> {
     let staged = Staged::new(&a.out)
         .with_context(|| format!("creating output directory {}", a.out.display()))?;
     let wall = std::time::Instant::now();
-    let c = unrep_orchestra::resume::resume_points(&log, at)
-        .first()
-        .copied()
-        .unwrap_or(0);
-    let mut r = InProcess::new(s).map_err(|e| anyhow!(e))?;
-    if c > 0 {
-        let p = unrep_orchestra::resume::continuation(&log, from, c).map_err(bad)?;
-        r.resume(&logged[..c as usize], &p.resume.snapshots)
-            .map_err(|e| anyhow!(e))?;
-    }
-    let obs = Observer::new(&forked);
-    let mut rows: Vec<_> = logged[..c as usize].iter().map(|o| obs.row(o)).collect();
-    // Re-simulate to T with the logged configuration: every output as logged.
-    for k in c..at {
-        let out = *r.step().map_err(|e| anyhow!(e))?;
-        for n in NODE_NAMES {
-            if k.is_multiple_of(period_of(s, n)) {
-                if let Some(d) = compare(&log, n, k, &Msg::of(n, &out).expect("node")) {
-                    return Err(Failure::from(anyhow!(
-                        "re-simulating {} from step {c}: step {k} differs from the log ({} {}: logged {}, now {}); was it written by another build?",
-                        from.display(), d.topic, d.field, d.logged, d.rerun
-                    )));
-                }
-            }
-        }
-        rows.push(obs.row(&out));
-    }
-    if forked.scenario.controller != s.scenario.controller {
-        r.controller = unrep_controller::Controller::new(&forked).map_err(|e| anyhow!(e))?;
-    }
-    let mut diffs: BTreeMap<&str, Diffs> = BTreeMap::new();
-    let mut compared = 0;
-    let mut first_diff = None;
-    let mut collision = None;
-    for k in at..=forked.steps() {
-        let out = *r.step().map_err(|e| anyhow!(e))?;
-        let row = obs.row(&out);
-        rows.push(row);
-        if let Some(o) = logged.get(k as usize) {
-            compared += 1;
-            for n in NODE_NAMES {
-                let (a, b) = (
-                    Msg::of(n, o).expect("node"),
-                    Msg::of(n, &out).expect("node"),
-                );
-                add_diffs(diffs.entry(n).or_default(), &a, &b, k);
-                if first_diff.is_none() && compare(&log, n, k, &b).is_some() {
-                    first_diff = Some(k);
-                }
-            }
-        }
-        collision = obs.collision(&row);
-        if collision.is_some() {
-            break;
-        }
-    }
-    let rec = RunRecord {
-        metrics: metrics(&rows, &forked, collision),
-        state_hash: r.state_hash(),
-        steps: rows.len() as u64,
-        rows,
-    };
-    let fields = diffs
-        .into_iter()
-        .flat_map(|(n, d)| field_diffs(d, &format!("{n}."), compared))
-        .collect();
+    let mut fork = Fork::restore(&log, from, &logged, &forked, at)?;
+    fork.resimulate(at)?;
+    let restored_step = fork.restored;
+    let (rec, fields, first_diff_step) = fork.go_on(&forked, at)?;
     let report = ForkReport {
         log: from.to_path_buf(),
         at_s,
         at_step: at,
-        restored_step: c,
-        resimulated_steps: at - c,
+        restored_step,
+        resimulated_steps: at - restored_step,
         original: figures(
             &s.scenario.controller,
             &original.state_hash,
             &original.metrics,
         ),
         fork: figures(&forked.scenario.controller, &rec.state_hash, &rec.metrics),
-        first_diff_step: first_diff,
+        first_diff_step,
         fields,
     };
     crate::commands::write_results(&staged, &forked, rec, wall.elapsed().as_secs_f64())?;
@@ -214,27 +294,7 @@ pub fn run(a: &RunArgs, from: &Path) -> Result<(), Failure> {
     if a.json {
         crate::commands::print_json(&report)?;
     } else {
-        println!(
-            "fork of {} at t = {at_s} s (restored at step {c}, re-simulated {} steps, identical to the log)",
-            from.display(),
-            at - c
-        );
-        for f in [&report.original, &report.fork] {
-            println!(
-                "  {:16} time to station {}, closest alongside {}, hash {}",
-                f.controller,
-                f.time_to_station_s
-                    .map_or("never".into(), |t| format!("{t:.1} s")),
-                f.min_lat_sep_alongside_ft
-                    .map_or("-".into(), |d| format!("{d:.1} ft")),
-                &f.state_hash[..12]
-            );
-        }
-        println!(
-            "  first difference: {}; results in {}",
-            first_diff.map_or("none (the same run)".into(), |k| format!("step {k}")),
-            a.out.display()
-        );
+        print_report(&report, &a.out);
     }
     Ok(())
 }

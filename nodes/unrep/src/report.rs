@@ -54,20 +54,10 @@ pub struct ResumedFrom {
     pub t_s: f64,
 }
 
-/// The few lines `unrep run` prints at the end (`--json` prints summary.json instead).
-pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
+/// The lines on how the run went: resumed, nodes restarted, stopped.
+fn how_it_went(s: &Summary) -> String {
     use std::fmt::Write;
-    let m = &s.metrics;
     let mut o = String::new();
-    let transport = match &s.processes {
-        Some(p) => format!("{} processes over zenoh", p.len()),
-        None => "in process".to_string(),
-    };
-    let _ = writeln!(
-        o,
-        "{} ({}, seed {}): {:.1} s simulated in {:.2} s, {transport}",
-        s.scenario, s.profile, s.seed, s.sim_time_s, s.wall_s
-    );
     if let Some(r) = &s.resumed_from {
         let _ = writeln!(
             o,
@@ -97,6 +87,24 @@ pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
             i.signal, i.t_s, i.step
         );
     }
+    o
+}
+
+/// The few lines `unrep run` prints at the end (`--json` prints summary.json instead).
+pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
+    use std::fmt::Write;
+    let m = &s.metrics;
+    let mut o = String::new();
+    let transport = match &s.processes {
+        Some(p) => format!("{} processes over zenoh", p.len()),
+        None => "in process".to_string(),
+    };
+    let _ = writeln!(
+        o,
+        "{} ({}, seed {}): {:.1} s simulated in {:.2} s, {transport}",
+        s.scenario, s.profile, s.seed, s.sim_time_s, s.wall_s
+    );
+    o.push_str(&how_it_went(s));
     let _ = match m.time_to_station_s {
         Some(t) => writeln!(o, "  on station at {t:.1} s"),
         None => writeln!(o, "  never on station"),

@@ -11,8 +11,8 @@ pub mod machine;
 pub mod rules;
 
 use crate::children::{Children, Exit, Spawn};
-pub use machine::{Interrupted, Restart};
 use machine::{Action, Input, Machine, Plan};
+pub use machine::{Interrupted, Restart};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
