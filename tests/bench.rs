@@ -26,6 +26,10 @@ fn bench_json_has_every_figure() {
         "ratio",
         "inproc_node_steps_per_s",
         "recorder_msgs_per_s",
+        "cpu_us_per_step",
+        "peak_rss_mb",
+        "coupling_deliveries_per_step",
+        "observer_deliveries_per_step",
     ] {
         let x = v[k]
             .as_f64()

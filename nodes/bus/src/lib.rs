@@ -34,7 +34,7 @@ pub mod members;
 pub use config::{child_config, embedded_config, free_port, open, read_config};
 pub use conn::{Conn, Event, OutputPort};
 pub use keys::{check_run_id, host_name, Keys};
-pub use members::{proc_state, Members, ProcState};
+pub use members::{proc_state, proc_usage, Members, ProcState};
 
 use serde::{Deserialize, Serialize};
 use std::time::Duration;

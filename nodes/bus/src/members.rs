@@ -84,9 +84,47 @@ pub fn proc_state(pid: u32, host: &str) -> ProcState {
     }
 }
 
+/// What a process on this host has used so far: CPU time (user + system)
+/// [s] and peak resident memory (VmHWM) [MB], from /proc; None if it is
+/// gone or not on Linux. /proc counts CPU in USER_HZ ticks, 100 per second
+/// on every Linux ABI.
+pub fn proc_usage(pid: u32) -> Option<(f64, f64)> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after "(comm)": state is the 3rd field, utime the 14th, stime the 15th.
+    let rest: Vec<&str> = stat.rsplit(')').next()?.split_whitespace().collect();
+    let ticks = rest.get(11)?.parse::<f64>().ok()? + rest.get(12)?.parse::<f64>().ok()?;
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let hwm_kb = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse::<f64>()
+        .ok()?;
+    Some((ticks / 100.0, hwm_kb / 1024.0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn this_process_uses_cpu_and_memory() {
+        // Burn some CPU, hold 64 MB touched: both show.
+        let v = vec![1u8; 64 << 20];
+        let mut x = 0u64;
+        for i in 0..50_000_000u64 {
+            x = x
+                .wrapping_mul(31)
+                .wrapping_add(i ^ u64::from(v[(i as usize) % v.len()]));
+        }
+        std::hint::black_box(x);
+        let (cpu_s, rss_mb) = proc_usage(std::process::id()).unwrap();
+        assert!(cpu_s > 0.0, "{cpu_s}");
+        assert!(rss_mb > 64.0, "{rss_mb}");
+        assert!(proc_usage(u32::MAX).is_none());
+    }
 
     #[test]
     fn a_token_going_away_counts_only_for_the_process_that_holds_the_name() {

@@ -33,6 +33,8 @@ pub fn load_scenario(
 
 /// What a run produced, whatever ran it.
 pub struct RunRecord {
+    /// The rows for the plots: every step's up to [`summary::MAX_PLOT_ROWS`],
+    /// evenly thinned beyond, and the last.
     pub rows: Vec<Row>,
     pub metrics: Metrics,
     pub state_hash: String,
@@ -45,20 +47,22 @@ pub fn run_inproc(s: &ResolvedScenario) -> Result<RunRecord, NodeError> {
     let steps = s.steps() + 1; // steps 0..=N: the state at t = 0 and at every base step to the end
     let mut r = InProcess::new(s)?;
     let observer = Observer::new(s);
-    let mut rows = Vec::with_capacity(steps as usize);
+    let mut tracker = summary::Tracker::new(s);
     let mut collision = None;
     for _ in 0..steps {
         let row = observer.row(r.step()?);
-        rows.push(row);
+        tracker.push(row);
         if let Some(c) = observer.collision(&row) {
             collision = Some(c);
             break;
         }
     }
+    let n = tracker.rows() as u64;
+    let (metrics, rows) = tracker.finish(collision);
     Ok(RunRecord {
-        metrics: summary::metrics(&rows, s, collision),
+        metrics,
         state_hash: r.state_hash(),
-        steps: rows.len() as u64,
+        steps: n,
         rows,
     })
 }

@@ -226,105 +226,242 @@ pub fn verdict(m: &Metrics, s: &ResolvedScenario) -> Verdict {
     }
 }
 
-/// The separations averaged over [`STATION_WINDOW_S`] centred on each row
-/// (fewer rows at the ends of the run), by running sums.
-fn centred_means(rows: &[Row]) -> Vec<(f64, f64)> {
-    let n = rows.len();
-    if n == 0 {
-        return vec![];
-    }
-    let dt = if n > 1 {
-        (rows[n - 1].t_s - rows[0].t_s) / (n - 1) as f64
-    } else {
-        1.0
-    };
-    let half = (0.5 * STATION_WINDOW_S / dt.max(1e-9)).round() as usize;
-    let mut cl = vec![0.0; n + 1];
-    let mut ct = vec![0.0; n + 1];
-    for (i, r) in rows.iter().enumerate() {
-        cl[i + 1] = cl[i] + r.sep_long_ft;
-        ct[i + 1] = ct[i] + r.sep_lat_ft;
-    }
-    (0..n)
-        .map(|i| {
-            let (a, b) = (i.saturating_sub(half), (i + half + 1).min(n));
-            let k = (b - a) as f64;
-            ((cl[b] - cl[a]) / k, (ct[b] - ct[a]) / k)
-        })
-        .collect()
-}
-
-/// Computes the metrics of a run of `s` from its rows.
+/// Computes the metrics of a run of `s` from its rows (every step's, in
+/// order): a [`Tracker`] fed with them.
 ///
 /// - time to station: the earliest time after which the position, averaged
-///   over 20 s, stays within the tolerances to the end of the run (None if
-///   it is off station at the end, or the run ended in a collision);
+///   over [`STATION_WINDOW_S`] centred, stays within the tolerances to the
+///   end of the run (None if it is off station at the end, or the run ended
+///   in a collision);
 /// - t_lat5: the first time the lateral separation is within 5 ft of station;
 /// - closest lateral separation while the hulls overlap longitudinally
 ///   (|longitudinal separation| below the sum of the half lengths), toward
 ///   the station's side; the closest clearance of the outlines;
 /// - RMS errors over the last 200 s; maxima of |rudder| and speed.
 pub fn metrics(rows: &[Row], s: &ResolvedScenario, collision: Option<Collision>) -> Metrics {
-    let st = &s.scenario.station;
-    let (station_long_ft, station_lat_ft) = (st.sep_long_ft, st.sep_lat_ft);
-    let side = if station_lat_ft < 0.0 { -1.0 } else { 1.0 };
-    let alongside_ft = 0.5 * (s.hull.principal.length_ft + s.supply_hull.principal.length_ft);
-    let means = centred_means(rows);
-    // The start of the last stretch of rows whose mean position is within
-    // (long, lat) of station and stays so to the end.
-    let settled = |long_tol: f64, lat_tol: f64| {
-        if collision.is_some() {
-            return None;
+    let n = rows.len();
+    let dt = if n > 1 {
+        (rows[n - 1].t_s - rows[0].t_s) / (n - 1) as f64
+    } else {
+        1.0
+    };
+    let mut t = Tracker::with_dt(s, dt);
+    for r in rows {
+        t.push(*r);
+    }
+    t.finish(collision).0
+}
+
+/// Rows kept for the plots at most; beyond, every other one is dropped
+/// (and so on), so a run of any length plots from bounded memory.
+pub const MAX_PLOT_ROWS: usize = 20_000;
+
+/// The metrics of a run as its rows arrive, in memory bounded by the
+/// scenario's rate (the averaging and RMS windows), not by its length: a
+/// 24-hour run holds what a 15-minute one does. Gives the same metrics, bit
+/// for bit, as if every row had been kept: the running sums, minima and
+/// maxima are taken in the same order.
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    station: (f64, f64),
+    side: f64,
+    alongside_ft: f64,
+    /// (longitudinal, lateral) tolerances: on station, in the criteria's band.
+    tolerances: [(f64, f64); 2],
+    /// Rows on each side of the centred mean.
+    half: usize,
+    n: usize,
+    /// Running sums of the separations over rows 0..n.
+    sum_long: f64,
+    sum_lat: f64,
+    /// For each row index from `base`: its time and the running sums before it.
+    ring: std::collections::VecDeque<(f64, f64, f64)>,
+    base: usize,
+    /// Centred means computed so far (for rows 0..finalized).
+    finalized: usize,
+    first_t: Option<f64>,
+    /// Per tolerance: the last row whose mean was off station, and the time
+    /// of the row after it (None: that row was the last).
+    last_off: [Option<(usize, Option<f64>)>; 2],
+    t_lat5_s: Option<f64>,
+    min_alongside: Option<f64>,
+    min_clearance_ft: f64,
+    max_rudder_deg: f64,
+    max_speed_kn: f64,
+    /// The rows of the last [`RMS_WINDOW_S`]: (time, lateral and longitudinal error).
+    tail: std::collections::VecDeque<(f64, f64, f64)>,
+    /// Rows for the plots: every `stride`th, and the latest.
+    plot: Vec<Row>,
+    stride: u64,
+    last: Option<Row>,
+}
+
+impl Tracker {
+    /// A tracker for a run of `s`, one row per base step.
+    pub fn new(s: &ResolvedScenario) -> Tracker {
+        Tracker::with_dt(s, s.clock().dt_s())
+    }
+
+    /// A tracker for rows `dt` apart [s].
+    pub fn with_dt(s: &ResolvedScenario, dt: f64) -> Tracker {
+        let st = &s.scenario.station;
+        let cr = &s.scenario.criteria;
+        Tracker {
+            station: (st.sep_long_ft, st.sep_lat_ft),
+            side: if st.sep_lat_ft < 0.0 { -1.0 } else { 1.0 },
+            alongside_ft: 0.5 * (s.hull.principal.length_ft + s.supply_hull.principal.length_ft),
+            tolerances: [
+                (STATION_LONG_TOL_FT, STATION_LAT_TOL_FT),
+                (cr.long_band_ft, cr.lat_band_ft),
+            ],
+            half: (0.5 * STATION_WINDOW_S / dt.max(1e-9)).round() as usize,
+            n: 0,
+            sum_long: 0.0,
+            sum_lat: 0.0,
+            ring: Default::default(),
+            base: 0,
+            finalized: 0,
+            first_t: None,
+            last_off: [None, None],
+            t_lat5_s: None,
+            min_alongside: None,
+            min_clearance_ft: f64::INFINITY,
+            max_rudder_deg: 0.0,
+            max_speed_kn: f64::NEG_INFINITY,
+            tail: Default::default(),
+            plot: vec![],
+            stride: 1,
+            last: None,
         }
-        let on = |m: &(f64, f64)| {
-            (m.0 - station_long_ft).abs() <= long_tol && (m.1 - station_lat_ft).abs() <= lat_tol
+    }
+
+    /// Rows taken so far.
+    pub fn rows(&self) -> usize {
+        self.n
+    }
+
+    /// The latest row taken.
+    pub fn last(&self) -> Option<&Row> {
+        self.last.as_ref()
+    }
+
+    /// Takes the next row of the run.
+    pub fn push(&mut self, r: Row) {
+        self.ring.push_back((r.t_s, self.sum_long, self.sum_lat));
+        self.sum_long += r.sep_long_ft;
+        self.sum_lat += r.sep_lat_ft;
+        self.n += 1;
+        self.first_t.get_or_insert(r.t_s);
+        let (long0, lat0) = self.station;
+        if self.t_lat5_s.is_none() && (r.sep_lat_ft - lat0).abs() <= STATION_LAT_TOL_FT {
+            self.t_lat5_s = Some(r.t_s);
+        }
+        if r.sep_long_ft.abs() < self.alongside_ft {
+            let v = self.side * r.sep_lat_ft;
+            self.min_alongside = Some(self.min_alongside.map_or(v, |m| m.min(v)));
+        }
+        self.min_clearance_ft = self.min_clearance_ft.min(r.clearance_ft);
+        self.max_rudder_deg = self.max_rudder_deg.max(r.rudder_deg.abs());
+        self.max_speed_kn = self.max_speed_kn.max(r.speed_kn);
+        self.tail
+            .push_back((r.t_s, r.sep_lat_ft - lat0, r.sep_long_ft - long0));
+        while self
+            .tail
+            .front()
+            .is_some_and(|(t, _, _)| *t <= r.t_s - RMS_WINDOW_S)
+        {
+            self.tail.pop_front();
+        }
+        // Every mean whose window is now complete.
+        while self.finalized + self.half < self.n {
+            self.finalize_mean();
+        }
+        self.keep_for_plot(r);
+    }
+
+    fn keep_for_plot(&mut self, r: Row) {
+        if r.step.is_multiple_of(self.stride) {
+            self.plot.push(r);
+            if self.plot.len() > MAX_PLOT_ROWS {
+                self.stride *= 2;
+                let stride = self.stride;
+                self.plot.retain(|x| x.step.is_multiple_of(stride));
+            }
+        }
+        self.last = Some(r);
+    }
+
+    /// The centred mean of row `finalized`, over the rows there are so far.
+    fn finalize_mean(&mut self) {
+        let i = self.finalized;
+        let (a, b) = (i.saturating_sub(self.half), (i + self.half + 1).min(self.n));
+        let sums = |j: usize| -> (f64, f64) {
+            if j == self.n {
+                (self.sum_long, self.sum_lat)
+            } else {
+                let e = self.ring[j - self.base];
+                (e.1, e.2)
+            }
         };
-        match means.iter().rposition(|m| !on(m)) {
-            None => rows.first().map(|r| r.t_s),
-            Some(i) if i + 1 < rows.len() => Some(rows[i + 1].t_s),
-            Some(_) => None,
+        let ((la, ta), (lb, tb)) = (sums(a), sums(b));
+        let k = (b - a) as f64;
+        let mean = ((lb - la) / k, (tb - ta) / k);
+        let (long0, lat0) = self.station;
+        for (slot, (lt, at)) in self.last_off.iter_mut().zip(self.tolerances) {
+            let on = (mean.0 - long0).abs() <= lt && (mean.1 - lat0).abs() <= at;
+            if !on {
+                let next = (i + 1 < self.n).then(|| self.ring[i + 1 - self.base].0);
+                *slot = Some((i, next));
+            }
         }
-    };
-    let cr = &s.scenario.criteria;
-    let time_to_station_s = settled(STATION_LONG_TOL_FT, STATION_LAT_TOL_FT);
-    let time_in_band_s = settled(cr.long_band_ft, cr.lat_band_ft);
-    let t_lat5_s = rows
-        .iter()
-        .find(|r| (r.sep_lat_ft - station_lat_ft).abs() <= STATION_LAT_TOL_FT)
-        .map(|r| r.t_s);
-    let min_lat_sep_alongside_ft = rows
-        .iter()
-        .filter(|r| r.sep_long_ft.abs() < alongside_ft)
-        .map(|r| side * r.sep_lat_ft)
-        .reduce(f64::min);
-    let t_end = rows.last().map(|r| r.t_s).unwrap_or(0.0);
-    let window: Vec<&Row> = rows
-        .iter()
-        .filter(|r| r.t_s > t_end - RMS_WINDOW_S)
-        .collect();
-    let rms = |f: &dyn Fn(&Row) -> f64| {
-        if window.is_empty() {
-            return f64::NAN;
+        self.finalized += 1;
+        // Rows before the next window's start are needed no more.
+        let keep_from = self.finalized.saturating_sub(self.half);
+        while self.base < keep_from {
+            self.ring.pop_front();
+            self.base += 1;
         }
-        (window.iter().map(|r| f(r).powi(2)).sum::<f64>() / window.len() as f64).sqrt()
-    };
-    Metrics {
-        time_to_station_s,
-        time_in_band_s,
-        t_lat5_s,
-        min_lat_sep_alongside_ft,
-        min_clearance_ft: rows
-            .iter()
-            .map(|r| r.clearance_ft)
-            .fold(f64::INFINITY, f64::min),
-        rms_lat_err_ft: rms(&|r| r.sep_lat_ft - station_lat_ft),
-        rms_long_err_ft: rms(&|r| r.sep_long_ft - station_long_ft),
-        max_rudder_deg: rows.iter().map(|r| r.rudder_deg.abs()).fold(0.0, f64::max),
-        max_speed_kn: rows
-            .iter()
-            .map(|r| r.speed_kn)
-            .fold(f64::NEG_INFINITY, f64::max),
-        collision,
+    }
+
+    /// The metrics of the run (it ended at `collision`, if any) and the rows for its plots.
+    pub fn finish(mut self, collision: Option<Collision>) -> (Metrics, Vec<Row>) {
+        while self.finalized < self.n {
+            self.finalize_mean();
+        }
+        let settled = |slot: Option<(usize, Option<f64>)>| {
+            if collision.is_some() {
+                return None;
+            }
+            match slot {
+                None => self.first_t,
+                Some((_, next)) => next,
+            }
+        };
+        let rms = |f: &dyn Fn(&(f64, f64, f64)) -> f64| {
+            if self.tail.is_empty() {
+                return f64::NAN;
+            }
+            (self.tail.iter().map(|r| f(r).powi(2)).sum::<f64>() / self.tail.len() as f64).sqrt()
+        };
+        let m = Metrics {
+            time_to_station_s: settled(self.last_off[0]),
+            time_in_band_s: settled(self.last_off[1]),
+            t_lat5_s: self.t_lat5_s,
+            min_lat_sep_alongside_ft: self.min_alongside,
+            min_clearance_ft: self.min_clearance_ft,
+            rms_lat_err_ft: rms(&|r| r.1),
+            rms_long_err_ft: rms(&|r| r.2),
+            max_rudder_deg: self.max_rudder_deg,
+            max_speed_kn: self.max_speed_kn,
+            collision,
+        };
+        let mut rows = self.plot;
+        if let Some(l) = self.last {
+            if rows.last().is_none_or(|r| r.step != l.step) {
+                rows.push(l);
+            }
+        }
+        (m, rows)
     }
 }
 
@@ -332,6 +469,100 @@ pub fn metrics(rows: &[Row], s: &ResolvedScenario, collision: Option<Collision>)
 mod tests {
     use super::*;
     use unrep_msgs::config::load_scenario;
+
+    // The metrics as they were computed before the tracker, every row kept:
+    // the oracle the tracker must equal bit for bit.
+    /// The separations averaged over [`STATION_WINDOW_S`] centred on each row
+    /// (fewer rows at the ends of the run), by running sums.
+    fn centred_means(rows: &[Row]) -> Vec<(f64, f64)> {
+        let n = rows.len();
+        if n == 0 {
+            return vec![];
+        }
+        let dt = if n > 1 {
+            (rows[n - 1].t_s - rows[0].t_s) / (n - 1) as f64
+        } else {
+            1.0
+        };
+        let half = (0.5 * STATION_WINDOW_S / dt.max(1e-9)).round() as usize;
+        let mut cl = vec![0.0; n + 1];
+        let mut ct = vec![0.0; n + 1];
+        for (i, r) in rows.iter().enumerate() {
+            cl[i + 1] = cl[i] + r.sep_long_ft;
+            ct[i + 1] = ct[i] + r.sep_lat_ft;
+        }
+        (0..n)
+            .map(|i| {
+                let (a, b) = (i.saturating_sub(half), (i + half + 1).min(n));
+                let k = (b - a) as f64;
+                ((cl[b] - cl[a]) / k, (ct[b] - ct[a]) / k)
+            })
+            .collect()
+    }
+
+    fn metrics_batch(rows: &[Row], s: &ResolvedScenario, collision: Option<Collision>) -> Metrics {
+        let st = &s.scenario.station;
+        let (station_long_ft, station_lat_ft) = (st.sep_long_ft, st.sep_lat_ft);
+        let side = if station_lat_ft < 0.0 { -1.0 } else { 1.0 };
+        let alongside_ft = 0.5 * (s.hull.principal.length_ft + s.supply_hull.principal.length_ft);
+        let means = centred_means(rows);
+        // The start of the last stretch of rows whose mean position is within
+        // (long, lat) of station and stays so to the end.
+        let settled = |long_tol: f64, lat_tol: f64| {
+            if collision.is_some() {
+                return None;
+            }
+            let on = |m: &(f64, f64)| {
+                (m.0 - station_long_ft).abs() <= long_tol && (m.1 - station_lat_ft).abs() <= lat_tol
+            };
+            match means.iter().rposition(|m| !on(m)) {
+                None => rows.first().map(|r| r.t_s),
+                Some(i) if i + 1 < rows.len() => Some(rows[i + 1].t_s),
+                Some(_) => None,
+            }
+        };
+        let cr = &s.scenario.criteria;
+        let time_to_station_s = settled(STATION_LONG_TOL_FT, STATION_LAT_TOL_FT);
+        let time_in_band_s = settled(cr.long_band_ft, cr.lat_band_ft);
+        let t_lat5_s = rows
+            .iter()
+            .find(|r| (r.sep_lat_ft - station_lat_ft).abs() <= STATION_LAT_TOL_FT)
+            .map(|r| r.t_s);
+        let min_lat_sep_alongside_ft = rows
+            .iter()
+            .filter(|r| r.sep_long_ft.abs() < alongside_ft)
+            .map(|r| side * r.sep_lat_ft)
+            .reduce(f64::min);
+        let t_end = rows.last().map(|r| r.t_s).unwrap_or(0.0);
+        let window: Vec<&Row> = rows
+            .iter()
+            .filter(|r| r.t_s > t_end - RMS_WINDOW_S)
+            .collect();
+        let rms = |f: &dyn Fn(&Row) -> f64| {
+            if window.is_empty() {
+                return f64::NAN;
+            }
+            (window.iter().map(|r| f(r).powi(2)).sum::<f64>() / window.len() as f64).sqrt()
+        };
+        Metrics {
+            time_to_station_s,
+            time_in_band_s,
+            t_lat5_s,
+            min_lat_sep_alongside_ft,
+            min_clearance_ft: rows
+                .iter()
+                .map(|r| r.clearance_ft)
+                .fold(f64::INFINITY, f64::min),
+            rms_lat_err_ft: rms(&|r| r.sep_lat_ft - station_lat_ft),
+            rms_long_err_ft: rms(&|r| r.sep_long_ft - station_long_ft),
+            max_rudder_deg: rows.iter().map(|r| r.rudder_deg.abs()).fold(0.0, f64::max),
+            max_speed_kn: rows
+                .iter()
+                .map(|r| r.speed_kn)
+                .fold(f64::NEG_INFINITY, f64::max),
+            collision,
+        }
+    }
 
     fn scenario() -> ResolvedScenario {
         let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -441,6 +672,82 @@ mod tests {
             metrics(&rows, &p, None).min_lat_sep_alongside_ft,
             Some(-10.0)
         );
+    }
+
+    /// A run's rows, bit for bit as the batch computation gives them, for
+    /// runs that end on station, off it, early (collision) and short.
+    #[test]
+    fn the_tracker_gives_the_batch_metrics_bit_for_bit() {
+        let s = scenario();
+        let mut r = crate::InProcess::new(&s).unwrap();
+        let o = Observer::new(&s);
+        let rows: Vec<Row> = (0..=s.steps()).map(|_| o.row(r.step().unwrap())).collect();
+        // A wavy synthetic run too: on and off station, several times.
+        let wavy: Vec<Row> = (0..30_000)
+            .map(|k| {
+                let t = k as f64 * 0.05;
+                row(t, 8.0 * (t / 37.0).sin(), 130.0 + 9.0 * (t / 53.0).cos())
+            })
+            .collect();
+        for rows in [
+            &rows[..],
+            &rows[..1],
+            &rows[..700],
+            &wavy[..],
+            &wavy[..12_345],
+        ] {
+            for col in [None, Observer::new(&s).collision(&row(1.0, 0.0, 0.0))] {
+                let a = metrics_batch(rows, &s, col);
+                let b = metrics(rows, &s, col);
+                let bits = |m: &Metrics| {
+                    let mut v = vec![
+                        m.min_clearance_ft,
+                        m.rms_lat_err_ft,
+                        m.rms_long_err_ft,
+                        m.max_rudder_deg,
+                        m.max_speed_kn,
+                    ];
+                    v.extend(
+                        [
+                            m.time_to_station_s,
+                            m.time_in_band_s,
+                            m.t_lat5_s,
+                            m.min_lat_sep_alongside_ft,
+                        ]
+                        .map(|x| x.unwrap_or(-1e300)),
+                    );
+                    v.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+                };
+                assert_eq!(bits(&a), bits(&b), "{} rows: {a:?} vs {b:?}", rows.len());
+            }
+        }
+        assert!(metrics(&wavy, &s, None).time_in_band_s.is_some());
+    }
+
+    #[test]
+    fn the_tracker_keeps_bounded_rows_for_the_plots() {
+        let s = scenario();
+        let mut t = Tracker::new(&s);
+        for k in 0..200_001u64 {
+            let mut r = row(k as f64 * 0.05, 0.0, 130.0);
+            r.step = k;
+            t.push(r);
+        }
+        assert_eq!(t.rows(), 200_001);
+        // The windows held: 60 s of running sums, 200 s of errors.
+        assert!(t.ring.len() <= 2 * 600 + 2, "{}", t.ring.len());
+        assert!(t.tail.len() <= 4001, "{}", t.tail.len());
+        let (_, rows) = t.finish(None);
+        assert!(rows.len() <= MAX_PLOT_ROWS + 1, "{}", rows.len());
+        assert!(rows.len() > MAX_PLOT_ROWS / 2, "{}", rows.len());
+        // Evenly spaced, from the first step to the last.
+        assert_eq!(rows[0].step, 0);
+        assert_eq!(rows.last().unwrap().step, 200_000);
+        let d = rows[1].step - rows[0].step;
+        assert!(rows
+            .windows(2)
+            .take(rows.len() - 2)
+            .all(|w| w[1].step - w[0].step == d));
     }
 
     #[test]

@@ -90,6 +90,29 @@ pub struct Rep {
     pub recorder_lost: u64,
     /// serde_json encode + decode of one ShipState (float_roundtrip) [us].
     pub json_encode_decode_us: f64,
+    /// CPU time (user + system) of all six processes per lockstep step [us].
+    pub cpu_us_per_step: f64,
+    /// The largest peak resident memory of the six processes [MB].
+    pub peak_rss_mb: f64,
+}
+
+/// Samples delivered per step by the subscriptions of a run of `s`: to
+/// the nodes that read them (the coupling), and to the launcher and the
+/// recorder (observers, each following every output).
+pub fn deliveries_per_step(s: &ResolvedScenario) -> (f64, f64) {
+    let names = unrep_msgs::NODE_NAMES;
+    let mut coupling = 0.0;
+    let mut observers = 0.0;
+    for n in names {
+        let per_step = 1.0 / unrep_msgs::flow::period_of(s, n) as f64;
+        let readers = names
+            .iter()
+            .filter(|m| unrep_msgs::flow::upstream(m).contains(&n))
+            .count() as f64;
+        coupling += readers * per_step;
+        observers += 2.0 * per_step;
+    }
+    (coupling, observers)
 }
 
 /// The report (`--json` prints it).
@@ -107,6 +130,14 @@ pub struct Report {
     pub recorder_lost: u64,
     /// serde_json encode + decode of one ShipState [us] (median over repetitions).
     pub json_encode_decode_us: f64,
+    /// CPU time of all processes per step [us] (median over repetitions).
+    pub cpu_us_per_step: f64,
+    /// Peak resident memory of the largest process [MB] (max over repetitions).
+    pub peak_rss_mb: f64,
+    /// Samples delivered per step to the nodes that read them, and to the
+    /// observers (launcher, recorder).
+    pub coupling_deliveries_per_step: f64,
+    pub observer_deliveries_per_step: f64,
     pub machine: Machine,
     pub steps: u64,
     pub repetitions: usize,
@@ -124,10 +155,12 @@ impl Report {
         steps: u64,
         rtt_samples: usize,
         payload_bytes: usize,
+        deliveries: (f64, f64),
     ) -> Report {
         let col = |f: &dyn Fn(&Rep) -> f64| runs.iter().map(f).collect::<Vec<f64>>();
         let mut spread = std::collections::BTreeMap::new();
-        let cols: [(&str, Vec<f64>); 9] = [
+        let cols: [(&str, Vec<f64>); 10] = [
+            ("cpu_us_per_step", col(&|r| r.cpu_us_per_step)),
             ("json_encode_decode_us", col(&|r| r.json_encode_decode_us)),
             ("zenoh_rtt_us_median", col(&|r| r.zenoh_rtt_us_median)),
             ("zenoh_rtt_us_p99", col(&|r| r.zenoh_rtt_us_p99)),
@@ -162,6 +195,10 @@ impl Report {
             recorder_msgs_per_s: m("recorder_msgs_per_s"),
             recorder_lost: runs.iter().map(|r| r.recorder_lost).sum(),
             json_encode_decode_us: m("json_encode_decode_us"),
+            cpu_us_per_step: m("cpu_us_per_step"),
+            peak_rss_mb: runs.iter().map(|r| r.peak_rss_mb).fold(0.0, f64::max),
+            coupling_deliveries_per_step: deliveries.0,
+            observer_deliveries_per_step: deliveries.1,
             machine: Machine::here(),
             steps,
             repetitions: runs.len(),
@@ -189,6 +226,14 @@ impl Report {
             );
         }
         s += &format!("  recorder_lost                {}\n", self.recorder_lost);
+        s += &format!(
+            "  deliveries per step          {:.1} coupling + {:.1} to observers\n",
+            self.coupling_deliveries_per_step, self.observer_deliveries_per_step
+        );
+        s += &format!(
+            "  peak resident memory         {:.1} MB\n",
+            self.peak_rss_mb
+        );
         s += &format!("  ratio lockstep step / zenoh RTT = {:.2}\n", self.ratio);
         s
     }
@@ -401,6 +446,9 @@ pub fn run(
         let inproc = crate::run_inproc(&s)?;
         let inproc_s = wall.elapsed().as_secs_f64();
         let lock_mean = z.lockstep_wall_s * 1e6 / z.record.steps as f64;
+        let all = z.processes.iter().chain(z.launcher.iter());
+        let cpu_s: f64 = all.clone().filter_map(|p| p.cpu_s).sum();
+        let peak_rss_mb = all.filter_map(|p| p.peak_rss_mb).fold(0.0, f64::max);
         runs.push(Rep {
             zenoh_rtt_us_median: median(&r),
             zenoh_rtt_us_p99: quantile(&r, 0.99),
@@ -411,6 +459,8 @@ pub fn run(
             recorder_msgs_per_s: msgs as f64 / z.lockstep_wall_s,
             recorder_lost: lost,
             json_encode_decode_us: json_cost_us(20_000),
+            cpu_us_per_step: cpu_s * 1e6 / z.record.steps as f64,
+            peak_rss_mb,
         });
     }
     Ok(Report::from_reps(
@@ -418,6 +468,7 @@ pub fn run(
         steps,
         rtt_samples,
         state_payload().len(),
+        deliveries_per_step(&s),
     ))
 }
 
@@ -436,6 +487,27 @@ mod tests {
         assert!(median(&[]).is_nan());
     }
 
+    /// The data flow of docs/protocol.md: plant -> disturbance and sensor,
+    /// disturbance -> plant, sensor -> controller, controller -> plant: 5
+    /// deliveries to readers per step, and each of the 4 outputs to both
+    /// observers; a sensor at every other step and a controller at every
+    /// fourth halve and quarter theirs.
+    #[test]
+    fn deliveries_follow_the_data_flow_and_the_periods() {
+        let mut s = unrep_sim::load_scenario(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../config/scenarios/unrep-calm.toml"),
+            None,
+            None,
+        )
+        .unwrap();
+        assert_eq!(deliveries_per_step(&s), (5.0, 8.0));
+        s.scenario.periods.sensor = 2;
+        s.scenario.periods.controller = 4;
+        // plant 2 readers + disturbance 1 + sensor 1/2 + controller 1/4.
+        assert_eq!(deliveries_per_step(&s), (3.75, 2.0 * 2.75));
+    }
+
     #[test]
     fn report_takes_medians_over_repetitions() {
         let rep = |rtt: f64, step: f64, lost: u64| Rep {
@@ -448,6 +520,8 @@ mod tests {
             recorder_msgs_per_s: 1e4,
             recorder_lost: lost,
             json_encode_decode_us: 1.0,
+            cpu_us_per_step: step * 2.0,
+            peak_rss_mb: 40.0 + lost as f64,
         };
         let r = Report::from_reps(
             vec![
@@ -458,7 +532,10 @@ mod tests {
             10,
             5,
             9,
+            (5.0, 8.0),
         );
+        assert_eq!(r.cpu_us_per_step, 400.0);
+        assert_eq!(r.peak_rss_mb, 41.0);
         assert_eq!(r.zenoh_rtt_us_median, 100.0);
         assert_eq!(r.lockstep_step_us_mean, 200.0);
         assert_eq!(r.ratio, 2.0);

@@ -202,6 +202,7 @@ fn check_live(addr: &str, inproc: bool) -> Result<(), Failure> {
 struct Ran {
     rec: unrep_sim::RunRecord,
     processes: Option<Vec<crate::launcher::Process>>,
+    launcher: Option<crate::launcher::Process>,
     run_id: Option<String>,
     /// Real-time runs: the pacing factor, overruns and the worst lateness [ms].
     realtime: Option<f64>,
@@ -249,6 +250,7 @@ fn run_zenoh(
             Ran {
                 rec: r.record,
                 processes: Some(r.processes),
+                launcher: r.launcher,
                 run_id: Some(r.run_id),
                 realtime: opts.realtime,
                 paced: r.overruns.zip(r.max_lateness_ms),
@@ -327,6 +329,7 @@ fn execute(a: RunArgs, s: &ResolvedScenario, resume: Option<Arc<Continuation>>) 
         let ran = Ran {
             rec,
             processes: None,
+            launcher: None,
             run_id: None,
             realtime: None,
             paced: None,
@@ -377,6 +380,7 @@ pub fn write_results(
     let ran = Ran {
         rec,
         processes: None,
+        launcher: None,
         run_id: None,
         realtime: None,
         paced: None,
@@ -421,6 +425,7 @@ fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
         state_hash: rec.state_hash.clone(),
         wall_s,
         processes: ran.processes.clone(),
+        launcher: ran.launcher.clone(),
         run_id: ran.run_id.clone(),
         realtime: ran.realtime,
         overruns: ran.paced.map(|p| p.0),

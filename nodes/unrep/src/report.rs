@@ -22,6 +22,9 @@ pub struct Summary {
     /// The processes of a zenoh run (`{node, pid, host}`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub processes: Option<Vec<unrep_orchestra::launcher::Process>>,
+    /// The launcher's own CPU time and peak memory (zenoh runs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub launcher: Option<unrep_orchestra::launcher::Process>,
     /// The zenoh run id.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub run_id: Option<String>,

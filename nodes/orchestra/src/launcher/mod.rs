@@ -22,7 +22,7 @@ use tracing_indicatif::span_ext::IndicatifSpanExt;
 use unrep_bus::{Conn, Event, Keys, COORDINATOR as LAUNCHER};
 use unrep_msgs::control::{Start, Stop, RECORDER};
 use unrep_msgs::{ResolvedScenario, NODE_NAMES};
-use unrep_sim::{summary::metrics, RunRecord};
+use unrep_sim::RunRecord;
 
 /// Options of a zenoh run.
 #[derive(Debug, Clone)]
@@ -74,12 +74,20 @@ pub struct Process {
     pub node: String,
     pub pid: u32,
     pub host: String,
+    /// CPU time (user + system) and peak resident memory of the process at
+    /// the end of the run [s, MB] (processes on the launcher's host).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cpu_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_rss_mb: Option<f64>,
 }
 
 /// A completed zenoh run.
 pub struct ZenohRun {
     pub record: RunRecord,
     pub processes: Vec<Process>,
+    /// The launcher itself, with its CPU time and peak memory.
+    pub launcher: Option<Process>,
     pub run_id: String,
     /// Samples on the run's keys that were refused (malformed, off-clock, duplicate).
     pub rejected: u64,
@@ -318,11 +326,13 @@ impl Ctx<'_> {
             tx,
             child_cfg,
             span: &span,
+            usage: Default::default(),
         };
         ev.run(&mut m, &mut children).await?;
+        let usage = ev.usage.take();
         drop(conn);
         self.recover_log();
-        self.result(m)
+        self.result(m, &usage)
     }
 
     /// A killed recorder leaves an unfinished log: rewrite it into a valid
@@ -346,36 +356,50 @@ impl Ctx<'_> {
         }
     }
 
-    fn result(&self, m: Machine) -> Result<ZenohRun, RunFailed> {
+    fn result(&self, m: Machine, usage: &Usage) -> Result<ZenohRun, RunFailed> {
         if let Some(f) = m.failure {
             return Err(failed(f));
         }
-        let processes = self
+        let processes: Vec<Process> = self
             .members()
             .iter()
             .map(|n| {
                 let (pid, host) = m.members.known.get(n).cloned().unwrap_or_default();
+                let u = usage.get(n).copied();
                 Process {
                     node: n.clone(),
                     pid,
                     host,
+                    cpu_s: u.map(|u| u.0),
+                    peak_rss_mb: u.map(|u| u.1),
                 }
             })
             .collect();
+        let launcher = usage.get(LAUNCHER).map(|&(cpu_s, rss)| Process {
+            node: LAUNCHER.into(),
+            pid: std::process::id(),
+            host: unrep_bus::host_name(),
+            cpu_s: Some(cpu_s),
+            peak_rss_mb: Some(rss),
+        });
         let lockstep_wall_s = m.lockstep_wall_s();
         let pacing = m.pacing();
         let stopped = m.interrupted.clone();
         let restarts = m.restarts.clone();
         let c = m.completion;
         let rejected = c.rejected();
+        let state_hash = c.state_hash();
+        let steps = c.tracker.rows() as u64;
+        let (metrics, rows) = c.tracker.finish(c.collision);
         Ok(ZenohRun {
             record: RunRecord {
-                metrics: metrics(&c.rows, self.s, c.collision),
-                state_hash: c.state_hash(),
-                steps: c.rows.len() as u64,
-                rows: c.rows,
+                metrics,
+                state_hash,
+                steps,
+                rows,
             },
             processes,
+            launcher,
             run_id: self.run_id.to_string(),
             rejected,
             step_wall_us: m.step_wall_us,
@@ -410,7 +434,12 @@ struct EventLoop<'a> {
     tx: mpsc::UnboundedSender<Input>,
     child_cfg: &'a Path,
     span: &'a tracing::Span,
+    /// What each process on this host had used when the run stopped.
+    usage: std::cell::RefCell<Usage>,
 }
+
+/// CPU time [s] and peak resident memory [MB] by member (and the launcher).
+type Usage = std::collections::BTreeMap<String, (f64, f64)>;
 
 impl EventLoop<'_> {
     async fn run(&mut self, m: &mut Machine, children: &mut Children) -> Result<(), RunFailed> {
@@ -472,7 +501,10 @@ impl EventLoop<'_> {
             }
             Action::Notice { warn: true, text } => tracing::warn!("{text}"),
             Action::Notice { warn: false, text } => tracing::info!("{text}"),
-            Action::Stop(stop) => self.stop(stop),
+            Action::Stop(stop) => {
+                self.sample_usage(m);
+                self.stop(stop);
+            }
             Action::Reap { within } => children.reap(within).await,
             Action::Respawn { node, attempt } => {
                 let ctx = self.ctx;
@@ -490,6 +522,23 @@ impl EventLoop<'_> {
             }
         }
         Ok(None)
+    }
+
+    /// What every process on this host has used, just before the stop
+    /// (after it, they exit and /proc forgets them).
+    fn sample_usage(&self, m: &Machine) {
+        let host = unrep_bus::host_name();
+        let mut u = self.usage.borrow_mut();
+        for (node, (pid, h)) in &m.members.known {
+            if *h == host {
+                if let Some(x) = unrep_bus::proc_usage(*pid) {
+                    u.insert(node.clone(), x);
+                }
+            }
+        }
+        if let Some(x) = unrep_bus::proc_usage(std::process::id()) {
+            u.insert(LAUNCHER.to_string(), x);
+        }
     }
 
     fn start_message(&self) -> Start {

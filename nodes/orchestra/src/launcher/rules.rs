@@ -10,7 +10,8 @@ use std::time::{Duration, Instant};
 use unrep_bus::ProcState;
 use unrep_msgs::flow::{current_step, period_of, Msg};
 use unrep_msgs::{Clock, ResolvedScenario, StateHash, StepOutputs, NODE_NAMES};
-use unrep_sim::{Collision, Observer, Row};
+use unrep_sim::summary::Tracker;
+use unrep_sim::{Collision, Observer};
 
 /// Steps of a run assembled from the nodes' outputs as they arrive: a step
 /// is complete when every node's output current at it is held. Completed
@@ -25,7 +26,8 @@ pub struct Completion {
     pub last: u64,
     hash: StateHash,
     observer: Observer,
-    pub rows: Vec<Row>,
+    /// The run's metrics as its steps complete (bounded memory).
+    pub tracker: Tracker,
     /// The outlines touched at a completed step: the run ends there.
     pub collision: Option<Collision>,
     /// The latest step each node has delivered.
@@ -43,7 +45,7 @@ impl Completion {
             last,
             hash: StateHash::new(),
             observer: Observer::new(s),
-            rows: Vec::with_capacity(last as usize + 1),
+            tracker: Tracker::new(s),
             collision: None,
             latest: NODE_NAMES.iter().map(|n| (*n, None)).collect(),
         }
@@ -122,7 +124,7 @@ impl Completion {
             }
             self.hash.feed_step(&out);
             let row = self.observer.row(&out);
-            self.rows.push(row);
+            self.tracker.push(row);
             if k > 0 {
                 for n in NODE_NAMES {
                     self.store.prune(n, current_step(k - 1, periods[n]));

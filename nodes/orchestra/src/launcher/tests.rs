@@ -226,7 +226,7 @@ fn a_complete_run_stops_ok_waits_for_the_recorder_then_reaps() {
         r.step().unwrap();
     }
     assert_eq!(sc.m.completion.state_hash(), r.state_hash());
-    assert_eq!(sc.m.completion.rows.len(), 41);
+    assert_eq!(sc.m.completion.tracker.rows(), 41);
     assert_eq!(sc.m.step_wall_us.len(), 41);
 }
 
@@ -565,7 +565,7 @@ fn a_collision_ends_the_run_at_its_step() {
     assert!(stop
         .reason
         .starts_with("the ships collided at t = 0.30 s (step 6)"));
-    assert_eq!(sc.m.completion.rows.len(), 7);
+    assert_eq!(sc.m.completion.tracker.rows(), 7);
     assert!(sc.m.completion.collision.is_some());
 }
 
