@@ -28,10 +28,40 @@ pub fn default_runtime(cfg: &Value) {
 /// The embedded default for the launcher: peer mode on loopback, multicast
 /// scouting off, listening on `port`. No router to install.
 pub fn embedded_config(port: u16) -> Value {
+    embedded_config_on(port, Local::Tcp)
+}
+
+/// How the processes of an embedded run on one host reach each other.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Local {
+    /// TCP on loopback (the default).
+    #[default]
+    Tcp,
+    /// Unix domain stream sockets in the temporary directory (measured in
+    /// docs/performance.md; not faster here, so not the default).
+    Unixsock,
+}
+
+/// The unix socket of process `who` of the embedded run numbered `id`.
+fn unixsock(id: u16, who: &str) -> String {
+    let dir = std::env::temp_dir();
+    format!("unixsock-stream/{}/unrep-{id}-{who}.sock", dir.display())
+}
+
+/// [`embedded_config`] over `local`; with unix sockets, `port` only names the run's sockets.
+pub fn embedded_config_on(port: u16, local: Local) -> Value {
+    let listen = match local {
+        Local::Tcp => format!("tcp/127.0.0.1:{port}"),
+        Local::Unixsock => {
+            let ep = unixsock(port, "launcher");
+            let _ = std::fs::remove_file(ep.trim_start_matches("unixsock-stream/"));
+            ep
+        }
+    };
     serde_json::json!({
         "mode": "peer",
         "scouting": { "multicast": { "enabled": false } },
-        "listen": { "endpoints": [format!("tcp/127.0.0.1:{port}")] },
+        "listen": { "endpoints": [listen] },
         "connect": { "endpoints": [] },
     })
 }
@@ -146,12 +176,20 @@ pub fn child_config(launcher: &Value) -> Value {
         })
         .collect();
     connect.extend(endpoints(launcher, "connect"));
+    // A launcher on a unix socket: each child on its own (`{node}` is
+    // replaced when the child reads its config).
+    let listen = endpoints(launcher, "listen")
+        .iter()
+        .find(|e| e.starts_with("unixsock-stream/"))
+        .map_or("tcp/127.0.0.1:0".to_string(), |e| {
+            e.replace("-launcher.sock", "-{node}.sock")
+        });
     let mut c = launcher.clone();
     let o = c.as_object_mut().expect("config is an object");
     o.insert("mode".into(), "peer".into());
     o.insert(
         "listen".into(),
-        serde_json::json!({ "endpoints": ["tcp/127.0.0.1:0"] }),
+        serde_json::json!({ "endpoints": [listen] }),
     );
     o.insert(
         "connect".into(),

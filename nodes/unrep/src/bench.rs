@@ -304,7 +304,7 @@ pub fn pong(run_id: &str, cfg: &serde_json::Value) -> anyhow::Result<()> {
 }
 
 /// Round trips to a pong child: returns the RTTs [us].
-pub fn rtt(samples: usize, warmup: usize) -> anyhow::Result<Vec<f64>> {
+pub fn rtt(samples: usize, warmup: usize, local: bus::Local) -> anyhow::Result<Vec<f64>> {
     let run_id = format!(
         "bench{}-{}",
         std::process::id(),
@@ -312,7 +312,7 @@ pub fn rtt(samples: usize, warmup: usize) -> anyhow::Result<Vec<f64>> {
     );
     let keys = Keys::new(&run_id);
     let port = bus::free_port()?;
-    let cfg = bus::embedded_config(port);
+    let cfg = bus::embedded_config_on(port, local);
     let session = bus::open(&cfg)?;
     let (tx, rx) = channel::<()>();
     let _sub = z(session
@@ -421,6 +421,7 @@ pub fn run(
     reps: usize,
     rtt_samples: usize,
     progress: bool,
+    local: bus::Local,
 ) -> anyhow::Result<Report> {
     let mut s = base.clone();
     s.scenario.duration_s = steps as f64 * s.clock().dt_s();
@@ -432,7 +433,7 @@ pub fn run(
                 rep + 1
             );
         }
-        let r = rtt(rtt_samples, rtt_samples / 5)?;
+        let r = rtt(rtt_samples, rtt_samples / 5, local)?;
         if progress {
             eprintln!(
                 "unrep bench: repetition {}/{reps}: lockstep run, {steps} steps, 5 processes",
@@ -440,7 +441,11 @@ pub fn run(
             );
         }
         let dir = tempfile::tempdir()?;
-        let z = crate::launcher::run(&s, dir.path(), &crate::launcher::Options::default())?;
+        let opts = crate::launcher::Options {
+            local,
+            ..Default::default()
+        };
+        let z = crate::launcher::run(&s, dir.path(), &opts)?;
         let (msgs, lost) = recorded(&dir.path().join("run.mcap"), &s)?;
         let wall = Instant::now();
         let inproc = crate::run_inproc(&s)?;

@@ -420,6 +420,11 @@ pub struct BenchArgs {
     /// Scenario to run.
     #[arg(long, default_value = "config/scenarios/unrep-full.toml")]
     pub scenario: PathBuf,
+    /// How the processes on this host reach each other: tcp (loopback, the
+    /// default of every run) or unixsock (unix domain sockets; measured in
+    /// docs/performance.md).
+    #[arg(long, default_value = "tcp")]
+    pub transport: String,
 }
 
 /// `unrep bench-pong`.

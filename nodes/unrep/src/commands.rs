@@ -238,6 +238,7 @@ fn run_zenoh(
         live: a.live,
         resume,
         no_restart: a.no_restart,
+        local: unrep_bus::Local::Tcp,
     };
     if let Some(addr) = &opts.live {
         eprintln!("live: open ws://{addr} in Foxglove (Open connection -> Foxglove WebSocket)");
@@ -662,7 +663,12 @@ fn bench(a: BenchArgs) -> Done {
         return Err(bad("--steps, --reps and --rtt-samples must be at least 1"));
     }
     unrep_bus::config::default_runtime(&unrep_bus::embedded_config(0));
-    let r = crate::bench::run(&s, a.steps, a.reps, a.rtt_samples, !a.json)?;
+    let local = match a.transport.as_str() {
+        "tcp" => unrep_bus::Local::Tcp,
+        "unixsock" => unrep_bus::Local::Unixsock,
+        other => return Err(bad(format!("--transport = {other}: tcp or unixsock"))),
+    };
+    let r = crate::bench::run(&s, a.steps, a.reps, a.rtt_samples, !a.json, local)?;
     if a.json {
         return print_json(&r);
     }

@@ -49,6 +49,8 @@ pub struct Options {
     /// Fail at once when a node's process dies (`--no-restart`) instead of
     /// restarting it (`[restart] max_restarts`).
     pub no_restart: bool,
+    /// The local transport of the embedded config (no `zenoh` file).
+    pub local: unrep_bus::Local,
 }
 
 impl Default for Options {
@@ -64,6 +66,7 @@ impl Default for Options {
             live: None,
             resume: None,
             no_restart: false,
+            local: unrep_bus::Local::Tcp,
         }
     }
 }
@@ -134,7 +137,8 @@ pub fn run(s: &ResolvedScenario, dir: &Path, opts: &Options) -> Result<ZenohRun,
     let mut cfg = match &opts.zenoh {
         Some(f) => unrep_bus::read_config(f, LAUNCHER).map_err(|e| failed(format!("{e:#}")))?,
         None => {
-            unrep_bus::embedded_config(unrep_bus::free_port().map_err(|e| failed(e.to_string()))?)
+            let port = unrep_bus::free_port().map_err(|e| failed(e.to_string()))?;
+            unrep_bus::embedded_config_on(port, opts.local)
         }
     };
     if !opts.connect.is_empty() {
