@@ -13,30 +13,7 @@ use std::time::{Duration, Instant};
 /// Fault tests measure reaction times: one at a time.
 static SERIAL: Mutex<()> = Mutex::new(());
 
-/// The pid of node `node` of run `run_id`, from /proc.
-fn node_pid(run_id: &str, node: &str) -> Option<i32> {
-    for e in std::fs::read_dir("/proc").ok()? {
-        let e = e.ok()?;
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
-            continue;
-        };
-        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
-            continue;
-        };
-        let args: Vec<String> = cmd
-            .split(|b| *b == 0)
-            .map(|a| String::from_utf8_lossy(a).into_owned())
-            .collect();
-        let has = |w: &[&str]| {
-            args.windows(w.len())
-                .any(|x| x.iter().zip(w).all(|(a, b)| a == b))
-        };
-        if has(&["node", node]) && has(&["--run-id", run_id]) {
-            return Some(pid);
-        }
-    }
-    None
-}
+use common::node_pid;
 
 fn start(dir: &Path, run_id: &str) -> Child {
     Command::new(env!("CARGO_BIN_EXE_unrep"))

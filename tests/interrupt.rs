@@ -7,21 +7,7 @@ use std::os::unix::process::CommandExt;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// Processes whose command line names `run_id`.
-fn processes_of(run_id: &str) -> Vec<u32> {
-    let mut out = vec![];
-    for e in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
-            continue;
-        };
-        let cmd = std::fs::read(e.path().join("cmdline")).unwrap_or_default();
-        if String::from_utf8_lossy(&cmd).contains(run_id) && pid != std::process::id() {
-            // A zombie has no command line; this one is alive.
-            out.push(pid);
-        }
-    }
-    out
-}
+use common::processes_of;
 
 /// Starts a real-time run in its own process group (as a shell starts a
 /// job), signals it after 3 s, and returns (exit code, seconds from the
@@ -92,20 +78,8 @@ fn check_results(dir: &std::path::Path, signal: &str) -> u64 {
     }
     // Python's mcap reads the finished log: a summary section, and every
     // step of every node up to the one reported.
-    let py = common::python_with(&["mcap"]);
-    let o = Command::new(py)
-        .arg(common::root().join("tests/read_mcap.py"))
-        .arg(out.join("run.mcap"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", common::stderr(&o));
-    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    for t in [
-        "/plant/state",
-        "/disturbance/forces",
-        "/sensor/measurement",
-        "/controller/command",
-    ] {
+    let r = common::mcap_report(&out.join("run.mcap"));
+    for t in common::NODE_TOPICS {
         assert!(r["counts"][t].as_u64().unwrap() > step, "{t}: {r}");
     }
     // Every node's final snapshot (3 s at 20 Hz is before the first

@@ -182,13 +182,7 @@ fn a_viewer_sees_the_live_run_as_run_mcap_has_it() {
 fn run_30s() -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let o = common::unrep(&[
-        "run",
-        common::scenario("unrep-30s").to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    common::run_ok("unrep-30s", &out);
     (dir, out)
 }
 

@@ -20,27 +20,7 @@ fn uniform() -> f64 {
     (h.finish() >> 11) as f64 / (1u64 << 53) as f64
 }
 
-/// The pid of node `node` of run `run_id`, from /proc.
-fn node_pid(run_id: &str, node: &str) -> Option<i32> {
-    for e in std::fs::read_dir("/proc").ok()?.flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
-            continue;
-        };
-        let cmd = std::fs::read(e.path().join("cmdline")).unwrap_or_default();
-        let args: Vec<String> = cmd
-            .split(|b| *b == 0)
-            .map(|a| String::from_utf8_lossy(a).into_owned())
-            .collect();
-        let has = |w: &[&str]| {
-            args.windows(w.len())
-                .any(|x| x.iter().zip(w).all(|(a, b)| a == b))
-        };
-        if has(&["node", node]) && has(&["--run-id", run_id]) {
-            return Some(pid);
-        }
-    }
-    None
-}
+use common::node_pid;
 
 fn start(out: &Path, run_id: &str, extra: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_unrep"))
@@ -118,20 +98,8 @@ fn trial(node: &str, i: usize, want: &str) {
     );
     if node == "recorder" {
         // The merged log, read by Python's mcap: every output once.
-        let py = common::python_with(&["mcap"]);
-        let o = Command::new(py)
-            .arg(common::root().join("tests/read_mcap.py"))
-            .arg(out.join("run.mcap"))
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{ctx}: {}", common::stderr(&o));
-        let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        for t in [
-            "/plant/state",
-            "/disturbance/forces",
-            "/sensor/measurement",
-            "/controller/command",
-        ] {
+        let r = common::mcap_report(&out.join("run.mcap"));
+        for t in common::NODE_TOPICS {
             assert_eq!(r["counts"][t], 601, "{ctx}: {t}: {r}");
         }
     }

@@ -5,6 +5,7 @@
 #![allow(clippy::too_many_lines)]
 
 mod common;
+use common::processes_of;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -168,32 +169,11 @@ fn kill_9_of_the_launcher_then_resume_gives_the_uninterrupted_hash_corrected() {
     launcher_killed_then_resume("corrected");
 }
 
-/// Processes whose command line names `run_id`.
-fn processes_of(run_id: &str) -> Vec<u32> {
-    let mut out = vec![];
-    for e in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
-            continue;
-        };
-        let cmd = std::fs::read(e.path().join("cmdline")).unwrap_or_default();
-        if String::from_utf8_lossy(&cmd).contains(run_id) && pid != std::process::id() {
-            out.push(pid);
-        }
-    }
-    out
-}
-
 #[test]
 fn resume_of_a_complete_run_or_a_log_without_snapshots_is_bad_input() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let o = common::unrep(&[
-        "run",
-        common::scenario("unrep-30s").to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    common::run_ok("unrep-30s", &out);
     let log = out.join("run.mcap");
     let never = dir.path().join("never");
     let never = never.to_str().unwrap();
@@ -262,13 +242,7 @@ fn fork_of(log: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
 fn a_fork_at_300_s_reproduces_the_run_and_swaps_the_controller_there() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let o = common::unrep(&[
-        "run",
-        common::scenario("unrep-full").to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    common::run_ok("unrep-full", &out);
     let log = out.join("run.mcap");
     let original = summary(&out);
     // The logged controller: the original run, bit for bit.
@@ -338,13 +312,7 @@ fn a_fork_at_300_s_reproduces_the_run_and_swaps_the_controller_there() {
 fn a_fork_between_checkpoints_resimulates_from_the_one_before() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let o = common::unrep(&[
-        "run",
-        common::scenario("unrep-30s").to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    common::run_ok("unrep-30s", &out);
     let log = out.join("run.mcap");
     let f = {
         let o = common::unrep(&[

@@ -110,3 +110,73 @@ pub fn summary_hash(out: &std::path::Path) -> String {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     v["state_hash"].as_str().unwrap().to_string()
 }
+
+/// The pid of node `node` of run `run_id` (`unrep node NODE ... --run-id RUN_ID`), from /proc.
+pub fn node_pid(run_id: &str, node: &str) -> Option<i32> {
+    for e in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let cmd = std::fs::read(e.path().join("cmdline")).unwrap_or_default();
+        let args: Vec<String> = cmd
+            .split(|b| *b == 0)
+            .map(|a| String::from_utf8_lossy(a).into_owned())
+            .collect();
+        let has = |w: &[&str]| {
+            args.windows(w.len())
+                .any(|x| x.iter().zip(w).all(|(a, b)| a == b))
+        };
+        if has(&["node", node]) && has(&["--run-id", run_id]) {
+            return Some(pid);
+        }
+    }
+    None
+}
+
+/// Live processes (not this one) whose command line names `run_id`.
+pub fn processes_of(run_id: &str) -> Vec<u32> {
+    let mut out = vec![];
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let cmd = std::fs::read(e.path().join("cmdline")).unwrap_or_default();
+        // A zombie has no command line; one that has is alive.
+        if String::from_utf8_lossy(&cmd).contains(run_id) && pid != std::process::id() {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+/// What Python's `mcap` package reads in a log (tests/read_mcap.py):
+/// messages per topic, schemas, metadata keys.
+pub fn mcap_report(log: &std::path::Path) -> serde_json::Value {
+    let py = python_with(&["mcap"]);
+    let o = Command::new(py)
+        .arg(root().join("tests/read_mcap.py"))
+        .arg(log)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+/// `unrep run config/scenarios/NAME.toml --out OUT` over zenoh, which must succeed.
+pub fn run_ok(name: &str, out: &std::path::Path) {
+    let o = unrep(&[
+        "run",
+        scenario(name).to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// The log topics of the four compute nodes' outputs.
+pub const NODE_TOPICS: [&str; 4] = [
+    "/plant/state",
+    "/disturbance/forces",
+    "/sensor/measurement",
+    "/controller/command",
+];

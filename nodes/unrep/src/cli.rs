@@ -136,6 +136,30 @@ pub struct DeriveArgs {
     pub json: bool,
 }
 
+/// How a zenoh run is carried out (`run`, `resume`).
+#[derive(Args, Debug, Clone)]
+pub struct RunControl {
+    /// Run id: every key of the run is under unrep/<run-id>/ (default: generated).
+    #[arg(long)]
+    pub run_id: Option<String>,
+    /// Fail when no step completes for this long [s].
+    #[arg(long, default_value_t = 5.0)]
+    pub step_timeout_s: f64,
+    /// Pace simulated time at X times wall time (1.0 for hardware in the loop); summary.json
+    /// then reports overruns and max_lateness_ms. Default: as fast as lockstep allows.
+    #[arg(long)]
+    pub realtime: Option<f64>,
+    /// Fail at once when a node's process dies. Default: the launcher holds
+    /// simulated time, starts a new process of the node, which restores its
+    /// last snapshot and catches up from the other nodes' history, up to
+    /// the scenario's [restart] max_restarts (3) per node.
+    #[arg(long)]
+    pub no_restart: bool,
+    /// Print summary.json to stdout instead of the short report.
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// `unrep resume`.
 #[derive(Args, Debug)]
 pub struct ResumeArgs {
@@ -146,22 +170,8 @@ pub struct ResumeArgs {
     pub out: PathBuf,
     #[command(flatten)]
     pub net: ZenohArgs,
-    /// Run id (default: generated).
-    #[arg(long)]
-    pub run_id: Option<String>,
-    /// Fail when no step completes for this long [s].
-    #[arg(long, default_value_t = 5.0)]
-    pub step_timeout_s: f64,
-    /// Pace simulated time at X times wall time from the resumed step on.
-    #[arg(long)]
-    pub realtime: Option<f64>,
-    /// Fail at once when a node's process dies (default: restart it, up to
-    /// the scenario's [restart] max_restarts).
-    #[arg(long)]
-    pub no_restart: bool,
-    /// Print summary.json to stdout instead of the short report.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub ctl: RunControl,
 }
 
 /// `unrep run`.
@@ -190,12 +200,8 @@ pub struct RunArgs {
     pub inproc: bool,
     #[command(flatten)]
     pub net: ZenohArgs,
-    /// Run id: every key of the run is under unrep/<run-id>/ (default: generated).
-    #[arg(long)]
-    pub run_id: Option<String>,
-    /// Fail when no step completes for this long [s].
-    #[arg(long, default_value_t = 5.0)]
-    pub step_timeout_s: f64,
+    #[command(flatten)]
+    pub ctl: RunControl,
     /// Nodes not to spawn: wait for them to be started by hand (`unrep node NAME --run-id ...`).
     #[arg(long, value_delimiter = ',')]
     pub manual: Vec<String>,
@@ -203,16 +209,6 @@ pub struct RunArgs {
     /// (the run waits for a controller process started separately, e.g. nodes/controller-py).
     #[arg(long)]
     pub controller: Option<String>,
-    /// Pace simulated time at X times wall time (1.0 for hardware in the loop); summary.json
-    /// then reports overruns and max_lateness_ms. Default: as fast as lockstep allows.
-    #[arg(long)]
-    pub realtime: Option<f64>,
-    /// Fail at once when a node's process dies. Default: the launcher holds
-    /// simulated time, starts a new process of the node, which restores its
-    /// last snapshot and catches up from the other nodes' history, up to
-    /// the scenario's [restart] max_restarts (3) per node.
-    #[arg(long)]
-    pub no_restart: bool,
     /// Override the scenario's seed.
     #[arg(long)]
     pub seed: Option<u64>,
@@ -224,9 +220,6 @@ pub struct RunArgs {
     /// with simulated time. Pair with --realtime 1 to watch it as it happens.
     #[arg(long, value_name = "HOST:PORT", num_args = 0..=1, default_missing_value = unrep_recorder::live::DEFAULT_ADDR)]
     pub live: Option<String>,
-    /// Print summary.json to stdout instead of the short report.
-    #[arg(long)]
-    pub json: bool,
 }
 
 /// `unrep play`.

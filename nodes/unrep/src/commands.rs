@@ -153,7 +153,7 @@ fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
 
 /// The flags of a run that do not touch its scenario.
 fn check_run_flags(a: &mut RunArgs) -> Result<(), Failure> {
-    if let Some(x) = a.realtime {
+    if let Some(x) = a.ctl.realtime {
         if !(x.is_finite() && x > 0.0) {
             return Err(bad(format!("--realtime = {x}: must be a positive factor")));
         }
@@ -169,7 +169,7 @@ fn check_run_flags(a: &mut RunArgs) -> Result<(), Failure> {
     if let Some(addr) = &a.live {
         check_live(addr, a.inproc)?;
     }
-    let t = a.step_timeout_s;
+    let t = a.ctl.step_timeout_s;
     if !(t.is_finite() && t > 0.0) {
         return Err(bad(format!(
             "--step-timeout-s = {t}: must be a positive number"
@@ -213,6 +213,23 @@ struct Ran {
     restarts: Vec<crate::launcher::Restart>,
 }
 
+impl Ran {
+    /// A run in this process: no processes, no transport.
+    fn in_process(rec: unrep_sim::RunRecord) -> Ran {
+        Ran {
+            rec,
+            processes: None,
+            launcher: None,
+            run_id: None,
+            realtime: None,
+            paced: None,
+            stopped: None,
+            resumed_from: None,
+            restarts: vec![],
+        }
+    }
+}
+
 /// The zenoh run of `unrep run`; on failure the staged directory is kept
 /// (run.mcap, valid to the failure, and the node logs explain it).
 fn run_zenoh(
@@ -230,14 +247,14 @@ fn run_zenoh(
     let opts = crate::launcher::Options {
         zenoh: a.net.zenoh,
         connect: a.net.connect,
-        run_id: a.run_id,
-        step_timeout: Duration::from_secs_f64(a.step_timeout_s),
+        run_id: a.ctl.run_id,
+        step_timeout: Duration::from_secs_f64(a.ctl.step_timeout_s),
         join_timeout: Duration::from_secs(if external { 120 } else { 30 }),
         manual: a.manual,
-        realtime: a.realtime,
+        realtime: a.ctl.realtime,
         live: a.live,
         resume,
-        no_restart: a.no_restart,
+        no_restart: a.ctl.no_restart,
         local: unrep_bus::Local::Tcp,
     };
     if let Some(addr) = &opts.live {
@@ -295,16 +312,12 @@ fn resume(r: ResumeArgs) -> Done {
         out: r.out,
         inproc: false,
         net: r.net,
-        run_id: r.run_id,
-        step_timeout_s: r.step_timeout_s,
+        ctl: r.ctl,
         manual: vec![],
         controller: None,
-        realtime: r.realtime,
-        no_restart: r.no_restart,
         seed: None,
         profile: None,
         live: None,
-        json: r.json,
     };
     check_run_flags(&mut a)?;
     execute(a, &s, Some(Arc::new(c)))
@@ -321,24 +334,13 @@ fn execute(a: RunArgs, s: &ResolvedScenario, resume: Option<Arc<Continuation>>) 
         unrep_bus::config::default_runtime(&cfg);
     }
     let out = a.out.clone();
-    let (json, live) = (a.json, a.live.clone());
+    let (json, live) = (a.ctl.json, a.live.clone());
     let staged = Staged::new(&out)
         .with_context(|| format!("creating output directory {}", out.display()))?;
     let wall = Instant::now();
     let (ran, staged) = if a.inproc {
         let rec = unrep_sim::run_inproc(s).map_err(anyhow::Error::from)?;
-        let ran = Ran {
-            rec,
-            processes: None,
-            launcher: None,
-            run_id: None,
-            realtime: None,
-            paced: None,
-            stopped: None,
-            resumed_from: None,
-            restarts: vec![],
-        };
-        (ran, staged)
+        (Ran::in_process(rec), staged)
     } else {
         run_zenoh(a, s, staged, resume)?
     };
@@ -378,18 +380,7 @@ pub fn write_results(
     rec: unrep_sim::RunRecord,
     wall_s: f64,
 ) -> anyhow::Result<Summary> {
-    let ran = Ran {
-        rec,
-        processes: None,
-        launcher: None,
-        run_id: None,
-        realtime: None,
-        paced: None,
-        stopped: None,
-        resumed_from: None,
-        restarts: vec![],
-    };
-    write_run(staged, s, &ran, wall_s)
+    write_run(staged, s, &Ran::in_process(rec), wall_s)
 }
 
 /// summary.json and the plots of `ran` into `staged`.

@@ -291,7 +291,7 @@ pub fn run(a: &RunArgs, from: &Path) -> Result<(), Failure> {
     crate::commands::write_results(&staged, &forked, rec, wall.elapsed().as_secs_f64())?;
     crate::commands::write_json(&staged.path().join("fork.json"), &report)?;
     staged.commit().context("moving results into place")?;
-    if a.json {
+    if a.ctl.json {
         crate::commands::print_json(&report)?;
     } else {
         print_report(&report, &a.out);

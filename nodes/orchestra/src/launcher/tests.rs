@@ -49,7 +49,12 @@ struct Script {
 }
 
 impl Script {
+    /// Fail-fast (no restarts), as `--no-restart`.
     fn new(realtime: Option<f64>) -> Script {
+        Script::with_restarts(realtime, 0)
+    }
+
+    fn with_restarts(realtime: Option<f64>, max_restarts: u32) -> Script {
         let s = scenario();
         let plan = Plan {
             run_id: "t1".into(),
@@ -59,6 +64,7 @@ impl Script {
             join_timeout: Duration::from_secs(30),
             grace: Duration::from_secs(10),
             realtime,
+            max_restarts,
         };
         let procs: Rc<RefCell<HashMap<u32, ProcState>>> = Default::default();
         let p = procs.clone();
@@ -594,4 +600,131 @@ fn a_signal_stops_at_the_last_complete_step_and_a_second_one_kills_at_once() {
     );
     assert_eq!(sc.m.state, State::Failed);
     assert!(sc.m.failure.is_none());
+}
+
+fn exit(sc: &mut Script, node: &str) -> Vec<Action> {
+    sc.send(Input::ChildExit {
+        node: node.into(),
+        status: "signal: 9 (SIGKILL)".into(),
+        log_tail: String::new(),
+    })
+}
+
+#[test]
+fn a_dead_child_is_restarted_from_its_last_snapshot_and_the_run_goes_on() {
+    let mut sc = Script::with_restarts(None, 3);
+    sc.join_all();
+    sc.deliver(0, 10, &[]);
+    let snap = unrep_msgs::control::NodeSnapshot {
+        node: "sensor".into(),
+        step: 8,
+        t_s: 0.4,
+        reason: unrep_msgs::control::SNAP_CHECKPOINT.into(),
+        state: serde_json::json!({"rng": [1, 2]}),
+    };
+    sc.send(Input::Snapshot {
+        node: "sensor".into(),
+        bytes: serde_json::to_vec(&snap).unwrap(),
+    });
+    sc.at(100);
+    let a = exit(&mut sc, "sensor");
+    assert!(
+        a.contains(&Action::Respawn {
+            node: "sensor".into(),
+            attempt: 1
+        }),
+        "{a:?}"
+    );
+    // Its token goes with its process: not a failure while it restarts.
+    sc.procs.borrow_mut().insert(pid("sensor"), ProcState::Gone);
+    sc.send(Input::MemberDown {
+        node: "sensor".into(),
+        pid: pid("sensor"),
+    });
+    // Past the step time-out: simulated time holds, nothing fails.
+    sc.heartbeats(&["sensor"]);
+    sc.tick(5_500);
+    sc.heartbeats(&["sensor"]);
+    sc.tick(6_000);
+    assert!(sc.m.failure.is_none(), "{:?}", sc.m.failure);
+    // The new process: its start, with the snapshot and how far to catch up.
+    sc.at(6_100);
+    let a = sc.send(Input::MemberUp {
+        node: "sensor".into(),
+        pid: 999,
+        host: "h".into(),
+    });
+    let Some(Action::Restart { node, resume }) =
+        a.iter().find(|x| matches!(x, Action::Restart { .. }))
+    else {
+        panic!("no restart in {a:?}");
+    };
+    assert_eq!(node, "sensor");
+    assert_eq!(resume.step, 8);
+    assert_eq!(resume.snapshots["sensor"], snap.state);
+    assert!(resume.held.is_empty());
+    // Steps 0..=9 delivered by everyone: the run has outputs up to step 9.
+    assert_eq!(resume.catch_up_to, 10);
+    // The old token going now (late) changes nothing; the run goes on.
+    sc.send(Input::MemberDown {
+        node: "sensor".into(),
+        pid: pid("sensor"),
+    });
+    sc.at(6_200);
+    sc.deliver(10, 41, &[]);
+    assert!(
+        matches!(sc.m.state, State::Stopping { ok: true, .. }),
+        "{:?}: {:?}",
+        sc.m.state,
+        sc.m.failure
+    );
+    let r = &sc.m.restarts;
+    assert_eq!(r.len(), 1);
+    assert_eq!(
+        (r[0].node.as_str(), r[0].step, r[0].restored_step),
+        ("sensor", 9, 8)
+    );
+    // From the exit (100 ms) to the next step completed (6.2 s).
+    let lost = r[0].wall_lost_s.unwrap();
+    assert!((lost - 6.1).abs() < 1e-9, "{lost}");
+}
+
+#[test]
+fn a_child_that_keeps_dying_fails_the_run_after_its_restarts() {
+    let mut sc = Script::with_restarts(None, 2);
+    sc.join_all();
+    sc.deliver(0, 5, &[]);
+    for attempt in 1..=2 {
+        let a = exit(&mut sc, "controller");
+        assert!(
+            a.contains(&Action::Respawn {
+                node: "controller".into(),
+                attempt
+            }),
+            "{a:?}"
+        );
+        sc.send(Input::MemberUp {
+            node: "controller".into(),
+            pid: 900 + attempt,
+            host: "h".into(),
+        });
+    }
+    let a = exit(&mut sc, "controller");
+    assert!(!a.iter().any(|x| matches!(x, Action::Respawn { .. })));
+    let f = sc.m.failure.clone().unwrap();
+    assert!(
+        f.contains("node `controller` exited (signal: 9 (SIGKILL))")
+            && f.contains("after 2 restarts"),
+        "{f}"
+    );
+    // Restarts off (`--no-restart`): the first exit fails the run.
+    let mut sc = Script::new(None);
+    sc.join_all();
+    exit(&mut sc, "plant");
+    assert!(sc
+        .m
+        .failure
+        .clone()
+        .unwrap()
+        .contains("node `plant` exited"));
 }
