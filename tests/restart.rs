@@ -42,7 +42,8 @@ fn reference_hash() -> String {
 }
 
 /// One trial: a 30 s run at 6x real time (5 s of wall), `node` killed
-/// with SIGKILL at a random moment 0.5 to 4.5 s after it is up.
+/// with SIGKILL at a random moment 0 to 4.5 s after its process appears
+/// (before the run has started, too).
 fn trial(node: &str, i: usize, want: &str) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
@@ -63,7 +64,7 @@ fn trial(node: &str, i: usize, want: &str) {
         assert!(Instant::now() < deadline, "{node} never started");
         std::thread::sleep(Duration::from_millis(10));
     };
-    let wait_s = 0.5 + 4.0 * uniform();
+    let wait_s = 4.5 * uniform();
     std::thread::sleep(Duration::from_secs_f64(wait_s));
     let st = Command::new("kill")
         .args(["-9", &pid.to_string()])

@@ -316,19 +316,26 @@ pub fn first_unrecorded(path: &Path) -> anyhow::Result<u64> {
 /// The parts of a run's log when its recorder was restarted (`run.mcap`,
 /// `run.1.mcap`, ...) merged into `run.mcap`: each part's messages before
 /// the step the next part begins at (its `parent_step`), every snapshot
-/// once. Returns the number of parts merged (1: nothing to do).
+/// once. A part that begins at step 0 (its predecessor died before anything
+/// of it could be read) makes the parts before it unneeded. Returns the
+/// number of parts merged (1: nothing to do).
 pub fn merge_parts(dir: &Path) -> anyhow::Result<usize> {
-    let mut parts = vec![dir.join("run.mcap")];
-    while dir.join(format!("run.{}.mcap", parts.len())).exists() {
-        parts.push(dir.join(format!("run.{}.mcap", parts.len())));
-    }
-    if parts.len() == 1 {
+    let mut numbered: Vec<u32> = std::fs::read_dir(dir)?
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            name.strip_prefix("run.")?
+                .strip_suffix(".mcap")?
+                .parse()
+                .ok()
+        })
+        .collect();
+    if numbered.is_empty() {
         return Ok(1);
     }
-    let bufs = parts
-        .iter()
-        .map(|p| crate::replay::read_mcap(p))
-        .collect::<anyhow::Result<Vec<_>>>()?;
+    numbered.sort_unstable();
+    let mut parts = vec![dir.join("run.mcap")];
+    parts.extend(numbered.iter().map(|k| dir.join(format!("run.{k}.mcap"))));
     let meta = |buf: &[u8]| -> anyhow::Result<BTreeMap<String, String>> {
         for r in mcap::read::LinearReader::new(buf)? {
             if let mcap::records::Record::Metadata(m) = r? {
@@ -339,18 +346,35 @@ pub fn merge_parts(dir: &Path) -> anyhow::Result<usize> {
         }
         anyhow::bail!("a part of the log has no unrep.run metadata")
     };
-    // Where each part's successor begins.
-    let mut ends = vec![];
-    for b in &bufs[1..] {
-        let m = meta(b)?;
-        let step = m.get("parent_step").and_then(|x| x.parse::<u64>().ok());
-        ends.push(step.context("a restarted recorder's part without parent_step")?);
+    // From the last part back to the first one needed: (buf, metadata, first step).
+    let mut used = vec![];
+    for (i, p) in parts.iter().enumerate().rev() {
+        let buf = crate::replay::read_mcap(p)?;
+        let m = meta(&buf)?;
+        let first = if i == 0 {
+            0
+        } else {
+            let step = m.get("parent_step").and_then(|x| x.parse::<u64>().ok());
+            step.context("a restarted recorder's part without parent_step")?
+        };
+        used.push((buf, m, first));
+        if i > 0 && first == 0 {
+            break;
+        }
     }
+    used.reverse();
+    let mut ends: Vec<u64> = used[1..].iter().map(|u| u.2).collect();
     ends.push(u64::MAX);
+    let mut metadata = used[0].1.clone();
+    if used.len() < parts.len() {
+        // Its parent was a part left out.
+        metadata.remove("parent_log");
+        metadata.remove("parent_step");
+    }
     let tmp = dir.join("run.merged.mcap");
-    let mut log = McapLog::create(&tmp, meta(&bufs[0])?)?;
+    let mut log = McapLog::create(&tmp, metadata)?;
     let mut snaps = std::collections::BTreeSet::new();
-    for (buf, end) in bufs.iter().zip(&ends) {
+    for ((buf, _, _), end) in used.iter().zip(&ends) {
         for m in mcap::MessageStream::new(buf)? {
             let m = m?;
             let Some(t) = Topic::ALL.into_iter().find(|t| t.name() == m.channel.topic) else {
@@ -400,7 +424,11 @@ pub fn run(
     };
     let mut rec = match continues {
         Some(prev) => {
-            let first = first_unrecorded(prev)?;
+            // A predecessor killed before its log was readable: from step 0.
+            let first = first_unrecorded(prev).unwrap_or_else(|e| {
+                tracing::warn!("{}: {e:#}; recording from step 0", prev.display());
+                0
+            });
             tracing::info!(
                 "restarted: {} holds every step before {first}",
                 prev.display()
@@ -506,6 +534,56 @@ mod tests {
             *n.entry(m.unwrap().channel.topic.clone()).or_insert(0) += 1;
         }
         n
+    }
+
+    /// A part with `first` step and plant states at `steps` (its parent
+    /// named when `first` is given).
+    fn part(path: &Path, first: Option<u64>, steps: std::ops::Range<u64>) {
+        let mut meta = BTreeMap::from([("run_id".to_string(), "t".to_string())]);
+        if let Some(k) = first {
+            meta.insert("parent_log".into(), "prev.mcap".into());
+            meta.insert("parent_step".into(), k.to_string());
+        }
+        let mut log = McapLog::create(path, meta).unwrap();
+        for k in steps {
+            let t_ns = k as i64 * 50_000_000;
+            log.write(Topic::PlantState, k, t_ns, b"{}").unwrap();
+        }
+        log.finish().unwrap();
+    }
+
+    fn metadata_of(path: &Path) -> BTreeMap<String, String> {
+        let buf = std::fs::read(path).unwrap();
+        for r in mcap::read::LinearReader::new(&buf).unwrap() {
+            if let mcap::records::Record::Metadata(m) = r.unwrap() {
+                return m.metadata;
+            }
+        }
+        panic!("no metadata");
+    }
+
+    #[test]
+    fn parts_of_a_restarted_recorders_log_merge_into_one() {
+        // run.mcap to step 9 (and a partial step 10), run.1.mcap from 10.
+        let dir = tempfile::tempdir().unwrap();
+        part(&dir.path().join("run.mcap"), None, 0..11);
+        part(&dir.path().join("run.1.mcap"), Some(10), 10..20);
+        assert_eq!(merge_parts(dir.path()).unwrap(), 2);
+        let log = dir.path().join("run.mcap");
+        assert_eq!(topics(&log)["/plant/state"], 20, "step 10 once");
+        assert!(!dir.path().join("run.1.mcap").exists());
+        assert!(!metadata_of(&log).contains_key("parent_step"));
+        assert_eq!(merge_parts(dir.path()).unwrap(), 1, "nothing left to merge");
+        // The first recorder killed before anything of its log could be read,
+        // the second before it created its file: the third recorded from 0.
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("run.mcap"), b"\x89MCAP0\r\n").unwrap();
+        part(&dir.path().join("run.1.mcap"), Some(0), 0..5);
+        part(&dir.path().join("run.3.mcap"), Some(0), 0..30);
+        assert_eq!(merge_parts(dir.path()).unwrap(), 3);
+        let log = dir.path().join("run.mcap");
+        assert_eq!(topics(&log)["/plant/state"], 30);
+        assert!(!metadata_of(&log).contains_key("parent_log"));
     }
 
     #[test]

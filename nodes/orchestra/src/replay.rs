@@ -56,11 +56,14 @@ fn read_chain(path: &Path, depth: usize) -> anyhow::Result<Log> {
         .get("resolved_scenario")
         .with_context(|| format!("{}: metadata lacks resolved_scenario", path.display()))?;
     let scenario = serde_json::from_str::<ResolvedScenario>(text)?;
-    let mut log = match (meta.get("parent_log"), meta.get("parent_step")) {
+    let parent_step = meta
+        .get("parent_step")
+        .map(|x| x.parse::<u64>())
+        .transpose()
+        .with_context(|| format!("{}: parent_step", path.display()))?;
+    // A part that begins at step 0 needs nothing of its parent.
+    let mut log = match (meta.get("parent_log"), parent_step.filter(|k| *k > 0)) {
         (Some(parent), Some(step)) => {
-            let step: u64 = step
-                .parse()
-                .with_context(|| format!("{}: parent_step = {step}", path.display()))?;
             let mut p = read_chain(Path::new(parent), depth + 1)
                 .with_context(|| format!("{}: its parent log", path.display()))?;
             if p.scenario != scenario {

@@ -324,6 +324,8 @@ impl Machine {
         match input {
             Input::MemberUp { node, pid, host } => {
                 self.members.up(&node, pid, &host);
+                // A restarted member joins like the others: the start is to come.
+                self.restarting.remove(&node);
             }
             Input::MemberDown { node, pid } => {
                 self.members.down(&node, pid);
@@ -334,9 +336,15 @@ impl Machine {
                 status,
                 log_tail,
             } => {
-                let m =
-                    format!("node `{node}` exited before the run started ({status}): {log_tail}");
-                return self.fail(now, m, act);
+                if self.restartable(&node, &status) {
+                    self.restart(now, node, status, act);
+                } else {
+                    let m = format!(
+                        "node `{node}` exited before the run started ({status}){}: {log_tail}",
+                        self.restarts_of(&node)
+                    );
+                    return self.fail(now, m, act);
+                }
             }
             Input::Signal(sig) => {
                 return self.fail(
@@ -436,7 +444,7 @@ impl Machine {
             } => {
                 // The recorder may finish once every step is complete.
                 if node != RECORDER || !self.completion.done() {
-                    if self.may_restart(&node) {
+                    if self.restartable(&node, &status) {
                         self.restart(now, node, status, act);
                     } else {
                         let m = format!(
@@ -538,6 +546,12 @@ impl Machine {
             && (node != RECORDER || !self.completion.done())
             && self.restarts.iter().filter(|r| r.node == node).count()
                 < self.plan.max_restarts as usize
+    }
+
+    /// A child that exited with `status` is restarted: it may be, and it
+    /// did not refuse its input (exit code 2: restarting cannot help).
+    fn restartable(&self, node: &str, status: &str) -> bool {
+        self.may_restart(node) && status != "exit status: 2"
     }
 
     /// ", after N restarts" when `node` was restarted before.

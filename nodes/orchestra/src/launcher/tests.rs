@@ -728,3 +728,33 @@ fn a_child_that_keeps_dying_fails_the_run_after_its_restarts() {
         .unwrap()
         .contains("node `plant` exited"));
 }
+
+#[test]
+fn a_child_dead_before_the_start_is_restarted_and_joins_but_bad_input_is_not() {
+    let mut sc = Script::with_restarts(None, 3);
+    sc.up("plant");
+    let a = exit(&mut sc, "controller");
+    assert!(a.contains(&Action::Respawn {
+        node: "controller".into(),
+        attempt: 1
+    }));
+    assert_eq!(sc.m.state, State::Joining);
+    // The new process joins like the others; the start follows, no restart start.
+    sc.join_all();
+    assert!(!sc.log.iter().any(|a| matches!(a, Action::Restart { .. })));
+    sc.deliver(0, 41, &[]);
+    assert!(matches!(sc.m.state, State::Stopping { ok: true, .. }));
+    // A child that refused its input (exit code 2) is not restarted.
+    let mut sc = Script::with_restarts(None, 3);
+    sc.send(Input::ChildExit {
+        node: "sensor".into(),
+        status: "exit status: 2".into(),
+        log_tail: "bad".into(),
+    });
+    assert!(sc
+        .m
+        .failure
+        .clone()
+        .unwrap()
+        .contains("node `sensor` exited before the run started"));
+}
