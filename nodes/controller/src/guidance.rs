@@ -312,20 +312,20 @@ impl ApproachLaw {
         }
     }
 
-    /// The approach's heading offset from base course and, on a lane
-    /// approach, the allowance for the set the lateral tracker has learnt
-    /// (`drift_fps`: a current across the track, a steady side force) [rad];
-    /// the order is base + offset - allowance. Past the gate (`gated`) the
-    /// lane is held with the guide taken as still.
-    pub fn offset_and_allowance_rad(
+    /// The approach's heading order [rad]: base course plus the offset
+    /// toward the station or lane, less, on a lane approach, the allowance
+    /// for the set the lateral tracker has learnt (`drift_fps`: a current
+    /// across the track, a steady side force). Past the gate (`gated`) the
+    /// lane is held with the guide taken as still. `d_ft`: (dx, dy) to the aim point.
+    pub fn heading_order_rad(
         &self,
+        base_course_rad: f64,
         gated: bool,
-        dx_ft: f64,
-        dy_ft: f64,
+        (dx_ft, dy_ft): (f64, f64),
         m: &Measurement,
         guide_fps: f64,
         drift_fps: f64,
-    ) -> (f64, f64) {
+    ) -> f64 {
         let offset = approach_offset_rad(
             if gated { Approach::Lane } else { self.approach },
             dx_ft,
@@ -340,7 +340,7 @@ impl ApproachLaw {
         } else {
             0.0
         };
-        (offset, allowance)
+        base_course_rad + offset - allowance
     }
 }
 

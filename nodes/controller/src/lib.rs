@@ -535,19 +535,15 @@ impl Node for ConningOfficer {
             // Approach: steer for the (moving) station, Psi(t), or onto its
             // lane (corrected); D(t) drives the engine.
             Phase::Approach => {
-                let (offset, allowance) = st.law.offset_and_allowance_rad(
+                let heading_rad = st.law.heading_order_rad(
+                    self.base_course_rad,
                     gated,
-                    dx,
-                    dy,
+                    (dx, dy),
                     m,
                     self.base_speed_fps,
                     self.lat.drift_fps,
                 );
-                (
-                    self.base_course_rad + offset - allowance,
-                    dx.hypot(dy),
-                    self.rudder_stop_deg,
-                )
+                (heading_rad, dx.hypot(dy), self.rudder_stop_deg)
             }
             // Station keeping: "minute adjustments" of heading within 20 ft of the
             // lateral station, rudder held to psi0/5 (thesis); the trim holds a

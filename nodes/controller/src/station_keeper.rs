@@ -220,19 +220,15 @@ impl Node for StationKeeper {
                 .is_some_and(|gt| gt.closed(self.long.x, self.lat.x));
         let (heading_cmd_rad, ahead_ft, limit_deg) = match self.phase {
             Phase::Approach => {
-                let (offset, allowance) = self.law.offset_and_allowance_rad(
+                let heading_rad = self.law.heading_order_rad(
+                    self.base_course_rad,
                     gated,
-                    dx,
-                    dy,
+                    (dx, dy),
                     m,
                     self.base_speed_fps,
                     self.lat.drift_fps,
                 );
-                (
-                    self.base_course_rad + offset - allowance,
-                    dx.hypot(dy),
-                    self.rudder_stop_deg,
-                )
+                (heading_rad, dx.hypot(dy), self.rudder_stop_deg)
             }
             Phase::StationKeeping => {
                 self.lat_integral_ft_s += dy * self.dt_s;

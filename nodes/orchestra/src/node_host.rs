@@ -461,6 +461,44 @@ impl Host<'_> {
     }
 }
 
+/// The node core of a run that `start` begins: resumed (or restarted) from
+/// its snapshot when the start says so.
+fn core_of<N>(
+    name: &str,
+    start: &Start,
+    node: N,
+    input: fn(&StepOutputs) -> N::Input,
+) -> anyhow::Result<NodeCore<N>>
+where
+    N: Node + Snapshot,
+    N::Output: Serialize,
+{
+    let s = &start.scenario;
+    let mut core = NodeCore::new(name, s, node, input, start.realtime.is_some());
+    if let Some(r) = &start.resume {
+        core.resume(r)?;
+        if start.restart_of.is_some() {
+            tracing::info!(
+                node = name,
+                "restarted: from step {}, catching up to step {}",
+                r.step,
+                r.catch_up_to
+            );
+        }
+    }
+    Ok(core)
+}
+
+fn publish_snapshot(
+    port: &zenoh::pubsub::Publisher<'_>,
+    snap: &NodeSnapshot,
+) -> anyhow::Result<()> {
+    let bytes = serde_json::to_vec(snap).expect("snapshots serialise");
+    port.put(bytes)
+        .wait()
+        .map_err(|e| anyhow!("publishing a snapshot: {e}"))
+}
+
 /// Runs a compute node to the end of the run.
 fn drive<N>(
     conn: Conn,
@@ -480,26 +518,9 @@ where
     };
     wait_members(&conn, &mut members, &start, &mut early)?;
     let s = &start.scenario;
-    let mut core = NodeCore::new(&name, s, make(s)?, input, start.realtime.is_some());
-    if let Some(r) = &start.resume {
-        core.resume(r)?;
-        if start.restart_of.is_some() {
-            tracing::info!(
-                node = name,
-                "restarted: from step {}, catching up to step {}",
-                r.step,
-                r.catch_up_to
-            );
-        }
-    }
+    let mut core = core_of(&name, &start, make(s)?, input)?;
     let snaps = conn.snapshot_port(&name)?;
-    let put_snapshot = |snap: NodeSnapshot| -> anyhow::Result<()> {
-        let bytes = serde_json::to_vec(&snap).expect("snapshots serialise");
-        snaps
-            .put(bytes)
-            .wait()
-            .map_err(|e| anyhow!("publishing a snapshot: {e}"))
-    };
+    let put_snapshot = |snap: NodeSnapshot| publish_snapshot(&snaps, &snap);
     let port = conn.output_port(&name, drop_steps)?;
     let mut host = Host {
         conn: &conn,

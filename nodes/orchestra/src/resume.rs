@@ -48,29 +48,27 @@ fn outputs_before(log: &Log, s: &ResolvedScenario, c: u64) -> bool {
     })
 }
 
-/// The steps a run logged in `log` can continue at, latest first, up to `at`.
-pub fn resume_points(log: &Log, at: u64) -> Vec<u64> {
-    let s = &log.scenario;
+/// The latest step at or before `at` (and at least 1) a run logged in
+/// `log` can continue at, if any.
+pub fn resume_point(log: &Log, at: u64) -> Option<u64> {
     let mut by_step: BTreeMap<u64, usize> = BTreeMap::new();
     for (_, k) in log.snapshots.keys() {
         *by_step.entry(*k).or_default() += 1;
     }
     by_step
-        .into_iter()
+        .range(1..=at)
         .rev()
-        .filter(|(k, n)| *n == NODE_NAMES.len() && *k <= at && *k >= 1)
-        .map(|(k, _)| k)
-        .filter(|k| outputs_before(log, s, *k))
-        .collect()
+        .filter(|(_, n)| **n == NODE_NAMES.len())
+        .map(|(k, _)| *k)
+        .find(|k| outputs_before(log, &log.scenario, *k))
 }
 
 /// The continuation of the run in `log` (read from `path`) at the latest
 /// step at or before `at` where every node has a snapshot and the log every
 /// output before it. None of that: an error saying what is missing.
 pub fn continuation(log: &Log, path: &Path, at: u64) -> anyhow::Result<Continuation> {
-    let s = &log.scenario;
-    let last = s.steps();
-    let Some(&c) = resume_points(log, at.min(last + 1)).first() else {
+    let last = log.scenario.steps();
+    let Some(c) = resume_point(log, at.min(last + 1)) else {
         let nodes: Vec<&str> = NODE_NAMES
             .iter()
             .copied()
@@ -94,7 +92,12 @@ pub fn continuation(log: &Log, path: &Path, at: u64) -> anyhow::Result<Continuat
             last + 1
         );
     }
-    let snapshots = NODE_NAMES
+    Ok(continuation_at(log, path, c))
+}
+
+/// Every node's state at step `c`, a [`resume_point`] of `log`.
+pub fn snapshots_at(log: &Log, c: u64) -> BTreeMap<String, serde_json::Value> {
+    NODE_NAMES
         .iter()
         .map(|n| {
             (
@@ -102,7 +105,14 @@ pub fn continuation(log: &Log, path: &Path, at: u64) -> anyhow::Result<Continuat
                 log.snapshots[&(n.to_string(), c)].state.clone(),
             )
         })
-        .collect();
+        .collect()
+}
+
+/// The continuation of the run in `log` (read from `path`) at step `c`, a
+/// [`resume_point`] of it.
+pub fn continuation_at(log: &Log, path: &Path, c: u64) -> Continuation {
+    let s = &log.scenario;
+    let snapshots = snapshots_at(log, c);
     let held = NODE_NAMES
         .iter()
         .map(|n| {
@@ -118,7 +128,7 @@ pub fn continuation(log: &Log, path: &Path, at: u64) -> anyhow::Result<Continuat
         .map(|((n, _), (_, b))| (n.clone(), b.clone()))
         .collect();
     let parent = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
-    Ok(Continuation {
+    Continuation {
         resume: Resume {
             parent: parent.display().to_string(),
             step: c,
@@ -128,5 +138,5 @@ pub fn continuation(log: &Log, path: &Path, at: u64) -> anyhow::Result<Continuat
         },
         scenario: s.clone(),
         history,
-    })
+    }
 }

@@ -152,7 +152,7 @@ fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
 }
 
 /// The flags of a run that do not touch its scenario.
-fn check_run_flags(a: &mut RunArgs) -> Result<(), Failure> {
+fn check_run_flags(a: &RunArgs) -> Result<(), Failure> {
     if let Some(x) = a.ctl.realtime {
         if !(x.is_finite() && x > 0.0) {
             return Err(bad(format!("--realtime = {x}: must be a positive factor")));
@@ -305,7 +305,7 @@ fn resume(r: ResumeArgs) -> Done {
         c.resume.step,
         s.steps() + 1
     );
-    let mut a = RunArgs {
+    let a = RunArgs {
         scenario: Some(r.log),
         from: None,
         at: None,
@@ -319,7 +319,7 @@ fn resume(r: ResumeArgs) -> Done {
         profile: None,
         live: None,
     };
-    check_run_flags(&mut a)?;
+    check_run_flags(&a)?;
     execute(a, &s, Some(Arc::new(c)))
 }
 

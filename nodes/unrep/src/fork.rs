@@ -62,32 +62,34 @@ fn figures(controller: &str, hash: &str, m: &Metrics) -> RunFigures {
     }
 }
 
-/// The log's run, step by step, as the figures see it.
-fn logged_record(log: &Log) -> anyhow::Result<(Vec<StepOutputs>, RunRecord)> {
+/// The log's run, step by step, and its record as the figures see it.
+fn logged_record(log: &Log) -> (Vec<StepOutputs>, RunRecord) {
     let s = &log.scenario;
     let obs = Observer::new(s);
+    let mut tracker = unrep_sim::summary::Tracker::new(s);
     let mut steps = vec![];
-    let mut rows = vec![];
     let mut hash = unrep_msgs::StateHash::new();
     let mut collision = None;
     for k in 0..=s.steps() {
         let Some(out) = log.step(k) else { break };
         hash.feed_step(&out);
         let row = obs.row(&out);
-        rows.push(row);
+        tracker.push(row);
         steps.push(out);
         collision = obs.collision(&row);
         if collision.is_some() {
             break;
         }
     }
+    let n = tracker.rows() as u64;
+    let (metrics, rows) = tracker.finish(collision);
     let rec = RunRecord {
-        metrics: metrics(&rows, s, collision),
+        metrics,
         state_hash: hash.hex(),
-        steps: rows.len() as u64,
+        steps: n,
         rows,
     };
-    Ok((steps, rec))
+    (steps, rec)
 }
 
 /// The fork's scenario: the log's, with the named controller.
@@ -129,14 +131,11 @@ impl<'a> Fork<'a> {
         forked: &ResolvedScenario,
         at: u64,
     ) -> Result<Fork<'a>, Failure> {
-        let c = unrep_orchestra::resume::resume_points(log, at)
-            .first()
-            .copied()
-            .unwrap_or(0);
+        let c = unrep_orchestra::resume::resume_point(log, at).unwrap_or(0);
         let mut r = InProcess::new(&log.scenario).map_err(|e| anyhow!(e))?;
         if c > 0 {
-            let p = unrep_orchestra::resume::continuation(log, from, c).map_err(bad)?;
-            r.resume(&logged[..c as usize], &p.resume.snapshots)
+            let states = unrep_orchestra::resume::snapshots_at(log, c);
+            r.resume(&logged[..c as usize], &states)
                 .map_err(|e| anyhow!(e))?;
         }
         let obs = Observer::new(forked);
@@ -259,7 +258,7 @@ pub fn run(a: &RunArgs, from: &Path) -> Result<(), Failure> {
     }
     let forked = fork_scenario(&log, a.controller.as_deref())?;
     let at = s.clock().steps_in(at_s);
-    let (logged, original) = logged_record(&log)?;
+    let (logged, original) = logged_record(&log);
     if (logged.len() as u64) <= at {
         return Err(bad(format!(
             "--at = {at_s}: the log ends at step {}",

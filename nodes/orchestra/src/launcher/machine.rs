@@ -166,7 +166,7 @@ pub struct Machine {
     /// Every restart so far, in order.
     pub restarts: Vec<Restart>,
     /// Members being restarted: since when (the new process not yet up).
-    restarting: std::collections::BTreeMap<String, (Instant, usize)>,
+    restarting: std::collections::BTreeMap<String, Instant>,
     /// Restarts not yet followed by a completed step: (index, since).
     unrecovered: Vec<(usize, Instant)>,
     /// Each compute node's latest checkpoint snapshot.
@@ -544,8 +544,12 @@ impl Machine {
     fn may_restart(&self, node: &str) -> bool {
         self.plan.children.iter().any(|c| c == node)
             && (node != RECORDER || !self.completion.done())
-            && self.restarts.iter().filter(|r| r.node == node).count()
-                < self.plan.max_restarts as usize
+            && self.restart_count(node) < self.plan.max_restarts as usize
+    }
+
+    /// How many times `node` was restarted so far.
+    fn restart_count(&self, node: &str) -> usize {
+        self.restarts.iter().filter(|r| r.node == node).count()
     }
 
     /// A child that exited with `status` is restarted: it may be, and it
@@ -556,7 +560,7 @@ impl Machine {
 
     /// ", after N restarts" when `node` was restarted before.
     fn restarts_of(&self, node: &str) -> String {
-        match self.restarts.iter().filter(|r| r.node == node).count() {
+        match self.restart_count(node) {
             0 => String::new(),
             1 => " after 1 restart".into(),
             n => format!(" after {n} restarts"),
@@ -576,7 +580,7 @@ impl Machine {
     fn restart(&mut self, now: Instant, node: String, status: String, act: &mut Vec<Action>) {
         let step = self.completion.next.saturating_sub(1);
         let restored_step = self.snapshots.get(&node).map_or(0, |s| s.step);
-        let attempt = self.restarts.iter().filter(|r| r.node == node).count() as u32 + 1;
+        let attempt = self.restart_count(&node) as u32 + 1;
         let from = if node == RECORDER {
             "its new log holds every step its old one lacks".to_string()
         } else {
@@ -599,8 +603,7 @@ impl Machine {
             wall_lost_s: None,
         });
         self.unrecovered.push((self.restarts.len() - 1, now));
-        self.restarting
-            .insert(node.clone(), (now, self.restarts.len() - 1));
+        self.restarting.insert(node.clone(), now);
         act.push(Action::Respawn { node, attempt });
     }
 
@@ -631,7 +634,7 @@ impl Machine {
         let late = self
             .restarting
             .iter()
-            .find(|(_, (since, _))| now - *since > self.plan.join_timeout)
+            .find(|(_, since)| now - **since > self.plan.join_timeout)
             .map(|(n, _)| n.clone());
         let Some(node) = late else { return false };
         let m = format!(
