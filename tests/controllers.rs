@@ -1,5 +1,10 @@
 //! Issue 5: the station keeper against the conning officer on unrep-full,
-//! both profiles, seeds 1-10 (in process; the same node code runs over zenoh).
+//! both profiles (in process; the same node code runs over zenoh); issue
+//! 16: the LQG against both, seeds 1-20.
+//!
+//! The LQG must reach station on every seed, hold a mean RMS lateral error
+//! at least 30 % below the conning officer's and not above the station
+//! keeper's, and never come closer alongside than 100 ft.
 //!
 //! thesis-1996 keeps issue 5's figures: the station keeper's mean RMS
 //! lateral error at most 70 % of the conning officer's. In the corrected
@@ -13,7 +18,7 @@ mod common;
 use unrep_msgs::{config::load_scenario, Profile};
 
 #[test]
-fn station_keeper_beats_the_conning_officer_in_wind_and_seas() {
+fn station_keeper_and_lqg_beat_the_conning_officer_in_wind_and_seas() {
     for p in [Profile::Thesis1996, Profile::Corrected] {
         let calm = load_scenario(&common::scenario("unrep-calm"), Some(p), None).unwrap();
         let calm_t = unrep::run_inproc(&calm)
@@ -22,10 +27,14 @@ fn station_keeper_beats_the_conning_officer_in_wind_and_seas() {
             .time_to_station_s
             .unwrap();
         let full = load_scenario(&common::scenario("unrep-full"), Some(p), None).unwrap();
-        let seeds: Vec<u64> = (1..=10).collect();
+        let seeds: Vec<u64> = (1..=20).collect();
         let c = unrep::campaign::run(
             &full,
-            &["conning-officer".into(), "station-keeper".into()],
+            &[
+                "conning-officer".into(),
+                "station-keeper".into(),
+                "lqg".into(),
+            ],
             &seeds,
         )
         .unwrap();
@@ -34,7 +43,7 @@ fn station_keeper_beats_the_conning_officer_in_wind_and_seas() {
             .iter()
             .filter(|r| r.controller == "station-keeper")
             .collect();
-        assert_eq!(sk.len(), 10);
+        assert_eq!(sk.len(), 20);
         for r in &sk {
             let t = r
                 .time_to_station_s
@@ -54,7 +63,25 @@ fn station_keeper_beats_the_conning_officer_in_wind_and_seas() {
                 .unwrap()
                 .rms_lat_err_ft_mean
         };
-        let (co, skm) = (mean("conning-officer"), mean("station-keeper"));
+        let (co, skm, lqg) = (
+            mean("conning-officer"),
+            mean("station-keeper"),
+            mean("lqg"),
+        );
+        for r in c.runs.iter().filter(|r| r.controller == "lqg") {
+            assert!(
+                r.time_to_station_s.is_some(),
+                "{p} seed {}: the LQG never on station",
+                r.seed
+            );
+            let min = r.min_lat_sep_alongside_ft.unwrap();
+            assert!(min >= 100.0, "{p} seed {}: LQG {min} ft alongside", r.seed);
+            assert!(r.rms_rudder_rate_deg_s.is_finite());
+        }
+        assert!(
+            lqg <= 0.7 * co && lqg <= skm,
+            "{p}: LQG {lqg:.3} ft, conning officer {co:.3} ft, station keeper {skm:.3} ft"
+        );
         let ratio = match p {
             Profile::Thesis1996 => 0.7,
             Profile::Corrected => 1.0,

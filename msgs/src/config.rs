@@ -389,6 +389,8 @@ pub struct Scenario {
     #[serde(default)]
     pub station_keeper: StationKeeper,
     #[serde(default)]
+    pub lqg: Lqg,
+    #[serde(default)]
     pub periods: Periods,
     #[serde(default)]
     pub network: Network,
@@ -785,6 +787,40 @@ pub struct StationKeeper {
     pub max_heading_offset_deg: Option<f64>,
     /// Correction gain alpha of the separation trackers, per step [-] (drift gain beta = alpha^2/(2 - alpha)).
     pub filter_alpha: Option<f64>,
+}
+
+/// Weights and noise model of the LQG station keeper (docs/controllers.md,
+/// "The LQG station keeper"). Every field left out takes the profile's
+/// default (unrep_controller::lqg::defaults). The regulator's weights follow
+/// Bryson's rule: each state or order weighted by the inverse square of
+/// its largest acceptable value.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Lqg {
+    /// Largest acceptable lateral error [ft].
+    pub lat_error_ft: Option<f64>,
+    /// Largest acceptable heading offset from base course [deg].
+    pub heading_deg: Option<f64>,
+    /// Largest acceptable yaw rate [deg/s].
+    pub yaw_rate_deg_s: Option<f64>,
+    /// Largest acceptable rudder order [deg].
+    pub rudder_deg: Option<f64>,
+    /// Time constant of the integral weights [s].
+    pub integral_time_s: Option<f64>,
+    /// Largest acceptable longitudinal error [ft].
+    pub long_error_ft: Option<f64>,
+    /// Largest acceptable speed deviation [ft/s].
+    pub speed_fps: Option<f64>,
+    /// Largest acceptable torque change, as a fraction of the trim torque [-].
+    pub torque_fraction: Option<f64>,
+    /// Kalman filter: unmodelled sway acceleration, white [(ft/s^2)^2 s].
+    pub sway_accel_psd: Option<f64>,
+    /// Unmodelled yaw acceleration, white [(rad/s^2)^2 s].
+    pub yaw_accel_psd: Option<f64>,
+    /// Random walk of the lateral and longitudinal sets [(ft/s)^2/s].
+    pub set_walk_psd: Option<f64>,
+    /// Random walk of the yaw disturbance [(rad/s^2)^2/s].
+    pub yaw_walk_psd: Option<f64>,
 }
 
 /// Period of each node as a multiple of the base step (multi-rate).

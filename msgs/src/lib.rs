@@ -27,7 +27,7 @@ use sha2::{Digest, Sha256};
 /// Controllers a scenario may name: the thesis's conning officer, the
 /// station keeper (docs/controllers.md), or `external` (a controller process
 /// started separately, in any language, that speaks this contract).
-pub const CONTROLLERS: &[&str] = &["conning-officer", "station-keeper", "external"];
+pub const CONTROLLERS: &[&str] = &["conning-officer", "station-keeper", "lqg", "external"];
 
 /// The names of the nodes, in hash and data-flow order.
 pub const NODE_NAMES: [&str; 4] = ["plant", "disturbance", "sensor", "controller"];

@@ -6,6 +6,8 @@
 //! step k-1.
 
 pub mod guidance;
+pub mod lqg;
+pub mod riccati;
 pub mod station_keeper;
 
 use guidance::Helm;
@@ -95,6 +97,7 @@ impl TorqueSchedule {
 pub enum Controller {
     ConningOfficer(ConningOfficer),
     StationKeeper(station_keeper::StationKeeper),
+    Lqg(Box<lqg::Lqg>),
 }
 
 impl Controller {
@@ -104,6 +107,9 @@ impl Controller {
         match s.scenario.controller.as_str() {
             "conning-officer" => Ok(Controller::ConningOfficer(ConningOfficer::new(s))),
             "station-keeper" => Ok(Controller::StationKeeper(station_keeper::StationKeeper::new(s))),
+            "lqg" => lqg::Lqg::new(s)
+                .map(|c| Controller::Lqg(Box::new(c)))
+                .map_err(|e| format!("the LQG design failed: {e}")),
             other => Err(format!(
                 "controller `{other}` runs as its own process: use `unrep run` (zenoh) and start it by hand"
             )),
@@ -139,6 +145,7 @@ impl Node for Controller {
         match self {
             Controller::ConningOfficer(c) => c.step(time, m),
             Controller::StationKeeper(c) => c.step(time, m),
+            Controller::Lqg(c) => c.step(time, m),
         }
     }
 }

@@ -191,6 +191,13 @@ impl StationKeeper {
     }
 }
 
+impl StationKeeper {
+    /// Approach or station keeping.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+}
+
 impl Node for StationKeeper {
     const NAME: &'static str = "controller";
     type Input = Measurement;

@@ -167,6 +167,9 @@ pub struct Metrics {
     pub min_clearance_ft: f64,
     pub rms_lat_err_ft: f64,
     pub rms_long_err_ft: f64,
+    /// RMS rate of the rudder angle over the same window [deg/s]: the
+    /// steering gear's work, a wear measure.
+    pub rms_rudder_rate_deg_s: f64,
     pub max_rudder_deg: f64,
     pub max_speed_kn: f64,
     /// The collision that ended the run, if the outlines touched.
@@ -288,8 +291,9 @@ pub struct Tracker {
     min_clearance_ft: f64,
     max_rudder_deg: f64,
     max_speed_kn: f64,
-    /// The rows of the last [`RMS_WINDOW_S`]: (time, lateral and longitudinal error).
-    tail: std::collections::VecDeque<(f64, f64, f64)>,
+    /// The rows of the last [`RMS_WINDOW_S`]: (time, lateral and
+    /// longitudinal error, rudder rate since the row before).
+    tail: std::collections::VecDeque<(f64, f64, f64, f64)>,
     /// Rows for the plots: every `stride`th, and the latest.
     plot: Vec<Row>,
     stride: u64,
@@ -363,12 +367,20 @@ impl Tracker {
         self.min_clearance_ft = self.min_clearance_ft.min(r.clearance_ft);
         self.max_rudder_deg = self.max_rudder_deg.max(r.rudder_deg.abs());
         self.max_speed_kn = self.max_speed_kn.max(r.speed_kn);
-        self.tail
-            .push_back((r.t_s, r.sep_lat_ft - lat0, r.sep_long_ft - long0));
+        let rudder_rate = self
+            .last
+            .filter(|l| r.t_s > l.t_s)
+            .map_or(0.0, |l| (r.rudder_deg - l.rudder_deg) / (r.t_s - l.t_s));
+        self.tail.push_back((
+            r.t_s,
+            r.sep_lat_ft - lat0,
+            r.sep_long_ft - long0,
+            rudder_rate,
+        ));
         while self
             .tail
             .front()
-            .is_some_and(|(t, _, _)| *t <= r.t_s - RMS_WINDOW_S)
+            .is_some_and(|(t, _, _, _)| *t <= r.t_s - RMS_WINDOW_S)
         {
             self.tail.pop_front();
         }
@@ -437,7 +449,7 @@ impl Tracker {
                 Some((_, next)) => next,
             }
         };
-        let rms = |f: &dyn Fn(&(f64, f64, f64)) -> f64| {
+        let rms = |f: &dyn Fn(&(f64, f64, f64, f64)) -> f64| {
             if self.tail.is_empty() {
                 return f64::NAN;
             }
@@ -451,6 +463,7 @@ impl Tracker {
             min_clearance_ft: self.min_clearance_ft,
             rms_lat_err_ft: rms(&|r| r.1),
             rms_long_err_ft: rms(&|r| r.2),
+            rms_rudder_rate_deg_s: rms(&|r| r.3),
             max_rudder_deg: self.max_rudder_deg,
             max_speed_kn: self.max_speed_kn,
             collision,
@@ -555,6 +568,19 @@ mod tests {
                 .fold(f64::INFINITY, f64::min),
             rms_lat_err_ft: rms(&|r| r.sep_lat_ft - station_lat_ft),
             rms_long_err_ft: rms(&|r| r.sep_long_ft - station_long_ft),
+            // The rate by differences between neighbouring rows (0 for the first).
+            rms_rudder_rate_deg_s: {
+                let rates: Vec<f64> = rows
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, r)| r.t_s > t_end - RMS_WINDOW_S)
+                    .map(|(i, r)| match i {
+                        0 => 0.0,
+                        _ => (r.rudder_deg - rows[i - 1].rudder_deg) / (r.t_s - rows[i - 1].t_s),
+                    })
+                    .collect();
+                (rates.iter().map(|x| x * x).sum::<f64>() / rates.len().max(1) as f64).sqrt()
+            },
             max_rudder_deg: rows.iter().map(|r| r.rudder_deg.abs()).fold(0.0, f64::max),
             max_speed_kn: rows
                 .iter()
@@ -686,7 +712,9 @@ mod tests {
         let wavy: Vec<Row> = (0..30_000)
             .map(|k| {
                 let t = k as f64 * 0.05;
-                row(t, 8.0 * (t / 37.0).sin(), 130.0 + 9.0 * (t / 53.0).cos())
+                let mut r = row(t, 8.0 * (t / 37.0).sin(), 130.0 + 9.0 * (t / 53.0).cos());
+                r.rudder_deg = 5.0 * (t / 11.0).sin();
+                r
             })
             .collect();
         for rows in [
@@ -704,6 +732,7 @@ mod tests {
                         m.min_clearance_ft,
                         m.rms_lat_err_ft,
                         m.rms_long_err_ft,
+                        m.rms_rudder_rate_deg_s,
                         m.max_rudder_deg,
                         m.max_speed_kn,
                     ];
@@ -722,6 +751,26 @@ mod tests {
             }
         }
         assert!(metrics(&wavy, &s, None).time_in_band_s.is_some());
+    }
+
+    #[test]
+    fn rms_rudder_rate_of_a_sinusoid_is_amplitude_times_frequency_over_root_two() {
+        // delta = A sin(w t): delta' = A w cos(w t), RMS A w / sqrt(2) over
+        // whole periods (the 200 s window holds 10 periods of 20 s).
+        let s = scenario();
+        let (a_deg, w) = (6.0, 2.0 * std::f64::consts::PI / 20.0);
+        let rows: Vec<Row> = (0..=8_000)
+            .map(|k| {
+                let t = k as f64 * 0.05;
+                let mut r = row(t, 0.0, 130.0);
+                r.rudder_deg = a_deg * (w * t).sin();
+                r
+            })
+            .collect();
+        let got = metrics(&rows, &s, None).rms_rudder_rate_deg_s;
+        let want = a_deg * w / 2f64.sqrt();
+        // Differences over 0.05 s: sinc(w dt/2) = 1 - 4e-5 of the true rate.
+        assert!((got - want).abs() < 1e-3 * want, "{got} vs {want}");
     }
 
     #[test]

@@ -16,6 +16,7 @@ pub struct CampaignRun {
     pub rms_long_err_ft: f64,
     pub min_lat_sep_alongside_ft: Option<f64>,
     pub max_rudder_deg: f64,
+    pub rms_rudder_rate_deg_s: f64,
 }
 
 /// Per-controller aggregates.
@@ -29,6 +30,7 @@ pub struct CampaignRow {
     pub rms_lat_err_ft_mean: f64,
     pub rms_lat_err_ft_max: f64,
     pub rms_long_err_ft_mean: f64,
+    pub rms_rudder_rate_deg_s_mean: f64,
     pub min_lat_sep_alongside_ft_min: f64,
 }
 
@@ -41,21 +43,26 @@ pub struct Campaign {
     pub runs: Vec<CampaignRun>,
 }
 
-/// Runs `s` with each controller and seed.
+/// Runs `s` with each controller and seed (in parallel, on every core).
 pub fn run(
     s: &ResolvedScenario,
     controllers: &[String],
     seeds: &[u64],
 ) -> anyhow::Result<Campaign> {
-    let mut runs = Vec::new();
-    for c in controllers {
-        for &seed in seeds {
+    use rayon::prelude::*;
+    let pairs: Vec<(&String, u64)> = controllers
+        .iter()
+        .flat_map(|c| seeds.iter().map(move |&seed| (c, seed)))
+        .collect();
+    // In process on every core; collected in (controller, seed) order.
+    let runs: Vec<CampaignRun> = pairs
+        .par_iter()
+        .map(|&(c, seed)| {
             let mut r = s.clone();
             r.scenario.controller = c.clone();
             r.scenario.seed = seed;
-            let rec = crate::run_inproc(&r)?;
-            let m = rec.metrics;
-            runs.push(CampaignRun {
+            let m = crate::run_inproc(&r)?.metrics;
+            Ok(CampaignRun {
                 controller: c.clone(),
                 seed,
                 time_to_station_s: m.time_to_station_s,
@@ -63,9 +70,10 @@ pub fn run(
                 rms_long_err_ft: m.rms_long_err_ft,
                 min_lat_sep_alongside_ft: m.min_lat_sep_alongside_ft,
                 max_rudder_deg: m.max_rudder_deg,
-            });
-        }
-    }
+                rms_rudder_rate_deg_s: m.rms_rudder_rate_deg_s,
+            })
+        })
+        .collect::<anyhow::Result<_>>()?;
     let rows = controllers
         .iter()
         .map(|c| {
@@ -81,6 +89,8 @@ pub fn run(
                 rms_lat_err_ft_mean: rs.iter().map(|r| r.rms_lat_err_ft).sum::<f64>() / n,
                 rms_lat_err_ft_max: rs.iter().map(|r| r.rms_lat_err_ft).fold(f64::NAN, f64::max),
                 rms_long_err_ft_mean: rs.iter().map(|r| r.rms_long_err_ft).sum::<f64>() / n,
+                rms_rudder_rate_deg_s_mean: rs.iter().map(|r| r.rms_rudder_rate_deg_s).sum::<f64>()
+                    / n,
                 min_lat_sep_alongside_ft_min: rs
                     .iter()
                     .filter_map(|r| r.min_lat_sep_alongside_ft)
@@ -101,12 +111,12 @@ impl Campaign {
     /// A Markdown table of the aggregates.
     pub fn markdown(&self) -> String {
         let mut t = format!(
-            "{} ({}), seeds {:?}\n\n| controller | reached | time to station mean / max [s] | rms lateral mean / max [ft] | rms longitudinal mean [ft] | closest lateral alongside [ft] |\n|---|---|---|---|---|---|\n",
+            "{} ({}), seeds {:?}\n\n| controller | reached | time to station mean / max [s] | rms lateral mean / max [ft] | rms longitudinal mean [ft] | rms rudder rate mean [deg/s] | closest lateral alongside [ft] |\n|---|---|---|---|---|---|---|\n",
             self.scenario, self.profile, self.seeds
         );
         for r in &self.rows {
             t += &format!(
-                "| {} | {}/{} | {:.1} / {:.1} | {:.3} / {:.3} | {:.3} | {:.1} |\n",
+                "| {} | {}/{} | {:.1} / {:.1} | {:.3} / {:.3} | {:.3} | {:.3} | {:.1} |\n",
                 r.controller,
                 r.reached,
                 r.runs,
@@ -115,6 +125,7 @@ impl Campaign {
                 r.rms_lat_err_ft_mean,
                 r.rms_lat_err_ft_max,
                 r.rms_long_err_ft_mean,
+                r.rms_rudder_rate_deg_s_mean,
                 r.min_lat_sep_alongside_ft_min
             );
         }
@@ -140,37 +151,43 @@ impl Campaign {
                 })
                 .collect()
         };
-        let title = format!(
-            "{} ({}): RMS lateral error, last 200 s",
-            self.scenario, self.profile
-        );
-        plots::draw(
-            &dir.join("campaign-rms-lateral.png"),
-            &Chart {
-                title: &title,
-                x_label: "seed",
-                y_label: "RMS lateral error [ft]",
-                series: per(&|r| r.rms_lat_err_ft),
-                hlines: vec![],
-                equal_aspect: false,
-            },
-            900,
-            500,
-        )?;
-        let title = format!("{} ({}): time to station", self.scenario, self.profile);
-        plots::draw(
-            &dir.join("campaign-time-to-station.png"),
-            &Chart {
-                title: &title,
-                x_label: "seed",
-                y_label: "time to station [s]",
-                series: per(&|r| r.time_to_station_s.unwrap_or(f64::NAN)),
-                hlines: vec![],
-                equal_aspect: false,
-            },
-            900,
-            500,
-        )
+        let charts: [(&str, &str, &str, &dyn Fn(&CampaignRun) -> f64); 3] = [
+            (
+                "campaign-rms-lateral.png",
+                "RMS lateral error, last 200 s",
+                "RMS lateral error [ft]",
+                &|r| r.rms_lat_err_ft,
+            ),
+            (
+                "campaign-time-to-station.png",
+                "time to station",
+                "time to station [s]",
+                &|r| r.time_to_station_s.unwrap_or(f64::NAN),
+            ),
+            (
+                "campaign-rudder-rate.png",
+                "RMS rudder rate, last 200 s",
+                "RMS rudder rate [deg/s]",
+                &|r| r.rms_rudder_rate_deg_s,
+            ),
+        ];
+        for (file, what, y_label, f) in charts {
+            let title = format!("{} ({}): {what}", self.scenario, self.profile);
+            plots::draw(
+                &dir.join(file),
+                &Chart {
+                    title: &title,
+                    x_label: "seed",
+                    y_label,
+                    series: per(f),
+                    hlines: vec![],
+                    equal_aspect: false,
+                },
+                900,
+                500,
+            )?;
+        }
+        Ok(())
     }
 }
 

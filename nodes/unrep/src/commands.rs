@@ -564,7 +564,7 @@ fn router(a: RouterArgs) -> Done {
 }
 
 /// Controllers that run in process.
-const INPROC_CONTROLLERS: [&str; 2] = ["conning-officer", "station-keeper"];
+const INPROC_CONTROLLERS: [&str; 3] = ["conning-officer", "station-keeper", "lqg"];
 
 fn campaign(a: CampaignArgs) -> Done {
     let s = unrep_sim::load_scenario(&a.scenario, a.profile, None)?;
@@ -620,7 +620,7 @@ fn envelope(a: EnvelopeArgs) -> Done {
     if let Some(c) = &a.controller {
         if !INPROC_CONTROLLERS.contains(&c.as_str()) {
             return Err(bad(format!(
-                "--controller: `{c}` cannot run in process (known: conning-officer, station-keeper)"
+                "--controller: `{c}` cannot run in process (known: {})", INPROC_CONTROLLERS.join(", ")
             )));
         }
         s.scenario.controller = c.clone();

@@ -127,8 +127,8 @@ pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
     );
     let _ = writeln!(
         o,
-        "  RMS error on station: lateral {:.2} ft, longitudinal {:.2} ft; max rudder {:.1} deg",
-        m.rms_lat_err_ft, m.rms_long_err_ft, m.max_rudder_deg
+        "  RMS error on station: lateral {:.2} ft, longitudinal {:.2} ft; max rudder {:.1} deg, RMS rudder rate {:.2} deg/s",
+        m.rms_lat_err_ft, m.rms_long_err_ft, m.max_rudder_deg, m.rms_rudder_rate_deg_s
     );
     let verdict = match &s.criteria.limiting {
         None if s.criteria.passed => "pass".to_string(),
