@@ -63,11 +63,7 @@ fn station_keeper_and_lqg_beat_the_conning_officer_in_wind_and_seas() {
                 .unwrap()
                 .rms_lat_err_ft_mean
         };
-        let (co, skm, lqg) = (
-            mean("conning-officer"),
-            mean("station-keeper"),
-            mean("lqg"),
-        );
+        let (co, skm, lqg) = (mean("conning-officer"), mean("station-keeper"), mean("lqg"));
         for r in c.runs.iter().filter(|r| r.controller == "lqg") {
             assert!(
                 r.time_to_station_s.is_some(),
@@ -123,7 +119,138 @@ fn campaign_command_writes_table_json_and_plots() {
     assert!(std::fs::read_to_string(out.join("campaign.md"))
         .unwrap()
         .contains("| station-keeper | 2/2 |"));
-    for f in ["campaign-rms-lateral.png", "campaign-time-to-station.png"] {
+    for f in [
+        "campaign-rms-lateral.png",
+        "campaign-time-to-station.png",
+        "campaign-rudder-rate.png",
+    ] {
         assert_eq!(&std::fs::read(out.join(f)).unwrap()[1..4], b"PNG");
     }
+}
+
+/// The tactical diameter of RDS-2010 with both rudders' profile area scaled
+/// by `pct`, the hull file edited as text (not through the sweep's keys).
+fn tactical_diameter_l(pct: f64) -> f64 {
+    let text = std::fs::read_to_string(common::hull()).unwrap();
+    let edited = text.replace(
+        "profile_area_ft2 = 117.4",
+        &format!("profile_area_ft2 = {}", 117.4 * pct / 100.0),
+    );
+    assert_eq!(edited.matches("profile_area_ft2 = ").count(), 3);
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("hull.toml");
+    std::fs::write(&f, edited).unwrap();
+    let (hull, _) = unrep_msgs::config::load_hull(&f).unwrap();
+    let t = unrep::maneuver::turning(&hull, Profile::Corrected, 35.0, 14.0).unwrap();
+    t.tactical_diameter_l.unwrap()
+}
+
+/// Issue 16: `unrep sweep` over both rudders' area, 60-140 % in 5 steps,
+/// the conning officer and the LQG, seeds 1-5, corrected. Every variant's
+/// tactical diameter is that of the hull file edited by hand, every run is
+/// there, and the LQG holds station on every variant.
+#[test]
+fn sweep_over_the_rudder_area_rederives_each_hull_and_runs_every_variant() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let o = common::unrep(&[
+        "sweep",
+        common::scenario("unrep-full").to_str().unwrap(),
+        "--profile",
+        "corrected",
+        "--vary",
+        "appendage[kind=rudder].profile_area_ft2=60%..140%:5",
+        "--controllers",
+        "conning-officer,lqg",
+        "--seeds",
+        "1-5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    let variants = v["variants"].as_array().unwrap();
+    assert_eq!(variants.len(), 5);
+    for (i, var) in variants.iter().enumerate() {
+        let pct = 60.0 + 20.0 * i as f64;
+        assert_eq!(
+            var["values"]["appendage[kind=rudder].profile_area_ft2"].as_f64(),
+            Some(pct)
+        );
+        let td = var["handling"]["tactical_diameter_l"].as_f64().unwrap();
+        let want = tactical_diameter_l(pct);
+        assert!((td - want).abs() < 1e-9, "{pct} %: {td} L vs {want} L");
+        let outcomes = var["outcomes"].as_array().unwrap();
+        assert_eq!(outcomes.len(), 2);
+        for oc in outcomes {
+            assert_eq!(oc["runs"], 5);
+        }
+        let lqg = &outcomes[1];
+        assert_eq!(lqg["controller"], "lqg");
+        assert_eq!(lqg["reached"], 5, "{pct} %: {lqg}");
+        assert!(lqg["min_lat_sep_alongside_ft_min"].as_f64().unwrap() >= 100.0);
+    }
+    // Larger rudders: more rudder force per degree, so the 10/10 zig-zag
+    // overshoots less (the rudder checks the swing sooner).
+    let over: Vec<f64> = variants
+        .iter()
+        .map(|v| {
+            v["handling"]["zigzag_10_first_overshoot_deg"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    assert!(over.windows(2).all(|w| w[1] < w[0]), "{over:?}");
+    let md = std::fs::read_to_string(out.join("sweep.md")).unwrap();
+    assert_eq!(md.matches("| lqg |").count(), 5);
+    for f in [
+        "tactical-diameter",
+        "rms-lateral",
+        "time-to-station",
+        "rudder-rate",
+    ] {
+        let png = out.join(format!(
+            "sweep-{f}-vs-appendage-kind-rudder--profile-area-ft2.png"
+        ));
+        assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG", "{f}");
+    }
+}
+
+#[test]
+fn a_misspelt_sweep_key_is_bad_input_naming_the_closest_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    for (key, closest) in [
+        ("rudder.max_rate_deg=1..3", "hull.rudder.max_rate_deg_s"),
+        ("station.sep_lat=100..180", "scenario.station.sep_lat_ft"),
+        (
+            "appendage[kind=rudder].profile_area=50%..150%",
+            "profile_area_ft2",
+        ),
+    ] {
+        let out = dir.path().join("s");
+        let o = common::unrep(&[
+            "sweep",
+            common::scenario("unrep-full").to_str().unwrap(),
+            "--vary",
+            key,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{key}: {}", common::stderr(&o));
+        let e = common::stderr(&o);
+        assert!(e.contains(closest), "{key}: {e}");
+        assert!(!out.exists(), "nothing written for a bad key");
+    }
+    // A value the hull cannot take is bad input too, naming the field.
+    let o = common::unrep(&[
+        "sweep",
+        common::scenario("unrep-full").to_str().unwrap(),
+        "--vary",
+        "rudder.max_rate_deg_s=-2..2:3",
+        "--out",
+        dir.path().join("t").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
+    assert!(common::stderr(&o).contains("rudder.max_rate_deg_s"));
 }

@@ -82,7 +82,7 @@ pub fn defaults(p: Profile) -> Weights {
         lat_error_ft: 2.0,
         heading_deg: 3.0,
         yaw_rate_deg_s: 0.5,
-        rudder_deg: 10.0,
+        rudder_deg: 5.0,
         integral_time_s: 60.0,
         long_error_ft: 4.0,
         speed_fps: 1.0,
@@ -297,7 +297,11 @@ fn lateral_filter(
             0.0, 0.0, 0.0, 0.0, 0.0,
         ],
     );
-    let b = mat(5, 2, &[1.0, 0.0, 0.0, la.b_v, 0.0, la.b_r, 0.0, 0.0, 0.0, 0.0]);
+    let b = mat(
+        5,
+        2,
+        &[1.0, 0.0, 0.0, la.b_v, 0.0, la.b_r, 0.0, 0.0, 0.0, 0.0],
+    );
     let (phi, gamma) = riccati::discretise(&a, &b, dt_s);
     let q = diag(&[
         1e-9,
@@ -494,9 +498,8 @@ impl Lqg {
         let w = resolve(sc.profile, &sc.lqg);
         let dt_s = s.clock().dt_s() * sc.periods.controller as f64;
         let course = sc.supply.course_deg.to_radians();
-        let current_along_fps = sc.current.speed_kn
-            * FPS_PER_KN
-            * (sc.current.toward_deg.to_radians() - course).cos();
+        let current_along_fps =
+            sc.current.speed_kn * FPS_PER_KN * (sc.current.toward_deg.to_radians() - course).cos();
         let u0 = sc.supply.speed_kn * FPS_PER_KN - current_along_fps;
         let design = Design::new(&d, &w, u0, dt_s, sc.noise.position_variance_ft2)?;
         Ok(Lqg {
@@ -705,13 +708,7 @@ mod tests {
     /// The accelerations of the plant itself (one RK4 step of 1e-4 s from
     /// a state), by finite differences: an independent check of the
     /// linearisation the design uses.
-    fn plant_accelerations(
-        s: &ResolvedScenario,
-        u: f64,
-        v: f64,
-        r: f64,
-        delta: f64,
-    ) -> (f64, f64) {
+    fn plant_accelerations(s: &ResolvedScenario, u: f64, v: f64, r: f64, delta: f64) -> (f64, f64) {
         let h = 1e-4;
         let st = ShipState {
             surge_fps: u,

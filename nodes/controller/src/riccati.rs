@@ -79,12 +79,7 @@ pub fn lqr(
 ) -> Result<(DMatrix<f64>, DMatrix<f64>), String> {
     let p = dare(a, b, q, r)?;
     let s = r + b.transpose() * &p * b;
-    let k = s
-        .try_inverse()
-        .ok_or("R + B'PB is singular")?
-        * b.transpose()
-        * &p
-        * a;
+    let k = s.try_inverse().ok_or("R + B'PB is singular")? * b.transpose() * &p * a;
     Ok((k, p))
 }
 
@@ -126,8 +121,8 @@ mod tests {
         let mut p = q.clone();
         for _ in 0..2_000_000 {
             let s = (r + b.transpose() * &p * b).try_inverse().unwrap();
-            let next = a.transpose() * &p * a - a.transpose() * &p * b * s * b.transpose() * &p * a
-                + q;
+            let next =
+                a.transpose() * &p * a - a.transpose() * &p * b * s * b.transpose() * &p * a + q;
             if (&next - &p).norm() < 1e-12 * next.norm() {
                 return next;
             }
@@ -145,7 +140,11 @@ mod tests {
         let want = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
         let m = |x: f64| DMatrix::from_element(1, 1, x);
         let p = dare(&m(a), &m(b), &m(q), &m(r)).unwrap();
-        assert!((p[(0, 0)] - want).abs() < 1e-10 * want, "{} vs {want}", p[(0, 0)]);
+        assert!(
+            (p[(0, 0)] - want).abs() < 1e-10 * want,
+            "{} vs {want}",
+            p[(0, 0)]
+        );
     }
 
     #[test]

@@ -90,6 +90,19 @@ pub enum Cmd {
     /// sea state, limiting criterion, every trial), envelope.md and a polar
     /// plot envelope.png into DIR.
     Envelope(EnvelopeArgs),
+    /// Design sweep: vary numeric fields of the hull and scenario files over
+    /// ranges, re-derive every variant (derivatives, IMO manoeuvring
+    /// criteria) and run it with each controller and seed (in process, on
+    /// every core, with a progress bar).
+    ///
+    /// Writes sweep.json, sweep.md and, per varied key, plots of tactical
+    /// diameter, RMS lateral error, time to station, RMS rudder rate,
+    /// closest approach and the runs meeting the criteria against the key.
+    ///
+    /// Example: unrep sweep config/scenarios/unrep-full.toml --profile corrected
+    ///   --vary 'appendage[kind=rudder].profile_area_ft2=60%..140%:5'
+    ///   --controllers conning-officer,lqg --seeds 1-5 --out out/sweep
+    Sweep(SweepArgs),
     /// Measure what lockstep costs over zenoh against zenoh's own round trip.
     ///
     /// In one invocation: the zenoh pub/sub round trip between two processes;
@@ -358,6 +371,35 @@ pub struct CampaignArgs {
     #[arg(long)]
     pub profile: Option<Profile>,
     /// Directory for campaign.json, campaign.md and the plots (created).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `unrep sweep`.
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// Scenario file; its hull file is the one varied.
+    pub scenario: PathBuf,
+    /// KEY=A..B[:N]: N values from A to B, ends included (N = 5 unless
+    /// given); A% and B% scale the field's own value. KEY is a numeric
+    /// field of the hull or scenario file as the file spells it, with an
+    /// optional hull. or scenario. prefix: rudder.max_rate_deg_s,
+    /// principal.yaw_gyradius_fraction_l, station.sep_lat_ft,
+    /// wind.speed_kn. Arrays of tables take a selector: appendage[0].x_ft,
+    /// appendage[*].height_ft, appendage[kind=rudder].profile_area_ft2.
+    /// Repeat --vary for a grid (every combination).
+    #[arg(long, required = true)]
+    pub vary: Vec<String>,
+    /// Controllers to run on each variant.
+    #[arg(long, value_delimiter = ',', default_value = "conning-officer")]
+    pub controllers: Vec<String>,
+    /// Seeds: a range and/or a list, e.g. 1-5 or 1,4,9.
+    #[arg(long, default_value = "1-3")]
+    pub seeds: String,
+    /// Model profile (default: the scenario's).
+    #[arg(long)]
+    pub profile: Option<Profile>,
+    /// Directory for sweep.json, sweep.md and the plots (created).
     #[arg(long)]
     pub out: PathBuf,
 }

@@ -87,6 +87,7 @@ pub fn dispatch(cmd: Cmd) -> Done {
             Ok(())
         }
         Cmd::Campaign(a) => campaign(a),
+        Cmd::Sweep(a) => sweep(a),
         Cmd::Envelope(a) => envelope(a),
         Cmd::Bench(a) => bench(a),
         Cmd::BenchPong(a) => {
@@ -584,6 +585,47 @@ fn campaign(a: CampaignArgs) -> Done {
     Ok(())
 }
 
+fn sweep(a: SweepArgs) -> Done {
+    let s = unrep_sim::load_scenario(&a.scenario, a.profile, None)?;
+    let seeds = crate::campaign::parse_seeds(&a.seeds).map_err(|e| bad(format!("--seeds: {e}")))?;
+    for c in &a.controllers {
+        if !INPROC_CONTROLLERS.contains(&c.as_str()) {
+            return Err(bad(format!(
+                "--controllers: `{c}` cannot run in process (known: {})",
+                INPROC_CONTROLLERS.join(", ")
+            )));
+        }
+    }
+    let vary = a
+        .vary
+        .iter()
+        .map(|v| crate::sweep::Vary::parse(v))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| bad(format!("--vary {e}")))?;
+    let variants = crate::sweep::variants(&s, &vary).map_err(|e| bad(format!("--vary {e}")))?;
+    let bar = indicatif::ProgressBar::new(crate::sweep::jobs(
+        variants.len(),
+        a.controllers.len(),
+        seeds.len(),
+    ));
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs and handling trials  {elapsed_precise} (eta {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let tick = || bar.inc(1);
+    let w = crate::sweep::run(&s, &vary, &a.controllers, &seeds, variants, &tick)?;
+    bar.finish_and_clear();
+    let staged = Staged::new(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    write_json(&staged.path().join("sweep.json"), &w)?;
+    std::fs::write(staged.path().join("sweep.md"), w.markdown()).map_err(anyhow::Error::from)?;
+    w.plot(staged.path())?;
+    staged.commit().context("moving results into place")?;
+    print!("{}", w.markdown());
+    Ok(())
+}
+
 /// The options of `unrep envelope`, every flag checked.
 fn envelope_options(
     a: &EnvelopeArgs,
@@ -620,7 +662,8 @@ fn envelope(a: EnvelopeArgs) -> Done {
     if let Some(c) = &a.controller {
         if !INPROC_CONTROLLERS.contains(&c.as_str()) {
             return Err(bad(format!(
-                "--controller: `{c}` cannot run in process (known: {})", INPROC_CONTROLLERS.join(", ")
+                "--controller: `{c}` cannot run in process (known: {})",
+                INPROC_CONTROLLERS.join(", ")
             )));
         }
         s.scenario.controller = c.clone();

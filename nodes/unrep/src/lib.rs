@@ -32,6 +32,7 @@ pub mod output;
 pub mod play;
 pub mod plots;
 pub mod report;
+pub mod sweep;
 
 // The crates below under the names this crate's users (and its tests) know.
 pub use unrep_bus as bus;
