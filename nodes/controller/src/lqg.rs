@@ -72,11 +72,15 @@ pub struct Weights {
     pub yaw_walk_psd: f64,
 }
 
-/// The profile's defaults (docs/controllers.md). The noise model: the
-/// first-order wave and wind gust loads are, over the station-keeping
-/// loop's bandwidth, white accelerations; their intensities are those of
-/// unrep-full's disturbance record (per profile, since thesis-1996 applies
-/// them per second, point 16).
+/// The profile's defaults (docs/controllers.md, "The LQG station keeper",
+/// where the search that chose them is tabulated). The noise model: the
+/// measurement noise is the scenario's own variance; what the model does
+/// not predict (wave, wind and suction loads) enters as white sway and yaw
+/// accelerations and as random walks of the two sets. The yaw rate is
+/// measured all but exactly, so the filter's sway comes mostly from the yaw
+/// equation and the sway intensity matters little below 1e-6; the set walk
+/// is the knob: slow for thesis-1996 (its disturbances are steady), faster
+/// for corrected, whose suction and wave drift change as the ship closes.
 pub fn defaults(p: Profile) -> Weights {
     let base = Weights {
         lat_error_ft: 2.0,
@@ -87,7 +91,7 @@ pub fn defaults(p: Profile) -> Weights {
         long_error_ft: 4.0,
         speed_fps: 1.0,
         torque_fraction: 0.3,
-        sway_accel_psd: 1e-4,
+        sway_accel_psd: 1e-6,
         yaw_accel_psd: 1e-9,
         set_walk_psd: 1e-7,
         yaw_walk_psd: 1e-12,

@@ -218,8 +218,9 @@ pub struct RunArgs {
     /// Nodes not to spawn: wait for them to be started by hand (`unrep node NAME --run-id ...`).
     #[arg(long, value_delimiter = ',')]
     pub manual: Vec<String>,
-    /// Override the scenario's controller: conning-officer, station-keeper, or external
-    /// (the run waits for a controller process started separately, e.g. nodes/controller-py).
+    /// Override the scenario's controller: conning-officer, station-keeper, lqg (the
+    /// optimal station keeper, docs/controllers.md), or external (the run waits for a
+    /// controller process started separately, e.g. nodes/controller-py).
     #[arg(long)]
     pub controller: Option<String>,
     /// Override the scenario's seed.
