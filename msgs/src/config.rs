@@ -805,6 +805,8 @@ pub struct Lqg {
     pub yaw_rate_deg_s: Option<f64>,
     /// Largest acceptable rudder order [deg].
     pub rudder_deg: Option<f64>,
+    /// Largest acceptable rate of the rudder order [deg/s].
+    pub rudder_rate_deg_s: Option<f64>,
     /// Time constant of the integral weights [s].
     pub integral_time_s: Option<f64>,
     /// Largest acceptable longitudinal error [ft].
@@ -821,6 +823,12 @@ pub struct Lqg {
     pub set_walk_psd: Option<f64>,
     /// Random walk of the yaw disturbance [(rad/s^2)^2/s].
     pub yaw_walk_psd: Option<f64>,
+    /// Wave-frequency yaw rate the filter treats as the rate gyro's noise [deg/s].
+    pub wave_yaw_rate_deg_s: Option<f64>,
+    /// Wave-frequency heading the filter treats as the gyro's noise [deg].
+    pub wave_heading_deg: Option<f64>,
+    /// Lateral error beyond which the LQG hands the ship back to the station keeper for good [ft].
+    pub fallback_lat_ft: Option<f64>,
 }
 
 /// Period of each node as a multiple of the base step (multi-rate).

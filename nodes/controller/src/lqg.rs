@@ -6,8 +6,12 @@
 //! docs/controllers.md, "The LQG station keeper".
 //!
 //! - **Approach**: the station keeper's (lane or pursuit, the speed
-//!   schedule, the safety gate). The LQG takes over once the ship is in
-//!   station keeping within the fine longitudinal band, and keeps it.
+//!   schedule, the safety gate). The LQG takes over once the station keeper
+//!   has the ship on station (within the fine band along, the station
+//!   tolerance across), and hands it back for good if the lateral error
+//!   ever leaves `[lqg] fallback_lat_ft` (a hard quartering sea can drive a
+//!   rate-limited rudder into a growing oscillation that the classical
+//!   helm, with its lower gains, rides out).
 //! - **Models.** Lateral: sway and yaw of Eqs. (17)-(19) at the station's
 //!   speed u0 (for `corrected` in real time, t' = t u/L, Eq. 4), the
 //!   lateral separation y' = u sin(psi - psi0) + v, the rudder servo of
@@ -16,16 +20,19 @@
 //!   moments). Longitudinal: Eqs. (10)-(15) linearised at the trim of u0
 //!   (shaft speed n0, torque Q0) and a set b_x along the track.
 //! - **Kalman filter** (steady-state gains, DARE of the dual pair): lateral
-//!   state [y, v, r, b, d] from the noisy separation and the exact yaw
-//!   rate; longitudinal [x, b_x] from the noisy separation and the log.
-//!   The rudder angle and the shaft speed are not measured: the servo and
-//!   the engine (Eqs. 10b, 13-16) are deterministic, so the controller runs
-//!   them on its own orders.
-//! - **LQR** (DARE) on [e_y, v, r, psi - psi0, delta, int e_y, b, d] for the
-//!   rudder order and [e_x, u - u0, n - n0, int e_x, b_x] for the torque,
-//!   weights by Bryson's rule from the largest acceptable excursions
-//!   (`[lqg]`); the disturbance states decay slowly in the design so the
-//!   pair stays stabilisable, which gives their feed-forward gains.
+//!   state [y, v, r, psi - psi0, b, d] from the noisy separation, the yaw
+//!   rate and the heading, whose wave-frequency part counts as their
+//!   measurement noise (the rudder is not to follow it); longitudinal
+//!   [x, b_x] from the noisy separation and the log. The rudder angle and
+//!   the shaft speed are not measured: the servo and the engine (Eqs. 10b,
+//!   13-16) are deterministic, so the controller runs them on its own orders.
+//! - **LQR** (DARE) on [e_y, v, r, psi - psi0, delta, int e_y, b, d, order]
+//!   for the rate of the rudder order (so the orders stay within what the
+//!   steering gear follows) and [e_x, u - u0, n - n0, int e_x, b_x] for the
+//!   torque; weights by Bryson's rule from the largest acceptable
+//!   excursions (`[lqg]`); the disturbance states decay slowly in the
+//!   design so the pair stays stabilisable, which gives their feed-forward
+//!   gains.
 //! - Delay: the controller at step k reads the measurement of the state at
 //!   t_{k-2} (Jacobi coupling through the sensor) and its order acts from
 //!   t_k on; the filter runs at t_{k-2} and the LQR acts on the state
@@ -54,6 +61,8 @@ pub struct Weights {
     pub yaw_rate_deg_s: f64,
     /// Largest acceptable rudder order [deg].
     pub rudder_deg: f64,
+    /// Largest acceptable rate of the rudder order [deg/s].
+    pub rudder_rate_deg_s: f64,
     /// Time constant of the integral weights [s]: int e weighted as e / T.
     pub integral_time_s: f64,
     /// Largest acceptable longitudinal error [ft].
@@ -70,6 +79,12 @@ pub struct Weights {
     pub set_walk_psd: f64,
     /// Random walk of the yaw disturbance [(rad/s^2)^2 / s].
     pub yaw_walk_psd: f64,
+    /// Wave-frequency yaw rate the filter treats as the rate gyro's noise [deg/s].
+    pub wave_yaw_rate_deg_s: f64,
+    /// Wave-frequency heading the filter treats as the gyro's noise [deg].
+    pub wave_heading_deg: f64,
+    /// Lateral error beyond which the LQG hands the ship back to the station keeper [ft].
+    pub fallback_lat_ft: f64,
 }
 
 /// The profile's defaults (docs/controllers.md, "The LQG station keeper",
@@ -87,6 +102,7 @@ pub fn defaults(p: Profile) -> Weights {
         heading_deg: 3.0,
         yaw_rate_deg_s: 0.5,
         rudder_deg: 5.0,
+        rudder_rate_deg_s: 1.0,
         integral_time_s: 60.0,
         long_error_ft: 4.0,
         speed_fps: 1.0,
@@ -95,6 +111,9 @@ pub fn defaults(p: Profile) -> Weights {
         yaw_accel_psd: 1e-9,
         set_walk_psd: 1e-7,
         yaw_walk_psd: 1e-12,
+        wave_yaw_rate_deg_s: 0.05,
+        wave_heading_deg: 0.1,
+        fallback_lat_ft: 10.0,
     };
     match p {
         Profile::Thesis1996 => Weights {
@@ -115,6 +134,7 @@ fn resolve(p: Profile, o: &Params) -> Weights {
         heading_deg: o.heading_deg.unwrap_or(d.heading_deg),
         yaw_rate_deg_s: o.yaw_rate_deg_s.unwrap_or(d.yaw_rate_deg_s),
         rudder_deg: o.rudder_deg.unwrap_or(d.rudder_deg),
+        rudder_rate_deg_s: o.rudder_rate_deg_s.unwrap_or(d.rudder_rate_deg_s),
         integral_time_s: o.integral_time_s.unwrap_or(d.integral_time_s),
         long_error_ft: o.long_error_ft.unwrap_or(d.long_error_ft),
         speed_fps: o.speed_fps.unwrap_or(d.speed_fps),
@@ -123,6 +143,9 @@ fn resolve(p: Profile, o: &Params) -> Weights {
         yaw_accel_psd: o.yaw_accel_psd.unwrap_or(d.yaw_accel_psd),
         set_walk_psd: o.set_walk_psd.unwrap_or(d.set_walk_psd),
         yaw_walk_psd: o.yaw_walk_psd.unwrap_or(d.yaw_walk_psd),
+        wave_yaw_rate_deg_s: o.wave_yaw_rate_deg_s.unwrap_or(d.wave_yaw_rate_deg_s),
+        wave_heading_deg: o.wave_heading_deg.unwrap_or(d.wave_heading_deg),
+        fallback_lat_ft: o.fallback_lat_ft.unwrap_or(d.fallback_lat_ft),
     }
 }
 
@@ -224,10 +247,10 @@ const DISTURBANCE_DESIGN_S: f64 = 5_000.0;
 /// The gains the design computes (plain rows, so a snapshot carries them).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Design {
-    /// Lateral filter: x+ = Phi x + Gamma [w, delta], x = [y, v, r, b, d].
+    /// Lateral filter: x+ = Phi x + Gamma [w, delta], x = [y, v, r, psi - psi0, b, d].
     pub lat_phi: Vec<Vec<f64>>,
     pub lat_gamma: Vec<Vec<f64>>,
-    /// Its gain on [y, r] innovations.
+    /// Its gain on [y, r, psi] innovations.
     pub lat_kalman: Vec<Vec<f64>>,
     /// LQR for the rudder order on [e_y, v, r, psi, delta, int e_y, b, d].
     pub lat_lqr: Vec<f64>,
@@ -289,54 +312,70 @@ fn lateral_filter(
     dt_s: f64,
     var_ft2: f64,
 ) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>), String> {
-    // x = [y, v, r, b, d]; inputs [w (own lateral speed, ft/s), delta (deg)].
-    let a = mat(
-        5,
-        5,
-        &[
-            0.0, 1.0, 0.0, 1.0, 0.0, //
-            0.0, la.a_vv, la.a_vr, 0.0, 0.0, //
-            0.0, la.a_rv, la.a_rr, 0.0, 1.0, //
-            0.0, 0.0, 0.0, 0.0, 0.0, //
-            0.0, 0.0, 0.0, 0.0, 0.0,
-        ],
-    );
-    let b = mat(
-        5,
-        2,
-        &[1.0, 0.0, 0.0, la.b_v, 0.0, la.b_r, 0.0, 0.0, 0.0, 0.0],
-    );
+    // x = [y, v, r, psi, b, d]; inputs [w (own lateral speed, ft/s), delta (deg)].
+    #[rustfmt::skip]
+    let a = mat(6, 6, &[
+        0.0, 1.0, 0.0, 0.0, 1.0, 0.0,
+        0.0, la.a_vv, la.a_vr, 0.0, 0.0, 0.0,
+        0.0, la.a_rv, la.a_rr, 0.0, 0.0, 1.0,
+        0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    ]);
+    #[rustfmt::skip]
+    let b = mat(6, 2, &[
+        1.0, 0.0,
+        0.0, la.b_v,
+        0.0, la.b_r,
+        0.0, 0.0,
+        0.0, 0.0,
+        0.0, 0.0,
+    ]);
     let (phi, gamma) = riccati::discretise(&a, &b, dt_s);
     let q = diag(&[
         1e-9,
         w.sway_accel_psd,
         w.yaw_accel_psd,
+        1e-12,
         w.set_walk_psd,
         w.yaw_walk_psd,
     ]) * dt_s;
-    // The gyro's resolution, (0.001 deg/s)^2: the yaw rate is all but exact.
-    let r = diag(&[var_ft2.max(0.01), (0.001f64.to_radians()).powi(2)]);
-    let c = mat(2, 5, &[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
+    // Gyro and rate gyro are exact, but the ship's wave-frequency yaw is
+    // not for the rudder to follow: it counts as their measurement noise.
+    let r = diag(&[
+        var_ft2.max(0.01),
+        w.wave_yaw_rate_deg_s.to_radians().powi(2),
+        w.wave_heading_deg.to_radians().powi(2),
+    ]);
+    #[rustfmt::skip]
+    let c = mat(3, 6, &[
+        1.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
+        0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
+    ]);
     let (l, _) = riccati::kalman(&phi, &c, &q, &r)?;
     Ok((phi, gamma, l))
 }
 
-/// The rudder LQR's model, s = [e_y, v, r, psi, delta, int e_y, b, d],
-/// input the rudder order [deg]; discretised.
+/// The rudder LQR's model, s = [e_y, v, r, psi, delta, int e_y, b, d,
+/// order], input the rate of the rudder order [deg/s]: weighting the rate
+/// keeps the orders within what the steering gear can follow; discretised.
 fn lateral_lqr_model(la: &Lateral, u0_fps: f64, dt_s: f64) -> (DMatrix<f64>, DMatrix<f64>) {
     let tau = -1.0 / DISTURBANCE_DESIGN_S;
+    let k = la.servo_per_s;
     #[rustfmt::skip]
-    let a = mat(8, 8, &[
-        0.0, 1.0, 0.0, u0_fps, 0.0, 0.0, 1.0, 0.0,
-        0.0, la.a_vv, la.a_vr, 0.0, la.b_v, 0.0, 0.0, 0.0,
-        0.0, la.a_rv, la.a_rr, 0.0, la.b_r, 0.0, 0.0, 1.0,
-        0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-        0.0, 0.0, 0.0, 0.0, -la.servo_per_s, 0.0, 0.0, 0.0,
-        1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, tau, 0.0,
-        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, tau,
+    let a = mat(9, 9, &[
+        0.0, 1.0, 0.0, u0_fps, 0.0, 0.0, 1.0, 0.0, 0.0,
+        0.0, la.a_vv, la.a_vr, 0.0, la.b_v, 0.0, 0.0, 0.0, 0.0,
+        0.0, la.a_rv, la.a_rr, 0.0, la.b_r, 0.0, 0.0, 1.0, 0.0,
+        0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        0.0, 0.0, 0.0, 0.0, -k, 0.0, 0.0, 0.0, k,
+        1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, tau, 0.0, 0.0,
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, tau, 0.0,
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     ]);
-    let b = mat(8, 1, &[0.0, 0.0, 0.0, 0.0, la.servo_per_s, 0.0, 0.0, 0.0]);
+    let b = mat(9, 1, &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
     riccati::discretise(&a, &b, dt_s)
 }
 
@@ -357,8 +396,9 @@ fn lateral_lqr(
         inv2(w.lat_error_ft * w.integral_time_s),
         0.0,
         0.0,
+        inv2(w.rudder_deg),
     ]) * dt_s;
-    let r = DMatrix::from_element(1, 1, inv2(w.rudder_deg) * dt_s);
+    let r = DMatrix::from_element(1, 1, inv2(w.rudder_rate_deg_s) * dt_s);
     let (k, _) = riccati::lqr(phi, gamma, &q, &r)?;
     let rho = riccati::spectral_radius(&(phi - gamma * &k));
     Ok((k, rho))
@@ -449,8 +489,20 @@ pub fn shaft_rps(d: &Derivatives, n_rps: f64, q_lbf_ft: f64, dt_s: f64) -> f64 {
     n
 }
 
-/// The LQG node: the station keeper until the ship holds station within
-/// the fine band, then filter and regulator.
+/// Who steers: the station keeper (approach, or after a hand-back) or the LQG.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Mode {
+    Approach,
+    Engaged,
+    /// The lateral error left the hand-back band: the station keeper has
+    /// the ship for the rest of the run.
+    HandedBack,
+}
+
+/// The LQG node: the station keeper until the ship is on station (within
+/// the fine band along, the station tolerance across), then filter and
+/// regulator; back to the station keeper for good if the lateral error
+/// ever leaves `[lqg] fallback_lat_ft`.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Lqg {
     sk: StationKeeper,
@@ -470,12 +522,15 @@ pub struct Lqg {
     /// Servo and engine run on the orders, at the measurement's time.
     delta_deg: f64,
     n_rps: f64,
-    /// Filters: [y, v, r, b, d] and [x, b_x]; the last own velocities (lateral, along).
-    lat: [f64; 5],
+    /// Filters: [y, v, r, psi - psi0, b, d] and [x, b_x]; the last own velocities (lateral, along).
+    lat: [f64; 6],
     long: [f64; 2],
     last_w: (f64, f64),
     started: bool,
-    engaged: bool,
+    mode: Mode,
+    /// Lateral errors at which the LQG takes over and hands back [ft].
+    engage_lat_ft: f64,
+    fallback_lat_ft: f64,
     int_lat_ft_s: f64,
     int_long_ft_s: f64,
 }
@@ -520,11 +575,13 @@ impl Lqg {
             sent: Default::default(),
             delta_deg: 0.0,
             n_rps: 0.0,
-            lat: [0.0; 5],
+            lat: [0.0; 6],
             long: [0.0; 2],
             last_w: (0.0, 0.0),
             started: false,
-            engaged: false,
+            mode: Mode::Approach,
+            engage_lat_ft: sc.conning_officer.station_lat_tol_ft,
+            fallback_lat_ft: w.fallback_lat_ft,
             int_lat_ft_s: 0.0,
             int_long_ft_s: 0.0,
             design,
@@ -552,7 +609,8 @@ impl Lqg {
         let dt = self.design.dt_s;
         if !self.started {
             self.started = true;
-            self.lat = [m.sep_lat_ft, 0.0, m.yaw_rate_rad_s, 0.0, 0.0];
+            let rel = crate::wrap_pi(m.heading_rad - self.base_course_rad);
+            self.lat = [m.sep_lat_ft, 0.0, m.yaw_rate_rad_s, rel, 0.0, 0.0];
             self.long = [m.sep_long_ft, 0.0];
             self.n_rps = self.d.trim_shaft_rps(m.surge_fps);
             self.last_w = self.own_fps(m, 0.0);
@@ -578,7 +636,12 @@ impl Lqg {
         let mut x = apply(&self.design.lat_phi, &self.lat);
         let g = apply(&self.design.lat_gamma, &[w_lat, delta]);
         x.iter_mut().zip(&g).for_each(|(a, b)| *a += b);
-        let innov = [m.sep_lat_ft - x[0], m.yaw_rate_rad_s - x[2]];
+        let rel = crate::wrap_pi(m.heading_rad - self.base_course_rad);
+        let innov = [
+            m.sep_lat_ft - x[0],
+            m.yaw_rate_rad_s - x[2],
+            crate::wrap_pi(rel - x[3]),
+        ];
         let gain = &self.design.lat_kalman;
         for (i, xi) in x.iter_mut().enumerate() {
             *xi += dot(&gain[i], &innov);
@@ -599,20 +662,20 @@ impl Lqg {
     /// The regulators' states predicted from the measurement's time to the
     /// step the next order acts at, with the orders sent since.
     fn predicted(&self, m: &Measurement) -> (Vec<f64>, Vec<f64>) {
-        let [y, v, r, b, dd] = self.lat;
+        let [y, v, r, psi, b, dd] = self.lat;
         let dx = self.station_long_ft - self.long[0];
         let target = self.opening.target_lat_ft(self.station_lat_ft, dx);
-        let rel = crate::wrap_pi(m.heading_rad - self.base_course_rad);
         let lo = &self.design.longitudinal;
         let mut lat = vec![
             y - target,
             v,
             r,
-            rel,
+            psi,
             self.delta_deg,
             self.int_lat_ft_s,
             b,
             dd,
+            self.sent.back().map_or(0.0, |o| o.0),
         ];
         let mut long = vec![
             self.long[0] - self.station_long_ft,
@@ -621,13 +684,14 @@ impl Lqg {
             self.int_long_ft_s,
             self.long[1],
         ];
-        let (lp, lg) = &self.design.lat_control_model;
+        let (lp, _) = &self.design.lat_control_model;
         let (gp, gg) = &self.design.long_control_model;
         // The orders not yet behind the measurement, oldest first (all but
         // the one consumed next step when three are queued).
         for &(rudder, torque) in self.sent.iter().skip(self.sent.len().saturating_sub(2)) {
+            // Each order held over its step (the order state is the order).
+            lat[8] = rudder;
             lat = apply(lp, &lat);
-            lat.iter_mut().zip(lg).for_each(|(x, g)| *x += g * rudder);
             let q = torque / lo.q0_lbf_ft - 1.0;
             long = apply(gp, &long);
             long.iter_mut().zip(gg).for_each(|(x, g)| *x += g * q);
@@ -643,7 +707,8 @@ impl Lqg {
         let (lat, long) = self.predicted(m);
         let dt = self.design.dt_s;
         let lim = self.rudder_limit_deg;
-        let free = -dot(&self.design.lat_lqr, &lat);
+        let rate = -dot(&self.design.lat_lqr, &lat);
+        let free = lat[8] + rate * dt;
         let rudder = free.clamp(-lim, lim);
         // Anti-windup: integrate while the order is inside its limit, or
         // when the integral would bring it back.
@@ -672,13 +737,22 @@ impl Node for Lqg {
         // its trackers stay warm.
         let sk = self.sk.step(time, m)?;
         self.filter(m);
-        if !self.engaged
-            && self.sk.phase() == Phase::StationKeeping
-            && (self.station_long_ft - self.long[0]).abs() <= self.fine_band_ft
-        {
-            self.engaged = true;
+        let e_x = self.long[0] - self.station_long_ft;
+        let e_y = self.lat[0] - self.opening.target_lat_ft(self.station_lat_ft, -e_x);
+        match self.mode {
+            // Takes over once the station keeper has the ship on station.
+            Mode::Approach
+                if self.sk.phase() == Phase::StationKeeping
+                    && e_x.abs() <= self.fine_band_ft
+                    && e_y.abs() <= self.engage_lat_ft =>
+            {
+                self.mode = Mode::Engaged;
+            }
+            // Hands the ship back, for good, when it has lost the station.
+            Mode::Engaged if e_y.abs() > self.fallback_lat_ft => self.mode = Mode::HandedBack,
+            _ => {}
         }
-        let out = if self.engaged {
+        let out = if self.mode == Mode::Engaged {
             let (rudder_cmd_deg, torque_cmd_lbf_ft) = self.regulate(m);
             Command {
                 time,
@@ -812,6 +886,43 @@ mod tests {
     }
 
     #[test]
+    fn it_takes_over_on_station_and_hands_back_for_good_when_off_it() {
+        let s = scenario(Profile::Corrected);
+        let mut lqg = Lqg::new(&s).unwrap();
+        let mut sk = StationKeeper::new(&s);
+        let mut k = 0;
+        let mut step = |lqg: &mut Lqg, lat: f64| {
+            let t = s.clock().at(k);
+            let m = Measurement {
+                time: t,
+                sep_long_ft: 0.0,
+                sep_lat_ft: lat,
+                heading_rad: 0.0,
+                surge_fps: 14.0 * FPS_PER_KN,
+                yaw_rate_rad_s: 0.0,
+            };
+            k += 1;
+            (lqg.step(t, &m).unwrap(), sk.step(t, &m).unwrap())
+        };
+        // On station: the LQG takes over (its own speed order, u0).
+        for _ in 0..200 {
+            step(&mut lqg, 130.0);
+        }
+        assert_eq!(lqg.mode, Mode::Engaged);
+        // 30 ft off: once the filter sees it beyond 10 ft, the station
+        // keeper steers again, and stays in charge back on station.
+        for _ in 0..2_000 {
+            step(&mut lqg, 160.0);
+        }
+        assert_eq!(lqg.mode, Mode::HandedBack);
+        for _ in 0..200 {
+            let (a, b) = step(&mut lqg, 130.0);
+            assert_eq!(a, b);
+        }
+        assert_eq!(lqg.mode, Mode::HandedBack);
+    }
+
+    #[test]
     fn both_profiles_get_stable_loops_from_the_hull() {
         for p in [Profile::Thesis1996, Profile::Corrected] {
             let s = scenario(p);
@@ -820,10 +931,15 @@ mod tests {
             assert!(lat < 1.0 && long < 1.0, "{p}: {lat} {long}");
             // The filter's error dynamics (I - L C) Phi are stable too.
             let dz = c.design();
-            let phi = DMatrix::from_fn(5, 5, |i, j| dz.lat_phi[i][j]);
-            let l = DMatrix::from_fn(5, 2, |i, j| dz.lat_kalman[i][j]);
-            let cm = mat(2, 5, &[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
-            let e = (DMatrix::identity(5, 5) - l * cm) * phi;
+            let phi = DMatrix::from_fn(6, 6, |i, j| dz.lat_phi[i][j]);
+            let l = DMatrix::from_fn(6, 3, |i, j| dz.lat_kalman[i][j]);
+            #[rustfmt::skip]
+            let cm = mat(3, 6, &[
+                1.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
+                0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
+            ]);
+            let e = (DMatrix::identity(6, 6) - l * cm) * phi;
             let rho = riccati::spectral_radius(&e);
             assert!(rho < 1.0, "{p}: filter {rho}");
         }
