@@ -103,6 +103,9 @@ pub enum Cmd {
     ///   --vary 'appendage[kind=rudder].profile_area_ft2=60%..140%:5'
     ///   --controllers conning-officer,lqg --seeds 1-5 --out out/sweep
     Sweep(SweepArgs),
+    /// FMI 2.0 co-simulation FMUs of the nodes (docs/fmi.md).
+    #[command(subcommand)]
+    Fmu(FmuCmd),
     /// Measure what lockstep costs over zenoh against zenoh's own round trip.
     ///
     /// In one invocation: the zenoh pub/sub round trip between two processes;
@@ -372,6 +375,42 @@ pub struct CampaignArgs {
     #[arg(long)]
     pub profile: Option<Profile>,
     /// Directory for campaign.json, campaign.md and the plots (created).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// `unrep fmu`.
+#[derive(Subcommand, Debug)]
+pub enum FmuCmd {
+    /// Write FMI 2.0 co-simulation FMUs of the nodes of SCENARIO (one per
+    /// node: unrep_plant.fmu, ...), and with `all` the OSP system structure
+    /// (OspSystemStructure.xml) that connects them as a run does, so that
+    /// libcosim (cosim-cli, libcosimpy) or FMPy runs the UNREP with no unrep
+    /// process. Inputs and outputs are the message fields, named as in the
+    /// contract; the fixed step is the node's period; FMU state get, set
+    /// and serialisation carry the node's snapshot.
+    Export(FmuExportArgs),
+}
+
+/// `unrep fmu export`.
+#[derive(Args, Debug)]
+pub struct FmuExportArgs {
+    /// plant, disturbance, sensor, controller, or all.
+    pub node: String,
+    /// The scenario whose nodes the FMUs are (hull, supply hull, profile,
+    /// seed and controller go into each FMU's resources).
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// Model profile (default: the scenario's).
+    #[arg(long)]
+    pub profile: Option<Profile>,
+    /// Seed (default: the scenario's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Controller (default: the scenario's): conning-officer, station-keeper or lqg.
+    #[arg(long)]
+    pub controller: Option<String>,
+    /// Directory for the FMUs (created).
     #[arg(long)]
     pub out: PathBuf,
 }

@@ -88,6 +88,7 @@ pub fn dispatch(cmd: Cmd) -> Done {
         }
         Cmd::Campaign(a) => campaign(a),
         Cmd::Sweep(a) => sweep(a),
+        Cmd::Fmu(FmuCmd::Export(a)) => fmu_export(a),
         Cmd::Envelope(a) => envelope(a),
         Cmd::Bench(a) => bench(a),
         Cmd::BenchPong(a) => {
@@ -582,6 +583,43 @@ fn campaign(a: CampaignArgs) -> Done {
     c.plot(staged.path())?;
     staged.commit().context("moving results into place")?;
     print!("{}", c.markdown());
+    Ok(())
+}
+
+fn fmu_export(a: FmuExportArgs) -> Done {
+    let mut s = unrep_sim::load_scenario(&a.scenario, a.profile, a.seed)?;
+    let nodes = crate::fmu::nodes(&a.node).map_err(bad)?;
+    if let Some(c) = &a.controller {
+        s.scenario.controller = c.clone();
+    }
+    if !INPROC_CONTROLLERS.contains(&s.scenario.controller.as_str()) {
+        return Err(bad(format!(
+            "controller `{}` has no model to put in an FMU (known: {})",
+            s.scenario.controller,
+            INPROC_CONTROLLERS.join(", ")
+        )));
+    }
+    let lib = crate::fmu::library()?;
+    let staged = Staged::new(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    for n in &nodes {
+        crate::fmu::export(n, &s, &lib, staged.path())?;
+    }
+    if nodes.len() > 1 {
+        std::fs::write(
+            staged.path().join("OspSystemStructure.xml"),
+            crate::fmu::osp_system_structure(&s),
+        )
+        .map_err(anyhow::Error::from)?;
+    }
+    staged.commit().context("moving results into place")?;
+    for n in &nodes {
+        println!(
+            "{}",
+            a.out
+                .join(format!("{}.fmu", crate::fmu::model_identifier(n)))
+                .display()
+        );
+    }
     Ok(())
 }
 

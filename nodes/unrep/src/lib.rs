@@ -26,6 +26,7 @@ pub mod cli;
 pub mod commands;
 pub mod envelope;
 pub mod figures;
+pub mod fmu;
 pub mod fork;
 pub mod maneuver;
 pub mod output;

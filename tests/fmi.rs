@@ -1,0 +1,135 @@
+//! Issue 14: the nodes as FMI 2.0 co-simulation FMUs, checked by tools no
+//! one on this team wrote: FMPy validates every model description, loads
+//! the FMUs and steps them with a Jacobi master (tests/fmi_master.py);
+//! libcosim runs the UNREP from the OSP system structure alone
+//! (tests/fmi_libcosim.py). Both must give the in-process run's plant
+//! state bit for bit: the FMUs are the same node libraries under the same
+//! data flow.
+
+mod common;
+use std::path::Path;
+use std::process::Command;
+use unrep_msgs::config::load_scenario;
+
+fn export(dir: &Path, scenario: &str) -> std::process::Output {
+    common::unrep(&[
+        "fmu",
+        "export",
+        "all",
+        "--scenario",
+        common::scenario(scenario).to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ])
+}
+
+/// The in-process run's plant state at every step, by field name.
+fn inproc_plant(scenario: &str) -> Vec<serde_json::Value> {
+    let s = load_scenario(&common::scenario(scenario), None, None).unwrap();
+    let mut r = unrep_sim::InProcess::new(&s).unwrap();
+    (0..=s.steps())
+        .map(|_| serde_json::to_value(r.step().unwrap().plant).unwrap())
+        .collect()
+}
+
+fn assert_same_plant(got: &serde_json::Value, want: &serde_json::Value, what: &str) {
+    for f in [
+        "x_north_ft",
+        "y_east_ft",
+        "heading_rad",
+        "surge_fps",
+        "sway_fps",
+        "yaw_rate_rad_s",
+        "rudder_deg",
+        "shaft_rps",
+    ] {
+        let (g, w) = (got[f].as_f64().unwrap(), want[f].as_f64().unwrap());
+        assert_eq!(g.to_bits(), w.to_bits(), "{what}: {f} {g} vs {w}");
+    }
+}
+
+#[test]
+fn fmpy_and_libcosim_run_the_exported_fmus_as_the_inproc_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmus = dir.path().join("fmus");
+    let o = export(&fmus, "unrep-30s");
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    for n in ["plant", "disturbance", "sensor", "controller"] {
+        assert!(fmus.join(format!("unrep_{n}.fmu")).exists(), "{n}");
+    }
+    let want = inproc_plant("unrep-30s");
+    let steps = want.len() - 1;
+    let py = common::python_with(&["fmpy", "libcosimpy"]);
+
+    // FMPy: validation, a Jacobi master, FMU state round trips.
+    let lines = dir.path().join("plant.jsonl");
+    let o = Command::new(&py)
+        .arg(common::root().join("tests/fmi_master.py"))
+        .arg(&fmus)
+        .arg(steps.to_string())
+        .arg(&lines)
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "FMPy: {}", common::stderr(&o));
+    let got: Vec<serde_json::Value> = std::fs::read_to_string(&lines)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(got.len(), want.len());
+    for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+        assert_eq!(g["step"], k);
+        assert_same_plant(g, w, &format!("FMPy, step {k}"));
+    }
+
+    // libcosim, from OspSystemStructure.xml alone.
+    let o = Command::new(&py)
+        .arg(common::root().join("tests/fmi_libcosim.py"))
+        .arg(&fmus)
+        .arg(steps.to_string())
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "libcosim: {}", common::stderr(&o));
+    let last: serde_json::Value = serde_json::from_str(
+        common::stdout(&o)
+            .lines()
+            .rev()
+            .find(|l| l.starts_with('{'))
+            .expect("libcosim printed the plant state"),
+    )
+    .unwrap();
+    assert_same_plant(&last, &want[steps], "libcosim, last step");
+}
+
+#[test]
+fn fmu_export_names_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("f");
+    let o = common::unrep(&[
+        "fmu",
+        "export",
+        "rudder",
+        "--scenario",
+        common::scenario("unrep-30s").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
+    assert!(common::stderr(&o).contains("plant, disturbance, sensor, controller or all"));
+    assert!(!out.exists());
+    let o = common::unrep(&[
+        "fmu",
+        "export",
+        "controller",
+        "--scenario",
+        common::scenario("unrep-30s").to_str().unwrap(),
+        "--controller",
+        "external",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
+    assert!(!out.exists());
+}
