@@ -133,3 +133,37 @@ fn fmu_export_names_bad_input() {
     assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
     assert!(!out.exists());
 }
+
+/// docs/fmi.md's example runs as documented: libcosim steps the exported
+/// FMUs and matplotlib plots the sensor FMU's lateral separation.
+#[test]
+fn the_documented_libcosim_example_plots_the_lateral_separation() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmus = dir.path().join("fmus");
+    let o = export(&fmus, "unrep-30s");
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let py = common::python_with(&["fmpy", "libcosimpy", "matplotlib"]);
+    let png = dir.path().join("lateral.png");
+    let o = Command::new(&py)
+        .arg(common::root().join("docs/examples/fmi_libcosim_lateral.py"))
+        .arg(&fmus)
+        .arg(&png)
+        .arg("30")
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    // The sensor's last sample is the measured lateral separation at 29.95 s.
+    let s = load_scenario(&common::scenario("unrep-30s"), None, None).unwrap();
+    let mut r = unrep_sim::InProcess::new(&s).unwrap();
+    let mut last = 0.0;
+    for _ in 0..s.steps() {
+        last = r.step().unwrap().sensor.sep_lat_ft;
+    }
+    let out = common::stdout(&o);
+    assert!(
+        out.contains(&format!("last {last:.1} ft at t = 29.9 s")),
+        "{out} vs {last}"
+    );
+}
