@@ -305,13 +305,16 @@ impl Design {
     }
 }
 
+/// A filter's discretised model (Phi, Gamma) and its steady-state gain.
+type FilterDesign = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+
 /// The lateral filter's model and steady-state gain.
 fn lateral_filter(
     la: &Lateral,
     w: &Weights,
     dt_s: f64,
     var_ft2: f64,
-) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>), String> {
+) -> Result<FilterDesign, String> {
     // x = [y, v, r, psi, b, d]; inputs [w (own lateral speed, ft/s), delta (deg)].
     #[rustfmt::skip]
     let a = mat(6, 6, &[

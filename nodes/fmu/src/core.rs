@@ -108,8 +108,10 @@ fn set_time(out: &mut StepOutputs, node: &str, t: unrep_msgs::SimTime) {
     }
 }
 
-/// The node inside an FMU.
+/// The node inside an FMU (one per instance, built once: the size of the
+/// variants does not matter).
 #[derive(Debug)]
+#[allow(clippy::large_enum_variant)]
 pub enum AnyNode {
     Plant(unrep_plant::Plant),
     Disturbance(unrep_disturbance::DisturbanceNode),

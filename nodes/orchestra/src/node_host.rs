@@ -736,14 +736,14 @@ mod tests {
         b.resume(&resume).unwrap();
         assert!(b.k >= c && b.k < c + period_of(&s, name), "{name}: {}", b.k);
         let mut compared = 0;
-        for k in c as usize..reference.len() {
+        for (k, want) in reference.iter().enumerate().skip(c as usize) {
             if k as u64 == b.k {
                 assert!(b.ready(), "{name} {k}: {}", b.why_waiting(Duration::ZERO));
                 let (step, out) = b.step().unwrap();
                 assert_eq!(step, k as u64);
                 assert_eq!(
                     String::from_utf8_lossy(&out),
-                    String::from_utf8_lossy(&bytes(name, &reference[k])),
+                    String::from_utf8_lossy(&bytes(name, want)),
                     "{name} step {k}"
                 );
                 compared += 1;

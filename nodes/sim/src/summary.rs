@@ -259,6 +259,16 @@ pub fn metrics(rows: &[Row], s: &ResolvedScenario, collision: Option<Collision>)
 /// (and so on), so a run of any length plots from bounded memory.
 pub const MAX_PLOT_ROWS: usize = 20_000;
 
+/// One row of the RMS window.
+#[derive(Debug, Clone, Copy)]
+struct TailRow {
+    t_s: f64,
+    lat_err_ft: f64,
+    long_err_ft: f64,
+    /// The rudder's rate since the row before [deg/s].
+    rudder_rate_deg_s: f64,
+}
+
 /// The metrics of a run as its rows arrive, in memory bounded by the
 /// scenario's rate (the averaging and RMS windows), not by its length: a
 /// 24-hour run holds what a 15-minute one does. Gives the same metrics, bit
@@ -293,7 +303,7 @@ pub struct Tracker {
     max_speed_kn: f64,
     /// The rows of the last [`RMS_WINDOW_S`]: (time, lateral and
     /// longitudinal error, rudder rate since the row before).
-    tail: std::collections::VecDeque<(f64, f64, f64, f64)>,
+    tail: std::collections::VecDeque<TailRow>,
     /// Rows for the plots: every `stride`th, and the latest.
     plot: Vec<Row>,
     stride: u64,
@@ -371,16 +381,16 @@ impl Tracker {
             .last
             .filter(|l| r.t_s > l.t_s)
             .map_or(0.0, |l| (r.rudder_deg - l.rudder_deg) / (r.t_s - l.t_s));
-        self.tail.push_back((
-            r.t_s,
-            r.sep_lat_ft - lat0,
-            r.sep_long_ft - long0,
-            rudder_rate,
-        ));
+        self.tail.push_back(TailRow {
+            t_s: r.t_s,
+            lat_err_ft: r.sep_lat_ft - lat0,
+            long_err_ft: r.sep_long_ft - long0,
+            rudder_rate_deg_s: rudder_rate,
+        });
         while self
             .tail
             .front()
-            .is_some_and(|(t, _, _, _)| *t <= r.t_s - RMS_WINDOW_S)
+            .is_some_and(|x| x.t_s <= r.t_s - RMS_WINDOW_S)
         {
             self.tail.pop_front();
         }
@@ -449,7 +459,7 @@ impl Tracker {
                 Some((_, next)) => next,
             }
         };
-        let rms = |f: &dyn Fn(&(f64, f64, f64, f64)) -> f64| {
+        let rms = |f: &dyn Fn(&TailRow) -> f64| {
             if self.tail.is_empty() {
                 return f64::NAN;
             }
@@ -461,9 +471,9 @@ impl Tracker {
             t_lat5_s: self.t_lat5_s,
             min_lat_sep_alongside_ft: self.min_alongside,
             min_clearance_ft: self.min_clearance_ft,
-            rms_lat_err_ft: rms(&|r| r.1),
-            rms_long_err_ft: rms(&|r| r.2),
-            rms_rudder_rate_deg_s: rms(&|r| r.3),
+            rms_lat_err_ft: rms(&|r| r.lat_err_ft),
+            rms_long_err_ft: rms(&|r| r.long_err_ft),
+            rms_rudder_rate_deg_s: rms(&|r| r.rudder_rate_deg_s),
             max_rudder_deg: self.max_rudder_deg,
             max_speed_kn: self.max_speed_kn,
             collision,

@@ -151,7 +151,9 @@ impl Campaign {
                 })
                 .collect()
         };
-        let charts: [(&str, &str, &str, &dyn Fn(&CampaignRun) -> f64); 3] = [
+        // (file, title, axis label, figure of a run)
+        type Figure<'a> = (&'a str, &'a str, &'a str, &'a dyn Fn(&CampaignRun) -> f64);
+        let charts: [Figure; 3] = [
             (
                 "campaign-rms-lateral.png",
                 "RMS lateral error, last 200 s",

@@ -371,12 +371,12 @@ pub struct Sweep {
     pub variants: Vec<Variant>,
 }
 
+/// A variant: the values of the varied keys, and the run they make.
+pub type VariantRun = (BTreeMap<String, f64>, ResolvedScenario);
+
 /// Every variant's files, checked before any run: the cartesian product of
 /// the ranges, the first key varying slowest.
-pub fn variants(
-    s: &ResolvedScenario,
-    vary: &[Vary],
-) -> Result<Vec<(BTreeMap<String, f64>, ResolvedScenario)>, String> {
+pub fn variants(s: &ResolvedScenario, vary: &[Vary]) -> Result<Vec<VariantRun>, String> {
     let base = Files::of(s).map_err(|e| e.to_string())?;
     // Every key must name a field before anything runs.
     for v in vary {
@@ -467,7 +467,7 @@ pub fn run(
     vary: &[Vary],
     controllers: &[String],
     seeds: &[u64],
-    variants: Vec<(BTreeMap<String, f64>, ResolvedScenario)>,
+    variants: Vec<VariantRun>,
     tick: &(dyn Fn() + Sync),
 ) -> anyhow::Result<Sweep> {
     use rayon::prelude::*;
