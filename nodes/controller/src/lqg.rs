@@ -382,29 +382,49 @@ fn lateral_lqr_model(la: &Lateral, u0_fps: f64, dt_s: f64) -> (DMatrix<f64>, DMa
     riccati::discretise(&a, &b, dt_s)
 }
 
-/// The rudder LQR's gain row and the closed-loop spectral radius.
+/// An LQR by Bryson's rule: each state weighted by the inverse square of
+/// its largest acceptable value (`f64::INFINITY`: not weighted), the input
+/// likewise; returns the gain row and the closed-loop spectral radius.
+fn bryson(
+    phi: &DMatrix<f64>,
+    gamma: &DMatrix<f64>,
+    largest: &[f64],
+    largest_input: f64,
+    dt_s: f64,
+) -> Result<(DMatrix<f64>, f64), String> {
+    let inv2 = |x: f64| 1.0 / (x * x);
+    let q = diag(&largest.iter().map(|&x| inv2(x)).collect::<Vec<_>>()) * dt_s;
+    let r = DMatrix::from_element(1, 1, inv2(largest_input) * dt_s);
+    let (k, _) = riccati::lqr(phi, gamma, &q, &r)?;
+    let rho = riccati::spectral_radius(&(phi - gamma * &k));
+    Ok((k, rho))
+}
+
+/// The rudder LQR on [e_y, v, r, psi, delta, int e_y, b, d, order].
 fn lateral_lqr(
     phi: &DMatrix<f64>,
     gamma: &DMatrix<f64>,
     w: &Weights,
     dt_s: f64,
 ) -> Result<(DMatrix<f64>, f64), String> {
-    let inv2 = |x: f64| 1.0 / (x * x);
-    let q = diag(&[
-        inv2(w.lat_error_ft),
-        0.0,
-        inv2(w.yaw_rate_deg_s.to_radians()),
-        inv2(w.heading_deg.to_radians()),
-        0.0,
-        inv2(w.lat_error_ft * w.integral_time_s),
-        0.0,
-        0.0,
-        inv2(w.rudder_deg),
-    ]) * dt_s;
-    let r = DMatrix::from_element(1, 1, inv2(w.rudder_rate_deg_s) * dt_s);
-    let (k, _) = riccati::lqr(phi, gamma, &q, &r)?;
-    let rho = riccati::spectral_radius(&(phi - gamma * &k));
-    Ok((k, rho))
+    let free = f64::INFINITY;
+    bryson(
+        phi,
+        gamma,
+        &[
+            w.lat_error_ft,
+            free,
+            w.yaw_rate_deg_s.to_radians(),
+            w.heading_deg.to_radians(),
+            free,
+            w.lat_error_ft * w.integral_time_s,
+            free,
+            free,
+            w.rudder_deg,
+        ],
+        w.rudder_rate_deg_s,
+        dt_s,
+    )
 }
 
 /// The longitudinal filter: x+ = x + dt (w + b), b+ = b; z = x.
@@ -431,25 +451,27 @@ fn longitudinal_lqr_model(lo: &Longitudinal, dt_s: f64) -> (DMatrix<f64>, DMatri
     riccati::discretise(&a, &b, dt_s)
 }
 
-/// The torque LQR's gain row and the closed-loop spectral radius.
+/// The torque LQR on [e_x, du, dn, int e_x, b_x], input dQ/Q0.
 fn longitudinal_lqr(
     phi: &DMatrix<f64>,
     gamma: &DMatrix<f64>,
     w: &Weights,
     dt_s: f64,
 ) -> Result<(DMatrix<f64>, f64), String> {
-    let inv2 = |x: f64| 1.0 / (x * x);
-    let q = diag(&[
-        inv2(w.long_error_ft),
-        inv2(w.speed_fps),
-        0.0,
-        inv2(w.long_error_ft * w.integral_time_s),
-        0.0,
-    ]) * dt_s;
-    let r = DMatrix::from_element(1, 1, inv2(w.torque_fraction) * dt_s);
-    let (k, _) = riccati::lqr(phi, gamma, &q, &r)?;
-    let rho = riccati::spectral_radius(&(phi - gamma * &k));
-    Ok((k, rho))
+    let free = f64::INFINITY;
+    bryson(
+        phi,
+        gamma,
+        &[
+            w.long_error_ft,
+            w.speed_fps,
+            free,
+            w.long_error_ft * w.integral_time_s,
+            free,
+        ],
+        w.torque_fraction,
+        dt_s,
+    )
 }
 
 /// The rudder servo of Eq. (16) over `dt_s`: the error limited to
