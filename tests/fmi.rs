@@ -49,7 +49,7 @@ fn assert_same_plant(got: &serde_json::Value, want: &serde_json::Value, what: &s
 }
 
 #[test]
-fn fmpy_and_libcosim_run_the_exported_fmus_as_the_inproc_run() {
+fn fmpy_validates_and_steps_the_exported_fmus_as_the_inproc_run() {
     let dir = tempfile::tempdir().unwrap();
     let fmus = dir.path().join("fmus");
     let o = export(&fmus, "unrep-30s");
@@ -82,25 +82,61 @@ fn fmpy_and_libcosim_run_the_exported_fmus_as_the_inproc_run() {
         assert_eq!(g["step"], k);
         assert_same_plant(g, w, &format!("FMPy, step {k}"));
     }
+}
 
-    // libcosim, from OspSystemStructure.xml alone.
-    let o = Command::new(&py)
-        .arg(common::root().join("tests/fmi_libcosim.py"))
-        .arg(&fmus)
-        .arg(steps.to_string())
-        .current_dir(dir.path())
-        .output()
+/// libcosim runs unrep-full, both profiles, from the exported FMUs and
+/// OspSystemStructure.xml alone: the plant's state at every one of the
+/// 18,000 steps is the in-process run's, bit for bit (libcosim's fixed-step
+/// algorithm steps every FMU, then passes outputs to inputs: the lockstep's
+/// Jacobi coupling).
+#[test]
+fn libcosim_runs_unrep_full_from_the_osp_structure_as_the_inproc_run() {
+    let py = common::python_with(&["fmpy", "libcosimpy"]);
+    for profile in ["thesis-1996", "corrected"] {
+        let dir = tempfile::tempdir().unwrap();
+        let fmus = dir.path().join("fmus");
+        let o = common::unrep(&[
+            "fmu",
+            "export",
+            "all",
+            "--scenario",
+            common::scenario("unrep-full").to_str().unwrap(),
+            "--profile",
+            profile,
+            "--out",
+            fmus.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", common::stderr(&o));
+        let s = load_scenario(
+            &common::scenario("unrep-full"),
+            Some(profile.parse().unwrap()),
+            None,
+        )
         .unwrap();
-    assert!(o.status.success(), "libcosim: {}", common::stderr(&o));
-    let last: serde_json::Value = serde_json::from_str(
-        common::stdout(&o)
+        let mut r = unrep_sim::InProcess::new(&s).unwrap();
+        let want: Vec<serde_json::Value> = (0..=s.steps())
+            .map(|_| serde_json::to_value(r.step().unwrap().plant).unwrap())
+            .collect();
+        let steps = want.len() - 1;
+        let o = Command::new(&py)
+            .arg(common::root().join("tests/fmi_libcosim.py"))
+            .arg(&fmus)
+            .arg(steps.to_string())
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "libcosim: {}", common::stderr(&o));
+        let got: Vec<serde_json::Value> = common::stdout(&o)
             .lines()
-            .rev()
-            .find(|l| l.starts_with('{'))
-            .expect("libcosim printed the plant state"),
-    )
-    .unwrap();
-    assert_same_plant(&last, &want[steps], "libcosim, last step");
+            .filter(|l| l.starts_with('{'))
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(got.len(), steps, "{profile}");
+        for g in &got {
+            let k = g["step"].as_u64().unwrap() as usize;
+            assert_same_plant(g, &want[k], &format!("libcosim, {profile}, step {k}"));
+        }
+    }
 }
 
 #[test]
