@@ -203,3 +203,119 @@ fn the_documented_libcosim_example_plots_the_lateral_separation() {
         "{out} vs {last}"
     );
 }
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+/// The conning officer exported as an FMU and imported as the controller
+/// of a zenoh run gives the native run's state hash.
+#[test]
+fn the_exported_controller_fmu_as_a_run_node_gives_the_native_state_hash() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmus = dir.path().join("fmus");
+    let o = common::unrep(&[
+        "fmu",
+        "export",
+        "controller",
+        "--scenario",
+        common::scenario("unrep-30s").to_str().unwrap(),
+        "--out",
+        fmus.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let native = dir.path().join("native");
+    let o = common::unrep(&[
+        "run",
+        common::scenario("unrep-30s").to_str().unwrap(),
+        "--inproc",
+        "--out",
+        native.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let out = dir.path().join("fmu-run");
+    let fmu = format!("fmu:{}", fmus.join("unrep_controller.fmu").display());
+    let o = common::unrep(&[
+        "run",
+        common::scenario("unrep-30s").to_str().unwrap(),
+        "--controller",
+        &fmu,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    assert_eq!(common::summary_hash(&out), common::summary_hash(&native));
+    let log = std::fs::read_to_string(out.join("logs/controller.log")).unwrap();
+    assert!(log.contains("the FMU"), "{log}");
+}
+
+/// A controller written in Python with pythonfmu (a heading-and-speed law
+/// of the test's own, tests/fmu_heading_speed.py) holds unrep-calm over
+/// zenoh; the same FMU made to raise fails the run naming the controller,
+/// the simulated time and the FMU's error.
+#[test]
+fn a_pythonfmu_controller_reaches_station_and_a_raising_one_fails_the_run() {
+    let py = common::python_with(&["pythonfmu"]);
+    let dir = tempfile::tempdir().unwrap();
+    let site = String::from_utf8(
+        Command::new(&py)
+            .args(["-c", "import site; print(site.getsitepackages()[0])"])
+            .output()
+            .unwrap()
+            .stdout,
+    )
+    .unwrap();
+    let build = |script: &Path| {
+        let o = Command::new(&py)
+            .args(["-m", "pythonfmu", "build", "-f"])
+            .arg(script)
+            .arg("--dest")
+            .arg(dir.path())
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "pythonfmu: {}", common::stderr(&o));
+    };
+    let good = common::root().join("tests/fmu_heading_speed.py");
+    build(&good);
+    let text = std::fs::read_to_string(&good).unwrap();
+    let raising = dir.path().join("raising.py");
+    std::fs::write(
+        &raising,
+        text.replace("    RAISE_AT_S = None", "    RAISE_AT_S = 5.0")
+            .replace("class HeadingSpeed(", "class Raising("),
+    )
+    .unwrap();
+    build(&raising);
+    let run = |fmu: &str, out: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_unrep"))
+            .args(["run"])
+            .arg(common::scenario("unrep-calm"))
+            .arg("--controller")
+            .arg(format!("fmu:{}", dir.path().join(fmu).display()))
+            .arg("--out")
+            .arg(out)
+            .env("PYTHONPATH", site.trim())
+            .env("UNREP_PYTHON", &py)
+            .output()
+            .unwrap()
+    };
+    let out = dir.path().join("good");
+    let o = run("HeadingSpeed.fmu", &out);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let s = summary(&out);
+    assert!(
+        s["time_to_station_s"].as_f64().is_some(),
+        "never on station: {s}"
+    );
+    let o = run("Raising.fmu", &dir.path().join("bad"));
+    assert_eq!(o.status.code(), Some(1), "{}", common::stderr(&o));
+    let e = common::stderr(&o);
+    for want in [
+        "controller",
+        "t = 5.05 s",
+        "deliberate failure of the test FMU",
+    ] {
+        assert!(e.contains(want), "{want}: {e}");
+    }
+}

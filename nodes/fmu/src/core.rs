@@ -98,7 +98,7 @@ pub fn set_field(out: &mut StepOutputs, node: &str, field: &str, x: f64) {
 }
 
 /// Sets the time of `node`'s message in `out`.
-fn set_time(out: &mut StepOutputs, node: &str, t: unrep_msgs::SimTime) {
+pub fn set_time(out: &mut StepOutputs, node: &str, t: unrep_msgs::SimTime) {
     match node {
         "plant" => out.plant.time = t,
         "disturbance" => out.disturbance.time = t,

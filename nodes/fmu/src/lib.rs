@@ -19,6 +19,7 @@
 #![allow(clippy::missing_safety_doc)]
 
 pub mod core;
+pub mod host;
 
 use std::ffi::{c_char, c_void, CStr, CString};
 

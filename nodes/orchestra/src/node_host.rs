@@ -585,8 +585,12 @@ pub fn run(
     run_id: &str,
     cfg: &serde_json::Value,
     drop_steps: Vec<u64>,
+    fmu: Option<&std::path::Path>,
 ) -> anyhow::Result<()> {
     let conn = Conn::open(name, run_id, cfg, Some(upstream(name)))?;
+    if let Some(path) = fmu {
+        return run_fmu(conn, name, path, drop_steps);
+    }
     match name {
         "plant" => drive(
             conn,
@@ -615,6 +619,47 @@ pub fn run(
         other => bail!(
             "unknown node `{other}` (known: plant, disturbance, sensor, controller, recorder)"
         ),
+    }
+}
+
+/// Runs an FMI 2.0 co-simulation FMU as node `name` (unrep_fmu::host).
+fn run_fmu(
+    conn: Conn,
+    name: &str,
+    path: &std::path::Path,
+    drop_steps: Vec<u64>,
+) -> anyhow::Result<()> {
+    use unrep_fmu::host::*;
+    let p = path.to_path_buf();
+    let err = |e: String| anyhow!(e);
+    match name {
+        "plant" => drive(
+            conn,
+            move |s| FmuPlant::load(&p, s).map_err(err),
+            runner::plant_input,
+            drop_steps,
+        ),
+        "disturbance" => drive(
+            conn,
+            move |s| FmuDisturbance::load(&p, s).map_err(err),
+            runner::disturbance_input,
+            drop_steps,
+        ),
+        "sensor" => drive(
+            conn,
+            move |s| FmuSensor::load(&p, s).map_err(err),
+            runner::sensor_input,
+            drop_steps,
+        ),
+        "controller" => drive(
+            conn,
+            move |s| FmuController::load(&p, s).map_err(err),
+            runner::controller_input,
+            drop_steps,
+        ),
+        other => {
+            bail!("an FMU cannot be node `{other}` (plant, disturbance, sensor or controller)")
+        }
     }
 }
 

@@ -222,10 +222,16 @@ pub struct RunArgs {
     #[arg(long, value_delimiter = ',')]
     pub manual: Vec<String>,
     /// Override the scenario's controller: conning-officer, station-keeper, lqg (the
-    /// optimal station keeper, docs/controllers.md), or external (the run waits for a
-    /// controller process started separately, e.g. nodes/controller-py).
+    /// optimal station keeper, docs/controllers.md), external (the run waits for a
+    /// controller process started separately, e.g. nodes/controller-py), or
+    /// fmu:PATH.fmu (short for --node controller=fmu:PATH.fmu).
     #[arg(long)]
     pub controller: Option<String>,
+    /// ROLE=fmu:PATH.fmu: run an FMI 2.0 co-simulation FMU as that node's
+    /// process (plant, disturbance, sensor or controller); its variables
+    /// map to the message fields by name (docs/fmi.md). Repeatable.
+    #[arg(long = "node", value_name = "ROLE=fmu:PATH")]
+    pub fmu_nodes: Vec<String>,
     /// Override the scenario's seed.
     #[arg(long)]
     pub seed: Option<u64>,
@@ -276,6 +282,9 @@ pub struct NodeArgs {
     /// launcher merges the parts at the end).
     #[arg(long, value_name = "FILE")]
     pub continues: Option<PathBuf>,
+    /// Run this FMI 2.0 co-simulation FMU as the node (docs/fmi.md).
+    #[arg(long, value_name = "PATH.fmu")]
+    pub fmu: Option<PathBuf>,
     /// Fault injection for tests: do not publish the outputs of these
     /// steps (they stay in the node's history, so consumers must ask again).
     #[arg(long, value_delimiter = ',', hide = true)]

@@ -130,6 +130,10 @@ fn derive(a: DeriveArgs) -> Done {
 fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
     let file = a.scenario.clone().expect("clap: a scenario without --from");
     let mut s = unrep_sim::load_scenario(&file, a.profile, a.seed)?;
+    if let Some(path) = a.controller.as_deref().and_then(|c| c.strip_prefix("fmu:")) {
+        a.fmu_nodes.push(format!("controller=fmu:{path}"));
+        a.controller = None;
+    }
     if let Some(c) = &a.controller {
         if !unrep_msgs::CONTROLLERS.contains(&c.as_str()) {
             return Err(bad(format!(
@@ -150,7 +154,37 @@ fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
         }
     }
     check_run_flags(a)?;
+    fmu_nodes(a)?;
     Ok(s)
+}
+
+/// `--node ROLE=fmu:PATH` options: (role, FMU file), each checked.
+fn fmu_nodes(a: &RunArgs) -> Result<Vec<(String, std::path::PathBuf)>, Failure> {
+    let mut out: Vec<(String, std::path::PathBuf)> = vec![];
+    for spec in &a.fmu_nodes {
+        let (role, path) = spec
+            .split_once("=fmu:")
+            .ok_or_else(|| bad(format!("--node {spec}: expected ROLE=fmu:PATH.fmu")))?;
+        if !crate::node_host::COMPUTE.contains(&role) {
+            return Err(bad(format!(
+                "--node {spec}: `{role}` is no node an FMU can be (plant, disturbance, sensor, controller)"
+            )));
+        }
+        if out.iter().any(|(r, _)| r == role) {
+            return Err(bad(format!("--node {spec}: `{role}` given twice")));
+        }
+        let p = std::path::PathBuf::from(path);
+        let p = p
+            .canonicalize()
+            .map_err(|e| bad(format!("--node {spec}: {path}: {e}")))?;
+        if a.inproc {
+            return Err(bad(format!(
+                "--node {spec}: an FMU node runs as its own process: run without --inproc"
+            )));
+        }
+        out.push((role.to_string(), p));
+    }
+    Ok(out)
 }
 
 /// The flags of a run that do not touch its scenario.
@@ -246,6 +280,7 @@ fn run_zenoh(
         t_s: s.clock().at(c.resume.step).t_s(),
     });
     let external = s.scenario.controller == "external";
+    let fmus = fmu_nodes(&a)?;
     let opts = crate::launcher::Options {
         zenoh: a.net.zenoh,
         connect: a.net.connect,
@@ -258,6 +293,7 @@ fn run_zenoh(
         resume,
         no_restart: a.ctl.no_restart,
         local: unrep_bus::Local::Tcp,
+        fmus,
     };
     if let Some(addr) = &opts.live {
         eprintln!("live: open ws://{addr} in Foxglove (Open connection -> Foxglove WebSocket)");
@@ -317,6 +353,7 @@ fn resume(r: ResumeArgs) -> Done {
         ctl: r.ctl,
         manual: vec![],
         controller: None,
+        fmu_nodes: vec![],
         seed: None,
         profile: None,
         live: None,
@@ -467,7 +504,7 @@ fn node(a: NodeArgs) -> Done {
             a.name
         )));
     }
-    crate::node_host::run(&a.name, &a.run_id, &cfg, a.drop_steps)?;
+    crate::node_host::run(&a.name, &a.run_id, &cfg, a.drop_steps, a.fmu.as_deref())?;
     Ok(())
 }
 

@@ -51,6 +51,8 @@ pub struct Options {
     pub no_restart: bool,
     /// The local transport of the embedded config (no `zenoh` file).
     pub local: unrep_bus::Local,
+    /// Nodes run by an FMI 2.0 co-simulation FMU: (node, FMU file).
+    pub fmus: Vec<(String, PathBuf)>,
 }
 
 impl Default for Options {
@@ -67,6 +69,7 @@ impl Default for Options {
             resume: None,
             no_restart: false,
             local: unrep_bus::Local::Tcp,
+            fmus: vec![],
         }
     }
 }
@@ -278,6 +281,9 @@ impl Ctx<'_> {
             if let Some(addr) = &self.opts.live {
                 extra.extend(["--live".into(), addr.into()]);
             }
+        }
+        if let Some((_, fmu)) = self.opts.fmus.iter().find(|(node, _)| node == n) {
+            extra.extend(["--fmu".into(), fmu.into()]);
         }
         if unrep_bus::config::is_template(child_cfg) && !self.opts.connect.is_empty() {
             extra.extend(["--connect".into(), self.opts.connect.join(",").into()]);

@@ -1,0 +1,584 @@
+//! FMUs as nodes of a run (`unrep run --node ROLE=fmu:PATH`): an FMI 2.0
+//! co-simulation FMU loaded with `dlopen` and stepped as the node of its
+//! role, over zenoh like any node process.
+//!
+//! Variables are matched to the message fields by name: an FMU input named
+//! `<upstream>.<field>` or `<field>` reads that field of the message the
+//! role reads (a controller: `sensor.sep_lat_ft` or `sep_lat_ft`); an output
+//! named `<field>` or `<role>.<field>` writes that field of the role's
+//! message (`rudder_cmd_deg`); fields no output writes keep their default
+//! (0). The FMU's fixed step must be the node's period. At step 0 the FMU
+//! is initialised with the step's inputs and its initial outputs are the
+//! node's first message; every later step is one fmi2DoStep.
+
+use crate::core::{fields_of, set_field};
+use std::ffi::{c_char, c_void, CStr, CString};
+use std::path::{Path, PathBuf};
+use unrep_msgs::flow::{upstream, Msg};
+use unrep_msgs::{NodeError, ResolvedScenario, SimTime, StepOutputs};
+
+type Status = i32;
+
+/// The logger an FMU calls: (env, instance, status, category, message, ...).
+/// Declared without the variable arguments (Rust cannot define a C-variadic
+/// function): the message arrives as its format string.
+unsafe extern "C" fn logger(
+    env: *mut c_void,
+    _instance: *const c_char,
+    status: Status,
+    _category: *const c_char,
+    message: *const c_char,
+) {
+    if env.is_null() || message.is_null() {
+        return;
+    }
+    let log = &*(env as *const std::sync::Mutex<Vec<String>>);
+    let m = CStr::from_ptr(message).to_string_lossy().replace("%%", "%");
+    if let Ok(mut l) = log.lock() {
+        l.push(format!("[status {status}] {m}"));
+    }
+}
+
+extern "C" {
+    fn calloc(n: usize, size: usize) -> *mut c_void;
+    fn free(p: *mut c_void);
+}
+unsafe extern "C" fn fmu_calloc(n: usize, size: usize) -> *mut c_void {
+    calloc(n, size)
+}
+unsafe extern "C" fn fmu_free(p: *mut c_void) {
+    free(p)
+}
+
+#[repr(C)]
+struct Callbacks {
+    logger: unsafe extern "C" fn(*mut c_void, *const c_char, Status, *const c_char, *const c_char),
+    allocate: unsafe extern "C" fn(usize, usize) -> *mut c_void,
+    free: unsafe extern "C" fn(*mut c_void),
+    step_finished: Option<unsafe extern "C" fn(*mut c_void, Status)>,
+    env: *mut c_void,
+}
+
+/// The libpython of the `python3` on the path (or `UNREP_PYTHON`), or
+/// `UNREP_LIBPYTHON` itself.
+fn libpython() -> Result<PathBuf, String> {
+    if let Ok(p) = std::env::var("UNREP_LIBPYTHON") {
+        return Ok(PathBuf::from(p));
+    }
+    let py = std::env::var("UNREP_PYTHON").unwrap_or_else(|_| "python3".into());
+    let o = std::process::Command::new(&py)
+        .args([
+            "-c",
+            "import os, sysconfig; v = sysconfig.get_config_var; print(os.path.join(v('LIBDIR'), v('LDLIBRARY')))",
+        ])
+        .output()
+        .map_err(|e| format!("{py}: {e}"))?;
+    Ok(PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()))
+}
+
+/// Opens an FMU's library. A pythonfmu FMU leaves libpython's symbols
+/// undefined (PythonFMU#202): then libpython is loaded first, its symbols
+/// global, and the FMU again.
+fn open_fmu_library(so: &Path) -> Result<libloading::Library, String> {
+    // SAFETY: loading a shared library runs its initialisers: the FMU's own code.
+    match unsafe { libloading::Library::new(so) } {
+        Ok(l) => Ok(l),
+        Err(e)
+            if e.to_string().contains("undefined symbol: _Py")
+                || e.to_string().contains("undefined symbol: Py") =>
+        {
+            let py = libpython()?;
+            use libloading::os::unix::{Library, RTLD_GLOBAL, RTLD_NOW};
+            // SAFETY: as above; libpython stays loaded for the process.
+            let lp = unsafe { Library::open(Some(&py), RTLD_NOW | RTLD_GLOBAL) }.map_err(|e2| {
+                format!(
+                    "{}: {e}; loading {} first: {e2}",
+                    so.display(),
+                    py.display()
+                )
+            })?;
+            std::mem::forget(lp);
+            // SAFETY: as above.
+            unsafe { libloading::Library::new(so) }.map_err(|e| format!("{}: {e}", so.display()))
+        }
+        Err(e) => Err(format!("{}: {e}", so.display())),
+    }
+}
+
+/// A variable of the FMU that maps to a message field.
+#[derive(Debug, Clone)]
+struct Mapped {
+    vr: u32,
+    node: &'static str,
+    field: &'static str,
+}
+
+/// What the model description says.
+#[derive(Debug, Clone)]
+pub struct Description {
+    pub model_identifier: String,
+    pub guid: String,
+    pub step_size_s: Option<f64>,
+    /// (name, value reference, causality)
+    pub variables: Vec<(String, u32, String)>,
+    pub can_get_set_state: bool,
+}
+
+/// Reads modelDescription.xml (FMI 2.0, co-simulation).
+pub fn describe(xml: &str, file: &Path) -> Result<Description, String> {
+    let doc = roxmltree::Document::parse(xml).map_err(|e| format!("{}: {e}", file.display()))?;
+    let root = doc.root_element();
+    if root.attribute("fmiVersion") != Some("2.0") {
+        return Err(format!(
+            "{}: fmiVersion {:?}: only FMI 2.0 co-simulation FMUs can be nodes",
+            file.display(),
+            root.attribute("fmiVersion")
+        ));
+    }
+    let cs = root
+        .children()
+        .find(|n| n.has_tag_name("CoSimulation"))
+        .ok_or_else(|| format!("{}: not a co-simulation FMU", file.display()))?;
+    let step_size_s = root
+        .children()
+        .find(|n| n.has_tag_name("DefaultExperiment"))
+        .and_then(|d| d.attribute("stepSize"))
+        .and_then(|s| s.parse().ok());
+    let variables = root
+        .descendants()
+        .filter(|n| n.has_tag_name("ScalarVariable"))
+        .filter(|n| n.children().any(|c| c.has_tag_name("Real")))
+        .filter_map(|n| {
+            Some((
+                n.attribute("name")?.to_string(),
+                n.attribute("valueReference")?.parse().ok()?,
+                n.attribute("causality").unwrap_or("local").to_string(),
+            ))
+        })
+        .collect();
+    Ok(Description {
+        model_identifier: cs
+            .attribute("modelIdentifier")
+            .ok_or_else(|| format!("{}: no modelIdentifier", file.display()))?
+            .to_string(),
+        guid: root.attribute("guid").unwrap_or("").to_string(),
+        step_size_s,
+        variables,
+        can_get_set_state: cs.attribute("canGetAndSetFMUstate") == Some("true")
+            && cs.attribute("canSerializeFMUstate") == Some("true"),
+    })
+}
+
+type Instantiate = unsafe extern "C" fn(
+    *const c_char,
+    i32,
+    *const c_char,
+    *const c_char,
+    *const Callbacks,
+    i32,
+    i32,
+) -> *mut c_void;
+type Setup = unsafe extern "C" fn(*mut c_void, i32, f64, f64, i32, f64) -> Status;
+type Simple = unsafe extern "C" fn(*mut c_void) -> Status;
+type SetGetReal = unsafe extern "C" fn(*mut c_void, *const u32, usize, *mut f64) -> Status;
+type DoStep = unsafe extern "C" fn(*mut c_void, f64, f64, i32) -> Status;
+type Free = unsafe extern "C" fn(*mut c_void);
+
+/// An FMU loaded and instantiated as the node `role`.
+pub struct FmuNode {
+    role: &'static str,
+    path: PathBuf,
+    _dir: tempfile::TempDir,
+    lib: libloading::Library,
+    c: *mut c_void,
+    log: Box<std::sync::Mutex<Vec<String>>>,
+    _callbacks: Box<Callbacks>,
+    inputs: Vec<Mapped>,
+    outputs: Vec<Mapped>,
+    step_s: f64,
+    out: StepOutputs,
+    initialised: bool,
+    last_t_s: f64,
+}
+
+// SAFETY: the instance is used by one thread at a time (the node host's).
+unsafe impl Send for FmuNode {}
+
+impl std::fmt::Debug for FmuNode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "FmuNode({} from {})", self.role, self.path.display())
+    }
+}
+
+fn file_uri(p: &Path) -> String {
+    let s = p.to_string_lossy();
+    let mut out = String::from("file://");
+    for b in s.bytes() {
+        if b.is_ascii_alphanumeric() || b"/-_.~".contains(&b) {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
+}
+
+impl FmuNode {
+    /// Unpacks and instantiates `path` as node `role` of scenario `s`.
+    pub fn load(role: &'static str, path: &Path, s: &ResolvedScenario) -> Result<FmuNode, String> {
+        let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+        let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        zip::ZipArchive::new(file)
+            .and_then(|mut z| z.extract(dir.path()))
+            .map_err(|e| format!("{}: not an FMU (zip): {e}", path.display()))?;
+        let md_file = dir.path().join("modelDescription.xml");
+        let xml = std::fs::read_to_string(&md_file)
+            .map_err(|e| format!("{}: no modelDescription.xml: {e}", path.display()))?;
+        let d = describe(&xml, path)?;
+        let step_s = s.clock().dt_s() * unrep_msgs::flow::period_of(s, role) as f64;
+        if let Some(h) = d.step_size_s {
+            if (h - step_s).abs() > 1e-9 * step_s {
+                return Err(format!(
+                    "{}: its step is {h} s, the {role}'s period {step_s} s",
+                    path.display()
+                ));
+            }
+        }
+        let (inputs, outputs) = map_variables(role, &d);
+        tracing_free_note(role, path, &inputs, &outputs);
+        if outputs.is_empty() {
+            return Err(format!(
+                "{}: no output of the FMU is a field of the {role}'s message",
+                path.display()
+            ));
+        }
+        let so = dir
+            .path()
+            .join("binaries/linux64")
+            .join(format!("{}.so", d.model_identifier));
+        let lib = open_fmu_library(&so)?;
+        let log = Box::new(std::sync::Mutex::new(Vec::new()));
+        let callbacks = Box::new(Callbacks {
+            logger,
+            allocate: fmu_calloc,
+            free: fmu_free,
+            step_finished: None,
+            env: &*log as *const _ as *mut c_void,
+        });
+        let name = CString::new(role).unwrap_or_default();
+        let guid = CString::new(d.guid.clone()).unwrap_or_default();
+        let res = CString::new(file_uri(&dir.path().join("resources"))).unwrap_or_default();
+        // SAFETY: the FMI 2.0 signature of fmi2Instantiate.
+        let c = unsafe {
+            let f: libloading::Symbol<Instantiate> =
+                lib.get(b"fmi2Instantiate").map_err(|e| e.to_string())?;
+            f(
+                name.as_ptr(),
+                1,
+                guid.as_ptr(),
+                res.as_ptr(),
+                &*callbacks,
+                0,
+                1,
+            )
+        };
+        let node = FmuNode {
+            role,
+            path: path.to_path_buf(),
+            _dir: dir,
+            lib,
+            c,
+            log,
+            _callbacks: callbacks,
+            inputs,
+            outputs,
+            step_s,
+            out: StepOutputs::default(),
+            initialised: false,
+            last_t_s: 0.0,
+        };
+        if c.is_null() {
+            return Err(format!(
+                "{}: fmi2Instantiate failed{}",
+                path.display(),
+                node.fmu_log()
+            ));
+        }
+        // SAFETY: FMI 2.0 signatures.
+        unsafe {
+            let setup: libloading::Symbol<Setup> = node.sym(b"fmi2SetupExperiment")?;
+            node.check(setup(c, 0, 0.0, 0.0, 0, 0.0), "fmi2SetupExperiment")?;
+            let enter: libloading::Symbol<Simple> = node.sym(b"fmi2EnterInitializationMode")?;
+            node.check(enter(c), "fmi2EnterInitializationMode")?;
+        }
+        Ok(node)
+    }
+
+    unsafe fn sym<T>(&self, name: &[u8]) -> Result<libloading::Symbol<'_, T>, String> {
+        self.lib.get(name).map_err(|e| {
+            format!(
+                "{}: {}: {e}",
+                self.path.display(),
+                String::from_utf8_lossy(name)
+            )
+        })
+    }
+
+    /// The FMU's log since the last call, as a suffix for a message.
+    fn fmu_log(&self) -> String {
+        let mut l = self
+            .log
+            .lock()
+            .map(|mut l| std::mem::take(&mut *l))
+            .unwrap_or_default();
+        l.retain(|m| !m.trim().is_empty());
+        if l.is_empty() {
+            String::new()
+        } else {
+            format!("; the FMU says: {}", l.join(" | "))
+        }
+    }
+
+    fn check(&self, st: Status, what: &str) -> Result<(), String> {
+        if st <= 1 {
+            Ok(())
+        } else {
+            Err(format!(
+                "{}: {what} returned status {st}{}",
+                self.path.display(),
+                self.fmu_log()
+            ))
+        }
+    }
+
+    fn set_inputs(&self, prev: &StepOutputs) -> Result<(), String> {
+        let vals: Vec<f64> = self
+            .inputs
+            .iter()
+            .map(|m| {
+                fields_of(m.node, prev)
+                    .into_iter()
+                    .find(|(f, _)| *f == m.field)
+                    .map_or(0.0, |(_, x)| x)
+            })
+            .collect();
+        let vrs: Vec<u32> = self.inputs.iter().map(|m| m.vr).collect();
+        if vrs.is_empty() {
+            return Ok(());
+        }
+        // SAFETY: fmi2SetReal with arrays of equal length.
+        unsafe {
+            let f: libloading::Symbol<SetGetReal> = self.sym(b"fmi2SetReal")?;
+            self.check(
+                f(self.c, vrs.as_ptr(), vrs.len(), vals.as_ptr() as *mut f64),
+                "fmi2SetReal",
+            )
+        }
+    }
+
+    fn get_outputs(&mut self, t: SimTime) -> Result<Msg, String> {
+        let vrs: Vec<u32> = self.outputs.iter().map(|m| m.vr).collect();
+        let mut vals = vec![0.0; vrs.len()];
+        // SAFETY: fmi2GetReal with arrays of equal length.
+        unsafe {
+            let f: libloading::Symbol<SetGetReal> = self.sym(b"fmi2GetReal")?;
+            self.check(
+                f(self.c, vrs.as_ptr(), vrs.len(), vals.as_mut_ptr()),
+                "fmi2GetReal",
+            )?;
+        }
+        let mut out = StepOutputs::default();
+        for (m, x) in self.outputs.iter().zip(vals) {
+            set_field(&mut out, m.node, m.field, x);
+        }
+        crate::core::set_time(&mut out, self.role, t);
+        self.out = out;
+        Msg::of(self.role, &out).ok_or_else(|| "no such role".to_string())
+    }
+
+    /// Step `t` of the node with the upstream outputs `prev`: its message.
+    pub fn step_msg(&mut self, t: SimTime, prev: &StepOutputs) -> Result<Msg, NodeError> {
+        let role = self.role;
+        let fail = |e: String| NodeError::new(role, t, e);
+        self.set_inputs(prev).map_err(fail)?;
+        let t_s = t.t_s();
+        // SAFETY: FMI 2.0 signatures.
+        unsafe {
+            if !self.initialised {
+                let exit: libloading::Symbol<Simple> =
+                    self.sym(b"fmi2ExitInitializationMode").map_err(fail)?;
+                self.check(exit(self.c), "fmi2ExitInitializationMode")
+                    .map_err(fail)?;
+                self.initialised = true;
+            } else {
+                let h = t_s - self.last_t_s;
+                if (h - self.step_s).abs() > 1e-6 * self.step_s {
+                    return Err(fail(format!(
+                        "asked to step {h} s, the FMU steps {} s",
+                        self.step_s
+                    )));
+                }
+                let f: libloading::Symbol<DoStep> = self.sym(b"fmi2DoStep").map_err(fail)?;
+                self.check(f(self.c, self.last_t_s, self.step_s, 1), "fmi2DoStep")
+                    .map_err(fail)?;
+            }
+        }
+        self.last_t_s = t_s;
+        self.get_outputs(t).map_err(fail)
+    }
+}
+
+impl Drop for FmuNode {
+    fn drop(&mut self) {
+        // SAFETY: FMI 2.0 signatures; the instance is not used after this.
+        unsafe {
+            if let Ok(f) = self.lib.get::<Simple>(b"fmi2Terminate") {
+                f(self.c);
+            }
+            if let Ok(f) = self.lib.get::<Free>(b"fmi2FreeInstance") {
+                f(self.c);
+            }
+        }
+    }
+}
+
+/// Says on stderr (the node's log) which FMU runs the node and what maps.
+fn tracing_free_note(role: &str, path: &Path, inputs: &[Mapped], outputs: &[Mapped]) {
+    let names = |m: &[Mapped]| {
+        m.iter()
+            .map(|v| format!("{}.{}", v.node, v.field))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    eprintln!(
+        "{role}: the FMU {} (inputs {}; outputs {})",
+        path.display(),
+        names(inputs),
+        names(outputs)
+    );
+}
+
+/// The FMU's variables that are fields of the role's messages.
+fn map_variables(role: &'static str, d: &Description) -> (Vec<Mapped>, Vec<Mapped>) {
+    let probe = StepOutputs::default();
+    let find = |node: &'static str, name: &str| -> Option<&'static str> {
+        let bare = name.strip_prefix(&format!("{node}.")).unwrap_or(name);
+        fields_of(node, &probe)
+            .into_iter()
+            .map(|(f, _)| f)
+            .find(|f| *f == bare)
+    };
+    let mut inputs = vec![];
+    let mut outputs = vec![];
+    for (name, vr, causality) in &d.variables {
+        match causality.as_str() {
+            "input" => {
+                if let Some((node, field)) = upstream(role)
+                    .iter()
+                    .find_map(|&up| find(up, name).map(|f| (up, f)))
+                {
+                    inputs.push(Mapped {
+                        vr: *vr,
+                        node,
+                        field,
+                    });
+                }
+            }
+            "output" => {
+                if let Some(field) = find(role, name) {
+                    outputs.push(Mapped {
+                        vr: *vr,
+                        node: role,
+                        field,
+                    });
+                }
+            }
+            _ => {}
+        }
+    }
+    (inputs, outputs)
+}
+
+/// The node types an FMU can stand in for, one per role (the node host
+/// drives any `Node + Snapshot`).
+macro_rules! role {
+    ($ty:ident, $name:literal, $input:ty, $output:ty, $variant:ident, |$prev:ident, $i:ident| $place:expr) => {
+        #[doc = concat!("An FMU as the ", $name, " node.")]
+        #[derive(Debug)]
+        pub struct $ty(pub FmuNode);
+
+        impl $ty {
+            pub fn load(path: &Path, s: &ResolvedScenario) -> Result<$ty, String> {
+                FmuNode::load($name, path, s).map($ty)
+            }
+        }
+
+        impl unrep_msgs::Node for $ty {
+            const NAME: &'static str = $name;
+            type Input = $input;
+            type Output = $output;
+            fn step(&mut self, t: SimTime, $i: &$input) -> Result<$output, NodeError> {
+                let mut $prev = StepOutputs::default();
+                $place;
+                match self.0.step_msg(t, &$prev)? {
+                    Msg::$variant(m) => Ok(m),
+                    _ => Err(NodeError::new(
+                        $name,
+                        t,
+                        "the FMU gave another node's message",
+                    )),
+                }
+            }
+        }
+
+        /// An FMU node's state lives in the FMU: it is not snapshotted, so a
+        /// restarted FMU node cannot resume (the run fails instead).
+        impl unrep_msgs::Snapshot for $ty {
+            fn save(&self) -> serde_json::Value {
+                serde_json::Value::Null
+            }
+            fn restore(&mut self, _: &serde_json::Value) -> Result<(), unrep_msgs::SnapshotError> {
+                Err(unrep_msgs::SnapshotError {
+                    node: $name,
+                    reason: "an FMU node keeps its state in the FMU and cannot be restored".into(),
+                })
+            }
+        }
+    };
+}
+
+role!(
+    FmuPlant,
+    "plant",
+    unrep_plant::PlantInput,
+    unrep_msgs::ShipState,
+    Plant,
+    |prev, i| {
+        prev.controller = i.command;
+        prev.disturbance = i.disturbance;
+    }
+);
+role!(
+    FmuDisturbance,
+    "disturbance",
+    unrep_msgs::ShipState,
+    unrep_msgs::Disturbance,
+    Disturbance,
+    |prev, i| prev.plant = *i
+);
+role!(
+    FmuSensor,
+    "sensor",
+    unrep_msgs::ShipState,
+    unrep_msgs::Measurement,
+    Sensor,
+    |prev, i| prev.plant = *i
+);
+role!(
+    FmuController,
+    "controller",
+    unrep_msgs::Measurement,
+    unrep_msgs::Command,
+    Controller,
+    |prev, i| prev.sensor = *i
+);
