@@ -223,35 +223,73 @@ fn file_uri(p: &Path) -> String {
     out
 }
 
-impl FmuNode {
-    /// Unpacks and instantiates `path` as node `role` of scenario `s`.
-    pub fn load(role: &'static str, path: &Path, s: &ResolvedScenario) -> Result<FmuNode, String> {
-        let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
-        let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        zip::ZipArchive::new(file)
-            .and_then(|mut z| z.extract(dir.path()))
-            .map_err(|e| format!("{}: not an FMU (zip): {e}", path.display()))?;
-        let md_file = dir.path().join("modelDescription.xml");
-        let xml = std::fs::read_to_string(&md_file)
-            .map_err(|e| format!("{}: no modelDescription.xml: {e}", path.display()))?;
-        let d = describe(&xml, path)?;
-        let step_s = s.clock().dt_s() * unrep_msgs::flow::period_of(s, role) as f64;
-        if let Some(h) = d.step_size_s {
-            if (h - step_s).abs() > 1e-9 * step_s {
-                return Err(format!(
-                    "{}: its step is {h} s, the {role}'s period {step_s} s",
-                    path.display()
-                ));
-            }
-        }
-        let (inputs, outputs) = map_variables(role, &d);
-        tracing_free_note(role, path, &inputs, &outputs);
-        if outputs.is_empty() {
+/// An FMU unpacked, described and mapped to its role, not yet loaded.
+struct Unpacked {
+    dir: tempfile::TempDir,
+    d: Description,
+    step_s: f64,
+    inputs: Vec<Mapped>,
+    outputs: Vec<Mapped>,
+}
+
+/// Unpacks `path`, reads its model description and maps its variables to
+/// `role`'s messages, checking its step against the node's period.
+fn unpack(role: &'static str, path: &Path, s: &ResolvedScenario) -> Result<Unpacked, String> {
+    let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    zip::ZipArchive::new(file)
+        .and_then(|mut z| z.extract(dir.path()))
+        .map_err(|e| format!("{}: not an FMU (zip): {e}", path.display()))?;
+    let md_file = dir.path().join("modelDescription.xml");
+    let xml = std::fs::read_to_string(&md_file)
+        .map_err(|e| format!("{}: no modelDescription.xml: {e}", path.display()))?;
+    let d = describe(&xml, path)?;
+    let step_s = s.clock().dt_s() * unrep_msgs::flow::period_of(s, role) as f64;
+    if let Some(h) = d.step_size_s {
+        if (h - step_s).abs() > 1e-9 * step_s {
             return Err(format!(
-                "{}: no output of the FMU is a field of the {role}'s message",
+                "{}: its step is {h} s, the {role}'s period {step_s} s",
                 path.display()
             ));
         }
+    }
+    let names = names_file(path)?;
+    let (inputs, outputs) = map_variables(role, &d, &names);
+    if let Some(bad) = names
+        .keys()
+        .find(|k| !d.variables.iter().any(|(n, _, _)| n == *k))
+    {
+        return Err(format!(
+            "{}.toml: `{bad}` is no real variable of the FMU",
+            path.display()
+        ));
+    }
+    announce(role, path, &inputs, &outputs);
+    if outputs.is_empty() {
+        return Err(format!(
+            "{}: no output of the FMU is a field of the {role}'s message",
+            path.display()
+        ));
+    }
+    Ok(Unpacked {
+        dir,
+        d,
+        step_s,
+        inputs,
+        outputs,
+    })
+}
+
+impl FmuNode {
+    /// Unpacks and instantiates `path` as node `role` of scenario `s`.
+    pub fn load(role: &'static str, path: &Path, s: &ResolvedScenario) -> Result<FmuNode, String> {
+        let Unpacked {
+            dir,
+            d,
+            step_s,
+            inputs,
+            outputs,
+        } = unpack(role, path, s)?;
         let so = dir
             .path()
             .join("binaries/linux64")
@@ -443,7 +481,7 @@ impl Drop for FmuNode {
 }
 
 /// Says on stderr (the node's log) which FMU runs the node and what maps.
-fn tracing_free_note(role: &str, path: &Path, inputs: &[Mapped], outputs: &[Mapped]) {
+fn announce(role: &str, path: &Path, inputs: &[Mapped], outputs: &[Mapped]) {
     let names = |m: &[Mapped]| {
         m.iter()
             .map(|v| format!("{}.{}", v.node, v.field))
@@ -459,9 +497,40 @@ fn tracing_free_note(role: &str, path: &Path, inputs: &[Mapped], outputs: &[Mapp
 }
 
 /// The FMU's variables that are fields of the role's messages.
-fn map_variables(role: &'static str, d: &Description) -> (Vec<Mapped>, Vec<Mapped>) {
+/// A mapping file beside the FMU (`PATH.fmu.toml`): FMU variable names to
+/// message fields, for FMUs whose names differ from the contract's:
+///
+/// ```toml
+/// [names]
+/// lat_error = "sep_lat_ft"        # an input: a field of the message the role reads
+/// delta_c = "rudder_cmd_deg"      # an output: a field of the role's message
+/// ```
+pub fn names_file(fmu: &Path) -> Result<std::collections::BTreeMap<String, String>, String> {
+    let mut f = fmu.as_os_str().to_owned();
+    f.push(".toml");
+    let file = PathBuf::from(f);
+    if !file.exists() {
+        return Ok(Default::default());
+    }
+    #[derive(serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Names {
+        names: std::collections::BTreeMap<String, String>,
+    }
+    let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+    let n: Names =
+        toml::from_str(&text).map_err(|e| format!("{}: {}", file.display(), e.message()))?;
+    Ok(n.names)
+}
+
+fn map_variables(
+    role: &'static str,
+    d: &Description,
+    names: &std::collections::BTreeMap<String, String>,
+) -> (Vec<Mapped>, Vec<Mapped>) {
     let probe = StepOutputs::default();
     let find = |node: &'static str, name: &str| -> Option<&'static str> {
+        let name = names.get(name).map_or(name, |s| s.as_str());
         let bare = name.strip_prefix(&format!("{node}.")).unwrap_or(name);
         fields_of(node, &probe)
             .into_iter()
@@ -582,3 +651,75 @@ role!(
     Controller,
     |prev, i| prev.sensor = *i
 );
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn variables_map_to_fields_by_name_or_through_the_names_file() {
+        let xml = r#"<?xml version="1.0"?>
+<fmiModelDescription fmiVersion="2.0" modelName="m" guid="{g}">
+  <CoSimulation modelIdentifier="m"/>
+  <DefaultExperiment stepSize="0.05"/>
+  <ModelVariables>
+    <ScalarVariable name="sensor.sep_long_ft" valueReference="1" causality="input"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="lat_error" valueReference="2" causality="input"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="yaw_rate_rad_s" valueReference="3" causality="input"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="delta_c" valueReference="4" causality="output"><Real/></ScalarVariable>
+    <ScalarVariable name="torque_cmd_lbf_ft" valueReference="5" causality="output"><Real/></ScalarVariable>
+    <ScalarVariable name="unrelated" valueReference="6" causality="output"><Real/></ScalarVariable>
+  </ModelVariables>
+</fmiModelDescription>"#;
+        let d = describe(xml, Path::new("m.fmu")).unwrap();
+        assert_eq!(d.model_identifier, "m");
+        assert_eq!(d.step_size_s, Some(0.05));
+        let names = [
+            ("lat_error".to_string(), "sep_lat_ft".to_string()),
+            ("delta_c".to_string(), "rudder_cmd_deg".to_string()),
+        ]
+        .into_iter()
+        .collect();
+        let (inputs, outputs) = map_variables("controller", &d, &names);
+        let pairs = |m: &[Mapped]| {
+            m.iter()
+                .map(|v| (v.vr, v.node, v.field))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            pairs(&inputs),
+            vec![
+                (1, "sensor", "sep_long_ft"),
+                (2, "sensor", "sep_lat_ft"),
+                (3, "sensor", "yaw_rate_rad_s")
+            ]
+        );
+        assert_eq!(
+            pairs(&outputs),
+            vec![
+                (4, "controller", "rudder_cmd_deg"),
+                (5, "controller", "torque_cmd_lbf_ft")
+            ]
+        );
+        // FMI 3.0 and model exchange are refused with the reason.
+        let e = describe(
+            &xml.replace("fmiVersion=\"2.0\"", "fmiVersion=\"3.0\""),
+            Path::new("m.fmu"),
+        )
+        .unwrap_err();
+        assert!(e.contains("only FMI 2.0"), "{e}");
+    }
+
+    #[test]
+    fn file_uris_are_percent_encoded_and_read_back() {
+        let p = Path::new("/tmp/a dir/résumé");
+        let uri = file_uri(p);
+        assert_eq!(uri, "file:///tmp/a%20dir/r%C3%A9sum%C3%A9");
+        assert_eq!(crate::uri_path(&uri).unwrap(), p);
+        assert_eq!(crate::uri_path("file:/x/y").unwrap(), Path::new("/x/y"));
+        assert_eq!(
+            crate::uri_path("file://localhost/x").unwrap(),
+            Path::new("/x")
+        );
+    }
+}
