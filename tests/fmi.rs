@@ -247,6 +247,44 @@ fn the_exported_controller_fmu_as_a_run_node_gives_the_native_state_hash() {
     assert_eq!(common::summary_hash(&out), common::summary_hash(&native));
     let log = std::fs::read_to_string(out.join("logs/controller.log")).unwrap();
     assert!(log.contains("the FMU"), "{log}");
+
+    // kill -9 of the FMU's process 4 s into a 10 s (3x real time) run: it
+    // is restarted from its last snapshot (the FMU's serialised state) and
+    // the run still gives the native hash.
+    let out = dir.path().join("fmu-killed");
+    let run_id = format!("fmukill{}", std::process::id());
+    let child = Command::new(env!("CARGO_BIN_EXE_unrep"))
+        .arg("run")
+        .arg(common::scenario("unrep-30s"))
+        .args(["--controller", &fmu, "--realtime", "3", "--run-id", &run_id])
+        .arg("--out")
+        .arg(&out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    let pid = loop {
+        if let Some(p) = common::node_pid(&run_id, "controller") {
+            if t0.elapsed() > std::time::Duration::from_secs(4) {
+                break p;
+            }
+        }
+        assert!(
+            t0.elapsed() < std::time::Duration::from_secs(30),
+            "no controller process"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    assert!(Command::new("kill")
+        .args(["-9", &pid.to_string()])
+        .status()
+        .unwrap()
+        .success());
+    let o = child.wait_with_output().unwrap();
+    let err = common::stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("restarting it, from its snapshot"), "{err}");
+    assert_eq!(common::summary_hash(&out), common::summary_hash(&native));
 }
 
 /// A controller written in Python with pythonfmu (a heading-and-speed law

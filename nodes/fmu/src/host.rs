@@ -199,6 +199,7 @@ pub struct FmuNode {
     out: StepOutputs,
     initialised: bool,
     last_t_s: f64,
+    can_get_set_state: bool,
 }
 
 // SAFETY: the instance is used by one thread at a time (the node host's).
@@ -334,6 +335,7 @@ impl FmuNode {
             out: StepOutputs::default(),
             initialised: false,
             last_t_s: 0.0,
+            can_get_set_state: d.can_get_set_state,
         };
         if c.is_null() {
             return Err(format!(
@@ -463,6 +465,94 @@ impl FmuNode {
         }
         self.last_t_s = t_s;
         self.get_outputs(t).map_err(fail)
+    }
+}
+
+type GetState = unsafe extern "C" fn(*mut c_void, *mut *mut c_void) -> Status;
+type SetState = unsafe extern "C" fn(*mut c_void, *mut c_void) -> Status;
+type FreeState = unsafe extern "C" fn(*mut c_void, *mut *mut c_void) -> Status;
+type StateSize = unsafe extern "C" fn(*mut c_void, *mut c_void, *mut usize) -> Status;
+type Serialize = unsafe extern "C" fn(*mut c_void, *mut c_void, *mut c_char, usize) -> Status;
+type Deserialize =
+    unsafe extern "C" fn(*mut c_void, *const c_char, usize, *mut *mut c_void) -> Status;
+
+impl FmuNode {
+    /// The FMU's serialised state (fmi2SerializeFMUstate), where the FMU
+    /// can give one (`canGetAndSetFMUstate`, `canSerializeFMUstate`).
+    fn serialised_state(&self) -> Result<Vec<u8>, String> {
+        if !self.can_get_set_state {
+            return Err("the FMU cannot get and serialise its state".into());
+        }
+        // SAFETY: FMI 2.0 signatures; the state is freed before returning.
+        unsafe {
+            let mut st: *mut c_void = std::ptr::null_mut();
+            let get: libloading::Symbol<GetState> = self.sym(b"fmi2GetFMUstate")?;
+            self.check(get(self.c, &mut st), "fmi2GetFMUstate")?;
+            let size_of: libloading::Symbol<StateSize> = self.sym(b"fmi2SerializedFMUstateSize")?;
+            let mut n = 0usize;
+            self.check(size_of(self.c, st, &mut n), "fmi2SerializedFMUstateSize")?;
+            let mut buf = vec![0u8; n];
+            let ser: libloading::Symbol<Serialize> = self.sym(b"fmi2SerializeFMUstate")?;
+            let r = self.check(
+                ser(self.c, st, buf.as_mut_ptr() as *mut c_char, n),
+                "fmi2SerializeFMUstate",
+            );
+            let free: libloading::Symbol<FreeState> = self.sym(b"fmi2FreeFMUstate")?;
+            free(self.c, &mut st);
+            r.map(|_| buf)
+        }
+    }
+
+    /// The node's snapshot: the FMU's serialised state, hex, and where the
+    /// host stands (JSON null where the FMU cannot give its state).
+    pub fn save(&self) -> serde_json::Value {
+        match self.serialised_state() {
+            Ok(b) if self.initialised => serde_json::json!({
+                "fmu_state_hex": b.iter().map(|x| format!("{x:02x}")).collect::<String>(),
+                "last_t_s": self.last_t_s,
+            }),
+            _ => serde_json::Value::Null,
+        }
+    }
+
+    /// Restores a [`FmuNode::save`]: the FMU leaves initialisation, then
+    /// takes the state back (fmi2DeSerializeFMUstate, fmi2SetFMUstate).
+    pub fn restore(&mut self, v: &serde_json::Value) -> Result<(), String> {
+        let hex = v["fmu_state_hex"]
+            .as_str()
+            .ok_or("no FMU state in the snapshot (the FMU cannot serialise its state)")?;
+        let bytes: Vec<u8> = (0..hex.len() / 2)
+            .map(|i| u8::from_str_radix(&hex[2 * i..2 * i + 2], 16))
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("the FMU state in the snapshot: {e}"))?;
+        // SAFETY: FMI 2.0 signatures.
+        unsafe {
+            if !self.initialised {
+                let exit: libloading::Symbol<Simple> = self.sym(b"fmi2ExitInitializationMode")?;
+                self.check(exit(self.c), "fmi2ExitInitializationMode")?;
+                self.initialised = true;
+            }
+            let de: libloading::Symbol<Deserialize> = self.sym(b"fmi2DeSerializeFMUstate")?;
+            let mut st: *mut c_void = std::ptr::null_mut();
+            self.check(
+                de(
+                    self.c,
+                    bytes.as_ptr() as *const c_char,
+                    bytes.len(),
+                    &mut st,
+                ),
+                "fmi2DeSerializeFMUstate",
+            )?;
+            let set: libloading::Symbol<SetState> = self.sym(b"fmi2SetFMUstate")?;
+            let r = self.check(set(self.c, st), "fmi2SetFMUstate");
+            let free: libloading::Symbol<FreeState> = self.sym(b"fmi2FreeFMUstate")?;
+            free(self.c, &mut st);
+            r?;
+        }
+        self.last_t_s = v["last_t_s"]
+            .as_f64()
+            .ok_or("no last_t_s in the snapshot")?;
+        Ok(())
     }
 }
 
@@ -600,17 +690,19 @@ macro_rules! role {
             }
         }
 
-        /// An FMU node's state lives in the FMU: it is not snapshotted, so a
-        /// restarted FMU node cannot resume (the run fails instead).
+        /// The FMU's own serialised state, where it can give one; an FMU
+        /// that cannot is not restored (a restart fails the run).
         impl unrep_msgs::Snapshot for $ty {
             fn save(&self) -> serde_json::Value {
-                serde_json::Value::Null
+                self.0.save()
             }
-            fn restore(&mut self, _: &serde_json::Value) -> Result<(), unrep_msgs::SnapshotError> {
-                Err(unrep_msgs::SnapshotError {
-                    node: $name,
-                    reason: "an FMU node keeps its state in the FMU and cannot be restored".into(),
-                })
+            fn restore(&mut self, v: &serde_json::Value) -> Result<(), unrep_msgs::SnapshotError> {
+                self.0
+                    .restore(v)
+                    .map_err(|reason| unrep_msgs::SnapshotError {
+                        node: $name,
+                        reason,
+                    })
             }
         }
     };
