@@ -11,16 +11,24 @@ use std::path::Path;
 use std::process::Command;
 use unrep_msgs::config::load_scenario;
 
-fn export(dir: &Path, scenario: &str) -> std::process::Output {
-    common::unrep(&[
+/// `unrep fmu export NODE --scenario SCENARIO --out DIR [extra]`.
+fn export_node(node: &str, dir: &Path, scenario: &str, extra: &[&str]) -> std::process::Output {
+    let sc = common::scenario(scenario);
+    let mut args = vec![
         "fmu",
         "export",
-        "all",
+        node,
         "--scenario",
-        common::scenario(scenario).to_str().unwrap(),
+        sc.to_str().unwrap(),
         "--out",
         dir.to_str().unwrap(),
-    ])
+    ];
+    args.extend_from_slice(extra);
+    common::unrep(&args)
+}
+
+fn export(dir: &Path, scenario: &str) -> std::process::Output {
+    export_node("all", dir, scenario, &[])
 }
 
 /// The in-process run's plant state at every step, by field name.
@@ -95,17 +103,7 @@ fn libcosim_runs_unrep_full_from_the_osp_structure_as_the_inproc_run() {
     for profile in ["thesis-1996", "corrected"] {
         let dir = tempfile::tempdir().unwrap();
         let fmus = dir.path().join("fmus");
-        let o = common::unrep(&[
-            "fmu",
-            "export",
-            "all",
-            "--scenario",
-            common::scenario("unrep-full").to_str().unwrap(),
-            "--profile",
-            profile,
-            "--out",
-            fmus.to_str().unwrap(),
-        ]);
+        let o = export_node("all", &fmus, "unrep-full", &["--profile", profile]);
         assert!(o.status.success(), "{}", common::stderr(&o));
         let s = load_scenario(
             &common::scenario("unrep-full"),
@@ -143,29 +141,16 @@ fn libcosim_runs_unrep_full_from_the_osp_structure_as_the_inproc_run() {
 fn fmu_export_names_bad_input() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("f");
-    let o = common::unrep(&[
-        "fmu",
-        "export",
-        "rudder",
-        "--scenario",
-        common::scenario("unrep-30s").to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = export_node("rudder", &out, "unrep-30s", &[]);
     assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
     assert!(common::stderr(&o).contains("plant, disturbance, sensor, controller or all"));
     assert!(!out.exists());
-    let o = common::unrep(&[
-        "fmu",
-        "export",
+    let o = export_node(
         "controller",
-        "--scenario",
-        common::scenario("unrep-30s").to_str().unwrap(),
-        "--controller",
-        "external",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+        &out,
+        "unrep-30s",
+        &["--controller", "external"],
+    );
     assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
     assert!(!out.exists());
 }
@@ -214,15 +199,7 @@ fn summary(out: &Path) -> serde_json::Value {
 fn the_exported_controller_fmu_as_a_run_node_gives_the_native_state_hash() {
     let dir = tempfile::tempdir().unwrap();
     let fmus = dir.path().join("fmus");
-    let o = common::unrep(&[
-        "fmu",
-        "export",
-        "controller",
-        "--scenario",
-        common::scenario("unrep-30s").to_str().unwrap(),
-        "--out",
-        fmus.to_str().unwrap(),
-    ]);
+    let o = export_node("controller", &fmus, "unrep-30s", &[]);
     assert!(o.status.success(), "{}", common::stderr(&o));
     let native = dir.path().join("native");
     let o = common::unrep(&[

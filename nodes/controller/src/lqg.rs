@@ -283,10 +283,22 @@ impl Design {
         let lo = Longitudinal::at(d, u0_fps);
         let (lat_phi, lat_gamma, lat_kalman) = lateral_filter(&la, w, dt_s, var_ft2)?;
         let (lat_phi_c, lat_gamma_c) = lateral_lqr_model(&la, u0_fps, dt_s);
-        let (lat_lqr, rho_lat) = lateral_lqr(&lat_phi_c, &lat_gamma_c, w, dt_s)?;
+        let (lat_lqr, rho_lat) = bryson(
+            &lat_phi_c,
+            &lat_gamma_c,
+            &lateral_largest(w),
+            w.rudder_rate_deg_s,
+            dt_s,
+        )?;
         let long_kalman = longitudinal_filter(w, dt_s, var_ft2)?;
         let (long_phi_c, long_gamma_c) = longitudinal_lqr_model(&lo, dt_s);
-        let (long_lqr, rho_long) = longitudinal_lqr(&long_phi_c, &long_gamma_c, w, dt_s)?;
+        let (long_lqr, rho_long) = bryson(
+            &long_phi_c,
+            &long_gamma_c,
+            &longitudinal_largest(w),
+            w.torque_fraction,
+            dt_s,
+        )?;
         Ok(Design {
             lat_phi: rows(&lat_phi),
             lat_gamma: rows(&lat_gamma),
@@ -400,31 +412,21 @@ fn bryson(
     Ok((k, rho))
 }
 
-/// The rudder LQR on [e_y, v, r, psi, delta, int e_y, b, d, order].
-fn lateral_lqr(
-    phi: &DMatrix<f64>,
-    gamma: &DMatrix<f64>,
-    w: &Weights,
-    dt_s: f64,
-) -> Result<(DMatrix<f64>, f64), String> {
+/// The largest acceptable values of the rudder LQR's states, [e_y, v, r,
+/// psi, delta, int e_y, b, d, order] (infinite: not weighted).
+fn lateral_largest(w: &Weights) -> [f64; 9] {
     let free = f64::INFINITY;
-    bryson(
-        phi,
-        gamma,
-        &[
-            w.lat_error_ft,
-            free,
-            w.yaw_rate_deg_s.to_radians(),
-            w.heading_deg.to_radians(),
-            free,
-            w.lat_error_ft * w.integral_time_s,
-            free,
-            free,
-            w.rudder_deg,
-        ],
-        w.rudder_rate_deg_s,
-        dt_s,
-    )
+    [
+        w.lat_error_ft,
+        free,
+        w.yaw_rate_deg_s.to_radians(),
+        w.heading_deg.to_radians(),
+        free,
+        w.lat_error_ft * w.integral_time_s,
+        free,
+        free,
+        w.rudder_deg,
+    ]
 }
 
 /// The longitudinal filter: x+ = x + dt (w + b), b+ = b; z = x.
@@ -451,27 +453,17 @@ fn longitudinal_lqr_model(lo: &Longitudinal, dt_s: f64) -> (DMatrix<f64>, DMatri
     riccati::discretise(&a, &b, dt_s)
 }
 
-/// The torque LQR on [e_x, du, dn, int e_x, b_x], input dQ/Q0.
-fn longitudinal_lqr(
-    phi: &DMatrix<f64>,
-    gamma: &DMatrix<f64>,
-    w: &Weights,
-    dt_s: f64,
-) -> Result<(DMatrix<f64>, f64), String> {
+/// The largest acceptable values of the torque LQR's states, [e_x, du,
+/// dn, int e_x, b_x] (infinite: not weighted).
+fn longitudinal_largest(w: &Weights) -> [f64; 5] {
     let free = f64::INFINITY;
-    bryson(
-        phi,
-        gamma,
-        &[
-            w.long_error_ft,
-            w.speed_fps,
-            free,
-            w.long_error_ft * w.integral_time_s,
-            free,
-        ],
-        w.torque_fraction,
-        dt_s,
-    )
+    [
+        w.long_error_ft,
+        w.speed_fps,
+        free,
+        w.long_error_ft * w.integral_time_s,
+        free,
+    ]
 }
 
 /// The rudder servo of Eq. (16) over `dt_s`: the error limited to
