@@ -196,8 +196,12 @@ fn a_node_that_crashes_at_the_same_step_every_time_fails_after_its_restarts() {
     let err = common::stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(!err.contains("restarting"), "{err}");
+    // Which the launcher hears first, the child's exit status or the loss
+    // of its liveliness token, depends on the machine's load: either
+    // message names the node and its death.
     assert!(
-        err.contains("node `controller` exited (signal: 6 (SIGABRT))"),
+        err.contains("node `controller` exited (signal: 6 (SIGABRT))")
+            || err.contains("node `controller` left the run (its process died)"),
         "{err}"
     );
 }
