@@ -196,7 +196,6 @@ pub struct FmuNode {
     inputs: Vec<Mapped>,
     outputs: Vec<Mapped>,
     step_s: f64,
-    out: StepOutputs,
     initialised: bool,
     last_t_s: f64,
     can_get_set_state: bool,
@@ -332,7 +331,6 @@ impl FmuNode {
             inputs,
             outputs,
             step_s,
-            out: StepOutputs::default(),
             initialised: false,
             last_t_s: 0.0,
             can_get_set_state: d.can_get_set_state,
@@ -432,7 +430,6 @@ impl FmuNode {
             set_field(&mut out, m.node, m.field, x);
         }
         crate::core::set_time(&mut out, self.role, t);
-        self.out = out;
         Msg::of(self.role, &out).ok_or_else(|| "no such role".to_string())
     }
 

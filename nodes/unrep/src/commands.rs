@@ -605,13 +605,23 @@ fn router(a: RouterArgs) -> Done {
 /// Controllers that run in process.
 const INPROC_CONTROLLERS: [&str; 3] = ["conning-officer", "station-keeper", "lqg"];
 
+/// Bad input unless controller `c` (given as `what`) has a model this
+/// process can run.
+fn in_process(what: &str, c: &str) -> Result<(), Failure> {
+    if INPROC_CONTROLLERS.contains(&c) {
+        return Ok(());
+    }
+    Err(bad(format!(
+        "{what}: `{c}` cannot run in process (known: {})",
+        INPROC_CONTROLLERS.join(", ")
+    )))
+}
+
 fn campaign(a: CampaignArgs) -> Done {
     let s = unrep_sim::load_scenario(&a.scenario, a.profile, None)?;
     let seeds = crate::campaign::parse_seeds(&a.seeds).map_err(|e| bad(format!("--seeds: {e}")))?;
     for c in &a.controllers {
-        if !INPROC_CONTROLLERS.contains(&c.as_str()) {
-            return Err(bad(format!("--controllers: `{c}` cannot run in process")));
-        }
+        in_process("--controllers", c)?;
     }
     let c = crate::campaign::run(&s, &a.controllers, &seeds)?;
     let staged = Staged::new(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
@@ -629,13 +639,7 @@ fn fmu_export(a: FmuExportArgs) -> Done {
     if let Some(c) = &a.controller {
         s.scenario.controller = c.clone();
     }
-    if !INPROC_CONTROLLERS.contains(&s.scenario.controller.as_str()) {
-        return Err(bad(format!(
-            "controller `{}` has no model to put in an FMU (known: {})",
-            s.scenario.controller,
-            INPROC_CONTROLLERS.join(", ")
-        )));
-    }
+    in_process("the FMU's controller", &s.scenario.controller)?;
     let lib = crate::fmu::library()?;
     let staged = Staged::new(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     for n in &nodes {
@@ -664,12 +668,7 @@ fn sweep(a: SweepArgs) -> Done {
     let s = unrep_sim::load_scenario(&a.scenario, a.profile, None)?;
     let seeds = crate::campaign::parse_seeds(&a.seeds).map_err(|e| bad(format!("--seeds: {e}")))?;
     for c in &a.controllers {
-        if !INPROC_CONTROLLERS.contains(&c.as_str()) {
-            return Err(bad(format!(
-                "--controllers: `{c}` cannot run in process (known: {})",
-                INPROC_CONTROLLERS.join(", ")
-            )));
-        }
+        in_process("--controllers", c)?;
     }
     let vary = a
         .vary
@@ -735,12 +734,7 @@ fn envelope(a: EnvelopeArgs) -> Done {
     let mut s = unrep_sim::load_scenario(&a.scenario, a.profile, a.seed)?;
     let opts = envelope_options(&a, s.seed())?;
     if let Some(c) = &a.controller {
-        if !INPROC_CONTROLLERS.contains(&c.as_str()) {
-            return Err(bad(format!(
-                "--controller: `{c}` cannot run in process (known: {})",
-                INPROC_CONTROLLERS.join(", ")
-            )));
-        }
+        in_process("--controller", c)?;
         s.scenario.controller = c.clone();
     } else if s.scenario.controller == "external" {
         return Err(bad(
