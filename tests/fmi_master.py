@@ -36,7 +36,9 @@ for name, path in sims.items():
         sys.exit(f"{path}: {problems}")
     md = fmpy.read_model_description(str(path))
     vrs[name] = {v.name: v.valueReference for v in md.modelVariables}
-    unzipped = fmpy.extract(str(path))
+    # Unzip beside the FMUs (the test's own temporary directory), so that
+    # nothing is left in /tmp: each FMU carries a 60 MB debug library.
+    unzipped = fmpy.extract(str(path), unzipdir=str(d / f"{name}.unzipped"))
     f = FMU2Slave(
         guid=md.guid,
         unzipDirectory=unzipped,

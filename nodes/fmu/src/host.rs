@@ -232,10 +232,45 @@ struct Unpacked {
     outputs: Vec<Mapped>,
 }
 
+/// Temporary directories holding an unpacked FMU are named
+/// `unrep-fmu-<pid>-XXXXXX`: a node killed with SIGKILL (a restart test, or an
+/// operator) never drops its `TempDir`, and its FMU (tens of MB with debug
+/// symbols) would stay behind in the temp directory for good.
+const UNPACKED_PREFIX: &str = "unrep-fmu-";
+
+/// Removes the unpacked FMUs of node processes that no longer exist (on
+/// Linux, those whose `/proc/<pid>` is gone); elsewhere leaves them.
+fn sweep_stale_unpacked() {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(std::env::temp_dir()) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(pid) = name
+            .to_str()
+            .and_then(|n| n.strip_prefix(UNPACKED_PREFIX))
+            .and_then(|rest| rest.split('-').next())
+            .and_then(|p| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if !Path::new("/proc").join(pid.to_string()).exists() {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
+}
+
 /// Unpacks `path`, reads its model description and maps its variables to
 /// `role`'s messages, checking its step against the node's period.
 fn unpack(role: &'static str, path: &Path, s: &ResolvedScenario) -> Result<Unpacked, String> {
-    let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+    sweep_stale_unpacked();
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("{UNPACKED_PREFIX}{}-", std::process::id()))
+        .tempdir()
+        .map_err(|e| e.to_string())?;
     let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
     zip::ZipArchive::new(file)
         .and_then(|mut z| z.extract(dir.path()))
@@ -744,6 +779,28 @@ role!(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn unpacked_fmus_of_dead_processes_are_swept_and_live_ones_kept() {
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let dead = child.id();
+        child.wait().unwrap();
+        let make = |pid: u32| {
+            tempfile::Builder::new()
+                .prefix(&format!("{UNPACKED_PREFIX}{pid}-"))
+                .tempdir()
+                .unwrap()
+                .keep()
+        };
+        let (gone, mine) = (make(dead), make(std::process::id()));
+        std::fs::write(gone.join("modelDescription.xml"), "x").unwrap();
+        sweep_stale_unpacked();
+        let (gone_exists, mine_exists) = (gone.exists(), mine.exists());
+        let _ = std::fs::remove_dir_all(&gone);
+        std::fs::remove_dir_all(&mine).unwrap();
+        assert!(!gone_exists, "{} (pid {dead} has exited) was left", gone.display());
+        assert!(mine_exists, "this process's own {} was removed", mine.display());
+    }
 
     #[test]
     fn variables_map_to_fields_by_name_or_through_the_names_file() {
