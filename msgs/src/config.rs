@@ -165,8 +165,13 @@ pub struct Rudder {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum AppendageKind {
+    /// A steered rudder (Eq. 6g, and Y_delta, N_delta from the first one).
     Rudder,
+    /// A sonar dome (Eq. 6g, as the thesis's appendix has it).
     Dome,
+    /// Any other fixed lifting surface: a skeg, a bilge keel, a fixed
+    /// stabiliser (Eq. 6g, never steered).
+    Fin,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -798,8 +798,16 @@ mod tests {
         let (gone_exists, mine_exists) = (gone.exists(), mine.exists());
         let _ = std::fs::remove_dir_all(&gone);
         std::fs::remove_dir_all(&mine).unwrap();
-        assert!(!gone_exists, "{} (pid {dead} has exited) was left", gone.display());
-        assert!(mine_exists, "this process's own {} was removed", mine.display());
+        assert!(
+            !gone_exists,
+            "{} (pid {dead} has exited) was left",
+            gone.display()
+        );
+        assert!(
+            mine_exists,
+            "this process's own {} was removed",
+            mine.display()
+        );
     }
 
     #[test]

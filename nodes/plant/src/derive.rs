@@ -525,6 +525,33 @@ pub fn derive(h: &Hull, profile: Profile) -> Derivatives {
     }
 }
 
+/// Directional (course) stability of the linear sway-yaw model, Eqs. 17-19:
+/// the determinant of the damping matrix H,
+/// C = Y'v (N'r - m' x'G) - N'v (Y'r - m'), positive for a course-stable
+/// ship (with Y'v < 0 and N'r - m' x'G < 0, as every hull here has).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct DirectionalStability {
+    /// C of the ship as the hull file has it.
+    pub c: f64,
+    /// C of the ship with its rudders taken off (hull and other fins):
+    /// where it is negative, the steady turning rate per degree of rudder,
+    /// K' = c a / (C_without + C_1 a) for rudder area a (the a^2 terms cancel),
+    /// falls as the rudders grow: in linear theory they stabilise faster than
+    /// they steer (docs/controllers.md, "Design sweeps").
+    pub c_without_rudders: f64,
+}
+
+/// [`DirectionalStability`] of `h` under `profile`.
+pub fn directional_stability(h: &Hull, profile: Profile) -> DirectionalStability {
+    let det = |m: [[f64; 2]; 2]| m[0][0] * m[1][1] - m[0][1] * m[1][0];
+    let mut bare = h.clone();
+    bare.appendages.retain(|a| a.kind != AppendageKind::Rudder);
+    DirectionalStability {
+        c: det(derive(h, profile).H),
+        c_without_rudders: det(derive(&bare, profile).H),
+    }
+}
+
 /// Sway added mass per unit length at each section of `form` (the hull's
 /// stations, stern to bow) [slug/ft]: k2 rho pi Cs d^2 / 2, the integrand of
 /// Eq. 7a in the corrected nondimensionalisation (docs/model.md point 5b).

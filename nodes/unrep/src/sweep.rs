@@ -333,6 +333,9 @@ pub struct Handling {
     pub imo_pass: bool,
     /// The IMO criteria failed, by name.
     pub imo_failed: Vec<String>,
+    /// Directional stability C of the linear model, with and without the
+    /// rudders (unrep_plant::derive::DirectionalStability).
+    pub stability: unrep_plant::derive::DirectionalStability,
 }
 
 /// One controller over the seeds, for one variant.
@@ -428,6 +431,7 @@ fn handling(s: &ResolvedScenario) -> anyhow::Result<Handling> {
             .filter(|c| c.pass == Some(false))
             .map(|c| c.name.clone())
             .collect(),
+        stability: unrep_plant::derive::directional_stability(&s.hull, s.profile()),
     })
 }
 
@@ -594,14 +598,30 @@ impl Sweep {
             .iter()
             .map(|v| format!("{}{}", v.key, unit(v)))
             .collect();
+        let unstable_bare = self
+            .variants
+            .iter()
+            .filter(|v| v.handling.stability.c_without_rudders < 0.0)
+            .count();
+        if unstable_bare > 0 {
+            t += &format!(
+                "**Read the handling with care.** {unstable_bare} of {} variants are directionally unstable without their rudders (C' without rudders < 0, column below). In this linear model a larger rudder then stabilises faster than it steers: the steady turning rate per degree of rudder, K' = c a / (C0 + C1 a) for rudder area a, falls as a grows, and the tactical diameter rises, where a real ship's 35 deg turn, ruled by nonlinear hull forces, tightens (docs/controllers.md, \"Design sweeps\").\n\n",
+                self.variants.len()
+            );
+        }
         t += &format!(
-            "| {} | tactical diameter [L] | 10/10 overshoot [deg] | IMO | controller | passed | time to station [s] | RMS lateral [ft] | RMS longitudinal [ft] | RMS rudder rate [deg/s] | closest alongside [ft] |\n|{}---|---|---|---|---|---|---|---|---|---|\n",
+            "| {} | C' x 1e5 (without rudders) | tactical diameter [L] | 10/10 overshoot [deg] | IMO | controller | passed | time to station [s] | RMS lateral [ft] | RMS longitudinal [ft] | RMS rudder rate [deg/s] | closest alongside [ft] |\n|{}---|---|---|---|---|---|---|---|---|---|---|\n",
             head.join(" | "),
             "---|".repeat(keys.len())
         );
         for v in &self.variants {
             let vals: Vec<String> = keys.iter().map(|k| format!("{}", v.values[*k])).collect();
             let h = &v.handling;
+            let c = format!(
+                "{:.2} ({:.2})",
+                h.stability.c * 1e5,
+                h.stability.c_without_rudders * 1e5
+            );
             let imo = if h.imo_pass {
                 "pass".to_string()
             } else {
@@ -609,7 +629,7 @@ impl Sweep {
             };
             for o in &v.outcomes {
                 t += &format!(
-                    "| {} | {} | {} | {imo} | {} | {}/{} | {} | {:.3} | {:.3} | {:.3} | {} |\n",
+                    "| {} | {c} | {} | {} | {imo} | {} | {}/{} | {} | {:.3} | {:.3} | {:.3} | {} |\n",
                     vals.join(" | "),
                     opt(h.tactical_diameter_l, 2),
                     opt(h.zigzag_10_first_overshoot_deg, 1),
@@ -750,6 +770,75 @@ mod tests {
             .map(|a| a.profile_area_ft2)
             .collect();
         assert_eq!(areas, vec![58.7, 58.7, 1400.0]);
+    }
+
+    /// The note sweep.md gives, checked by a second method: the sign of the
+    /// directional stability without the rudders, from the linear
+    /// derivatives, tells which way a time-simulated turn goes as the
+    /// rudders grow. RDS-2010 (unstable without its rudders) turns wider
+    /// with larger rudders; with a large fixed fin aft (stable without them)
+    /// it turns tighter.
+    #[test]
+    fn the_stability_without_rudders_tells_which_way_the_turn_goes_as_rudders_grow() {
+        use unrep_msgs::config::{Appendage, AppendageKind};
+        use unrep_msgs::Profile;
+        let s = base();
+        let speed_kn = s.hull.principal.nominal_speed_kn;
+        let mut finned = s.hull.clone();
+        finned.appendages.push(Appendage {
+            name: "fin".into(),
+            kind: AppendageKind::Fin,
+            profile_area_ft2: 800.0,
+            height_ft: 20.0,
+            aspect_ratio: Some(1.0),
+            x_ft: -190.0,
+        });
+        // By hand from Eq. 6g (corrected: area over L^2, each fin at its own
+        // arm x/L): the two rudders' terms taken off the damping matrix.
+        let l = s.hull.principal.length_ft;
+        let h = unrep_plant::derive(&s.hull, Profile::Corrected).H;
+        let (a, span) = (117.4, 11.95);
+        let yv =
+            -2.0 * a / (l * l) * (2.0 * std::f64::consts::PI / (1.0 + 2.0 / (span * span / a)));
+        let arm = -204.6575 / l;
+        let bare = [
+            [h[0][0] - yv, h[0][1] - arm * yv],
+            [h[1][0] - arm * yv, h[1][1] - arm * arm * yv],
+        ];
+        let c0 = bare[0][0] * bare[1][1] - bare[0][1] * bare[1][0];
+        let st = unrep_plant::derive::directional_stability(&s.hull, Profile::Corrected);
+        assert!(
+            (st.c_without_rudders - c0).abs() < 1e-9 * c0.abs(),
+            "{st:?} against {c0}"
+        );
+        for (hull, unstable_bare) in [(&s.hull, true), (&finned, false)] {
+            let st = unrep_plant::derive::directional_stability(hull, Profile::Corrected);
+            assert!(st.c > 0.0, "{st:?}");
+            assert_eq!(st.c_without_rudders < 0.0, unstable_bare, "{st:?}");
+            let diameters: Vec<f64> = [0.8, 1.0, 1.25]
+                .iter()
+                .map(|k| {
+                    let mut h = hull.clone();
+                    for a in h
+                        .appendages
+                        .iter_mut()
+                        .filter(|a| a.kind == AppendageKind::Rudder)
+                    {
+                        a.profile_area_ft2 *= k;
+                    }
+                    crate::maneuver::turning(&h, Profile::Corrected, 10.0, speed_kn)
+                        .unwrap()
+                        .tactical_diameter_l
+                        .unwrap()
+                })
+                .collect();
+            let wider = diameters.windows(2).all(|w| w[1] > w[0]);
+            let tighter = diameters.windows(2).all(|w| w[1] < w[0]);
+            assert!(
+                if unstable_bare { wider } else { tighter },
+                "unstable without rudders: {unstable_bare}, tactical diameters at 10 deg for rudders 80/100/125 %: {diameters:?}"
+            );
+        }
     }
 
     #[test]
