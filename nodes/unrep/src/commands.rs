@@ -123,6 +123,18 @@ fn derive(a: DeriveArgs) -> Done {
         return print_json(&d);
     }
     print!("{}", crate::maneuver::derivatives_table(&d));
+    let st = unrep_plant::derive::directional_stability(&h, a.profile);
+    println!(
+        "directional stability C' = Y'v (N'r - m'x'G) - N'v (Y'r - m'): {:.4e} ({}); without the rudders {:.4e} ({})",
+        st.c,
+        if st.c > 0.0 { "course-stable" } else { "course-unstable" },
+        st.c_without_rudders,
+        if st.c_without_rudders > 0.0 {
+            "stable: larger rudders turn it tighter"
+        } else {
+            "unstable: in this linear model larger rudders turn it wider"
+        }
+    );
     Ok(())
 }
 
