@@ -37,7 +37,7 @@ for name, path in sims.items():
     md = fmpy.read_model_description(str(path))
     vrs[name] = {v.name: v.valueReference for v in md.modelVariables}
     # Unzip beside the FMUs (the test's own temporary directory), so that
-    # nothing is left in /tmp: each FMU carries a 60 MB debug library.
+    # nothing is left in /tmp (an FMU of the test profile is about 14 MB).
     unzipped = fmpy.extract(str(path), unzipdir=str(d / f"{name}.unzipped"))
     f = FMU2Slave(
         guid=md.guid,

@@ -234,8 +234,8 @@ struct Unpacked {
 
 /// Temporary directories holding an unpacked FMU are named
 /// `unrep-fmu-<pid>-XXXXXX`: a node killed with SIGKILL (a restart test, or an
-/// operator) never drops its `TempDir`, and its FMU (tens of MB with debug
-/// symbols) would stay behind in the temp directory for good.
+/// operator) never drops its `TempDir`, and its FMU (14 MB in the test
+/// profile, 67 MB with full debug info) would stay behind for good.
 const UNPACKED_PREFIX: &str = "unrep-fmu-";
 
 /// Removes the unpacked FMUs of node processes that no longer exist (on
