@@ -69,8 +69,10 @@ fn check_results(dir: &std::path::Path, signal: &str) -> u64 {
     assert_eq!(stopped["signal"], signal);
     let step = stopped["step"].as_u64().unwrap();
     let t_s = stopped["t_s"].as_f64().unwrap();
-    // About 3 s of real time at 20 Hz.
-    assert!((40..=100).contains(&step), "stopped at step {step}");
+    // 3 s of real time at 20 Hz, less the start of five processes: pacing
+    // bounds it from above (60 steps, with margin), and only a start of
+    // over 2.5 s on a loaded machine would take it below 10.
+    assert!((10..=70).contains(&step), "stopped at step {step}");
     assert!((t_s - step as f64 / 20.0).abs() < 1e-9);
     assert_eq!(v["steps"].as_u64(), Some(step + 1));
     for p in ["trajectory.png", "lateral.png", "run.mcap"] {

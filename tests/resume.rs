@@ -95,6 +95,22 @@ fn verify_chain(log: &Path) {
     );
 }
 
+/// Every node's snapshot steps in the log at `log`, read with the mcap crate.
+fn snapshot_steps(log: &Path) -> std::collections::BTreeMap<String, Vec<u64>> {
+    let buf = std::fs::read(log).unwrap();
+    let mut by_node = std::collections::BTreeMap::<String, Vec<u64>>::new();
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        if let Some(node) = m.channel.topic.strip_prefix("/snapshot/") {
+            let j: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            let v = by_node.entry(node.to_string()).or_default();
+            v.push(j["step"].as_u64().unwrap());
+            v.sort_unstable();
+        }
+    }
+    by_node
+}
+
 fn ctrl_c_then_resume(profile: &str) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
@@ -112,12 +128,18 @@ fn ctrl_c_then_resume(profile: &str) {
     let s = resume(&out.join("run.mcap"), &resumed);
     assert_eq!(s["state_hash"].as_str().unwrap(), inproc_hash(profile));
     assert_eq!(s["steps"], 18001);
-    // It continued at the stop (every node's last snapshot) or at the
-    // checkpoint before it, never later.
+    // It continued no earlier than the checkpoint before the stop, and no
+    // later than a step every node has a snapshot of in the stopped log.
+    // The nodes run a few steps ahead of the launcher's count of complete
+    // steps (the stop takes a moment to reach them), so their last
+    // snapshots, and outputs, may lie past `stopped.step`.
     let at = s["resumed_from"]["step"].as_u64().unwrap();
+    let reached = snapshot_steps(&out.join("run.mcap"));
+    assert_eq!(reached.len(), 4, "{reached:?}");
+    let held = reached.values().map(|v| *v.last().unwrap()).min().unwrap();
     assert!(
-        at <= step + 1 && at + 200 > step,
-        "resumed at {at}, stopped at {step}"
+        at + 200 > step && at <= held && reached.values().all(|v| v.contains(&at)),
+        "resumed at {at}, stopped at {step}, snapshots {reached:?}"
     );
     assert!(s["stopped"].is_null());
     verify_chain(&resumed.join("run.mcap"));
