@@ -100,6 +100,44 @@ fn the_corrected_ship_holds_station_across_the_acceptance_matrix() {
     assert!(failures.is_empty(), "failed: {failures:?}");
 }
 
+/// A wind of a knot or two, with its sea (ripples of period 0.2-0.5 s,
+/// H_s under 0.1 ft), is all but calm: every controller's figures are
+/// those of the same run in no wind, within a few seconds and tenths of a
+/// foot. (Before: kd in the thousands overflowed the barrier reflection to
+/// NaN at 0.5-1 kn, and the helm's notch, centred past the Nyquist
+/// frequency at 1.5-2 kn, went unstable and blew the ship away.)
+#[test]
+fn light_airs_are_all_but_calm_for_every_controller() {
+    for controller in ["conning-officer", "station-keeper", "lqg"] {
+        let at = |kn: f64| {
+            let mut s = full();
+            s.scenario.controller = controller.into();
+            s.scenario.wind.speed_kn = kn;
+            s.scenario.wind.from_deg = 0.0;
+            unrep::run_inproc(&s).unwrap().metrics
+        };
+        let calm = at(0.0);
+        let t0 = calm.time_to_station_s.expect("on station in no wind");
+        for kn in [0.5, 1.0, 1.5, 2.0, 2.5] {
+            let m = at(kn);
+            let t = m.time_to_station_s.unwrap_or(f64::NAN);
+            let ctx = format!("{controller}, wind {kn} kn: {t} s against {t0} s");
+            assert!(m.collision.is_none(), "{ctx}");
+            assert!((t - t0).abs() < 10.0, "{ctx}");
+            assert!(
+                (m.rms_lat_err_ft - calm.rms_lat_err_ft).abs() < 0.2,
+                "{ctx}: RMS {}",
+                m.rms_lat_err_ft
+            );
+            let (a, b) = (
+                m.min_lat_sep_alongside_ft.unwrap_or(f64::NAN),
+                calm.min_lat_sep_alongside_ft.unwrap_or(f64::NAN),
+            );
+            assert!((a - b).abs() < 2.0, "{ctx}: closest {a} ft against {b} ft");
+        }
+    }
+}
+
 /// Every direction of the scenario turned by `deg`.
 fn rotated(s: &ResolvedScenario, deg: f64) -> ResolvedScenario {
     let mut r = s.clone();

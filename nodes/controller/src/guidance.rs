@@ -125,6 +125,17 @@ pub struct Weather {
 /// flicker on and off [rad/s].
 pub const MIN_NOTCH_RAD_S: f64 = 0.3;
 
+/// The highest centre the notch takes, for a helm sampled every `dt_s`:
+/// half the Nyquist frequency, pi/(2 dt) (31 rad/s at 20 Hz). The Tustin
+/// notch's pre-warp tan(w0 dt/2) runs off to infinity at Nyquist and turns
+/// negative past it (an unstable filter), and waves met that often (the
+/// ripples of a wind under 3 kn, met at 14 kn) neither move the ship nor
+/// can be told apart in its heading. The notch goes out above this and
+/// comes back in 10 % below it [rad/s].
+pub fn max_notch_rad_s(dt_s: f64) -> f64 {
+    0.5 * std::f64::consts::PI / dt_s
+}
+
 impl Weather {
     pub fn from_scenario(s: &unrep_msgs::ResolvedScenario) -> Option<Weather> {
         s.scenario.sea_state().map(|sea| Weather {
@@ -212,12 +223,13 @@ impl Helm {
         let (mut heading, mut yaw_rate) = self.filter.update(m.heading_rad, m.yaw_rate_rad_s);
         if let Some(w) = self.weather {
             let we = w.encounter_rad_s(m.surge_fps, m.heading_rad);
-            let on = if self.notching {
-                MIN_NOTCH_RAD_S - 0.05
+            let top = max_notch_rad_s(self.dt_s);
+            let (on, off) = if self.notching {
+                (MIN_NOTCH_RAD_S - 0.05, top)
             } else {
-                MIN_NOTCH_RAD_S
+                (MIN_NOTCH_RAD_S, 0.9 * top)
             };
-            if we >= on {
+            if we >= on && we <= off {
                 if !self.notching {
                     self.notch[0].reset(heading);
                     self.notch[1].reset(yaw_rate);
@@ -408,6 +420,58 @@ mod tests {
             n.update(3.0, w0, dt);
         }
         assert!((n.update(3.0, w0, dt) - 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_notch_is_out_where_its_sampled_form_would_be_unstable() {
+        let dt = 0.05;
+        // The pole radius of the Tustin biquad is sqrt(a2/a0): inside the
+        // unit circle below Nyquist (pi/dt = 62.8 rad/s), outside past it,
+        // where tan(w0 dt/2) < 0 (at 70 rad/s, tan(1.75) = -5.52).
+        let radius = |w0: f64| {
+            let (_, z2) = NOTCH_ZETA;
+            let k = w0 / (0.5 * w0 * dt).tan();
+            let (a0, a2) = (
+                k * k + 2.0 * z2 * w0 * k + w0 * w0,
+                k * k - 2.0 * z2 * w0 * k + w0 * w0,
+            );
+            (a2 / a0).sqrt()
+        };
+        assert!(radius(max_notch_rad_s(dt)) < 1.0);
+        assert!(radius(70.0) > 1.0);
+        assert!((max_notch_rad_s(dt) - std::f64::consts::PI * 10.0).abs() < 1e-12);
+        // A helm in a seaway met past the limit (waves 30 rad/s, head on at
+        // 23.6 ft/s: 30 + 900 x 23.6/32.174 = 690 rad/s) orders the same
+        // rudder as one without a weather setting; met at 0.65 rad/s it
+        // does not.
+        let helm = || Helm::new(5.0, 0.1, 60.0, 23.6, 2.5, dt);
+        let ripples = Weather {
+            peak_rad_s: 30.0,
+            toward_rad: std::f64::consts::PI,
+        };
+        let swell = Weather {
+            peak_rad_s: 0.5,
+            toward_rad: std::f64::consts::PI,
+        };
+        let (mut plain, mut high, mut low) = (
+            helm(),
+            helm().with_weather(Some(ripples)),
+            helm().with_weather(Some(swell)),
+        );
+        let mut differs = false;
+        for k in 0..400 {
+            let t = k as f64 * dt;
+            let m = Measurement {
+                heading_rad: 0.02 * (0.65 * t).sin(),
+                yaw_rate_rad_s: 0.013 * (0.65 * t).cos(),
+                surge_fps: 23.6,
+                ..Default::default()
+            };
+            let want = plain.rudder_deg(0.0, &m, 15.0);
+            assert_eq!(high.rudder_deg(0.0, &m, 15.0), want, "step {k}");
+            differs |= (low.rudder_deg(0.0, &m, 15.0) - want).abs() > 1e-3;
+        }
+        assert!(differs, "the notch at 0.65 rad/s changes the order");
     }
 
     #[test]

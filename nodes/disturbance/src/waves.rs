@@ -72,9 +72,16 @@ pub fn spectrum(kind: Spectrum, gamma: f64, hs_ft: f64, wp: f64, w: f64) -> f64 
 
 /// Ursell's reflection coefficient of a fixed thin vertical barrier
 /// reaching `kd` below the surface in deep water.
+///
+/// Past kd = 300 it is 1 to machine precision (K1/I1 ~ pi e^-2kd), and
+/// I1(kd)^2 would overflow a little further on (kd ~ 355; I1 itself near
+/// 713): the ripples of a wind of a knot or two have kd in the thousands.
 pub fn barrier_reflection(kd: f64) -> f64 {
     if kd <= 0.0 {
         return 0.0;
+    }
+    if kd > 300.0 {
+        return 1.0;
     }
     let i1 = puruspe::In(1, kd);
     let k1 = puruspe::Kn(1, kd);
@@ -480,6 +487,11 @@ mod tests {
         // K1 = 0.601907 (Abramowitz & Stegun Table 9.8): R = 0.9471.
         assert!(barrier_reflection(10.0) > 0.999);
         assert!(barrier_reflection(0.01) < 1e-3);
+        // Either side of the asymptote's switch, and far past where I1
+        // overflows: 1 (R = 1/sqrt(1 + (K1/I1)^2/pi^2), K1/I1 < 1e-250).
+        for kd in [290.0, 299.9, 300.1, 400.0, 800.0, 5000.0] {
+            assert!((barrier_reflection(kd) - 1.0).abs() < 1e-15, "{kd}");
+        }
         let r = barrier_reflection(1.0);
         let i1: f64 = 0.565_159;
         let k1: f64 = 0.601_907;
