@@ -1,7 +1,8 @@
 //! Issue 10: the corrected ship across the UNREP envelope, in process.
 //!
 //! - the acceptance matrix: base speeds, stations, starts either side,
-//!   20 kn winds from five directions with their sea, a beam current, both
+//!   20 kn winds from five directions with their sea, a 1 kn current across
+//!   and along the track, both
 //!   controllers: on station, never closer alongside than the station less
 //!   30 ft, RMS lateral error within 5 ft;
 //! - rotating the whole scenario changes no summary figure (noise off);
@@ -64,7 +65,10 @@ fn the_corrected_ship_holds_station_across_the_acceptance_matrix() {
             }),
         ));
     }
-    for toward in [90.0, 270.0] {
+    // Across the track (the issue's), and along it: ahead and astern, the
+    // speed orders through the water must allow for it (the guide holds
+    // its speed over ground).
+    for toward in [90.0, 270.0, 0.0, 180.0] {
         cases.push((
             format!("1 kn current toward {toward} deg"),
             Box::new(move |s| {

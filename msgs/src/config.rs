@@ -731,6 +731,12 @@ pub struct ConningOfficer {
     pub speed_trim_kn_per_ft_s: Option<f64>,
     /// Largest speed trim [kn].
     pub max_speed_trim_kn: f64,
+    /// Largest allowance for set along the track [kn]: every speed order is
+    /// meant relative to the guide, so the along-track drift a tracker of
+    /// the longitudinal separation learns (a current along the track) is
+    /// taken off the speed ordered through the water; absent: 0, none
+    /// (thesis-1996), or 3 kn (corrected).
+    pub max_set_allowance_kn: Option<f64>,
     /// Speed above base while the ship passes the supply ship's quarter and
     /// closes alongside, from a ship length before the hulls overlap [kn];
     /// absent: no such limit (thesis-1996) or 3 kn (corrected; NWP 4-01.4
@@ -767,6 +773,7 @@ impl Default for ConningOfficer {
             lat_damping_deg_per_fps: None,
             speed_trim_kn_per_ft_s: None,
             max_speed_trim_kn: 2.0,
+            max_set_allowance_kn: None,
             alongside_excess_kn: None,
             wave_filter_s: None,
         }
@@ -1530,6 +1537,9 @@ impl Scenario {
         }
         if let Some(v) = co.alongside_excess_kn {
             c.non_negative("conning_officer.alongside_excess_kn", v)?;
+        }
+        if let Some(v) = co.max_set_allowance_kn {
+            c.non_negative("conning_officer.max_set_allowance_kn", v)?;
         }
         if let Some(t) = co.wave_filter_s {
             c.non_negative("conning_officer.wave_filter_s", t)?;

@@ -400,6 +400,63 @@ pub struct SpeedSchedule {
     /// Corrected: within this distance to go (plus its run-out), the speed
     /// is held to base + excess while passing the quarter [ft, kn].
     alongside: Option<(f64, f64)>,
+    /// Corrected: the allowance for set along the track.
+    #[serde(default)]
+    set: Option<SetAllowance>,
+}
+
+/// The gain of the set allowance's tracker.
+pub const SET_TRACKER_ALPHA: f64 = 0.002;
+
+/// A navigator's allowance for set along the track (corrected): the speed
+/// orders are meant relative to the guide, who holds course and speed over
+/// ground, so the drift of the longitudinal separation that the own speed
+/// through the water does not explain (a current along the track) is
+/// taken off the speed ordered through the water. The drift is learnt by
+/// the station keeper's alpha-beta tracker on the measured separation,
+/// with the own velocity relative to the guide as its input,
+/// u cos(psi - psi_0) - U_guide (docs/controllers.md, item 7).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SetAllowance {
+    tracker: station_keeper::Tracker,
+    max_kn: f64,
+    base_course_rad: f64,
+    guide_fps: f64,
+}
+
+impl SetAllowance {
+    /// The allowance of scenario `s`, if its profile makes one.
+    pub fn new(s: &ResolvedScenario) -> Option<SetAllowance> {
+        let sc = &s.scenario;
+        let max_kn = sc
+            .conning_officer
+            .max_set_allowance_kn
+            .unwrap_or(match sc.profile {
+                Profile::Thesis1996 => 0.0,
+                Profile::Corrected => 3.0,
+            });
+        (max_kn > 0.0).then(|| SetAllowance {
+            tracker: station_keeper::Tracker::new(SET_TRACKER_ALPHA),
+            max_kn,
+            base_course_rad: sc.supply.course_deg.to_radians(),
+            guide_fps: sc.supply.speed_kn * FPS_PER_KN,
+        })
+    }
+
+    /// Takes the measurement `m`, `dt_s` after the last.
+    pub fn update(&mut self, m: &Measurement, dt_s: f64) {
+        let rel = m.heading_rad - self.base_course_rad;
+        self.tracker.update(
+            m.sep_long_ft,
+            dt_s,
+            m.surge_fps * rel.cos() - self.guide_fps,
+        );
+    }
+
+    /// The set along the track learnt so far, within the limit [kn].
+    pub fn set_kn(&self) -> f64 {
+        (self.tracker.drift_fps / FPS_PER_KN).clamp(-self.max_kn, self.max_kn)
+    }
 }
 
 impl SpeedSchedule {
@@ -438,6 +495,7 @@ impl SpeedSchedule {
             trim_kn: 0.0,
             dt_s: s.clock().dt_s() * sc.periods.controller as f64,
             alongside,
+            set: SetAllowance::new(s),
             p,
         }
     }
@@ -473,7 +531,8 @@ impl SpeedSchedule {
     /// speed order for `ahead_ft` (or `hold_kn` when the approach gate
     /// holds the ship back) and its torque. In station keeping within the
     /// fine band the speed trim integrates the longitudinal error: a
-    /// steady drag (head wind, a current along the track) is taken out.
+    /// steady drag (head wind) is taken out. Every order is less the set
+    /// along the track (corrected, [`SetAllowance`]).
     #[allow(clippy::too_many_arguments)]
     pub fn command(
         &mut self,
@@ -490,11 +549,18 @@ impl SpeedSchedule {
             let max = self.p.max_speed_trim_kn;
             self.trim_kn = (self.trim_kn + self.trim_rate * ahead_ft * self.dt_s).clamp(-max, max);
         }
+        let set_kn = match &mut self.set {
+            Some(a) => {
+                a.update(m, self.dt_s);
+                a.set_kn()
+            }
+            None => 0.0,
+        };
         let speed_cmd_kn = match hold_kn {
             Some(v) => v,
             None if phase == Phase::StationKeeping => self.speed_order_kn(ahead_ft) + self.trim_kn,
             None => self.speed_order_kn(ahead_ft),
-        };
+        } - set_kn;
         let out = Command {
             time,
             rudder_cmd_deg,
