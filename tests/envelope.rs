@@ -104,8 +104,8 @@ fn the_corrected_ship_holds_station_across_the_acceptance_matrix() {
     assert!(failures.is_empty(), "failed: {failures:?}");
 }
 
-/// A wind of a knot or two, with its sea (ripples of period 0.2-0.5 s,
-/// H_s under 0.1 ft), is all but calm: every controller's figures are
+/// A wind of a knot or two, with its sea (ripples of peak period 0.2-0.9 s,
+/// H_s at most 0.12 ft), is all but calm: every controller's figures are
 /// those of the same run in no wind, within a few seconds and tenths of a
 /// foot. (Before: kd in the thousands overflowed the barrier reflection to
 /// NaN at 0.5-1 kn, and the helm's notch, centred past the Nyquist

@@ -74,8 +74,9 @@ pub fn spectrum(kind: Spectrum, gamma: f64, hs_ft: f64, wp: f64, w: f64) -> f64 
 /// reaching `kd` below the surface in deep water.
 ///
 /// Past kd = 300 it is 1 to machine precision (K1/I1 ~ pi e^-2kd), and
-/// I1(kd)^2 would overflow a little further on (kd ~ 355; I1 itself near
-/// 713): the ripples of a wind of a knot or two have kd in the thousands.
+/// I1(kd)^2 would overflow a little further on (kd ~ 355, giving 0; I1
+/// itself near 713, giving NaN): the ripples of a wind under 2 kn reach
+/// there.
 pub fn barrier_reflection(kd: f64) -> f64 {
     if kd <= 0.0 {
         return 0.0;
