@@ -312,6 +312,28 @@ fn a_fork_at_300_s_reproduces_the_run_and_swaps_the_controller_there() {
         original["min_clearance_ft"]
     );
     assert!(sk["fork"]["min_clearance_ft"].as_f64().unwrap() > 0.0);
+    // The optimal controller plugs in the same way; a controller that is
+    // not a model in this process (external, an FMU) is bad input.
+    let lqg = fork_of(&log, &dir.path().join("lqg"), &["--controller", "lqg"]);
+    assert_eq!(lqg["first_diff_step"], 6000, "{lqg}");
+    assert_eq!(lqg["fork"]["controller"], "lqg");
+    let o = common::unrep(&[
+        "run",
+        "--from",
+        log.to_str().unwrap(),
+        "--at",
+        "300",
+        "--controller",
+        "external",
+        "--out",
+        dir.path().join("ext").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        common::stderr(&o).contains("known: conning-officer, station-keeper, lqg"),
+        "{}",
+        common::stderr(&o)
+    );
     // A fork that is not a different run: --at past the end is bad input.
     let o = common::unrep(&[
         "run",

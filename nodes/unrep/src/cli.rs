@@ -459,7 +459,7 @@ pub struct EnvelopeArgs {
     /// The scenario whose wind is varied, with a fully developed sea from the wind's
     /// direction; everything else (speed, station, start, current, criteria) is kept.
     pub scenario: PathBuf,
-    /// Controller: conning-officer or station-keeper (default: the scenario's).
+    /// Controller: conning-officer, station-keeper or lqg (default: the scenario's).
     #[arg(long)]
     pub controller: Option<String>,
     /// Model profile (default: the scenario's).

@@ -615,7 +615,7 @@ fn router(a: RouterArgs) -> Done {
 }
 
 /// Controllers that run in process.
-const INPROC_CONTROLLERS: [&str; 3] = ["conning-officer", "station-keeper", "lqg"];
+pub(crate) const INPROC_CONTROLLERS: [&str; 3] = ["conning-officer", "station-keeper", "lqg"];
 
 /// Bad input unless controller `c` (given as `what`) has a model this
 /// process can run.

@@ -96,9 +96,11 @@ fn logged_record(log: &Log) -> (Vec<StepOutputs>, RunRecord) {
 fn fork_scenario(log: &Log, controller: Option<&str>) -> Result<ResolvedScenario, Failure> {
     let mut s = log.scenario.clone();
     if let Some(c) = controller {
-        if !["conning-officer", "station-keeper"].contains(&c) {
+        let known = crate::commands::INPROC_CONTROLLERS;
+        if !known.contains(&c) {
             return Err(bad(format!(
-                "--controller = {c}: a fork runs in process (conning-officer or station-keeper)"
+                "--controller = {c}: a fork runs in process (known: {})",
+                known.join(", ")
             )));
         }
         s.scenario.controller = c.to_string();
