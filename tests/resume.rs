@@ -317,39 +317,27 @@ fn a_fork_at_300_s_reproduces_the_run_and_swaps_the_controller_there() {
     let lqg = fork_of(&log, &dir.path().join("lqg"), &["--controller", "lqg"]);
     assert_eq!(lqg["first_diff_step"], 6000, "{lqg}");
     assert_eq!(lqg["fork"]["controller"], "lqg");
-    let o = common::unrep(&[
-        "run",
-        "--from",
-        log.to_str().unwrap(),
-        "--at",
-        "300",
-        "--controller",
-        "external",
-        "--out",
-        dir.path().join("ext").to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        common::stderr(&o).contains("known: conning-officer, station-keeper, lqg"),
-        "{}",
-        common::stderr(&o)
+    let ext = dir.path().join("ext");
+    let args = ["--at", "300", "--controller", "external"];
+    fork_refused(
+        &log,
+        &ext,
+        &args,
+        "known: conning-officer, station-keeper, lqg",
     );
     // A fork that is not a different run: --at past the end is bad input.
-    let o = common::unrep(&[
-        "run",
-        "--from",
-        log.to_str().unwrap(),
-        "--at",
-        "5000",
-        "--out",
-        dir.path().join("late").to_str().unwrap(),
-    ]);
+    let late = dir.path().join("late");
+    fork_refused(&log, &late, &["--at", "5000"], "--at = 5000");
+}
+
+/// `unrep run --from log ARGS --out out` is bad input, saying `why`.
+fn fork_refused(log: &Path, out: &Path, args: &[&str], why: &str) {
+    let mut all = vec!["run", "--from", log.to_str().unwrap()];
+    all.extend_from_slice(args);
+    all.extend(["--out", out.to_str().unwrap()]);
+    let o = common::unrep(&all);
     assert_eq!(o.status.code(), Some(2));
-    assert!(
-        common::stderr(&o).contains("--at = 5000"),
-        "{}",
-        common::stderr(&o)
-    );
+    assert!(common::stderr(&o).contains(why), "{}", common::stderr(&o));
 }
 
 #[test]
