@@ -87,23 +87,27 @@ impl Notch {
         self.started = true;
     }
 
+    /// The biquad's numerator and denominator (b0, b1, b2), (a0, a1, a2)
+    /// for centre `w0` sampled every `dt_s`.
+    pub fn coefficients(w0: f64, dt_s: f64) -> ([f64; 3], [f64; 3]) {
+        let (z1, z2) = NOTCH_ZETA;
+        let k = w0 / (0.5 * w0 * dt_s).tan();
+        let (k2, w2) = (k * k, w0 * w0);
+        let side = |z: f64| {
+            [
+                k2 + 2.0 * z * w0 * k + w2,
+                2.0 * (w2 - k2),
+                k2 - 2.0 * z * w0 * k + w2,
+            ]
+        };
+        (side(z1), side(z2))
+    }
+
     pub fn update(&mut self, x: f64, w0: f64, dt_s: f64) -> f64 {
         if !self.started {
             self.reset(x);
         }
-        let (z1, z2) = NOTCH_ZETA;
-        let k = w0 / (0.5 * w0 * dt_s).tan();
-        let (k2, w2) = (k * k, w0 * w0);
-        let (b0, b1, b2) = (
-            k2 + 2.0 * z1 * w0 * k + w2,
-            2.0 * (w2 - k2),
-            k2 - 2.0 * z1 * w0 * k + w2,
-        );
-        let (a0, a1, a2) = (
-            k2 + 2.0 * z2 * w0 * k + w2,
-            2.0 * (w2 - k2),
-            k2 - 2.0 * z2 * w0 * k + w2,
-        );
+        let ([b0, b1, b2], [a0, a1, a2]) = Notch::coefficients(w0, dt_s);
         let y = (b0 * x + b1 * self.x[0] + b2 * self.x[1] - a1 * self.y[0] - a2 * self.y[1]) / a0;
         self.x = [x, self.x[0]];
         self.y = [y, self.y[0]];
@@ -429,12 +433,7 @@ mod tests {
         // unit circle below Nyquist (pi/dt = 62.8 rad/s), outside past it,
         // where tan(w0 dt/2) < 0 (at 70 rad/s, tan(1.75) = -5.52).
         let radius = |w0: f64| {
-            let (_, z2) = NOTCH_ZETA;
-            let k = w0 / (0.5 * w0 * dt).tan();
-            let (a0, a2) = (
-                k * k + 2.0 * z2 * w0 * k + w0 * w0,
-                k * k - 2.0 * z2 * w0 * k + w0 * w0,
-            );
+            let (_, [a0, _, a2]) = Notch::coefficients(w0, dt);
             (a2 / a0).sqrt()
         };
         assert!(radius(max_notch_rad_s(dt)) < 1.0);

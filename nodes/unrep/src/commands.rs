@@ -615,11 +615,11 @@ fn router(a: RouterArgs) -> Done {
 }
 
 /// Controllers that run in process.
-pub(crate) const INPROC_CONTROLLERS: [&str; 3] = ["conning-officer", "station-keeper", "lqg"];
+const INPROC_CONTROLLERS: [&str; 3] = ["conning-officer", "station-keeper", "lqg"];
 
 /// Bad input unless controller `c` (given as `what`) has a model this
 /// process can run.
-fn in_process(what: &str, c: &str) -> Result<(), Failure> {
+pub(crate) fn in_process(what: &str, c: &str) -> Result<(), Failure> {
     if INPROC_CONTROLLERS.contains(&c) {
         return Ok(());
     }

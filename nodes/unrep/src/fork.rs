@@ -96,13 +96,7 @@ fn logged_record(log: &Log) -> (Vec<StepOutputs>, RunRecord) {
 fn fork_scenario(log: &Log, controller: Option<&str>) -> Result<ResolvedScenario, Failure> {
     let mut s = log.scenario.clone();
     if let Some(c) = controller {
-        let known = crate::commands::INPROC_CONTROLLERS;
-        if !known.contains(&c) {
-            return Err(bad(format!(
-                "--controller = {c}: a fork runs in process (known: {})",
-                known.join(", ")
-            )));
-        }
+        crate::commands::in_process("--controller (a fork runs in process)", c)?;
         s.scenario.controller = c.to_string();
     }
     Ok(s)
