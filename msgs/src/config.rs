@@ -403,6 +403,13 @@ pub struct Scenario {
     pub checkpoint: Checkpoint,
     #[serde(default)]
     pub restart: Restart,
+    /// Where and when the run is on the earth (docs/hil.md).
+    #[serde(default)]
+    pub geo: GeoConfig,
+    /// The NMEA 0183 / AIS bridge (docs/hil.md): present, the launcher
+    /// starts it with the run.
+    #[serde(default)]
+    pub nmea: Option<Nmea>,
 }
 
 fn one() -> u64 {
@@ -911,6 +918,125 @@ impl Default for Checkpoint {
     }
 }
 
+/// The frame's origin on the WGS-84 ellipsoid and the UTC instant of
+/// simulated time 0 (`crate::geo`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GeoConfig {
+    /// Latitude of the frame's origin, north positive [deg].
+    pub origin_lat_deg: f64,
+    /// Longitude of the frame's origin, east positive [deg].
+    pub origin_lon_deg: f64,
+    /// UTC at simulated time 0, ISO 8601 with offset.
+    pub start_utc: String,
+}
+impl Default for GeoConfig {
+    /// Monterey Bay, off the Naval Postgraduate School where the thesis was written.
+    fn default() -> Self {
+        GeoConfig {
+            origin_lat_deg: 36.70,
+            origin_lon_deg: -122.05,
+            start_utc: "2026-06-15T12:00:00Z".into(),
+        }
+    }
+}
+
+/// The NMEA 0183 / AIS bridge of a run (docs/hil.md has every sentence).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Nmea {
+    /// TCP server for any number of clients, HOST:PORT (loopback unless told otherwise).
+    pub listen: String,
+    /// UDP unicast destinations of every sentence, HOST:PORT each.
+    pub udp_to: Vec<String>,
+    /// A serial device or pty (e.g. one end of a socat pair) written and read like a client.
+    pub serial: Option<PathBuf>,
+    /// Talker IDs: GNSS (RMC, GGA, VTG, ZDA), heading (HDT, THS, ROT),
+    /// steering (RSA, HTD), engine (RPM), wind (MWV). gpsd 3.22 drops
+    /// HE, AG and ER, so the defaults are GP and II.
+    pub talker_gnss: String,
+    pub talker_heading: String,
+    pub talker_steering: String,
+    pub talker_engine: String,
+    pub talker_wind: String,
+    /// Rates by sentence [Hz], overriding the defaults (GNSS 1 Hz, heading 10 Hz, ...).
+    pub rates_hz: std::collections::BTreeMap<String, f64>,
+    /// `gps` (fix quality 1, mode A: what real receivers send) or
+    /// `simulator` (quality 8, mode S: honest, but some devices refuse it).
+    pub gnss_quality: String,
+    /// The supply ship's AIS identity (its name and dimensions come from its hull file).
+    pub supply_mmsi: u32,
+    pub supply_call_sign: String,
+    pub supply_imo: u32,
+    /// AIS ship and cargo type (35: engaged in military operations).
+    pub supply_ship_type: u8,
+    pub supply_destination: String,
+    /// Where a steering device's commands come from: `server` (any client
+    /// of the TCP server, by the helm rule below), `listen:PORT` (a TCP port of
+    /// its own on the listen host), `tcp://HOST:PORT` (the bridge connects to
+    /// the device) or `udp:PORT` (datagrams to that port on the listen host).
+    pub command_from: String,
+    /// Who may steer: `first` (the first client whose command is valid holds
+    /// the helm until it disconnects) or the device's IP address.
+    pub device: String,
+    /// A steering device silent this long has lost the helm [s of simulated time].
+    pub silent_after_s: f64,
+    /// Then: `fail` (the run fails naming the device) or `fallback` (the
+    /// `fallback` controller takes over, recorded as an event).
+    pub on_silent: String,
+    pub fallback: String,
+    /// Speed ordered by a full-ahead engine order (PRC lever 100 %, ETL 05) [kn].
+    pub full_ahead_kn: f64,
+    /// Sentences kept for a client that does not read them; older ones are dropped.
+    pub client_queue: usize,
+    /// Clients served at once; more are refused (and counted).
+    pub max_clients: usize,
+}
+impl Default for Nmea {
+    fn default() -> Self {
+        Nmea {
+            listen: "127.0.0.1:10110".into(),
+            udp_to: vec![],
+            serial: None,
+            talker_gnss: "GP".into(),
+            talker_heading: "II".into(),
+            talker_steering: "II".into(),
+            talker_engine: "II".into(),
+            talker_wind: "WI".into(),
+            rates_hz: Default::default(),
+            gnss_quality: "gps".into(),
+            supply_mmsi: 369_970_187,
+            supply_call_sign: "NHJK".into(),
+            supply_imo: 0,
+            supply_ship_type: 35,
+            supply_destination: "UNREP STATION".into(),
+            command_from: "server".into(),
+            device: "first".into(),
+            silent_after_s: 5.0,
+            on_silent: "fail".into(),
+            fallback: "conning-officer".into(),
+            full_ahead_kn: 25.0,
+            client_queue: 4096,
+            max_clients: 32,
+        }
+    }
+}
+
+/// Sentences the bridge sends and their default rates [Hz] (docs/hil.md).
+pub const NMEA_SENTENCES: [(&str, f64); 11] = [
+    ("RMC", 1.0),
+    ("GGA", 1.0),
+    ("VTG", 1.0),
+    ("ZDA", 1.0),
+    ("HDT", 10.0),
+    ("THS", 10.0),
+    ("ROT", 10.0),
+    ("RSA", 10.0),
+    ("RPM", 1.0),
+    ("MWV", 1.0),
+    ("HTD", 1.0),
+];
+
 // ------------------------------------------------------------ loading
 
 /// A scenario with its hull, after every check: what every node is built from.
@@ -1347,7 +1473,112 @@ impl Scenario {
         self.validate_waves(&c)?;
         self.validate_criteria(&c)?;
         self.validate_conning_officer(&c)?;
-        self.validate_periods_and_network(&c)
+        self.validate_periods_and_network(&c)?;
+        self.validate_geo(&c)?;
+        match &self.nmea {
+            Some(n) => self.validate_nmea(&c, n),
+            None if self.controller == "nmea" => Err(c.fail(
+                "controller",
+                "\"nmea\"",
+                "an NMEA device steers through the bridge: add an [nmea] table (or run with --controller nmea)",
+            )),
+            None => Ok(()),
+        }
+    }
+
+    fn validate_geo(&self, c: &Checker) -> Result<(), ConfigError> {
+        let g = &self.geo;
+        c.finite("geo.origin_lat_deg", g.origin_lat_deg)?;
+        c.finite("geo.origin_lon_deg", g.origin_lon_deg)?;
+        if g.origin_lat_deg.abs() > 85.0 {
+            return Err(c.fail(
+                "geo.origin_lat_deg",
+                g.origin_lat_deg,
+                "must be within 85 deg of the equator",
+            ));
+        }
+        if !(-180.0..=180.0).contains(&g.origin_lon_deg) {
+            return Err(c.fail("geo.origin_lon_deg", g.origin_lon_deg, "must be in [-180, 180]"));
+        }
+        crate::geo::parse_utc(&g.start_utc)
+            .map(drop)
+            .map_err(|e: String| c.fail("geo.start_utc", format!("\"{}\"", g.start_utc), &e))
+    }
+
+    fn validate_nmea(&self, c: &Checker, n: &Nmea) -> Result<(), ConfigError> {
+        let addr = |field: &str, a: &str| {
+            a.parse::<std::net::SocketAddr>().map(drop).map_err(|_| {
+                c.fail(field, format!("\"{a}\""), "must be IP:PORT, e.g. 127.0.0.1:10110")
+            })
+        };
+        addr("nmea.listen", &n.listen)?;
+        for (i, u) in n.udp_to.iter().enumerate() {
+            addr(&format!("nmea.udp_to[{i}]"), u)?;
+        }
+        for (field, t) in [
+            ("nmea.talker_gnss", &n.talker_gnss),
+            ("nmea.talker_heading", &n.talker_heading),
+            ("nmea.talker_steering", &n.talker_steering),
+            ("nmea.talker_engine", &n.talker_engine),
+            ("nmea.talker_wind", &n.talker_wind),
+        ] {
+            if t.len() != 2 || !t.bytes().all(|b| b.is_ascii_uppercase()) {
+                return Err(c.fail(field, format!("\"{t}\""), "must be two capital letters"));
+            }
+        }
+        let base = f64::from(self.base_rate_hz);
+        for (k, hz) in &n.rates_hz {
+            let field = format!("nmea.rates_hz.{k}");
+            if !NMEA_SENTENCES.iter().any(|(s, _)| s == k) {
+                let known: Vec<_> = NMEA_SENTENCES.iter().map(|(s, _)| *s).collect();
+                return Err(c.fail(&field, hz, &format!("unknown sentence (known: {})", known.join(", "))));
+            }
+            c.non_negative(&field, *hz)?;
+            if *hz > base {
+                return Err(c.fail(&field, hz, "must not exceed the base rate (base_rate_hz)"));
+            }
+        }
+        if !["gps", "simulator"].contains(&n.gnss_quality.as_str()) {
+            return Err(c.fail("nmea.gnss_quality", format!("\"{}\"", n.gnss_quality), "must be `gps` or `simulator`"));
+        }
+        if !(100_000_000..=999_999_999).contains(&n.supply_mmsi) {
+            return Err(c.fail("nmea.supply_mmsi", n.supply_mmsi, "must have 9 digits"));
+        }
+        if n.supply_imo > 999_999_999 {
+            return Err(c.fail("nmea.supply_imo", n.supply_imo, "must have at most 9 digits (0: not available)"));
+        }
+        for (field, t, max) in [
+            ("nmea.supply_call_sign", &n.supply_call_sign, 7),
+            ("nmea.supply_destination", &n.supply_destination, 20),
+        ] {
+            let ok = t.len() <= max && t.bytes().all(|b| (0x20..0x60).contains(&b));
+            if !ok {
+                return Err(c.fail(field, format!("\"{t}\""), &format!("must be at most {max} characters of AIS text (capitals, digits, space and punctuation)")));
+            }
+        }
+        let cf = &n.command_from;
+        let cf_ok = cf == "server"
+            || cf.strip_prefix("listen:").is_some_and(|p| p.parse::<u16>().is_ok())
+            || cf.strip_prefix("udp:").is_some_and(|p| p.parse::<u16>().is_ok())
+            || cf.strip_prefix("tcp://").is_some_and(|a| a.parse::<std::net::SocketAddr>().is_ok());
+        if !cf_ok {
+            return Err(c.fail("nmea.command_from", format!("\"{cf}\""), "must be `server`, `listen:PORT`, `tcp://IP:PORT` or `udp:PORT`"));
+        }
+        if n.device != "first" && n.device.parse::<std::net::IpAddr>().is_err() {
+            return Err(c.fail("nmea.device", format!("\"{}\"", n.device), "must be `first` or an IP address"));
+        }
+        c.positive("nmea.silent_after_s", n.silent_after_s)?;
+        if !["fail", "fallback"].contains(&n.on_silent.as_str()) {
+            return Err(c.fail("nmea.on_silent", format!("\"{}\"", n.on_silent), "must be `fail` or `fallback`"));
+        }
+        if !["conning-officer", "station-keeper", "lqg"].contains(&n.fallback.as_str()) {
+            return Err(c.fail("nmea.fallback", format!("\"{}\"", n.fallback), "must be a built-in controller (conning-officer, station-keeper, lqg)"));
+        }
+        c.positive("nmea.full_ahead_kn", n.full_ahead_kn)?;
+        if n.client_queue == 0 || n.max_clients == 0 {
+            return Err(c.fail("nmea.client_queue", n.client_queue, "client_queue and max_clients must be at least 1"));
+        }
+        Ok(())
     }
 
     fn validate_run(&self, c: &Checker) -> Result<(), ConfigError> {

@@ -7,12 +7,14 @@
 //! - [`flow`]: the lockstep data flow (who reads whom, periods, [`flow::Msg`]);
 //! - [`control`]: the control messages of a run over a transport;
 //! - [`Node`]: the call sequence every node model implements;
+//! - [`geo`]: the run on the earth (WGS-84 positions, UTC);
 //! - [`geometry`]: the supply ship's motion and the separations derived from it;
 //! - [`StateHash`]: the run fingerprint over every output's bit pattern.
 
 pub mod config;
 pub mod control;
 pub mod flow;
+pub mod geo;
 pub mod geometry;
 pub mod messages;
 pub mod rng;
@@ -25,9 +27,10 @@ pub use time::{Clock, SimTime};
 use sha2::{Digest, Sha256};
 
 /// Controllers a scenario may name: the thesis's conning officer, the
-/// station keeper (docs/controllers.md), or `external` (a controller process
-/// started separately, in any language, that speaks this contract).
-pub const CONTROLLERS: &[&str] = &["conning-officer", "station-keeper", "lqg", "external"];
+/// station keeper (docs/controllers.md), `external` (a controller process
+/// started separately, in any language, that speaks this contract), or
+/// `nmea` (a device that steers through the NMEA 0183 bridge, docs/hil.md).
+pub const CONTROLLERS: &[&str] = &["conning-officer", "station-keeper", "lqg", "external", "nmea"];
 
 /// The names of the nodes, in hash and data-flow order.
 pub const NODE_NAMES: [&str; 4] = ["plant", "disturbance", "sensor", "controller"];

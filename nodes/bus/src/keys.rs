@@ -72,6 +72,14 @@ impl Keys {
     pub fn failed_all(&self) -> String {
         format!("unrep/{}/ctl/failed/*", self.run)
     }
+    /// The orders in force of the NMEA bridge (`unrep_nmea::Held`), for the device helm.
+    pub fn nmea_held(&self) -> String {
+        format!("unrep/{}/nmea/held", self.run)
+    }
+    /// The NMEA bridge's traffic, in batches, for the recorder.
+    pub fn nmea_log(&self) -> String {
+        format!("unrep/{}/nmea/log", self.run)
+    }
     /// The last chunk after `prefix/` of `key`, e.g. the node of `out/<node>`.
     pub fn suffix<'k>(&self, key: &'k str, what: &str) -> Option<&'k str> {
         key.strip_prefix(&format!("unrep/{}/{what}/", self.run))

@@ -1,0 +1,464 @@
+//! The bridge's logic, without its sockets: which sentences are due at a
+//! step and what they say, what a device's line means, who holds the helm,
+//! and the counts summary.json reports. The transport around it
+//! (`unrep_orchestra::nmea_host`) feeds it the run's outputs and the
+//! devices' lines, and sends what it returns.
+
+use crate::ais::{self, Position, Static};
+use crate::command::{order_of, Order, COMMANDS};
+use crate::device::{silent, Held};
+use crate::frame::{parse, Reject};
+use crate::sentences::{encode, htd, OwnShip, Steering, Talkers};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use unrep_msgs::config::{Nmea, FPS_PER_KN, NMEA_SENTENCES};
+use unrep_msgs::geo::{Geo, M_PER_FT};
+use unrep_msgs::{geometry, Command, ResolvedScenario, ShipState};
+
+/// Rejected lines kept with their text per kind, for the summary.
+pub const EXAMPLES_PER_KIND: usize = 5;
+
+/// A client of the bridge, as the transport names it.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Client {
+    /// `tcp://IP:PORT`, `udp://IP:PORT`, `serial:PATH`, `device:...`.
+    pub name: String,
+    /// Its IP address, if it has one.
+    pub ip: Option<std::net::IpAddr>,
+    /// It came in through the command channel of its own (`command_from` other than `server`).
+    pub command_channel: bool,
+}
+
+/// An event of the bridge (summary.json `nmea.events`, the `/nmea/events` channel).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BridgeEvent {
+    pub event: String,
+    pub t_s: f64,
+    pub detail: String,
+}
+
+/// What the bridge counted (summary.json `nmea`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Stats {
+    /// Sentences sent, by formatter (VDM counts fragments).
+    pub sent: BTreeMap<String, u64>,
+    /// Lines received, every kind.
+    pub received: u64,
+    /// Commands applied, by formatter.
+    pub applied: BTreeMap<String, u64>,
+    /// Well-formed sentences that are not commands, ignored.
+    pub ignored: u64,
+    /// Lines not applied, by reason (`frame::Reject`).
+    pub rejected: BTreeMap<String, u64>,
+    /// A few rejected lines of each reason, with why.
+    pub rejected_examples: BTreeMap<String, Vec<String>>,
+    /// Sentences a slow client lost (its oldest first).
+    pub dropped_for_slow_clients: u64,
+    pub clients_connected: u64,
+    pub clients_refused: u64,
+    pub events: Vec<BridgeEvent>,
+}
+
+impl Stats {
+    pub fn reject(&mut self, why: Reject, line: &[u8], detail: &str) {
+        *self.rejected.entry(why.name().into()).or_default() += 1;
+        let ex = self.rejected_examples.entry(why.name().into()).or_default();
+        if ex.len() < EXAMPLES_PER_KIND {
+            let text: String = String::from_utf8_lossy(&line[..line.len().min(100)])
+                .chars()
+                .map(|c| if c.is_control() { '.' } else { c })
+                .collect();
+            ex.push(format!("{}: {detail}", text.trim_end_matches('.')));
+        }
+    }
+}
+
+/// What became of a device's line.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Verdict {
+    /// A command applied; the orders in force are now these.
+    Applied(Held),
+    Ignored,
+    Rejected(Reject, String),
+}
+
+/// The bridge of a run.
+pub struct Bridge {
+    s: ResolvedScenario,
+    n: Nmea,
+    geo: Geo,
+    talkers: Talkers,
+    /// (sentence, period in base steps; 0 = off).
+    schedule: Vec<(&'static str, u64)>,
+    /// The run is steered by the device.
+    steering: bool,
+    command: Option<Command>,
+    held: Held,
+    /// The client holding the helm.
+    helm: Option<Client>,
+    ais_static: Static,
+    ais_every_steps: u64,
+    static_every_steps: u64,
+    static_seq: u8,
+    silent_reported: bool,
+    pub stats: Stats,
+}
+
+impl Bridge {
+    pub fn new(s: &ResolvedScenario) -> Bridge {
+        let n = s.scenario.nmea.clone().unwrap_or_default();
+        let clock = s.clock();
+        let steps_of = |period_s: f64| clock.steps_in(period_s).max(1);
+        let schedule = NMEA_SENTENCES
+            .iter()
+            .map(|(k, default)| {
+                let hz = n.rates_hz.get(*k).copied().unwrap_or(*default);
+                (*k, if hz > 0.0 { steps_of(1.0 / hz) } else { 0 })
+            })
+            .collect();
+        let h = &s.supply_hull.principal;
+        let half = |ft: f64| (ft * M_PER_FT / 2.0).round();
+        let name: String = s
+            .supply_hull
+            .name
+            .to_ascii_uppercase()
+            .chars()
+            .filter(|c| (' '..'`').contains(c))
+            .take(20)
+            .collect();
+        Bridge {
+            ais_static: Static {
+                mmsi: n.supply_mmsi,
+                imo: n.supply_imo,
+                call_sign: n.supply_call_sign.clone(),
+                name,
+                ship_type: n.supply_ship_type,
+                to_bow_m: half(h.length_ft) as u16,
+                to_stern_m: half(h.length_ft) as u16,
+                to_port_m: half(h.beam_ft) as u8,
+                to_starboard_m: half(h.beam_ft) as u8,
+                epfd: 1,
+                eta: None,
+                draught_m: h.draft_ft * M_PER_FT,
+                destination: n.supply_destination.clone(),
+            },
+            ais_every_steps: steps_of(ais::reporting_interval_s(s.scenario.supply.speed_kn)),
+            static_every_steps: steps_of(ais::STATIC_INTERVAL_S),
+            static_seq: 0,
+            geo: Geo::of(s),
+            talkers: Talkers::of(&n),
+            schedule,
+            steering: s.scenario.controller == "nmea",
+            command: None,
+            held: Held::default(),
+            helm: None,
+            silent_reported: false,
+            stats: Stats::default(),
+            n,
+            s: s.clone(),
+        }
+    }
+
+    /// The orders in force.
+    pub fn held(&self) -> &Held {
+        &self.held
+    }
+
+    /// The controller's latest command (for HTD's echo).
+    pub fn on_command(&mut self, c: &Command) {
+        self.command = Some(*c);
+    }
+
+    /// What the own ship's sensors show with the plant in state `st`.
+    pub fn own_ship(&self, st: &ShipState) -> OwnShip {
+        let (cn, ce) = geometry::current_fps(&self.s);
+        let (sp, cp) = st.heading_rad.sin_cos();
+        let (u, v) = (st.surge_fps, st.sway_fps);
+        let (vn, ve) = (u * cp - v * sp + cn, u * sp + v * cp + ce);
+        let (lat, lon) = self.geo.lat_lon_deg(st.x_north_ft, st.y_east_ft);
+        // Apparent wind: the air's velocity relative to the ship (the wind
+        // blows toward from_deg + 180), and the direction it comes from,
+        // relative to the bow.
+        let w = &self.s.scenario.wind;
+        let (sf, cf) = w.from_deg.to_radians().sin_cos();
+        let wf = w.speed_kn * FPS_PER_KN;
+        let (an, ae) = (-wf * cf - vn, -wf * sf - ve);
+        let from = (-ae).atan2(-an) - st.heading_rad;
+        OwnShip {
+            utc: self.geo.utc(st.time.t_ns),
+            lat_deg: lat,
+            lon_deg: lon,
+            sog_kn: vn.hypot(ve) / FPS_PER_KN,
+            cog_deg: ve.atan2(vn).to_degrees(),
+            heading_deg: st.heading_rad.to_degrees(),
+            rot_deg_min: st.yaw_rate_rad_s.to_degrees() * 60.0,
+            rudder_iec_deg: -st.rudder_deg,
+            shaft_rpm: st.shaft_rps * 60.0,
+            wind_rel_deg: from.to_degrees(),
+            wind_rel_kn: an.hypot(ae) / FPS_PER_KN,
+        }
+    }
+
+    /// Every sentence due at the plant's step `st.time.step`, in order.
+    pub fn on_plant(&mut self, st: &ShipState) -> Vec<String> {
+        let k = st.time.step;
+        let o = self.own_ship(st);
+        let mut out = vec![];
+        for (kind, every) in self.schedule.clone() {
+            if every == 0 || !k.is_multiple_of(every) {
+                continue;
+            }
+            let line = if kind == "HTD" {
+                if !self.steering {
+                    continue;
+                }
+                htd(&self.steering_state(&o), &self.talkers.steering)
+            } else {
+                match encode(kind, &o, &self.talkers) {
+                    Some(l) => l,
+                    None => continue,
+                }
+            };
+            *self.stats.sent.entry(kind.into()).or_default() += 1;
+            out.push(line);
+        }
+        if k.is_multiple_of(self.ais_every_steps) {
+            out.push(self.supply_position(st));
+            *self.stats.sent.entry("VDM".into()).or_default() += 1;
+        }
+        if k.is_multiple_of(self.static_every_steps) {
+            let seq = self.static_seq;
+            self.static_seq = (seq + 1) % 10;
+            out.extend(ais::static_report(&self.ais_static, "AI", seq, 'A'));
+            *self.stats.sent.entry("VDM".into()).or_default() += 2;
+        }
+        if self.steering && !self.silent_reported && silent(&self.held, st.time.t_ns, self.n.silent_after_s) {
+            self.silent_reported = true;
+            let detail = format!(
+                "no valid command for {} s from {}; on_silent = {}",
+                self.n.silent_after_s,
+                self.held.device.clone().unwrap_or_else(|| crate::device::source_name(&self.n)),
+                self.n.on_silent
+            );
+            self.event("controller_silent", st.time.t_s(), detail);
+        }
+        out
+    }
+
+    fn steering_state(&self, o: &OwnShip) -> Steering {
+        let c = self.command.unwrap_or_default();
+        let (mode, hts) = match self.held.steer {
+            Some(Order::Rudder { .. }) => ('R', None),
+            Some(Order::Heading { heading_deg, mode }) => {
+                (if mode == 'A' { 'H' } else { mode }, Some(heading_deg))
+            }
+            _ => ('M', None),
+        };
+        Steering {
+            mode,
+            rudder_iec_deg: -c.rudder_cmd_deg,
+            rudder_limit_deg: self.s.hull.rudder.stop_deg,
+            heading_to_steer_deg: hts,
+            heading_deg: o.heading_deg,
+        }
+    }
+
+    /// The supply ship's position report at the plant's time.
+    fn supply_position(&self, st: &ShipState) -> String {
+        let t_s = st.time.t_s();
+        let (n, e) = geometry::supply_position_ft(&self.s, t_s);
+        let sup = &self.s.scenario.supply;
+        let utc = self.geo.utc(st.time.t_ns);
+        ais::position_report(
+            &Position {
+                mmsi: self.n.supply_mmsi,
+                status: 3, // restricted manoeuvrability: replenishment under way (COLREG 3(g))
+                rot_deg_min: Some(0.0),
+                sog_kn: Some(sup.speed_kn),
+                high_accuracy: true,
+                lat_lon_deg: Some(self.geo.lat_lon_deg(n, e)),
+                cog_deg: Some(sup.course_deg),
+                heading_deg: Some(sup.course_deg.rem_euclid(360.0).round() as u16 % 360),
+                second: Some(chrono::Timelike::second(&utc) as u8),
+            },
+            "AI",
+        )
+    }
+
+    fn event(&mut self, event: &str, t_s: f64, detail: String) {
+        self.stats.events.push(BridgeEvent {
+            event: event.into(),
+            t_s,
+            detail,
+        });
+    }
+
+    /// A line from `who` at simulated time `t_ns` (the latest step the bridge has seen).
+    pub fn on_line(&mut self, who: &Client, line: &[u8], t_ns: i64) -> Verdict {
+        self.stats.received += 1;
+        let v = self.judge(who, line, t_ns);
+        match &v {
+            Verdict::Applied(_) => {}
+            Verdict::Ignored => self.stats.ignored += 1,
+            Verdict::Rejected(why, detail) => self.stats.reject(*why, line, detail),
+        }
+        v
+    }
+
+    fn judge(&mut self, who: &Client, line: &[u8], t_ns: i64) -> Verdict {
+        let p = match parse(line) {
+            Ok(p) => p,
+            Err(why) => return Verdict::Rejected(why, format!("{} from {}", why.name(), who.name)),
+        };
+        let order = match order_of(&p, self.n.full_ahead_kn) {
+            Ok(Some(o)) => o,
+            Ok(None) => return Verdict::Ignored,
+            Err((why, detail)) => return Verdict::Rejected(why, detail),
+        };
+        if let Err(why) = self.may_steer(who) {
+            return Verdict::Rejected(Reject::Refused, why);
+        }
+        if self.helm.is_none() {
+            self.event(
+                "helm_taken",
+                t_ns as f64 * 1e-9,
+                format!("{} holds the helm (nmea.device = {})", who.name, self.n.device),
+            );
+            self.helm = Some(who.clone());
+        }
+        match order {
+            Order::Engine { .. } => self.held.engine = Some(order),
+            _ => self.held.steer = Some(order),
+        }
+        self.held.last_t_ns = Some(t_ns);
+        self.held.device = Some(who.name.clone());
+        *self.stats.applied.entry(p.kind.into()).or_default() += 1;
+        Verdict::Applied(self.held.clone())
+    }
+
+    /// Whether `who` may give commands now (docs/hil.md, "Who may steer").
+    fn may_steer(&self, who: &Client) -> Result<(), String> {
+        if !self.steering {
+            return Err(format!(
+                "{}: the run's controller is `{}`, not `nmea`: the bridge is read-only",
+                who.name, self.s.scenario.controller
+            ));
+        }
+        if self.n.command_from != "server" && !who.command_channel {
+            return Err(format!(
+                "{}: commands come from {} only (nmea.command_from)",
+                who.name, self.n.command_from
+            ));
+        }
+        if let Some(h) = &self.helm {
+            if h != who {
+                return Err(format!("{}: {} holds the helm", who.name, h.name));
+            }
+            return Ok(());
+        }
+        match self.n.device.parse::<std::net::IpAddr>() {
+            Ok(ip) if who.ip != Some(ip) => Err(format!(
+                "{}: only the device at {ip} may steer (nmea.device)",
+                who.name
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    /// `who` is gone: if it held the helm, the helm is free again (the
+    /// orders in force stay until the next device's, or the silence rule).
+    pub fn on_disconnect(&mut self, who: &Client, t_ns: i64) {
+        if self.helm.as_ref() == Some(who) {
+            self.helm = None;
+            self.event(
+                "helm_released",
+                t_ns as f64 * 1e-9,
+                format!("{} disconnected", who.name),
+            );
+        }
+    }
+
+    pub fn is_command(kind: &str) -> bool {
+        COMMANDS.contains(&kind)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use unrep_msgs::config::Nmea;
+
+    fn scenario(controller: &str) -> ResolvedScenario {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/scenarios");
+        let mut s = unrep_msgs::config::load_scenario(&dir.join("unrep-calm.toml"), None, None).unwrap();
+        s.scenario.nmea = Some(Nmea::default());
+        s.scenario.controller = controller.into();
+        s
+    }
+
+    fn client(port: u16) -> Client {
+        Client {
+            name: format!("tcp://127.0.0.1:{port}"),
+            ip: Some([127, 0, 0, 1].into()),
+            command_channel: false,
+        }
+    }
+
+    #[test]
+    fn rates_follow_real_sensors_and_ais_follows_m1371() {
+        let s = scenario("conning-officer");
+        let mut b = Bridge::new(&s);
+        let mut st = unrep_msgs::geometry::initial_ship_state(&s);
+        let mut count: BTreeMap<String, u64> = BTreeMap::new();
+        // 60 s at 20 Hz.
+        for k in 0..1200 {
+            st.time = s.clock().at(k);
+            for l in b.on_plant(&st) {
+                *count.entry(l[3..6].to_string()).or_default() += 1;
+            }
+        }
+        assert_eq!(count["RMC"], 60);
+        assert_eq!(count["HDT"], 600);
+        // The supply ship at 14 kn: a report every 10 s (6 in 60 s), static
+        // data at the start (two fragments); no HTD while the bridge only watches.
+        assert_eq!(s.scenario.supply.speed_kn, 14.0);
+        assert_eq!(count["VDM"], 6 + 2);
+        assert!(!count.contains_key("HTD"));
+    }
+
+    #[test]
+    fn apparent_wind_from_ahead_adds_the_ships_speed() {
+        let mut s = scenario("conning-officer");
+        s.scenario.wind.speed_kn = 10.0;
+        s.scenario.wind.from_deg = 90.0;
+        let b = Bridge::new(&s);
+        let mut st = unrep_msgs::geometry::initial_ship_state(&s);
+        st.heading_rad = 90f64.to_radians();
+        st.surge_fps = 15.0 * FPS_PER_KN;
+        let o = b.own_ship(&st);
+        assert!((o.wind_rel_kn - 25.0).abs() < 1e-9, "{}", o.wind_rel_kn);
+        assert!(o.wind_rel_deg.rem_euclid(360.0).min(360.0 - o.wind_rel_deg.rem_euclid(360.0)) < 1e-9);
+        assert!((o.cog_deg - 90.0).abs() < 1e-9 && (o.sog_kn - 15.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn one_device_holds_the_helm_and_a_second_client_is_refused() {
+        let s = scenario("nmea");
+        let mut b = Bridge::new(&s);
+        let ror = |deg: f64| crate::frame::frame('$', &format!("IIROR,{deg:.1},A,,V,B"));
+        let (a, c) = (client(5000), client(5001));
+        assert!(matches!(b.on_line(&a, ror(-5.0).as_bytes(), 1), Verdict::Applied(_)));
+        let v = b.on_line(&c, ror(10.0).as_bytes(), 2);
+        assert!(matches!(v, Verdict::Rejected(Reject::Refused, _)), "{v:?}");
+        assert_eq!(b.held().steer, Some(Order::Rudder { rudder_cmd_deg: 5.0 }));
+        assert_eq!(b.stats.rejected["refused"], 1);
+        // The holder leaves: the next device takes the helm, recorded.
+        b.on_disconnect(&a, 3);
+        assert!(matches!(b.on_line(&c, ror(10.0).as_bytes(), 4), Verdict::Applied(_)));
+        let ev: Vec<_> = b.stats.events.iter().map(|e| e.event.as_str()).collect();
+        assert_eq!(ev, ["helm_taken", "helm_released", "helm_taken"]);
+        // A bridge that only watches refuses every command.
+        let mut w = Bridge::new(&scenario("conning-officer"));
+        assert!(matches!(w.on_line(&a, ror(1.0).as_bytes(), 1), Verdict::Rejected(Reject::Refused, _)));
+    }
+}

@@ -1,0 +1,294 @@
+//! The device helm: the controller node of a run steered by an NMEA device
+//! (`controller = "nmea"`). Deterministic given the orders it is handed:
+//! at step k it turns the orders in force ([`Held`]: what the bridge
+//! accepted from the device, stamped with simulated time) and the
+//! measurement of step k-1 into the step's [`Command`]. A rudder order goes
+//! to the steering gear as given (within the hull's rudder stops); a heading
+//! to steer is held by the project's helm (the conning officer's, with its
+//! wave filter and gain schedule, `unrep_controller::guidance::Helm`); an
+//! engine order becomes the steady-running torque of that speed or shaft
+//! speed (Ch. IV A's torque table, Eqs. 10-15 at rest).
+//!
+//! A device silent for `[nmea] silent_after_s` of simulated time has lost
+//! the helm: the step fails naming the device (`on_silent = "fail"`) or the
+//! scenario's fallback controller, stepped all along so that its filters
+//! are warm, takes over (`"fallback"`).
+
+use crate::command::Order;
+use serde::{Deserialize, Serialize};
+use unrep_controller::{guidance::Helm, Controller, TorqueSchedule};
+use unrep_msgs::{
+    config::{Nmea, FPS_PER_KN},
+    Command, Measurement, Node, NodeError, Phase, ResolvedScenario, SimTime,
+};
+
+/// The orders in force, as the bridge publishes them on `nmea/held`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Held {
+    /// The last steering order (rudder or heading to steer).
+    pub steer: Option<Order>,
+    /// The last engine order.
+    pub engine: Option<Order>,
+    /// Simulated time of the last command accepted [ns] (None: none yet).
+    pub last_t_ns: Option<i64>,
+    /// The device holding the helm, as the bridge names it.
+    pub device: Option<String>,
+}
+
+/// True when the device has been silent for longer than `silent_after_s`
+/// at `t_ns` (the start of the run counts as its last word).
+pub fn silent(held: &Held, t_ns: i64, silent_after_s: f64) -> bool {
+    let last = held.last_t_ns.unwrap_or(0);
+    (t_ns - last) as f64 * 1e-9 > silent_after_s
+}
+
+/// What the device helm does when the device falls silent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum OnSilent {
+    Fail,
+    Fallback,
+}
+
+/// The device helm (see the module's documentation).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DeviceHelm {
+    helm: Helm,
+    torque: TorqueSchedule,
+    /// sqrt(K2/K1): shaft speed per unit surge speed at steady running [rev/ft].
+    rps_per_fps: f64,
+    rudder_stop_deg: f64,
+    /// Before the first order: hold the start heading and speed.
+    start_heading_rad: f64,
+    start_speed_kn: f64,
+    silent_after_s: f64,
+    on_silent: OnSilent,
+    fallback: Option<Controller>,
+    /// The fallback has the helm (from the step it took it at).
+    pub fallen_back_at: Option<u64>,
+    /// Who the failure message names.
+    source: String,
+}
+
+impl DeviceHelm {
+    /// The helm of scenario `s` (whose `[nmea]` table is present: checked
+    /// at load for `controller = "nmea"`).
+    pub fn new(s: &ResolvedScenario) -> Result<DeviceHelm, String> {
+        let n = s.scenario.nmea.clone().unwrap_or_default();
+        let d = unrep_plant::derive(&s.hull, s.profile());
+        let on_silent = if n.on_silent == "fallback" {
+            OnSilent::Fallback
+        } else {
+            OnSilent::Fail
+        };
+        let fallback = match on_silent {
+            OnSilent::Fallback => {
+                let mut f = s.clone();
+                f.scenario.controller = n.fallback.clone();
+                Some(Controller::new(&f)?)
+            }
+            OnSilent::Fail => None,
+        };
+        let g = unrep_controller::default_helm(s.profile());
+        let dt_s = s.clock().dt_s() * f64::from(s.scenario.periods.controller);
+        let corrected = s.profile() == unrep_msgs::Profile::Corrected;
+        let nominal = s.hull.principal.nominal_speed_kn * FPS_PER_KN;
+        let helm = Helm::new(
+            g.heading_gain,
+            g.integral_per_s,
+            g.yaw_damping_s,
+            if corrected { nominal } else { 0.0 },
+            if corrected {
+                unrep_controller::CORRECTED_WAVE_FILTER_S
+            } else {
+                0.0
+            },
+            dt_s,
+        )
+        .with_weather(if corrected {
+            unrep_controller::guidance::Weather::from_scenario(s)
+        } else {
+            None
+        });
+        Ok(DeviceHelm {
+            helm,
+            rps_per_fps: (d.K2 / d.K1).sqrt(),
+            torque: TorqueSchedule::new(&s.hull.engine, d),
+            rudder_stop_deg: s.hull.rudder.stop_deg,
+            start_heading_rad: s.scenario.supply.course_deg.to_radians(),
+            start_speed_kn: s.scenario.receiver.start_speed_kn,
+            silent_after_s: n.silent_after_s,
+            on_silent,
+            fallback,
+            fallen_back_at: None,
+            source: source_name(&n),
+        })
+    }
+
+    /// The command of step `time` from the measurement of step k-1 and the
+    /// orders in force.
+    pub fn command(
+        &mut self,
+        time: SimTime,
+        m: &Measurement,
+        held: &Held,
+    ) -> Result<Command, NodeError> {
+        let fb = match &mut self.fallback {
+            Some(f) => Some(f.step(time, m)?),
+            None => None,
+        };
+        if self.fallen_back_at.is_none() && silent(held, time.t_ns, self.silent_after_s) {
+            let who = held.device.clone().unwrap_or_else(|| self.source.clone());
+            let since = held.last_t_ns.unwrap_or(0) as f64 * 1e-9;
+            match self.on_silent {
+                OnSilent::Fail => {
+                    return Err(NodeError::new(
+                        "controller",
+                        time,
+                        format!(
+                            "controller_silent: the NMEA device {who} sent no valid command since t = {since:.2} s (nmea.silent_after_s = {})",
+                            self.silent_after_s
+                        ),
+                    ))
+                }
+                OnSilent::Fallback => self.fallen_back_at = Some(time.step),
+            }
+        }
+        if let (Some(_), Some(c)) = (self.fallen_back_at, fb) {
+            return Ok(c);
+        }
+        let (rudder_cmd_deg, heading_cmd_rad) = match held.steer {
+            Some(Order::Rudder { rudder_cmd_deg }) => (
+                rudder_cmd_deg.clamp(-self.rudder_stop_deg, self.rudder_stop_deg),
+                m.heading_rad,
+            ),
+            Some(Order::Heading { heading_deg, .. }) => {
+                let h = heading_deg.to_radians();
+                (self.helm.rudder_deg(h, m, self.rudder_stop_deg), h)
+            }
+            _ => {
+                let h = self.start_heading_rad;
+                (self.helm.rudder_deg(h, m, self.rudder_stop_deg), h)
+            }
+        };
+        let (speed_cmd_kn, torque_cmd_lbf_ft) = match held.engine {
+            Some(Order::Engine {
+                shaft_rps: Some(n), ..
+            }) => (
+                n / self.rps_per_fps / FPS_PER_KN,
+                self.torque.predicted_lbf_ft(n / self.rps_per_fps / FPS_PER_KN),
+            ),
+            Some(Order::Engine {
+                speed_kn: Some(v), ..
+            }) => (v, self.torque.torque_lbf_ft(v)),
+            _ => (
+                self.start_speed_kn,
+                self.torque.torque_lbf_ft(self.start_speed_kn),
+            ),
+        };
+        Ok(Command {
+            time,
+            rudder_cmd_deg,
+            torque_cmd_lbf_ft,
+            speed_cmd_kn,
+            heading_cmd_rad,
+            phase: Phase::Approach,
+        })
+    }
+}
+
+/// How a failure names the device before it has spoken: where its commands come from.
+pub fn source_name(n: &Nmea) -> String {
+    match n.command_from.as_str() {
+        "server" => format!("on tcp://{} (device {})", n.listen, n.device),
+        other => format!("on {other}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario(on_silent: &str) -> ResolvedScenario {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/scenarios");
+        let mut s = unrep_msgs::config::load_scenario(&dir.join("unrep-calm.toml"), None, None).unwrap();
+        s.scenario.profile = unrep_msgs::Profile::Corrected;
+        s.scenario.nmea = Some(Nmea {
+            on_silent: on_silent.into(),
+            ..Nmea::default()
+        });
+        s
+    }
+
+    fn meas() -> Measurement {
+        Measurement {
+            surge_fps: 20.0 * FPS_PER_KN,
+            ..Measurement::default()
+        }
+    }
+
+    #[test]
+    fn a_rudder_order_reaches_the_gear_with_the_simulators_sign_and_stops() {
+        let s = scenario("fail");
+        let mut h = DeviceHelm::new(&s).unwrap();
+        let t = s.clock().at(20);
+        let mut held = Held {
+            steer: Some(Order::Rudder { rudder_cmd_deg: 50.0 }),
+            last_t_ns: Some(t.t_ns),
+            ..Held::default()
+        };
+        let c = h.command(t, &meas(), &held).unwrap();
+        assert_eq!(c.rudder_cmd_deg, s.hull.rudder.stop_deg);
+        held.steer = Some(Order::Rudder { rudder_cmd_deg: -7.5 });
+        assert_eq!(h.command(t, &meas(), &held).unwrap().rudder_cmd_deg, -7.5);
+    }
+
+    #[test]
+    fn a_heading_to_starboard_gives_starboard_rudder_and_an_rpm_order_its_steady_torque() {
+        let s = scenario("fail");
+        let mut h = DeviceHelm::new(&s).unwrap();
+        let d = unrep_plant::derive(&s.hull, s.profile());
+        let t = s.clock().at(1);
+        let held = Held {
+            steer: Some(Order::Heading { heading_deg: 20.0, mode: 'H' }),
+            engine: Some(Order::Engine { speed_kn: None, shaft_rps: Some(1.5) }),
+            last_t_ns: Some(0),
+            device: None,
+        };
+        let c = h.command(t, &meas(), &held).unwrap();
+        // Positive rudder turns to port: a turn to starboard needs negative rudder.
+        assert!(c.rudder_cmd_deg < 0.0, "{}", c.rudder_cmd_deg);
+        // Eq. 10b at rest: K5 Q = K4 N^2 + K3 N.
+        let q = (d.K4 * 1.5 * 1.5 + d.K3 * 1.5) / d.K5;
+        assert!((c.torque_cmd_lbf_ft - q).abs() < 1e-6 * q, "{} {q}", c.torque_cmd_lbf_ft);
+    }
+
+    #[test]
+    fn a_silent_device_fails_the_step_or_hands_over_to_the_fallback() {
+        let s = scenario("fail");
+        let mut h = DeviceHelm::new(&s).unwrap();
+        let late = s.clock().at(20 * 6); // 6 s, past the 5 s default
+        let e = h.command(late, &meas(), &Held::default()).unwrap_err();
+        assert!(e.to_string().contains("controller_silent") && e.to_string().contains("6.00 s"), "{e}");
+        let early = s.clock().at(20 * 4);
+        assert!(h.command(early, &meas(), &Held::default()).is_ok());
+
+        let s = scenario("fallback");
+        let mut h = DeviceHelm::new(&s).unwrap();
+        let mut co = Controller::new(&{
+            let mut f = s.clone();
+            f.scenario.controller = "conning-officer".into();
+            f
+        })
+        .unwrap();
+        for k in 0..=(20 * 6) {
+            let t = s.clock().at(k);
+            let want = co.step(t, &meas()).unwrap();
+            let got = h.command(t, &meas(), &Held::default()).unwrap();
+            if k > 20 * 5 {
+                assert_eq!(got, want, "step {k}: the fallback's own command");
+            }
+        }
+        assert_eq!(h.fallen_back_at, Some(20 * 5 + 1));
+    }
+}
