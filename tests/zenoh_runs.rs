@@ -157,7 +157,10 @@ fn the_log_reads_back_in_rust_and_python_and_rebuilds_the_trajectory() {
     // Foxglove's map: LocationFix fixes start at the origin's latitude.
     let fixes: Vec<(u64, serde_json::Value)> = topic(&buf, "/supply/fix");
     assert!(
-        (fixes[0].1["latitude"].as_f64().unwrap() - unrep_recorder::ORIGIN_LAT_DEG).abs() < 1e-12
+        (fixes[0].1["latitude"].as_f64().unwrap()
+            - unrep_msgs::config::GeoConfig::default().origin_lat_deg)
+            .abs()
+            < 1e-12
     );
     // The Python mcap package reads the same file.
     let py = common::python_with(&["mcap"]);

@@ -8,6 +8,7 @@
 //!   steps it, the host loop moves its inputs and outputs);
 //! - [`recorder_host`]: the recorder as a process ([`recorder_host::Recording`]
 //!   decides what goes into the log);
+//! - [`nmea_host`]: the NMEA 0183 / AIS bridge as a process (devices in and out);
 //! - [`replay`]: `unrep verify` and `unrep replay` of logged runs (and
 //!   reading logs, with their chain of parents);
 //! - [`resume`]: where a logged run can continue, and what it restores;
@@ -21,6 +22,7 @@
 pub mod children;
 pub mod launcher;
 pub mod logging;
+pub mod nmea_host;
 pub mod node_host;
 pub mod recorder_host;
 pub mod replay;

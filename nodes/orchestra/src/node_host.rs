@@ -610,15 +610,87 @@ pub fn run(
             runner::sensor_input,
             drop_steps,
         ),
-        "controller" => drive(
-            conn,
-            |s| unrep_controller::Controller::new(s).map_err(|e| anyhow!(e)),
-            runner::controller_input,
-            drop_steps,
-        ),
+        "controller" => {
+            // A run steered by an NMEA device: the orders in force come from the bridge.
+            let (held, _sub) = crate::nmea_host::follow_held(&conn)?;
+            drive(
+                conn,
+                move |s| AnyController::new(s, held),
+                runner::controller_input,
+                drop_steps,
+            )
+        }
         other => bail!(
             "unknown node `{other}` (known: plant, disturbance, sensor, controller, recorder)"
         ),
+    }
+}
+
+/// The controller node of a process: a built-in controller, or the device
+/// helm of a run steered through the NMEA bridge (`controller = "nmea"`),
+/// which reads the orders in force when it steps.
+pub enum AnyController {
+    Builtin(unrep_controller::Controller),
+    Device {
+        helm: Box<unrep_nmea::DeviceHelm>,
+        held: std::sync::Arc<std::sync::Mutex<unrep_nmea::Held>>,
+    },
+}
+
+impl AnyController {
+    fn new(
+        s: &ResolvedScenario,
+        held: std::sync::Arc<std::sync::Mutex<unrep_nmea::Held>>,
+    ) -> anyhow::Result<AnyController> {
+        if s.scenario.controller == "nmea" {
+            let helm = unrep_nmea::DeviceHelm::new(s).map_err(|e| anyhow!(e))?;
+            return Ok(AnyController::Device {
+                helm: Box::new(helm),
+                held,
+            });
+        }
+        unrep_controller::Controller::new(s)
+            .map(AnyController::Builtin)
+            .map_err(|e| anyhow!(e))
+    }
+}
+
+impl Node for AnyController {
+    const NAME: &'static str = "controller";
+    type Input = unrep_msgs::Measurement;
+    type Output = unrep_msgs::Command;
+    fn step(
+        &mut self,
+        time: unrep_msgs::SimTime,
+        m: &unrep_msgs::Measurement,
+    ) -> Result<unrep_msgs::Command, NodeError> {
+        match self {
+            AnyController::Builtin(c) => c.step(time, m),
+            AnyController::Device { helm, held } => {
+                let h = held.lock().expect("held orders").clone();
+                helm.command(time, m, &h)
+            }
+        }
+    }
+}
+
+/// The device helm's snapshot is its own state (helm filters, fallback);
+/// the orders in force are the device's, not the node's.
+impl Snapshot for AnyController {
+    fn save(&self) -> serde_json::Value {
+        match self {
+            AnyController::Builtin(c) => c.save(),
+            AnyController::Device { helm, .. } => serde_json::to_value(helm).expect("plain data"),
+        }
+    }
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), unrep_msgs::SnapshotError> {
+        match self {
+            AnyController::Builtin(c) => c.restore(state),
+            AnyController::Device { helm, .. } => {
+                **helm = unrep_msgs::restore_as("controller", state)?;
+                Ok(())
+            }
+        }
     }
 }
 

@@ -21,6 +21,7 @@ use unrep_msgs::{geometry, ResolvedScenario, NODE_NAMES};
 use unrep_recorder::live::Live;
 use unrep_recorder::scene::Scene;
 use unrep_recorder::{location_fix_json, McapLog, Topic};
+use zenoh::Wait;
 
 /// A run's log as it is written: every node output once, both ships' map
 /// fixes with every plant state, and the control events.
@@ -46,6 +47,7 @@ pub struct Recording {
     /// Snapshots written, and those after the last step or the stop.
     pub snapshots: u64,
     finals: u64,
+    geo: unrep_msgs::geo::Geo,
 }
 
 /// Where a log continues another: the parent log and the first step of
@@ -124,6 +126,7 @@ impl Recording {
             stop: None,
             snapshots: 0,
             finals: 0,
+            geo: unrep_msgs::geo::Geo::of(&s),
             s,
         };
         let detail = format!(
@@ -192,16 +195,32 @@ impl Recording {
         Ok(())
     }
 
+    /// A batch of the NMEA bridge's traffic (`nmea/log`): each sentence on
+    /// its channel at its simulated time.
+    pub fn nmea(&mut self, batch: &[u8]) -> anyhow::Result<()> {
+        let Ok(records) = serde_json::from_slice::<Vec<unrep_recorder::NmeaRecord>>(batch) else {
+            tracing::warn!("ignored a malformed batch on nmea/log");
+            return Ok(());
+        };
+        let dt = self.s.clock().dt_ns;
+        for r in records {
+            let json = serde_json::to_vec(&r)?;
+            self.log
+                .write(r.topic(), (r.t_ns / dt).max(0) as u64, r.t_ns, &json)?;
+        }
+        Ok(())
+    }
+
     /// What goes with every plant state: both ships' map fixes, the 3D
     /// scene's transforms and, at their rates, its scene updates.
     fn ship(&mut self, step: u64, t_ns: i64, p: &ShipState) -> anyhow::Result<()> {
         let s = &self.s;
         let t_s = p.time.t_s();
-        let fix = location_fix_json(t_ns, "receiver", p.x_north_ft, p.y_east_ft, p.heading_rad);
+        let fix = location_fix_json(&self.geo, t_ns, "receiver", p.x_north_ft, p.y_east_ft, p.heading_rad);
         self.log.write(Topic::ReceiverFix, step, t_ns, &fix)?;
         let (sn, se) = geometry::supply_position_ft(s, t_s);
         let course = s.scenario.supply.course_deg.to_radians();
-        let fix = location_fix_json(t_ns, "supply", sn, se, course);
+        let fix = location_fix_json(&self.geo, t_ns, "supply", sn, se, course);
         self.log.write(Topic::SupplyFix, step, t_ns, &fix)?;
         let (supply, receiver) = self.scene.poses(s, t_s, p);
         if self.scene.tf_due(t_ns) {
@@ -417,6 +436,16 @@ pub fn run(
         tracing::info!("live view on {}", l.url());
     }
     let conn = Conn::open(RECORDER, run_id, cfg, None)?;
+    // The NMEA bridge's traffic, when the run has one, beside the lockstep's events.
+    let (nmea_tx, nmea_rx) = std::sync::mpsc::channel::<Vec<u8>>();
+    let _nmea = conn
+        .session
+        .declare_subscriber(conn.keys.nmea_log())
+        .callback(move |s| {
+            let _ = nmea_tx.send(s.payload().to_bytes().into_owned());
+        })
+        .wait()
+        .map_err(|e| anyhow::anyhow!("subscribing to nmea/log: {e}"))?;
     let mut members = Members::default();
     let mut early = Vec::new();
     let Some(start) = wait_start(&conn, &mut members, &mut early)? else {
@@ -445,7 +474,10 @@ pub fn run(
     for (n, b) in early {
         rec.record(&n, &b)?;
     }
-    follow(&conn, &mut rec, &mut members, &start.scenario)?;
+    follow(&conn, &mut rec, &mut members, &start.scenario, &nmea_rx)?;
+    for b in nmea_rx.try_iter() {
+        rec.nmea(&b)?;
+    }
     rec.finish()
 }
 
@@ -456,6 +488,7 @@ fn follow(
     rec: &mut Recording,
     members: &mut Members,
     s: &ResolvedScenario,
+    nmea: &std::sync::mpsc::Receiver<Vec<u8>>,
 ) -> anyhow::Result<()> {
     let grace = Duration::from_secs_f64(s.scenario.network.partition_grace_s);
     let mut launcher_heard = Instant::now();
@@ -482,6 +515,9 @@ fn follow(
             Some((m, at)) => *at + Duration::from_secs(if m.ok { 3 } else { 1 }),
             None => now + REFETCH_AFTER,
         };
+        for b in nmea.try_iter() {
+            rec.nmea(&b)?;
+        }
         let ev = conn.next(deadline.min(now + REFETCH_AFTER));
         idle = ev.is_none();
         match ev {

@@ -6,7 +6,8 @@
 //! ns; `sequence` is the step index. A metadata record `unrep.run` carries
 //! the resolved scenario, profile, seed, hull file and program version.
 //! Two `foxglove.LocationFix` channels put both ships on Foxglove's map,
-//! from a local tangent plane at [`ORIGIN_LAT_DEG`], [`ORIGIN_LON_DEG`].
+//! through the run's WGS-84 placement (`unrep_msgs::geo`, the scenario's
+//! `[geo]` table), the same positions the NMEA bridge sends.
 //!
 //! The writer finishes a chunk and hands it to the OS every half simulated
 //! second ([`FLUSH_EVERY_NS`]), so a killed recorder loses at most that much
@@ -24,14 +25,7 @@ use unrep_msgs::{Command, Disturbance, Measurement, ShipState};
 pub mod live;
 pub mod scene;
 
-/// Earth-fixed origin of the run on the map: Monterey Bay, off the Naval
-/// Postgraduate School where the thesis was written [deg].
-pub const ORIGIN_LAT_DEG: f64 = 36.70;
-pub const ORIGIN_LON_DEG: f64 = -122.05;
-/// Earth radius of the local tangent plane [m].
-pub const EARTH_RADIUS_M: f64 = 6_371_000.0;
-/// Metres per foot.
-pub const M_PER_FT: f64 = 0.3048;
+pub use unrep_msgs::geo::M_PER_FT;
 /// Simulated time between flushes [ns].
 pub const FLUSH_EVERY_NS: u64 = 500_000_000;
 
@@ -53,13 +47,17 @@ pub enum Topic {
     SceneSeparation,
     /// The station and its band, with the hulls (`unrep.Station`).
     Station,
+    /// The NMEA bridge's sentences to devices, from devices, and its events (`unrep.NmeaRecord`).
+    NmeaOut,
+    NmeaIn,
+    NmeaEvents,
     /// A compute node's state snapshots (`unrep.NodeSnapshot`), every
     /// `[checkpoint] every_s`, at the end and when the run is stopped.
     Snapshot(&'static str),
 }
 
 impl Topic {
-    pub const ALL: [Topic; 15] = [
+    pub const ALL: [Topic; 18] = [
         Topic::PlantState,
         Topic::Disturbance,
         Topic::Measurement,
@@ -71,6 +69,9 @@ impl Topic {
         Topic::SceneShips,
         Topic::SceneSeparation,
         Topic::Station,
+        Topic::NmeaOut,
+        Topic::NmeaIn,
+        Topic::NmeaEvents,
         Topic::Snapshot("plant"),
         Topic::Snapshot("disturbance"),
         Topic::Snapshot("sensor"),
@@ -90,6 +91,9 @@ impl Topic {
             Topic::SceneShips => "/scene/ships",
             Topic::SceneSeparation => "/scene/separation",
             Topic::Station => "/station",
+            Topic::NmeaOut => "/nmea/out",
+            Topic::NmeaIn => "/nmea/in",
+            Topic::NmeaEvents => "/nmea/events",
             Topic::Snapshot("plant") => "/snapshot/plant",
             Topic::Snapshot("disturbance") => "/snapshot/disturbance",
             Topic::Snapshot("sensor") => "/snapshot/sensor",
@@ -139,10 +143,42 @@ impl Topic {
                 "foxglove.SceneUpdate",
                 scene::SCENE_UPDATE_SCHEMA.to_string(),
             ),
+            Topic::NmeaOut | Topic::NmeaIn | Topic::NmeaEvents => ("unrep.NmeaRecord", of::<NmeaRecord>()),
             Topic::Snapshot(_) => (
                 "unrep.NodeSnapshot",
                 of::<unrep_msgs::control::NodeSnapshot>(),
             ),
+        }
+    }
+}
+
+/// One sentence of the traffic, as the recorder logs it (`/nmea/out`,
+/// `/nmea/in`, `/nmea/events`).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct NmeaRecord {
+    /// `out`, `in` or `event`.
+    pub dir: String,
+    /// Simulated time: the step sent at, or the latest step seen when received [ns].
+    pub t_ns: i64,
+    /// Wall time, Unix [ns].
+    pub wall_unix_ns: i64,
+    /// The sentence without CR LF (at most 200 characters of a long line).
+    pub text: String,
+    /// Who sent it (`in`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub client: Option<String>,
+    /// What became of it (`in`): applied, ignored, or the reason it was refused.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub verdict: Option<String>,
+}
+
+impl NmeaRecord {
+    /// The channel of the record's direction.
+    pub fn topic(&self) -> Topic {
+        match self.dir.as_str() {
+            "out" => Topic::NmeaOut,
+            "in" => Topic::NmeaIn,
+            _ => Topic::NmeaEvents,
         }
     }
 }
@@ -152,14 +188,6 @@ pub const LOCATION_FIX_SCHEMA: &str = r#"{"title":"foxglove.LocationFix","type":
 
 /// JSON schema of the lockstep control records.
 pub const CONTROL_SCHEMA: &str = r#"{"title":"unrep.Control","type":"object","properties":{"event":{"type":"string","description":"start, join, leave, stop, failed"},"node":{"type":"string"},"detail":{"type":"string"},"step":{"type":"integer"}},"required":["event"]}"#;
-
-/// Latitude and longitude [deg] of an earth-fixed point (north, east) [ft].
-pub fn lat_lon_deg(north_ft: f64, east_ft: f64) -> (f64, f64) {
-    let lat = ORIGIN_LAT_DEG + (north_ft * M_PER_FT / EARTH_RADIUS_M).to_degrees();
-    let lon = ORIGIN_LON_DEG
-        + (east_ft * M_PER_FT / (EARTH_RADIUS_M * ORIGIN_LAT_DEG.to_radians().cos())).to_degrees();
-    (lat, lon)
-}
 
 /// `foxglove.LocationFix`, written with every plant state (typed, like the transforms).
 #[derive(serde::Serialize)]
@@ -176,13 +204,14 @@ struct LocationFix<'a> {
 
 /// A foxglove.LocationFix message (JSON) for a ship at (north, east) [ft].
 pub fn location_fix_json(
+    geo: &unrep_msgs::geo::Geo,
     t_ns: i64,
     frame: &str,
     north_ft: f64,
     east_ft: f64,
     heading_rad: f64,
 ) -> Vec<u8> {
-    let (latitude, longitude) = lat_lon_deg(north_ft, east_ft);
+    let (latitude, longitude) = geo.lat_lon_deg(north_ft, east_ft);
     serde_json::to_vec(&LocationFix {
         timestamp: scene::Stamp::of(t_ns),
         frame_id: frame,
@@ -345,20 +374,6 @@ fn enumset_ignore_end() -> enumset::EnumSet<mcap::read::Options> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn lat_lon_moves_by_one_minute_per_nautical_mile_north() {
-        // 1 nmi = 1852 m = one minute of latitude on a sphere of radius 6366.7 km;
-        // on 6371 km, 1852 m is 0.99932'.
-        let (lat, lon) = lat_lon_deg(1852.0 / M_PER_FT, 0.0);
-        assert!(
-            ((lat - ORIGIN_LAT_DEG) * 60.0
-                - 1852.0 / (EARTH_RADIUS_M * std::f64::consts::PI / 10800.0))
-                .abs()
-                < 1e-9
-        );
-        assert_eq!(lon, ORIGIN_LON_DEG);
-    }
 
     #[test]
     fn a_killed_log_recovers_its_metadata_and_flushed_messages() {

@@ -4,7 +4,7 @@
 //! the station marker and the separation lines.
 //!
 //! Frames follow Foxglove (REP 103): `world` is east-north-up at the map's
-//! origin ([`crate::ORIGIN_LAT_DEG`]), a ship's frame is x forward, y to
+//! origin (the scenario's `[geo]` origin), a ship's frame is x forward, y to
 //! port, z up, at midships. Lengths are metres, as Foxglove expects. The
 //! simulation's own frames are north-east with headings clockwise from north
 //! and separations in the supply ship's course frame, lateral positive to

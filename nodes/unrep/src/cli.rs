@@ -223,10 +223,21 @@ pub struct RunArgs {
     pub manual: Vec<String>,
     /// Override the scenario's controller: conning-officer, station-keeper, lqg (the
     /// optimal station keeper, docs/controllers.md), external (the run waits for a
-    /// controller process started separately, e.g. nodes/controller-py), or
-    /// fmu:PATH.fmu (short for --node controller=fmu:PATH.fmu).
+    /// controller process started separately, e.g. nodes/controller-py),
+    /// fmu:PATH.fmu (short for --node controller=fmu:PATH.fmu), or
+    /// nmea[:tcp://IP:PORT|listen:PORT|udp:PORT]: a device steering through the
+    /// NMEA 0183 bridge (ROR, HTC, APB, PRC, ETL; docs/hil.md), by default any
+    /// client of the bridge's TCP server (the first to command holds the helm).
+    /// A device runs in real time: --realtime 1 unless given.
     #[arg(long)]
     pub controller: Option<String>,
+    /// Start the NMEA 0183 / AIS bridge with the run (the scenario's [nmea]
+    /// table, or its defaults): own ship's RMC, GGA, VTG, ZDA, HDT, THS, ROT,
+    /// RSA, RPM, MWV and the supply ship's AIS on a TCP server (default
+    /// 127.0.0.1:10110, or the IP:PORT given) for gpsd, Signal K, ECDIS,
+    /// autopilots (docs/hil.md).
+    #[arg(long, value_name = "IP:PORT", num_args = 0..=1, default_missing_value = "")]
+    pub nmea: Option<String>,
     /// ROLE=fmu:PATH.fmu: run an FMI 2.0 co-simulation FMU as that node's
     /// process (plant, disturbance, sensor or controller); its variables
     /// map to the message fields by name (docs/fmi.md). Repeatable.
@@ -264,7 +275,7 @@ pub struct PlayArgs {
 /// `unrep node`.
 #[derive(Args, Debug)]
 pub struct NodeArgs {
-    /// plant, disturbance, sensor, controller or recorder.
+    /// plant, disturbance, sensor, controller, recorder or nmea (the NMEA bridge).
     pub name: String,
     /// The run to join (the launcher prints it, or pass --run-id to `unrep run`).
     #[arg(long)]
@@ -282,6 +293,9 @@ pub struct NodeArgs {
     /// launcher merges the parts at the end).
     #[arg(long, value_name = "FILE")]
     pub continues: Option<PathBuf>,
+    /// NMEA bridge only: rewrite its counts into FILE every second and at the end.
+    #[arg(long, value_name = "FILE")]
+    pub stats: Option<PathBuf>,
     /// Run this FMI 2.0 co-simulation FMU as the node (docs/fmi.md).
     #[arg(long, value_name = "PATH.fmu")]
     pub fmu: Option<PathBuf>,

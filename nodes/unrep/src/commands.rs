@@ -146,6 +146,7 @@ fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
         a.fmu_nodes.push(format!("controller=fmu:{path}"));
         a.controller = None;
     }
+    nmea_flags(a, &mut s)?;
     if let Some(c) = &a.controller {
         if !unrep_msgs::CONTROLLERS.contains(&c.as_str()) {
             return Err(bad(format!(
@@ -168,6 +169,50 @@ fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
     check_run_flags(a)?;
     fmu_nodes(a)?;
     Ok(s)
+}
+
+/// `--nmea [IP:PORT]` and `--controller nmea[:SOURCE]`: the scenario's
+/// `[nmea]` table (its defaults when it has none) with the listen address
+/// and the command source; a device in the loop runs in real time.
+fn nmea_flags(a: &mut RunArgs, s: &mut ResolvedScenario) -> Result<(), Failure> {
+    let device = match a.controller.as_deref() {
+        Some("nmea") => Some("server".to_string()),
+        Some(c) => c.strip_prefix("nmea:").map(String::from),
+        None => (s.scenario.controller == "nmea").then(|| {
+            s.scenario
+                .nmea
+                .as_ref()
+                .map_or("server".into(), |n| n.command_from.clone())
+        }),
+    };
+    if a.nmea.is_none() && device.is_none() {
+        return Ok(());
+    }
+    let mut n = s.scenario.nmea.clone().unwrap_or_default();
+    if let Some(addr) = a.nmea.as_deref().filter(|x| !x.is_empty()) {
+        n.listen = addr.to_string();
+    }
+    if let Some(d) = &device {
+        n.command_from = d.clone();
+        a.controller = Some("nmea".into());
+        if a.inproc {
+            return Err(bad("--controller nmea: a device steers through the bridge, a process: run without --inproc"));
+        }
+        if a.ctl.realtime.is_none() {
+            eprintln!("--controller nmea: a device keeps wall-clock time; running with --realtime 1");
+            a.ctl.realtime = Some(1.0);
+        }
+    }
+    if a.inproc {
+        return Err(bad("--nmea: the bridge is a process of the run: run without --inproc"));
+    }
+    s.scenario.nmea = Some(n);
+    let file = s.scenario_file.clone();
+    s.scenario.validate(&file).map_err(|e| {
+        let m = e.to_string();
+        bad(m.replace("field `nmea.command_from`", "--controller nmea:SOURCE (nmea.command_from)"))
+    })?;
+    Ok(())
 }
 
 /// `--node ROLE=fmu:PATH` options: (role, FMU file), each checked.
@@ -210,7 +255,10 @@ fn check_run_flags(a: &RunArgs) -> Result<(), Failure> {
         }
     }
     for m in &a.manual {
-        if !crate::node_host::COMPUTE.contains(&m.as_str()) && m != unrep_msgs::control::RECORDER {
+        if !crate::node_host::COMPUTE.contains(&m.as_str())
+            && m != unrep_msgs::control::RECORDER
+            && m != unrep_orchestra::nmea_host::NMEA
+        {
             return Err(bad(format!("--manual: unknown node `{m}`")));
         }
     }
@@ -369,6 +417,7 @@ fn resume(r: ResumeArgs) -> Done {
         seed: None,
         profile: None,
         live: None,
+        nmea: None,
     };
     check_run_flags(&a)?;
     execute(a, &s, Some(Arc::new(c)))
@@ -441,7 +490,13 @@ fn write_run(
     ran: &Ran,
     wall_s: f64,
 ) -> anyhow::Result<Summary> {
-    let summary = summary(s, ran, wall_s);
+    let mut summary = summary(s, ran, wall_s);
+    let stats = staged.path().join(unrep_orchestra::nmea_host::STATS_FILE);
+    if s.scenario.nmea.is_some() && ran.processes.is_some() {
+        summary.nmea = std::fs::read(&stats)
+            .ok()
+            .and_then(|b| serde_json::from_slice(&b).ok());
+    }
     write_json(&staged.path().join("summary.json"), &summary)?;
     let rec = &ran.rec;
     crate::figures::plot_run(staged.path(), s, &rec.rows, rec.metrics.collision.as_ref())?;
@@ -476,6 +531,7 @@ fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
         stopped: ran.stopped.clone(),
         resumed_from: ran.resumed_from.clone(),
         restarts: ran.restarts.clone(),
+        nmea: None,
     }
 }
 
@@ -510,9 +566,13 @@ fn node(a: NodeArgs) -> Done {
         crate::recorder_host::run(&a.run_id, &cfg, &mcap, a.live.as_deref(), continues)?;
         return Ok(());
     }
+    if a.name == unrep_orchestra::nmea_host::NMEA {
+        unrep_orchestra::nmea_host::run(&a.run_id, &cfg, a.stats.as_ref())?;
+        return Ok(());
+    }
     if !crate::node_host::COMPUTE.contains(&a.name.as_str()) {
         return Err(bad(format!(
-            "unknown node `{}` (known: plant, disturbance, sensor, controller, recorder)",
+            "unknown node `{}` (known: plant, disturbance, sensor, controller, recorder, nmea)",
             a.name
         )));
     }

@@ -47,6 +47,11 @@ pub struct Summary {
     /// the step, the step restored, the wall time lost.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub restarts: Vec<unrep_orchestra::launcher::Restart>,
+    /// The NMEA bridge's counts (docs/hil.md): sentences sent, lines
+    /// received, commands applied, lines refused by reason with examples,
+    /// sentences slow clients lost, events (helm taken, controller silent).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nmea: Option<serde_json::Value>,
 }
 
 /// Where `unrep resume` continued a run.

@@ -219,6 +219,9 @@ impl Ctx<'_> {
     fn members(&self) -> Vec<String> {
         let mut m: Vec<String> = NODE_NAMES.iter().map(|s| s.to_string()).collect();
         m.push(RECORDER.to_string());
+        if self.s.scenario.nmea.is_some() {
+            m.push(crate::nmea_host::NMEA.to_string());
+        }
         m
     }
 
@@ -281,6 +284,9 @@ impl Ctx<'_> {
             if let Some(addr) = &self.opts.live {
                 extra.extend(["--live".into(), addr.into()]);
             }
+        }
+        if n == crate::nmea_host::NMEA {
+            extra.extend(["--stats".into(), self.dir.join(crate::nmea_host::STATS_FILE).into()]);
         }
         if let Some((_, fmu)) = self.opts.fmus.iter().find(|(node, _)| node == n) {
             extra.extend(["--fmu".into(), fmu.into()]);

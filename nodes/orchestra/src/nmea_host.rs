@@ -1,0 +1,561 @@
+//! The NMEA 0183 / AIS bridge as a process of the run: `unrep node nmea
+//! --run-id R [--stats FILE]` (docs/hil.md).
+//!
+//! It follows the plant's and the controller's outputs like an observer
+//! (nobody waits for it: it is off the lockstep's critical path) and serves
+//! what [`unrep_nmea::Bridge`] makes of them to every device: a TCP server,
+//! UDP unicast, a serial device or pty. Lines from devices go through the
+//! bridge's checks and helm rule; the orders in force are published on
+//! `nmea/held` for the device helm (the controller node of a run with
+//! `controller = "nmea"`). Every sentence both ways goes to the recorder on
+//! `nmea/log`, in batches.
+//!
+//! Sockets live on threads of their own; a client that does not read loses
+//! its oldest sentences (`[nmea] client_queue`) and never slows anything.
+//! A client that floods is cut to [`FLOOD_LINES_PER_S`] lines a second, the
+//! rest counted and dropped unread.
+
+use crate::node_host::{wait_members, wait_start};
+use anyhow::{anyhow, Context};
+use std::collections::VecDeque;
+use std::io::{Read, Write};
+use std::net::{SocketAddr, TcpListener, TcpStream, UdpSocket};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+use unrep_bus::{Conn, Event, Members, ProcState, COORDINATOR as LAUNCHER, SILENCE};
+use unrep_msgs::control::Stop;
+use unrep_msgs::{Command, ShipState};
+use unrep_nmea::{Bridge, Client, Verdict};
+use zenoh::Wait;
+
+/// The bridge's member name.
+pub const NMEA: &str = "nmea";
+/// The bridge's counts in a run's directory (summary.json's `nmea` comes from it).
+pub const STATS_FILE: &str = "nmea.json";
+/// Lines a client may send in one second of wall time; more are a flood.
+pub const FLOOD_LINES_PER_S: u64 = 500;
+/// Longest line read from a device before it is cut and refused [bytes].
+pub const MAX_LINE: usize = 1024;
+/// Lines waiting for the bridge's thread, from every device.
+const INBOX: usize = 8192;
+/// How often the traffic goes to the recorder, and the stats to their file.
+const LOG_EVERY: Duration = Duration::from_millis(100);
+const STATS_EVERY: Duration = Duration::from_secs(1);
+
+pub use unrep_recorder::NmeaRecord;
+
+fn wall_ns() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as i64)
+        .unwrap_or(0)
+}
+
+/// What the I/O threads count, merged into the stats.
+#[derive(Default)]
+struct Counters {
+    dropped: AtomicU64,
+    flood: AtomicU64,
+    connected: AtomicU64,
+    refused: AtomicU64,
+}
+
+/// A client's outgoing queue: bounded, oldest dropped.
+struct Queue {
+    lines: Mutex<VecDeque<Arc<str>>>,
+    ready: Condvar,
+    dead: AtomicBool,
+}
+
+/// From the I/O threads to the bridge's thread.
+enum In {
+    Line(Client, Vec<u8>),
+    Gone(Client),
+}
+
+/// The sockets of the bridge.
+struct Io {
+    queues: Queues,
+    udp: Option<(UdpSocket, Vec<SocketAddr>)>,
+    counters: Arc<Counters>,
+    cap: usize,
+}
+
+impl Io {
+    fn start(n: &unrep_msgs::config::Nmea, tx: SyncSender<In>) -> anyhow::Result<Io> {
+        let io = Io {
+            queues: Default::default(),
+            udp: None,
+            counters: Default::default(),
+            cap: n.client_queue,
+        };
+        let listen: SocketAddr = n.listen.parse().context("nmea.listen")?;
+        let l = TcpListener::bind(listen).with_context(|| format!("listening on tcp://{listen}"))?;
+        tracing::info!("NMEA 0183 on tcp://{listen}");
+        io.serve(l, false, n.max_clients, tx.clone());
+        let cf = n.command_from.as_str();
+        if let Some(port) = cf.strip_prefix("listen:") {
+            let a = SocketAddr::new(listen.ip(), port.parse()?);
+            let l = TcpListener::bind(a).with_context(|| format!("listening on tcp://{a}"))?;
+            io.serve(l, true, 1, tx.clone());
+        } else if let Some(a) = cf.strip_prefix("tcp://") {
+            io.dial(a.parse()?, tx.clone());
+        } else if let Some(port) = cf.strip_prefix("udp:") {
+            let a = SocketAddr::new(listen.ip(), port.parse()?);
+            let u = UdpSocket::bind(a).with_context(|| format!("binding udp://{a}"))?;
+            io.udp_commands(u, tx.clone());
+        }
+        if let Some(path) = &n.serial {
+            io.serial(path, tx)?;
+        }
+        let mut io = io;
+        if !n.udp_to.is_empty() {
+            let to: Vec<SocketAddr> = n.udp_to.iter().filter_map(|a| a.parse().ok()).collect();
+            let bind = if to.iter().all(|a| a.ip().is_loopback()) {
+                "127.0.0.1:0"
+            } else {
+                "0.0.0.0:0"
+            };
+            io.udp = Some((UdpSocket::bind(bind)?, to));
+        }
+        Ok(io)
+    }
+
+
+    /// Accepts clients on `l` (at most `max` at once).
+    fn serve(&self, l: TcpListener, command_channel: bool, max: usize, tx: SyncSender<In>) {
+        let queues = self.queues.clone();
+        let counters = self.counters.clone();
+        let live = Arc::new(AtomicU64::new(0));
+        std::thread::spawn(move || {
+            for s in l.incoming().flatten() {
+                if live.load(Ordering::Relaxed) >= max as u64 {
+                    counters.refused.fetch_add(1, Ordering::Relaxed);
+                    tracing::warn!("refused an NMEA client: {max} connected already");
+                    continue;
+                }
+                let _ = s.set_nodelay(true);
+                let peer = s.peer_addr().ok();
+                let who = Client {
+                    name: peer.map_or("tcp://?".into(), |p| format!("tcp://{p}")),
+                    ip: peer.map(|p| p.ip()),
+                    command_channel,
+                };
+                tracing::info!("NMEA client {} connected", who.name);
+                counters.connected.fetch_add(1, Ordering::Relaxed);
+                let Ok(r) = s.try_clone() else { continue };
+                let q = add_client(&queues, s);
+                live.fetch_add(1, Ordering::Relaxed);
+                let (tx, counters, live) = (tx.clone(), counters.clone(), live.clone());
+                std::thread::spawn(move || {
+                    read_lines(r, &who, &tx, &counters);
+                    close(&q);
+                    live.fetch_sub(1, Ordering::Relaxed);
+                    let _ = tx.send(In::Gone(who));
+                });
+            }
+        });
+    }
+
+    /// Connects to a device that serves (`command_from = "tcp://..."`), again every second until it answers.
+    fn dial(&self, a: SocketAddr, tx: SyncSender<In>) {
+        let queues = self.queues.clone();
+        let counters = self.counters.clone();
+        std::thread::spawn(move || loop {
+            let Ok(s) = TcpStream::connect_timeout(&a, Duration::from_secs(1)) else {
+                std::thread::sleep(Duration::from_secs(1));
+                continue;
+            };
+            let who = Client {
+                name: format!("tcp://{a}"),
+                ip: Some(a.ip()),
+                command_channel: true,
+            };
+            counters.connected.fetch_add(1, Ordering::Relaxed);
+            let Ok(r) = s.try_clone() else { continue };
+            let q = add_client(&queues, s);
+            read_lines(r, &who, &tx, &counters);
+            close(&q);
+            let _ = tx.send(In::Gone(who));
+        });
+    }
+
+    /// Commands in UDP datagrams (`command_from = "udp:PORT"`), each sender a client.
+    fn udp_commands(&self, u: UdpSocket, tx: SyncSender<In>) {
+        let counters = self.counters.clone();
+        std::thread::spawn(move || {
+            let mut buf = vec![0u8; 65536];
+            let mut flood = Flood::default();
+            while let Ok((n, from)) = u.recv_from(&mut buf) {
+                let who = Client {
+                    name: format!("udp://{from}"),
+                    ip: Some(from.ip()),
+                    command_channel: true,
+                };
+                for line in buf[..n].split(|b| *b == b'\n').filter(|l| !l.is_empty()) {
+                    if flood.over() {
+                        counters.flood.fetch_add(1, Ordering::Relaxed);
+                        continue;
+                    }
+                    let _ = tx.try_send(In::Line(who.clone(), line.to_vec()));
+                }
+            }
+        });
+    }
+
+    /// A serial device or pty, read and written like a client.
+    fn serial(&self, path: &Path, tx: SyncSender<In>) -> anyhow::Result<()> {
+        let f = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .open(path)
+            .with_context(|| format!("opening nmea.serial {}", path.display()))?;
+        let r = f.try_clone()?;
+        add_client(&self.queues, f);
+        let who = Client {
+            name: format!("serial:{}", path.display()),
+            ip: None,
+            command_channel: false,
+        };
+        let counters = self.counters.clone();
+        std::thread::spawn(move || read_lines(r, &who, &tx, &counters));
+        Ok(())
+    }
+
+    /// Queues `lines` for every client (dropping a slow one's oldest) and sends them by UDP.
+    fn broadcast(&self, lines: &[String]) {
+        if lines.is_empty() {
+            return;
+        }
+        let mut qs = self.queues.lock().expect("queues");
+        qs.retain(|q| !q.dead.load(Ordering::Relaxed));
+        for q in qs.iter() {
+            let mut g = q.lines.lock().expect("queue");
+            for l in lines {
+                g.push_back(Arc::from(l.as_str()));
+            }
+            while g.len() > self.cap {
+                g.pop_front();
+                self.counters.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+            q.ready.notify_one();
+        }
+        if let Some((u, to)) = &self.udp {
+            for a in to {
+                for l in lines {
+                    let _ = u.send_to(l.as_bytes(), a);
+                }
+            }
+        }
+    }
+}
+
+/// Every client's outgoing queue.
+type Queues = Arc<Mutex<Vec<Arc<Queue>>>>;
+
+/// A client's queue and its writer thread.
+fn add_client(queues: &Queues, mut w: impl Write + Send + 'static) -> Arc<Queue> {
+    let q = Arc::new(Queue {
+        lines: Mutex::new(VecDeque::new()),
+        ready: Condvar::new(),
+        dead: AtomicBool::new(false),
+    });
+    queues.lock().expect("queues").push(q.clone());
+    let q2 = q.clone();
+    std::thread::spawn(move || loop {
+        let line = {
+            let mut g = q2.lines.lock().expect("queue");
+            while g.is_empty() && !q2.dead.load(Ordering::Relaxed) {
+                g = q2.ready.wait(g).expect("queue");
+            }
+            match g.pop_front() {
+                Some(l) => l,
+                None => return,
+            }
+        };
+        if w.write_all(line.as_bytes()).is_err() {
+            q2.dead.store(true, Ordering::Relaxed);
+            return;
+        }
+    });
+    q
+}
+
+/// A client is gone: its writer thread ends.
+fn close(q: &Queue) {
+    q.dead.store(true, Ordering::Relaxed);
+    q.ready.notify_all();
+}
+
+/// A per-second line budget.
+struct Flood {
+    second: Instant,
+    lines: u64,
+}
+impl Default for Flood {
+    fn default() -> Self {
+        Flood {
+            second: Instant::now(),
+            lines: 0,
+        }
+    }
+}
+impl Flood {
+    fn over(&mut self) -> bool {
+        if self.second.elapsed() >= Duration::from_secs(1) {
+            self.second = Instant::now();
+            self.lines = 0;
+        }
+        self.lines += 1;
+        self.lines > FLOOD_LINES_PER_S
+    }
+}
+
+/// Reads CR LF (or LF) lines from a device until it closes: a line longer
+/// than [`MAX_LINE`] is cut there (the bridge refuses it as overlong) and
+/// the rest of it skipped; past the flood budget lines are counted and dropped.
+fn read_lines(mut r: impl Read, who: &Client, tx: &SyncSender<In>, counters: &Counters) {
+    let mut buf = [0u8; 4096];
+    let mut cur: Vec<u8> = Vec::with_capacity(128);
+    let mut skipping = false;
+    let mut flood = Flood::default();
+    loop {
+        let n = match r.read(&mut buf) {
+            Ok(0) | Err(_) => return,
+            Ok(n) => n,
+        };
+        for &b in &buf[..n] {
+            if b == b'\n' {
+                if !skipping || !cur.is_empty() {
+                    let line = std::mem::take(&mut cur);
+                    if flood.over() {
+                        counters.flood.fetch_add(1, Ordering::Relaxed);
+                    } else {
+                        match tx.try_send(In::Line(who.clone(), line)) {
+                            Ok(()) => {}
+                            Err(TrySendError::Full(_)) => {
+                                counters.flood.fetch_add(1, Ordering::Relaxed);
+                            }
+                            Err(TrySendError::Disconnected(_)) => return,
+                        }
+                    }
+                }
+                skipping = false;
+                continue;
+            }
+            if skipping {
+                continue;
+            }
+            cur.push(b);
+            if cur.len() > MAX_LINE {
+                // Sent as it is (the bridge counts it as overlong), the rest skipped.
+                let line = std::mem::take(&mut cur);
+                let _ = tx.try_send(In::Line(who.clone(), line));
+                skipping = true;
+            }
+        }
+    }
+}
+
+/// The traffic on its way to the recorder.
+struct Traffic {
+    batch: Vec<NmeaRecord>,
+    last: Instant,
+}
+
+impl Traffic {
+    fn push(&mut self, dir: &str, t_ns: i64, text: &[u8], client: Option<&Client>, verdict: Option<String>) {
+        let s = String::from_utf8_lossy(&text[..text.len().min(200)]);
+        self.batch.push(NmeaRecord {
+            dir: dir.into(),
+            t_ns,
+            wall_unix_ns: wall_ns(),
+            text: s.trim_end_matches(['\r', '\n']).to_string(),
+            client: client.map(|c| c.name.clone()),
+            verdict,
+        });
+    }
+    fn flush(&mut self, conn: &Conn, force: bool) {
+        if self.batch.is_empty() || (!force && self.last.elapsed() < LOG_EVERY) {
+            return;
+        }
+        self.last = Instant::now();
+        let bytes = serde_json::to_vec(&self.batch).expect("records serialise");
+        self.batch.clear();
+        if let Err(e) = conn.session.put(conn.keys.nmea_log(), bytes).wait() {
+            tracing::warn!("the NMEA traffic could not go to the recorder: {e}");
+        }
+    }
+}
+
+/// The bridge's counts, with the I/O threads', as summary.json shows them.
+fn stats_json(b: &Bridge, c: &Counters) -> serde_json::Value {
+    let mut st = b.stats.clone();
+    st.dropped_for_slow_clients = c.dropped.load(Ordering::Relaxed);
+    st.clients_connected = c.connected.load(Ordering::Relaxed);
+    st.clients_refused = c.refused.load(Ordering::Relaxed);
+    let flood = c.flood.load(Ordering::Relaxed);
+    if flood > 0 {
+        st.rejected.insert("flood".into(), flood);
+    }
+    serde_json::to_value(&st).expect("stats serialise")
+}
+
+/// Writes `v` into `path` whole (through a file beside it).
+fn write_stats(path: &Path, v: &serde_json::Value) {
+    let tmp = path.with_extension("json.partial");
+    let ok = std::fs::write(&tmp, serde_json::to_vec_pretty(v).expect("json"))
+        .and_then(|_| std::fs::rename(&tmp, path));
+    if let Err(e) = ok {
+        tracing::warn!("writing {}: {e}", path.display());
+    }
+}
+
+/// Runs the bridge of `run_id` to the end of the run; `stats`: the file its
+/// counts go to (summary.json's `nmea`), rewritten every second.
+pub fn run(run_id: &str, cfg: &serde_json::Value, stats: Option<&PathBuf>) -> anyhow::Result<()> {
+    let conn = Conn::open(NMEA, run_id, cfg, Some(&["plant", "controller"]))?;
+    let mut members = Members::default();
+    let mut early = Vec::new();
+    let Some(start) = wait_start(&conn, &mut members, &mut early)? else {
+        return Ok(());
+    };
+    let s = start.scenario.clone();
+    let n = s
+        .scenario
+        .nmea
+        .clone()
+        .ok_or_else(|| anyhow!("the scenario has no [nmea] table: the bridge has nothing to do"))?;
+    let (tx, rx) = sync_channel::<In>(INBOX);
+    let io = Io::start(&n, tx)?;
+    wait_members(&conn, &mut members, &start, &mut early)?;
+    let mut bridge = Bridge::new(&s);
+    let held_port = conn
+        .session
+        .declare_publisher(conn.keys.nmea_held())
+        .wait()
+        .map_err(|e| anyhow!("declaring nmea/held: {e}"))?;
+    let mut traffic = Traffic {
+        batch: vec![],
+        last: Instant::now(),
+    };
+    let mut t_ns = 0i64;
+    let grace = Duration::from_secs_f64(s.scenario.network.partition_grace_s);
+    let mut launcher_heard = Instant::now();
+    let mut stats_at = Instant::now();
+    let feed = |bridge: &mut Bridge, node: &str, bytes: &[u8], t_ns: &mut i64, traffic: &mut Traffic| {
+        match node {
+            "plant" => {
+                if let Ok(st) = serde_json::from_slice::<ShipState>(bytes) {
+                    *t_ns = (*t_ns).max(st.time.t_ns);
+                    let lines = bridge.on_plant(&st);
+                    for l in &lines {
+                        traffic.push("out", st.time.t_ns, l.as_bytes(), None, None);
+                    }
+                    io.broadcast(&lines);
+                }
+            }
+            "controller" => {
+                if let Ok(c) = serde_json::from_slice::<Command>(bytes) {
+                    bridge.on_command(&c);
+                }
+            }
+            _ => {}
+        }
+    };
+    for (node, b) in early {
+        feed(&mut bridge, &node, &b, &mut t_ns, &mut traffic);
+    }
+    let mut events_logged = 0;
+    loop {
+        take_lines(&rx, &mut bridge, t_ns, &mut traffic, &held_port);
+        for e in &bridge.stats.events[events_logged..] {
+            tracing::warn!(t_s = e.t_s, "{}: {}", e.event, e.detail);
+            traffic.push("event", (e.t_s * 1e9) as i64, format!("{}: {}", e.event, e.detail).as_bytes(), None, None);
+        }
+        events_logged = bridge.stats.events.len();
+        traffic.flush(&conn, false);
+        if let Some(path) = stats {
+            if stats_at.elapsed() >= STATS_EVERY {
+                stats_at = Instant::now();
+                write_stats(path, &stats_json(&bridge, &io.counters));
+            }
+        }
+        if launcher_heard.elapsed() > grace + SILENCE {
+            tracing::warn!("lost the launcher; the bridge stops");
+            break;
+        }
+        match conn.next(Instant::now() + Duration::from_millis(20)) {
+            Some(Event::Out { node, bytes }) => feed(&mut bridge, &node, &bytes, &mut t_ns, &mut traffic),
+            Some(Event::Heartbeat { node, .. }) if node == LAUNCHER => launcher_heard = Instant::now(),
+            Some(Event::Stop(b)) if serde_json::from_slice::<Stop>(&b).is_ok() => break,
+            Some(Event::Alive { key, up }) => {
+                let who = members.apply(&conn.keys, &key, up);
+                if who.as_deref() == Some(LAUNCHER) && !up && members.state(LAUNCHER) == ProcState::Gone {
+                    break;
+                }
+            }
+            _ => {}
+        }
+    }
+    take_lines(&rx, &mut bridge, t_ns, &mut traffic, &held_port);
+    traffic.flush(&conn, true);
+    if let Some(path) = stats {
+        write_stats(path, &stats_json(&bridge, &io.counters));
+    }
+    Ok(())
+}
+
+/// Every line the devices sent since the last call, through the bridge.
+fn take_lines(
+    rx: &Receiver<In>,
+    bridge: &mut Bridge,
+    t_ns: i64,
+    traffic: &mut Traffic,
+    held_port: &zenoh::pubsub::Publisher<'_>,
+) {
+    while let Ok(m) = rx.try_recv() {
+        match m {
+            In::Line(who, line) => {
+                let verdict = match bridge.on_line(&who, &line, t_ns) {
+                    Verdict::Applied(held) => {
+                        let _ = held_port.put(serde_json::to_vec(&held).expect("held")).wait();
+                        "applied".to_string()
+                    }
+                    Verdict::Ignored => "ignored".into(),
+                    Verdict::Rejected(why, detail) => {
+                        tracing::info!(client = %who.name, "refused ({}): {detail}", why.name());
+                        format!("{}: {detail}", why.name())
+                    }
+                };
+                traffic.push("in", t_ns, &line, Some(&who), Some(verdict));
+            }
+            In::Gone(who) => {
+                tracing::info!("NMEA client {} left", who.name);
+                bridge.on_disconnect(&who, t_ns);
+            }
+        }
+    }
+}
+
+/// The orders in force as the device helm sees them: updated by a
+/// subscriber on `nmea/held` (the controller process of a run steered by
+/// an NMEA device).
+pub fn follow_held(conn: &Conn) -> anyhow::Result<(Arc<Mutex<unrep_nmea::Held>>, zenoh::pubsub::Subscriber<()>)> {
+    let held = Arc::new(Mutex::new(unrep_nmea::Held::default()));
+    let h = held.clone();
+    let sub = conn
+        .session
+        .declare_subscriber(conn.keys.nmea_held())
+        .callback(move |s| {
+            if let Ok(v) = serde_json::from_slice::<unrep_nmea::Held>(&s.payload().to_bytes()) {
+                *h.lock().expect("held") = v;
+            }
+        })
+        .wait()
+        .map_err(|e| anyhow!("subscribing to nmea/held: {e}"))?;
+    Ok((held, sub))
+}
