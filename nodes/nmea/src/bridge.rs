@@ -82,6 +82,18 @@ pub enum Verdict {
     Rejected(Reject, String),
 }
 
+/// A hull file's name as an AIS ship name: up to its first `(` or `,`,
+/// in capitals, AIS characters only, at most 20 ("T-AO-187 (Henry J.
+/// Kaiser class), generic lines" is "T-AO-187").
+pub fn ais_name(hull_name: &str) -> String {
+    let head = hull_name.split(['(', ',']).next().unwrap_or("").trim();
+    head.to_ascii_uppercase()
+        .chars()
+        .filter(|c| (' '..'`').contains(c))
+        .take(20)
+        .collect()
+}
+
 /// The bridge of a run.
 pub struct Bridge {
     s: ResolvedScenario,
@@ -118,14 +130,7 @@ impl Bridge {
             .collect();
         let h = &s.supply_hull.principal;
         let half = |ft: f64| (ft * M_PER_FT / 2.0).round();
-        let name: String = s
-            .supply_hull
-            .name
-            .to_ascii_uppercase()
-            .chars()
-            .filter(|c| (' '..'`').contains(c))
-            .take(20)
-            .collect();
+        let name = ais_name(&s.supply_hull.name);
         Bridge {
             ais_static: Static {
                 mmsi: n.supply_mmsi,

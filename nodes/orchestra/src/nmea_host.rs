@@ -79,6 +79,10 @@ enum In {
 /// The sockets of the bridge.
 struct Io {
     queues: Queues,
+    /// What a client gets first when it connects: the supply ship's latest
+    /// static data (AIS message 5), so that a display names the target at
+    /// once instead of after up to 6 minutes.
+    greeting: Greeting,
     udp: Option<(UdpSocket, Vec<SocketAddr>)>,
     counters: Arc<Counters>,
     cap: usize,
@@ -88,6 +92,7 @@ impl Io {
     fn start(n: &unrep_msgs::config::Nmea, tx: SyncSender<In>) -> anyhow::Result<Io> {
         let io = Io {
             queues: Default::default(),
+            greeting: Default::default(),
             udp: None,
             counters: Default::default(),
             cap: n.client_queue,
@@ -128,6 +133,7 @@ impl Io {
     /// Accepts clients on `l` (at most `max` at once).
     fn serve(&self, l: TcpListener, command_channel: bool, max: usize, tx: SyncSender<In>) {
         let queues = self.queues.clone();
+        let greeting = self.greeting.clone();
         let counters = self.counters.clone();
         let live = Arc::new(AtomicU64::new(0));
         std::thread::spawn(move || {
@@ -147,7 +153,7 @@ impl Io {
                 tracing::info!("NMEA client {} connected", who.name);
                 counters.connected.fetch_add(1, Ordering::Relaxed);
                 let Ok(r) = s.try_clone() else { continue };
-                let q = add_client(&queues, s);
+                let q = add_client(&queues, &greeting, s);
                 live.fetch_add(1, Ordering::Relaxed);
                 let (tx, counters, live) = (tx.clone(), counters.clone(), live.clone());
                 std::thread::spawn(move || {
@@ -163,6 +169,7 @@ impl Io {
     /// Connects to a device that serves (`command_from = "tcp://..."`), again every second until it answers.
     fn dial(&self, a: SocketAddr, tx: SyncSender<In>) {
         let queues = self.queues.clone();
+        let greeting = self.greeting.clone();
         let counters = self.counters.clone();
         std::thread::spawn(move || loop {
             let Ok(s) = TcpStream::connect_timeout(&a, Duration::from_secs(1)) else {
@@ -176,7 +183,7 @@ impl Io {
             };
             counters.connected.fetch_add(1, Ordering::Relaxed);
             let Ok(r) = s.try_clone() else { continue };
-            let q = add_client(&queues, s);
+            let q = add_client(&queues, &greeting, s);
             read_lines(r, &who, &tx, &counters);
             close(&q);
             let _ = tx.send(In::Gone(who));
@@ -214,7 +221,7 @@ impl Io {
             .open(path)
             .with_context(|| format!("opening nmea.serial {}", path.display()))?;
         let r = f.try_clone()?;
-        add_client(&self.queues, f);
+        add_client(&self.queues, &self.greeting, f);
         let who = Client {
             name: format!("serial:{}", path.display()),
             ip: None,
@@ -229,6 +236,14 @@ impl Io {
     fn broadcast(&self, lines: &[String]) {
         if lines.is_empty() {
             return;
+        }
+        let statics: Vec<Arc<str>> = lines
+            .iter()
+            .filter(|l| l.starts_with("!AIVDM,2,"))
+            .map(|l| Arc::from(l.as_str()))
+            .collect();
+        if !statics.is_empty() {
+            *self.greeting.lock().expect("greeting") = statics;
         }
         let mut qs = self.queues.lock().expect("queues");
         qs.retain(|q| !q.dead.load(Ordering::Relaxed));
@@ -255,11 +270,13 @@ impl Io {
 
 /// Every client's outgoing queue.
 type Queues = Arc<Mutex<Vec<Arc<Queue>>>>;
+type Greeting = Arc<Mutex<Vec<Arc<str>>>>;
 
-/// A client's queue and its writer thread.
-fn add_client(queues: &Queues, mut w: impl Write + Send + 'static) -> Arc<Queue> {
+/// A client's queue, holding `greeting` first, and its writer thread.
+fn add_client(queues: &Queues, greeting: &Greeting, mut w: impl Write + Send + 'static) -> Arc<Queue> {
+    let first: VecDeque<Arc<str>> = greeting.lock().expect("greeting").iter().cloned().collect();
     let q = Arc::new(Queue {
-        lines: Mutex::new(VecDeque::new()),
+        lines: Mutex::new(first),
         ready: Condvar::new(),
         dead: AtomicBool::new(false),
     });

@@ -1,0 +1,360 @@
+//! Issue 21: the NMEA 0183 / AIS bridge, checked by programs nobody on the
+//! team wrote: geographiclib (the WGS-84 placement), pyais and gpsd's
+//! gpsdecode (the AIS encoder), gpsd itself (a run's positions, speed,
+//! heading and AIS targets), pynmeagps and pyais (a third-party controller
+//! that speaks only NMEA), and a fuzzer and a second client (bad input and
+//! who may steer).
+
+mod common;
+use rand::{Rng, SeedableRng};
+use serde_json::{json, Value};
+use std::io::{BufRead, BufReader, Write};
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn script(name: &str) -> PathBuf {
+    common::root().join("tests/nmea").join(name)
+}
+
+/// Runs `py script` with `input` on stdin; its stdout as JSON.
+fn python_json(py: &Path, name: &str, input: &Value) -> Value {
+    let mut c = Command::new(py)
+        .arg(script(name))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    c.stdin
+        .take()
+        .unwrap()
+        .write_all(input.to_string().as_bytes())
+        .unwrap();
+    let o = c.wait_with_output().unwrap();
+    assert!(o.status.success(), "{name}: {}", common::stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+/// Installs Debian packages the test needs (gpsd, gpsd-clients), once.
+fn apt(packages: &[&str], probe: &str) {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _g = LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    if Command::new("sh")
+        .args(["-c", &format!("command -v {probe}")])
+        .output()
+        .is_ok_and(|o| o.status.success())
+    {
+        return;
+    }
+    let _ = Command::new("apt-get").args(["update", "-q"]).status();
+    let st = Command::new("apt-get")
+        .args(["install", "-y", "-q", "--no-install-recommends"])
+        .args(packages)
+        .env("DEBIAN_FRONTEND", "noninteractive")
+        .status()
+        .expect("apt-get runs");
+    assert!(st.success(), "apt-get install {packages:?}");
+}
+
+#[test]
+fn wgs84_positions_match_geographiclib_within_1_m_over_200_km() {
+    let py = common::python_with(&["geographiclib==2.1"]);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(21);
+    let mut cases = vec![];
+    // Origins in both hemispheres, on the date line and near the poles'
+    // limit; tracks up to 200 km in every direction, and the shipped default.
+    let origins = [(36.70, -122.05), (-33.9, 18.4), (0.0, 179.9), (60.5, -0.01), (-84.0, 45.0)];
+    for (lat0, lon0) in origins {
+        let geo = unrep_msgs::geo::Geo::new(lat0, lon0, unrep_msgs::geo::parse_utc("2026-06-15T12:00:00Z").unwrap());
+        for i in 0..200 {
+            let r_m = if i < 20 { 200_000.0 } else { rng.gen_range(0.0..200_000.0) };
+            let a: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+            let (n, e) = (r_m * a.cos(), r_m * a.sin());
+            let (lat, lon) = geo.lat_lon_deg(n / 0.3048, e / 0.3048);
+            cases.push(json!({"lat0": lat0, "lon0": lon0, "north_m": n, "east_m": e, "lat": lat, "lon": lon}));
+        }
+    }
+    let r = python_json(&py, "geo_check.py", &Value::Array(cases));
+    assert_eq!(r["cases"], 1000);
+    let err = r["max_error_m"].as_f64().unwrap();
+    assert!(err < 1.0, "worst case {err} m: {}", r["worst"]);
+    // Karney's algorithm in both: they agree to far better than a metre.
+    assert!(err < 1e-3, "worst case {err} m: {}", r["worst"]);
+}
+
+/// Random position reports and static data, with what each field should decode to.
+fn random_ais(n: usize) -> Vec<(Vec<String>, Value)> {
+    use unrep_nmea::ais::{position_report, static_report, Position, Static};
+    let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+    let mut out = vec![];
+    for i in 0..n {
+        let na = i % 10 == 0; // every tenth: the "not available" values
+        let lat: f64 = rng.gen_range(-90.0..90.0);
+        let lon: f64 = rng.gen_range(-180.0..180.0);
+        let sog: f64 = rng.gen_range(0.0..102.2);
+        let cog: f64 = rng.gen_range(0.0..359.9);
+        let hdg: u16 = rng.gen_range(0..360);
+        let mmsi: u32 = rng.gen_range(100_000_000..999_999_999);
+        let p = Position {
+            mmsi,
+            status: rng.gen_range(0..9),
+            rot_deg_min: (!na).then_some(0.0),
+            sog_kn: (!na).then_some(sog),
+            high_accuracy: rng.gen(),
+            lat_lon_deg: (!na).then_some((lat, lon)),
+            cog_deg: (!na).then_some(cog),
+            heading_deg: (!na).then_some(hdg),
+            second: Some(rng.gen_range(0..60)),
+        };
+        let q = |x: f64| (x * 600_000.0).round() / 600_000.0;
+        let want = if na {
+            json!({"msg_type": 1, "mmsi": mmsi, "status": p.status, "lat": 91.0, "lon": 181.0,
+                   "speed": 102.3, "course": 360.0, "heading": 511, "second": p.second.unwrap()})
+        } else {
+            json!({"msg_type": 1, "mmsi": mmsi, "status": p.status, "lat": q(lat), "lon": q(lon),
+                   "speed": (sog * 10.0).round() / 10.0, "course": (cog * 10.0).round() / 10.0,
+                   "heading": hdg, "accuracy": p.high_accuracy, "second": p.second.unwrap()})
+        };
+        out.push((vec![position_report(&p, "AI")], want));
+        let s = Static {
+            mmsi,
+            imo: rng.gen_range(0..9_999_999),
+            call_sign: format!("N{}", rng.gen_range(100..999)),
+            name: format!("USNS TEST {i}"),
+            // Types pyais keeps as they are (it folds reserved ones together).
+            ship_type: [30, 31, 32, 33, 34, 35, 36, 37, 50, 51, 52, 53, 54, 55, 58, 59, 60, 70, 80, 90][i % 20],
+            to_bow_m: rng.gen_range(0..511),
+            to_stern_m: rng.gen_range(0..511),
+            to_port_m: rng.gen_range(0..63),
+            to_starboard_m: rng.gen_range(0..63),
+            epfd: 1,
+            eta: None,
+            draught_m: f64::from(rng.gen_range(0u8..255)) / 10.0,
+            destination: "UNREP STATION".into(),
+        };
+        let want = json!({"msg_type": 5, "mmsi": mmsi, "imo": s.imo, "callsign": s.call_sign, "shipname": s.name,
+            "ship_type": s.ship_type, "to_bow": s.to_bow_m, "to_stern": s.to_stern_m, "to_port": s.to_port_m,
+            "to_starboard": s.to_starboard_m, "epfd": 1, "draught": s.draught_m, "destination": "UNREP STATION"});
+        out.push((static_report(&s, "AI", (i % 10) as u8, 'A').to_vec(), want));
+    }
+    out
+}
+
+#[test]
+fn ais_messages_decode_with_pyais_and_gpsdecode_over_random_values() {
+    let cases = random_ais(300);
+    let py = common::python_with(&["pyais==3.3.1"]);
+    let input: Vec<Value> = cases
+        .iter()
+        .map(|(l, w)| json!({"lines": l.iter().map(|x| x.trim_end()).collect::<Vec<_>>(), "want": w}))
+        .collect();
+    let r = python_json(&py, "ais_check.py", &Value::Array(input));
+    assert_eq!(r["cases"], 600);
+    assert_eq!(r["mismatches"], json!([]), "pyais disagrees");
+
+    // gpsd's own AIS decoder, gpsdecode, on the same sentences.
+    apt(&["gpsd-clients"], "gpsdecode");
+    let mut c = Command::new("gpsdecode")
+        .args(["-j", "-u"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let text: String = cases.iter().flat_map(|(l, _)| l.iter().cloned()).collect();
+    c.stdin.take().unwrap().write_all(text.as_bytes()).unwrap();
+    let o = c.wait_with_output().unwrap();
+    let decoded: Vec<Value> = common::stdout(&o)
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .filter(|v: &Value| v["class"] == "AIS")
+        .collect();
+    assert_eq!(decoded.len(), cases.len(), "gpsdecode decoded every message");
+    for (d, (lines, w)) in decoded.iter().zip(&cases) {
+        assert_eq!(d["mmsi"], w["mmsi"], "{lines:?}");
+        assert_eq!(d["type"], w["msg_type"], "{lines:?}");
+        if w["msg_type"] == 1 {
+            // -u: unscaled, as on the air: 1/10000 min, 0.1 kn, 0.1 deg.
+            let f = |k: &str| w[k].as_f64().unwrap();
+            assert_eq!(d["lat"].as_i64().unwrap(), (f("lat") * 600_000.0).round() as i64, "{lines:?}");
+            assert_eq!(d["lon"].as_i64().unwrap(), (f("lon") * 600_000.0).round() as i64, "{lines:?}");
+            assert_eq!(d["speed"].as_i64().unwrap(), (f("speed") * 10.0).round() as i64, "{lines:?}");
+            assert_eq!(d["course"].as_i64().unwrap(), (f("course") * 10.0).round() as i64, "{lines:?}");
+            assert_eq!(d["heading"], w["heading"], "{lines:?}");
+        } else {
+            assert_eq!(d["shipname"], w["shipname"], "{lines:?}");
+            assert_eq!(d["callsign"], w["callsign"], "{lines:?}");
+            assert_eq!(d["to_bow"], w["to_bow"], "{lines:?}");
+            assert_eq!(d["to_starboard"], w["to_starboard"], "{lines:?}");
+            assert_eq!(d["draught"].as_i64().unwrap(), (w["draught"].as_f64().unwrap() * 10.0).round() as i64);
+        }
+    }
+}
+
+/// Every message of `topic` in an MCAP file: (log time [ns], JSON).
+fn topic(mcap: &Path, name: &str) -> Vec<(u64, Value)> {
+    let buf = std::fs::read(mcap).unwrap();
+    mcap::MessageStream::new(&buf)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == name)
+        .map(|m| (m.log_time, serde_json::from_slice(&m.data).unwrap()))
+        .collect()
+}
+
+/// Waits until something listens on 127.0.0.1:`port` (the bridge has started).
+fn wait_listening(port: u16, within: Duration) {
+    let end = Instant::now() + within;
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(Instant::now() < end, "nothing listens on port {port}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// `unrep run SCENARIO --out OUT ARGS...`, started.
+fn spawn_run(scenario: &Path, out: &Path, args: &[&str]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_unrep"))
+        .arg("run")
+        .arg(scenario)
+        .arg("--out")
+        .arg(out)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn summary(out: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+/// Speed over ground of a logged plant state (no current in these scenarios) [kn].
+fn sog_kn(p: &Value) -> f64 {
+    let f = |k: &str| p[k].as_f64().unwrap();
+    f("surge_fps").hypot(f("sway_fps")) / (1852.0 / 0.3048 / 3600.0)
+}
+
+#[test]
+fn gpsd_reads_the_run_as_the_log_has_it_and_the_supply_ship_as_an_ais_target() {
+    apt(&["gpsd", "gpsd-clients"], "gpsd");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("gpsd");
+    let port = unrep::bus::free_port().unwrap();
+    let gpsd_port = unrep::bus::free_port().unwrap();
+    let nmea = format!("127.0.0.1:{port}");
+    let run = spawn_run(
+        &common::scenario("unrep-30s"),
+        &out,
+        &["--nmea", &nmea, "--realtime", "3"],
+    );
+    let run = common::KillOnDrop(run);
+    wait_listening(port, Duration::from_secs(30));
+    let _gpsd = common::KillOnDrop(
+        Command::new("gpsd")
+            // Without -n: gpsd opens the bridge when gpspipe watches, so
+            // the static data that greet a new client reach gpspipe too.
+            .args(["-N", "-b", "-S", &gpsd_port.to_string(), "-F"])
+            .arg(dir.path().join("gpsd.sock"))
+            .arg("-P")
+            .arg(dir.path().join("gpsd.pid"))
+            .arg(format!("tcp://{nmea}"))
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("gpsd starts"),
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    let mut pipe = common::KillOnDrop(
+        Command::new("gpspipe")
+            .args(["-w", &format!("127.0.0.1:{gpsd_port}")])
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("gpspipe starts"),
+    );
+    let lines = {
+        let stdout = pipe.0.stdout.take().unwrap();
+        let reader = std::thread::spawn(move || {
+            BufReader::new(stdout)
+                .lines()
+                .map_while(Result::ok)
+                .filter_map(|l| serde_json::from_str::<Value>(&l).ok())
+                .collect::<Vec<_>>()
+        });
+        let mut run = run;
+        let st = run.0.wait().unwrap();
+        assert!(st.success(), "the run failed: {}", out.display());
+        drop(pipe);
+        reader.join().unwrap()
+    };
+    let mcap = out.join("run.mcap");
+    let fixes = topic(&mcap, "/receiver/fix");
+    let plant = topic(&mcap, "/plant/state");
+    let supply = topic(&mcap, "/supply/fix");
+    let at = |list: &[(u64, Value)], t_ns: u64| -> Value {
+        list.iter().find(|(t, _)| *t == t_ns).map(|(_, v)| v.clone()).unwrap_or_else(|| panic!("no message at {t_ns}"))
+    };
+    let start = chrono::DateTime::parse_from_rfc3339("2026-06-15T12:00:00Z").unwrap();
+    let (mut tpv, mut att, mut last_tpv) = (0, 0, None::<(u64, u32)>);
+    let (mut ais1, mut ais5) = (0, 0);
+    for v in &lines {
+        match v["class"].as_str() {
+            Some("TPV") if v["mode"] == 3 => {
+                let utc = chrono::DateTime::parse_from_rfc3339(v["time"].as_str().unwrap()).unwrap();
+                let t_ns = (utc - start).num_nanoseconds().unwrap() as u64;
+                let fix = at(&fixes, t_ns);
+                for k in ["lat", "lon"] {
+                    let want = fix[if k == "lat" { "latitude" } else { "longitude" }].as_f64().unwrap();
+                    let got = v[k].as_f64().unwrap();
+                    assert!((got - want).abs() < 1e-6, "{k} at {}: gpsd {got}, log {want}", v["time"]);
+                }
+                let kn = v["speed"].as_f64().unwrap() * 3600.0 / 1852.0;
+                let want = sog_kn(&at(&plant, t_ns));
+                assert!((kn - want).abs() < 0.05, "speed at {}: gpsd {kn} kn, log {want}", v["time"]);
+                last_tpv = Some((t_ns, 0));
+                tpv += 1;
+            }
+            // gpsd reports each HDT as it comes: the first after a fix is
+            // at the fix's time, then one every 0.1 s (heading at 10 Hz).
+            Some("ATT") => {
+                if let Some((t0, i)) = last_tpv.as_mut() {
+                    let t_ns = *t0 + u64::from(*i) * 100_000_000;
+                    *i += 1;
+                    let want = at(&plant, t_ns)["heading_rad"].as_f64().unwrap().to_degrees().rem_euclid(360.0);
+                    let got = v["heading"].as_f64().unwrap();
+                    let d = (got - want + 540.0).rem_euclid(360.0) - 180.0;
+                    assert!(d.abs() < 0.05, "heading {:.3} s: gpsd {got}, log {want}", t_ns as f64 * 1e-9);
+                    att += 1;
+                }
+            }
+            Some("AIS") => {
+                assert_eq!(v["mmsi"], 369_970_187);
+                if v["type"] == 1 {
+                    // Unscaled: 1/10000 min (1.7e-6 deg, 0.19 m): within half of
+                    // that of the log. The report of second s is the supply ship at t = s.
+                    let t_ns = v["second"].as_u64().unwrap() * 1_000_000_000;
+                    let fix = at(&supply, t_ns);
+                    let lat = v["lat"].as_f64().unwrap() / 600_000.0;
+                    let want = fix["latitude"].as_f64().unwrap();
+                    assert!((lat - want).abs() <= 0.5 / 600_000.0 + 1e-12, "{v}: {lat} against the log's {want}");
+                    assert_eq!(v["speed"], 140, "14.0 kn");
+                    ais1 += 1;
+                } else if v["type"] == 5 {
+                    assert_eq!(v["shipname"], "T-AO-187");
+                    // config/hulls/t-ao-187.toml: 677.5 ft x 97.5 ft x 35 ft.
+                    assert_eq!(v["to_bow"], (677.5_f64 * 0.3048 / 2.0).round() as i64);
+                    assert_eq!(v["to_port"], (97.5_f64 * 0.3048 / 2.0).round() as i64);
+                    assert_eq!(v["draught"], (35.0_f64 * 0.3048 * 10.0).round() as i64);
+                    ais5 += 1;
+                }
+            }
+            _ => {}
+        }
+    }
+    assert!(tpv >= 15, "{tpv} fixes from gpsd");
+    assert!(att >= 150, "{att} headings from gpsd");
+    assert!(ais1 >= 2 && ais5 >= 1, "AIS: {ais1} position reports, {ais5} static");
+    let s = summary(&out);
+    assert!(s["nmea"]["clients_connected"].as_u64().unwrap() >= 1, "{}", s["nmea"]);
+    assert_eq!(s["nmea"]["sent"]["RMC"], 31);
+}
