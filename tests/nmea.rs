@@ -358,3 +358,123 @@ fn gpsd_reads_the_run_as_the_log_has_it_and_the_supply_ship_as_an_ais_target() {
     assert!(s["nmea"]["clients_connected"].as_u64().unwrap() >= 1, "{}", s["nmea"]);
     assert_eq!(s["nmea"]["sent"]["RMC"], 31);
 }
+
+/// Runs tests/nmea/fuzz.py against the bridge at `addr` with `args`.
+fn spawn_fuzz(py: &Path, addr: &str, args: &[&str]) -> std::process::Child {
+    Command::new(py)
+        .arg(script("fuzz.py"))
+        .arg(addr)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn output_json(c: std::process::Child, what: &str) -> Value {
+    let o = c.wait_with_output().unwrap();
+    assert!(o.status.success(), "{what}: {}", common::stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{what}: {e}: {}", common::stdout(&o)))
+}
+
+#[test]
+fn bad_input_and_a_flood_change_nothing_and_are_counted_by_kind() {
+    let py = common::python_with(&[]);
+    let dir = tempfile::tempdir().unwrap();
+    let reference = dir.path().join("ref");
+    let o = common::unrep(&["run", common::scenario("unrep-30s").to_str().unwrap(), "--out", reference.to_str().unwrap(), "--inproc"]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let out = dir.path().join("fuzz");
+    let port = unrep::bus::free_port().unwrap();
+    let addr = format!("127.0.0.1:{port}");
+    let t0 = Instant::now();
+    let run = spawn_run(&common::scenario("unrep-30s"), &out, &["--nmea", &addr, "--realtime", "2"]);
+    wait_listening(port, Duration::from_secs(30));
+    // 10 000 malformed lines from 10 devices, and 10 000 lines in 2 s from an 11th.
+    let fuzz = spawn_fuzz(&py, &addr, &["--clients", "10", "--per-client", "1000", "--flood-lines", "10000", "--flood-rate", "5000"]);
+    let sent = output_json(fuzz, "fuzz.py");
+    let o = run.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let wall = t0.elapsed().as_secs_f64();
+    // Paced at 2x: 15 s; the flood never slowed the lockstep (generously, 3x).
+    assert!(wall < 45.0, "{wall} s");
+    assert_eq!(common::summary_hash(&out), common::summary_hash(&reference), "the bridge changed the run");
+    let s = summary(&out);
+    let n = &s["nmea"];
+    let r = &n["rejected"];
+    for k in ["checksum", "garbage", "binary", "overlong", "unknown", "out_of_range", "unapplicable"] {
+        assert_eq!(r[k], sent[k], "{k}: {n}");
+        assert!(!n["rejected_examples"][k].as_array().unwrap().is_empty(), "{k} examples");
+    }
+    // The flood beyond 500 lines a second is counted unread; what was read
+    // of it, and every valid command, is refused: the bridge only watches.
+    let flood = r["flood"].as_u64().unwrap();
+    assert!(flood >= 10_000 - 500 * 4, "{flood} of the flood's 10 000 dropped");
+    assert_eq!(r["refused"].as_u64().unwrap(), sent["command"].as_u64().unwrap() + 10_000 - flood, "{n}");
+    let total: u64 = ["checksum", "garbage", "binary", "overlong", "unknown", "out_of_range", "unapplicable", "command"]
+        .iter()
+        .map(|k| sent[*k].as_u64().unwrap())
+        .sum();
+    assert_eq!(total, 10_000);
+    assert_eq!(n["received"].as_u64().unwrap() + flood, total + 10_000);
+    // The bridge's memory stays bounded: its queues and line buffers are.
+    let bridge = s["processes"].as_array().unwrap().iter().find(|p| p["node"] == "nmea").unwrap().clone();
+    let mb = bridge["peak_rss_mb"].as_f64().unwrap();
+    assert!(mb < 64.0, "the bridge peaked at {mb} MB");
+}
+
+#[test]
+fn a_controller_that_speaks_only_nmea_takes_station_and_a_second_client_cannot_steer() {
+    let py = common::python_with(&["pyais==3.3.1", "pynmea2==1.19.0", "pynmeagps==1.1.8"]);
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("device.toml");
+    let text = common::scenario_text("unrep-calm").replace("duration_s = 900.0", "duration_s = 700.0");
+    std::fs::write(&sc, text + "\n[nmea]\n").unwrap();
+    let out = dir.path().join("device");
+    let port = unrep::bus::free_port().unwrap();
+    let addr = format!("127.0.0.1:{port}");
+    let run = spawn_run(&sc, &out, &["--profile", "corrected", "--nmea", &addr, "--controller", "nmea", "--realtime", "10"]);
+    let ctrl = Command::new(&py)
+        .arg(script("nmea_controller.py"))
+        .arg(&addr)
+        .args(["--station-lat-ft", "130", "--full-ahead-kn", "25"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_listening(port, Duration::from_secs(30));
+    // Once the device steers, a second client orders 33 deg to starboard
+    // every 50 ms, and two more send 2000 malformed lines.
+    let intruder = spawn_fuzz(&py, &addr, &["--after-helm", "--intruder-deg", "33", "--clients", "2"]);
+    let o = run.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let c = output_json(ctrl, "nmea_controller.py");
+    let sent = output_json(intruder, "fuzz.py");
+    let s = summary(&out);
+    assert!(s["time_to_station_s"].as_f64().is_some(), "never on station: {}", common::stdout(&o));
+    assert_eq!(s["criteria"]["passed"], true, "{}", s["criteria"]);
+    assert!(s["min_clearance_ft"].as_f64().unwrap() > 20.0);
+    assert_eq!(s["realtime"], 10.0, "a device runs paced");
+    let n = &s["nmea"];
+    assert!(c["sent"].as_u64().unwrap() > 1000, "{c}");
+    // Every line is accounted for, but for the few in flight when the run
+    // ended (the device answers the last fix; the intruder sends every 50 ms).
+    let in_flight = |got: u64, sent: u64| got <= sent && got + 4 >= sent;
+    let applied = n["applied"]["ROR"].as_u64().unwrap() + n["applied"]["PRC"].as_u64().unwrap();
+    assert!(in_flight(applied, c["sent"].as_u64().unwrap()), "{applied} applied: {c}");
+    let intruded = sent["intruder"].as_u64().unwrap();
+    assert!(intruded > 100, "{sent}");
+    let refused = n["rejected"]["refused"].as_u64().unwrap();
+    assert!(in_flight(refused, intruded + sent["command"].as_u64().unwrap()), "{refused} refused: {sent}");
+    let taken: Vec<_> = n["events"].as_array().unwrap().iter().filter(|e| e["event"] == "helm_taken").collect();
+    assert_eq!(taken.len(), 1, "{n}");
+    // The intruder's 33 deg never reached the steering gear (the device orders at most 20).
+    let cmds = topic(&out.join("run.mcap"), "/controller/command");
+    let worst = cmds.iter().map(|(_, v)| v["rudder_cmd_deg"].as_f64().unwrap()).fold(0.0_f64, |a, x| a.max(x.abs()));
+    assert!(worst <= 20.0 + 1e-9, "a rudder order of {worst} deg");
+    // Both directions of the traffic are in the log.
+    let inbound = topic(&out.join("run.mcap"), "/nmea/in");
+    assert!(inbound.iter().any(|(_, v)| v["text"].as_str().unwrap().starts_with("$IIROR") && v["verdict"] == "applied"));
+    assert!(inbound.iter().any(|(_, v)| v["verdict"].as_str().unwrap().starts_with("refused")));
+    assert!(topic(&out.join("run.mcap"), "/nmea/out").len() > 10_000);
+}

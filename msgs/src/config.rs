@@ -981,6 +981,10 @@ pub struct Nmea {
     pub device: String,
     /// A steering device silent this long has lost the helm [s of simulated time].
     pub silent_after_s: f64,
+    /// Before its first command, the device has this long from the start
+    /// (it may need an AIS report of the supply ship first: one every 10 s
+    /// at up to 14 kn) [s of simulated time].
+    pub first_command_within_s: f64,
     /// Then: `fail` (the run fails naming the device) or `fallback` (the
     /// `fallback` controller takes over, recorded as an event).
     pub on_silent: String,
@@ -1013,6 +1017,7 @@ impl Default for Nmea {
             command_from: "server".into(),
             device: "first".into(),
             silent_after_s: 5.0,
+            first_command_within_s: 30.0,
             on_silent: "fail".into(),
             fallback: "conning-officer".into(),
             full_ahead_kn: 25.0,
@@ -1568,6 +1573,7 @@ impl Scenario {
             return Err(c.fail("nmea.device", format!("\"{}\"", n.device), "must be `first` or an IP address"));
         }
         c.positive("nmea.silent_after_s", n.silent_after_s)?;
+        c.positive("nmea.first_command_within_s", n.first_command_within_s)?;
         if !["fail", "fallback"].contains(&n.on_silent.as_str()) {
             return Err(c.fail("nmea.on_silent", format!("\"{}\"", n.on_silent), "must be `fail` or `fallback`"));
         }

@@ -237,7 +237,12 @@ impl Bridge {
             out.extend(ais::static_report(&self.ais_static, "AI", seq, 'A'));
             *self.stats.sent.entry("VDM".into()).or_default() += 2;
         }
-        if self.steering && !self.silent_reported && silent(&self.held, st.time.t_ns, self.n.silent_after_s) {
+        if self.steering && !self.silent_reported && silent(
+                &self.held,
+                st.time.t_ns,
+                self.n.silent_after_s,
+                self.n.first_command_within_s,
+            ) {
             self.silent_reported = true;
             let detail = format!(
                 "no valid command for {} s from {}; on_silent = {}",

@@ -36,11 +36,15 @@ pub struct Held {
     pub device: Option<String>,
 }
 
-/// True when the device has been silent for longer than `silent_after_s`
-/// at `t_ns` (the start of the run counts as its last word).
-pub fn silent(held: &Held, t_ns: i64, silent_after_s: f64) -> bool {
-    let last = held.last_t_ns.unwrap_or(0);
-    (t_ns - last) as f64 * 1e-9 > silent_after_s
+/// True when the device has been silent at `t_ns` for longer than
+/// `silent_after_s` since its last command, or has given none within
+/// `first_within_s` of the start (docs/hil.md, "A device that falls silent").
+pub fn silent(held: &Held, t_ns: i64, silent_after_s: f64, first_within_s: f64) -> bool {
+    let ns = |s: f64| (s * 1e9).round() as i64;
+    match held.last_t_ns {
+        Some(last) => t_ns - last > ns(silent_after_s),
+        None => t_ns > ns(first_within_s),
+    }
 }
 
 /// What the device helm does when the device falls silent.
@@ -62,6 +66,7 @@ pub struct DeviceHelm {
     start_heading_rad: f64,
     start_speed_kn: f64,
     silent_after_s: f64,
+    first_within_s: f64,
     on_silent: OnSilent,
     fallback: Option<Controller>,
     /// The fallback has the helm (from the step it took it at).
@@ -118,6 +123,7 @@ impl DeviceHelm {
             start_heading_rad: s.scenario.supply.course_deg.to_radians(),
             start_speed_kn: s.scenario.receiver.start_speed_kn,
             silent_after_s: n.silent_after_s,
+            first_within_s: n.first_command_within_s,
             on_silent,
             fallback,
             fallen_back_at: None,
@@ -137,7 +143,7 @@ impl DeviceHelm {
             Some(f) => Some(f.step(time, m)?),
             None => None,
         };
-        if self.fallen_back_at.is_none() && silent(held, time.t_ns, self.silent_after_s) {
+        if self.fallen_back_at.is_none() && silent(held, time.t_ns, self.silent_after_s, self.first_within_s) {
             let who = held.device.clone().unwrap_or_else(|| self.source.clone());
             let since = held.last_t_ns.unwrap_or(0) as f64 * 1e-9;
             match self.on_silent {
@@ -146,8 +152,8 @@ impl DeviceHelm {
                         "controller",
                         time,
                         format!(
-                            "controller_silent: the NMEA device {who} sent no valid command since t = {since:.2} s (nmea.silent_after_s = {})",
-                            self.silent_after_s
+                            "controller_silent: the NMEA device {who} sent no valid command since t = {since:.2} s (nmea.silent_after_s = {}, first_command_within_s = {})",
+                            self.silent_after_s, self.first_within_s
                         ),
                     ))
                 }
@@ -267,11 +273,18 @@ mod tests {
     fn a_silent_device_fails_the_step_or_hands_over_to_the_fallback() {
         let s = scenario("fail");
         let mut h = DeviceHelm::new(&s).unwrap();
-        let late = s.clock().at(20 * 6); // 6 s, past the 5 s default
-        let e = h.command(late, &meas(), &Held::default()).unwrap_err();
-        assert!(e.to_string().contains("controller_silent") && e.to_string().contains("6.00 s"), "{e}");
-        let early = s.clock().at(20 * 4);
-        assert!(h.command(early, &meas(), &Held::default()).is_ok());
+        // Last word at 10 s: silent past 15 s (the 5 s default).
+        let spoke = Held {
+            last_t_ns: Some(10_000_000_000),
+            ..Held::default()
+        };
+        assert!(h.command(s.clock().at(20 * 15), &meas(), &spoke).is_ok());
+        let e = h.command(s.clock().at(20 * 15 + 1), &meas(), &spoke).unwrap_err();
+        assert!(e.to_string().contains("controller_silent") && e.to_string().contains("since t = 10.00 s"), "{e}");
+        // Never a word: 30 s from the start.
+        let mut h = DeviceHelm::new(&s).unwrap();
+        assert!(h.command(s.clock().at(20 * 30), &meas(), &Held::default()).is_ok());
+        assert!(h.command(s.clock().at(20 * 30 + 1), &meas(), &Held::default()).is_err());
 
         let s = scenario("fallback");
         let mut h = DeviceHelm::new(&s).unwrap();
@@ -281,14 +294,16 @@ mod tests {
             f
         })
         .unwrap();
-        for k in 0..=(20 * 6) {
+        for k in 0..=(20 * 31) {
             let t = s.clock().at(k);
             let want = co.step(t, &meas()).unwrap();
             let got = h.command(t, &meas(), &Held::default()).unwrap();
-            if k > 20 * 5 {
+            if k > 20 * 30 {
                 assert_eq!(got, want, "step {k}: the fallback's own command");
+            } else {
+                assert_ne!(got.torque_cmd_lbf_ft, want.torque_cmd_lbf_ft, "step {k}: the device helm's own");
             }
         }
-        assert_eq!(h.fallen_back_at, Some(20 * 5 + 1));
+        assert_eq!(h.fallen_back_at, Some(20 * 30 + 1));
     }
 }
