@@ -478,3 +478,167 @@ fn a_controller_that_speaks_only_nmea_takes_station_and_a_second_client_cannot_s
     assert!(inbound.iter().any(|(_, v)| v["verdict"].as_str().unwrap().starts_with("refused")));
     assert!(topic(&out.join("run.mcap"), "/nmea/out").len() > 10_000);
 }
+
+/// Signal K server 2.23 and its NMEA 0183 output plugin, installed from npm
+/// under target/ once (shared/notes/nmea-hil.md section 6: 2.32 needs node 22).
+fn signalk() -> PathBuf {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _g = LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = common::root().join("target/signalk");
+    let bin = dir.join("node_modules/signalk-server/bin/signalk-server");
+    if !bin.exists() {
+        std::fs::create_dir_all(&dir).unwrap();
+        let st = Command::new("npm")
+            .args(["install", "--omit=optional", "--no-audit", "--no-fund", "signalk-server@2.23.0", "@signalk/signalk-to-nmea0183@1.18.3"])
+            .current_dir(&dir)
+            .stdout(Stdio::null())
+            .status()
+            .expect("npm runs");
+        assert!(st.success(), "npm install signalk-server");
+    }
+    bin
+}
+
+/// A Signal K server on loopback ports of its own, reading NMEA 0183 from
+/// the bridge at `bridge_port`: (process, HTTP port, its NMEA 0183 output port).
+fn start_signalk(dir: &Path, bridge_port: u16, apb: bool) -> (common::KillOnDrop, u16, u16) {
+    let bin = signalk();
+    let cfg = dir.join("signalk");
+    std::fs::create_dir_all(cfg.join("plugin-config-data")).unwrap();
+    std::os::unix::fs::symlink(common::root().join("target/signalk/node_modules"), cfg.join("node_modules")).unwrap();
+    let settings = json!({"pipedProviders": [{"id": "unrep", "enabled": true, "pipeElements": [{"type": "providers/simple",
+        "options": {"type": "NMEA0183", "subOptions": {"type": "tcp", "host": "127.0.0.1", "port": bridge_port}}}]}],
+        "interfaces": {}, "mdns": false});
+    std::fs::write(cfg.join("settings.json"), settings.to_string()).unwrap();
+    if apb {
+        let plugin = json!({"enabled": true, "configuration": {"conversions": [{"sentence": "APB-true"}]}});
+        std::fs::write(cfg.join("plugin-config-data/sk-to-nmea0183.json"), plugin.to_string()).unwrap();
+    }
+    let (http, nmea, tcp) = (unrep::bus::free_port().unwrap(), unrep::bus::free_port().unwrap(), unrep::bus::free_port().unwrap());
+    let p = Command::new("node")
+        .arg(bin)
+        .arg("-c")
+        .arg(&cfg)
+        .env("PORT", http.to_string())
+        .env("NMEA0183PORT", nmea.to_string())
+        .env("TCPSTREAMPORT", tcp.to_string())
+        .env("SIGNALK_DISABLE_SERVER_UPDATES", "1")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("node runs");
+    let p = common::KillOnDrop(p);
+    wait_listening(http, Duration::from_secs(60));
+    (p, http, nmea)
+}
+
+/// GET `path` of the server on `port` as JSON (None if it does not answer or has no such path).
+fn http_get(port: u16, path: &str) -> Option<Value> {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).ok()?;
+    s.set_read_timeout(Some(Duration::from_secs(5))).ok()?;
+    write!(s, "GET {path} HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n").ok()?;
+    let mut body = String::new();
+    std::io::Read::read_to_string(&mut s, &mut body).ok()?;
+    let (head, json) = body.split_once("\r\n\r\n")?;
+    head.starts_with("HTTP/1.1 200").then(|| serde_json::from_str(json).ok())?
+}
+
+fn http_put(port: u16, path: &str, body: &Value) -> String {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    let b = body.to_string();
+    write!(s, "PUT {path} HTTP/1.0\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{b}", b.len()).unwrap();
+    let mut out = String::new();
+    let _ = std::io::Read::read_to_string(&mut s, &mut out);
+    out
+}
+
+#[test]
+fn signal_k_serves_the_ship_and_the_supply_ship_as_the_log_has_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = unrep::bus::free_port().unwrap();
+    let (_sk, http, _) = start_signalk(dir.path(), port, false);
+    let out = dir.path().join("sk");
+    let run = spawn_run(&common::scenario("unrep-30s"), &out, &["--nmea", &format!("127.0.0.1:{port}"), "--realtime", "2"]);
+    let o = run.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    // The bridge is gone: Signal K holds what it sent last, at t = 30 s.
+    std::thread::sleep(Duration::from_millis(500));
+    let vessels = http_get(http, "/signalk/v1/api/vessels").expect("Signal K answers");
+    let (own, supply) = {
+        let m = vessels.as_object().unwrap();
+        let own = m.iter().find(|(k, _)| k.starts_with("urn:mrn:signalk:uuid")).expect("own vessel").1.clone();
+        let supply = m.get("urn:mrn:imo:mmsi:369970187").expect("the supply ship as an AIS vessel").clone();
+        (own, supply)
+    };
+    let mcap = out.join("run.mcap");
+    let last = |t: &str| topic(&mcap, t).last().unwrap().1.clone();
+    let (fix, st) = (last("/receiver/fix"), last("/plant/state"));
+    let v = |x: &Value, path: &str| x.pointer(path).and_then(Value::as_f64).unwrap_or_else(|| panic!("{path} in {x}"));
+    let close = |what: &str, got: f64, want: f64, tol: f64| assert!((got - want).abs() <= tol, "{what}: Signal K {got}, log {want}");
+    close("latitude", v(&own, "/navigation/position/value/latitude"), fix["latitude"].as_f64().unwrap(), 1e-6);
+    close("longitude", v(&own, "/navigation/position/value/longitude"), fix["longitude"].as_f64().unwrap(), 1e-6);
+    let f = |k: &str| st[k].as_f64().unwrap();
+    close("heading", v(&own, "/navigation/headingTrue/value"), f("heading_rad").rem_euclid(std::f64::consts::TAU), 0.005_f64.to_radians());
+    close("rate of turn", v(&own, "/navigation/rateOfTurn/value"), f("yaw_rate_rad_s"), (0.005_f64 / 60.0).to_radians());
+    // Signal K's rudder angle is positive to starboard (from RSA); the simulator's to port.
+    close("rudder", v(&own, "/steering/rudderAngle/value"), -f("rudder_deg").to_radians(), 0.005_f64.to_radians());
+    let shaft = own["propulsion"].as_object().unwrap().values().next().unwrap().clone();
+    close("shaft", v(&shaft, "/revolutions/value"), f("shaft_rps"), 0.05 / 60.0);
+    // The supply ship: its last report (every 10 s at 14 kn) at 30 s.
+    let sfix = topic(&mcap, "/supply/fix").into_iter().find(|(t, _)| *t == 30_000_000_000).unwrap().1;
+    close("supply latitude", v(&supply, "/navigation/position/value/latitude"), sfix["latitude"].as_f64().unwrap(), 1.0 / 600_000.0);
+    close("supply SOG", v(&supply, "/navigation/speedOverGround/value"), 14.0 * 1852.0 / 3600.0, 0.05);
+    assert_eq!(supply["name"], "T-AO-187");
+    close("supply length", v(&supply, "/design/length/value/overall"), 2.0 * (677.5_f64 * 0.3048 / 2.0).round(), 1e-9);
+}
+
+#[test]
+fn signal_k_steers_the_ship_onto_the_bearing_of_its_destination() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = unrep::bus::free_port().unwrap();
+    let (_sk, http, sk_nmea) = start_signalk(dir.path(), port, true);
+    let sc = dir.path().join("sk.toml");
+    let text = common::scenario_text("unrep-calm").replace("duration_s = 900.0", "duration_s = 240.0");
+    std::fs::write(&sc, text + "\n[nmea]\nfirst_command_within_s = 120.0\nsilent_after_s = 20.0\n").unwrap();
+    let out = dir.path().join("steer");
+    let run = spawn_run(&sc, &out, &["--profile", "corrected", "--nmea", &format!("127.0.0.1:{port}"),
+        "--controller", &format!("nmea:tcp://127.0.0.1:{sk_nmea}"), "--realtime", "4"]);
+    let run = common::KillOnDrop(run);
+    // Once Signal K knows where the ship is: a destination 5 nm off on 045.
+    let end = Instant::now() + Duration::from_secs(60);
+    while http_get(http, "/signalk/v1/api/vessels/self/navigation/position").is_none() {
+        assert!(Instant::now() < end, "Signal K never had the ship's position");
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let geo = unrep_msgs::geo::Geo::new(36.70, -122.05, unrep_msgs::geo::parse_utc("2026-06-15T12:00:00Z").unwrap());
+    let nm_ft = 1852.0 / 0.3048;
+    let (lat, lon) = geo.lat_lon_deg(5.0 * nm_ft * 45f64.to_radians().cos(), 5.0 * nm_ft * 45f64.to_radians().sin());
+    let r = http_put(http, "/signalk/v2/api/vessels/self/navigation/course/destination", &json!({"position": {"latitude": lat, "longitude": lon}}));
+    assert!(r.starts_with("HTTP/1.1 200"), "{r}");
+    let mut run = run;
+    let st = run.0.wait().unwrap();
+    assert!(st.success(), "the run failed: {}", std::fs::read_to_string(out.join("logs/launcher.log")).unwrap_or_default());
+    let mcap = out.join("run.mcap");
+    let apb: Vec<(u64, f64)> = topic(&mcap, "/nmea/in")
+        .into_iter()
+        .filter(|(_, v)| v["verdict"] == "applied" && v["text"].as_str().unwrap().contains("APB,"))
+        .map(|(t, v)| (t, v["text"].as_str().unwrap().split(',').nth(13).unwrap().parse().unwrap()))
+        .collect();
+    assert!(!apb.is_empty(), "Signal K sent no APB");
+    let t1 = apb[0].0 + 120_000_000_000;
+    let want = apb.iter().take_while(|(t, _)| *t <= t1).last().unwrap().1;
+    // Signal K's bearing from the ship to the destination: about 045 from the start.
+    assert!((want - 45.0).abs() < 5.0, "Signal K steers {want}");
+    let plant = topic(&mcap, "/plant/state");
+    let h = plant.iter().find(|(t, _)| *t >= t1).unwrap().1["heading_rad"].as_f64().unwrap().to_degrees();
+    let d = (h - want + 540.0).rem_euclid(360.0) - 180.0;
+    let trace: Vec<String> = plant
+        .iter()
+        .step_by(200)
+        .map(|(t, v)| format!("{:.0}s:{:.1}", *t as f64 * 1e-9, v["heading_rad"].as_f64().unwrap().to_degrees()))
+        .collect();
+    let apbs: Vec<String> = apb.iter().step_by(5).map(|(t, h)| format!("{:.0}s:{h}", *t as f64 * 1e-9)).collect();
+    assert!(d.abs() <= 2.0, "120 s after the first APB the ship heads {h:.2}, Signal K {want}; heading {trace:?}; APB {apbs:?}");
+    let s = summary(&out);
+    assert!(s["nmea"]["applied"]["APB"].as_u64().unwrap() > 10, "{}", s["nmea"]);
+}

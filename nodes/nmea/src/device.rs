@@ -62,6 +62,14 @@ pub struct DeviceHelm {
     /// sqrt(K2/K1): shaft speed per unit surge speed at steady running [rev/ft].
     rps_per_fps: f64,
     rudder_stop_deg: f64,
+    /// The heading the helm steers now: it turns toward the heading ordered
+    /// at no more than [`TURN_RATE_DEG_S`], as a ship's autopilot does in a
+    /// course change [rad] (None: not yet steering a heading).
+    heading_ref_rad: Option<f64>,
+    /// The reference's rate of turn [rad/s].
+    #[serde(default)]
+    turn_ref_rad_s: f64,
+    dt_s: f64,
     /// Before the first order: hold the start heading and speed.
     start_heading_rad: f64,
     start_speed_kn: f64,
@@ -120,6 +128,9 @@ impl DeviceHelm {
             rps_per_fps: (d.K2 / d.K1).sqrt(),
             torque: TorqueSchedule::new(&s.hull.engine, d),
             rudder_stop_deg: s.hull.rudder.stop_deg,
+            heading_ref_rad: None,
+            turn_ref_rad_s: 0.0,
+            dt_s,
             start_heading_rad: s.scenario.supply.course_deg.to_radians(),
             start_speed_kn: s.scenario.receiver.start_speed_kn,
             silent_after_s: n.silent_after_s,
@@ -170,11 +181,11 @@ impl DeviceHelm {
             ),
             Some(Order::Heading { heading_deg, .. }) => {
                 let h = heading_deg.to_radians();
-                (self.helm.rudder_deg(h, m, self.rudder_stop_deg), h)
+                (self.steer(h, m), h)
             }
             _ => {
                 let h = self.start_heading_rad;
-                (self.helm.rudder_deg(h, m, self.rudder_stop_deg), h)
+                (self.steer(h, m), h)
             }
         };
         let (speed_cmd_kn, torque_cmd_lbf_ft) = match held.engine {
@@ -203,6 +214,42 @@ impl DeviceHelm {
     }
 }
 
+impl DeviceHelm {
+    /// The rudder that steers toward `ordered_rad`: the reference heading
+    /// turns toward it at the autopilot's rate of turn, starting and
+    /// checking the turn at [`TURN_ACCEL_DEG_S2`] (so that it stops on the
+    /// ordered heading: rate = sqrt(2 a gap) near it); the helm tracks the
+    /// reference, its yaw damping acting on the yaw rate less the
+    /// reference's (so a steady turn is not fought), within
+    /// [`HEADING_RUDDER_LIMIT_DEG`].
+    fn steer(&mut self, ordered_rad: f64, m: &Measurement) -> f64 {
+        let (r_max, a) = (TURN_RATE_DEG_S.to_radians(), TURN_ACCEL_DEG_S2.to_radians());
+        let now = self.heading_ref_rad.unwrap_or(m.heading_rad);
+        let gap = unrep_controller::wrap_pi(ordered_rad - now);
+        let wanted = gap.signum() * r_max.min((2.0 * a * gap.abs()).sqrt());
+        let dr = a * self.dt_s;
+        let r = wanted.clamp(self.turn_ref_rad_s - dr, self.turn_ref_rad_s + dr);
+        // Land on the order rather than step past it.
+        let step = if (r * self.dt_s).abs() >= gap.abs() { gap } else { r * self.dt_s };
+        self.turn_ref_rad_s = step / self.dt_s;
+        let next = unrep_controller::wrap_pi(now + step);
+        self.heading_ref_rad = Some(next);
+        let mut tracked = *m;
+        tracked.yaw_rate_rad_s -= self.turn_ref_rad_s;
+        let limit = HEADING_RUDDER_LIMIT_DEG.min(self.rudder_stop_deg);
+        self.helm.rudder_deg(next, &tracked, limit)
+    }
+}
+
+/// Rate of turn of the device helm's course changes [deg/s] (30 deg/min,
+/// a common autopilot setting for a ship of this size).
+pub const TURN_RATE_DEG_S: f64 = 0.5;
+/// Angular acceleration of the device helm's reference heading [deg/s^2]:
+/// 0.5 deg/s is reached in 25 s.
+pub const TURN_ACCEL_DEG_S2: f64 = 0.02;
+/// Rudder the device helm uses to hold or change heading [deg].
+pub const HEADING_RUDDER_LIMIT_DEG: f64 = 20.0;
+
 /// How a failure names the device before it has spoken: where its commands come from.
 pub fn source_name(n: &Nmea) -> String {
     match n.command_from.as_str() {
@@ -214,6 +261,7 @@ pub fn source_name(n: &Nmea) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use unrep_msgs::ShipState;
 
     fn scenario(on_silent: &str) -> ResolvedScenario {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/scenarios");
@@ -267,6 +315,63 @@ mod tests {
         // Eq. 10b at rest: K5 Q = K4 N^2 + K3 N.
         let q = (d.K4 * 1.5 * 1.5 + d.K3 * 1.5) / d.K5;
         assert!((c.torque_cmd_lbf_ft - q).abs() < 1e-6 * q, "{} {q}", c.torque_cmd_lbf_ft);
+    }
+
+    /// The ship (the corrected plant, exact measurements, calm water) under
+    /// the device helm, ordered `to_deg` from its start course; its heading
+    /// every second.
+    fn course_change(to_deg: f64, seconds: u64) -> Vec<f64> {
+        use unrep_msgs::{Disturbance, Snapshot as _};
+        let s = scenario("fail");
+        let mut plant = unrep_plant::Plant::new(&s);
+        let _ = plant.save();
+        let mut h = DeviceHelm::new(&s).unwrap();
+        let mut held = Held {
+            steer: Some(Order::Heading { heading_deg: to_deg, mode: 'H' }),
+            last_t_ns: Some(0),
+            ..Held::default()
+        };
+        let mut cmd = unrep_msgs::initial_messages(&s).controller;
+        let mut out = vec![];
+        let mut last = None;
+        for k in 0..=(20 * seconds) {
+            let t = s.clock().at(k);
+            let st = plant
+                .step(t, &unrep_plant::PlantInput { command: cmd, disturbance: Disturbance::default() })
+                .unwrap();
+            if let Some(prev) = last {
+                let (sep_long_ft, sep_lat_ft) = unrep_msgs::geometry::true_separation_ft(&s, &prev);
+                let p: &ShipState = &prev;
+                let m = Measurement {
+                    time: p.time,
+                    sep_long_ft,
+                    sep_lat_ft,
+                    heading_rad: p.heading_rad,
+                    surge_fps: p.surge_fps,
+                    yaw_rate_rad_s: p.yaw_rate_rad_s,
+                };
+                held.last_t_ns = Some(t.t_ns); // the device repeats its order
+                cmd = h.command(t, &m, &held).unwrap();
+            }
+            if k % 20 == 0 {
+                out.push(st.heading_rad.to_degrees());
+            }
+            last = Some(st);
+        }
+        out
+    }
+
+    #[test]
+    fn a_course_change_is_steered_at_the_autopilots_rate_and_settles_without_swinging() {
+        // 42 deg at 0.5 deg/s: 84 s of turning, then settled.
+        let h = course_change(42.0, 240);
+        let err_120 = (h[120] - 42.0).abs();
+        assert!(err_120 < 2.0, "120 s: heading {:.1}", h[120]);
+        let overshoot = h.iter().fold(f64::MIN, |a, x| a.max(*x)) - 42.0;
+        assert!(overshoot < 3.0, "overshoot {overshoot:.2} deg");
+        // Never faster than the reference (plus the ship's lag): about 30 deg after 60 s.
+        assert!(h[60] < 32.0 && h[60] > 20.0, "60 s: {:.1}", h[60]);
+        assert!((h[240] - 42.0).abs() < 0.5, "240 s: {:.2}", h[240]);
     }
 
     #[test]
