@@ -4,6 +4,8 @@
 //! heading and AIS targets), pynmeagps and pyais (a third-party controller
 //! that speaks only NMEA), and a fuzzer and a second client (bad input and
 //! who may steer).
+// Each test reads as one scenario, run and checked top to bottom.
+#![allow(clippy::too_many_lines)]
 
 mod common;
 use rand::{Rng, SeedableRng};
@@ -65,11 +67,25 @@ fn wgs84_positions_match_geographiclib_within_1_m_over_200_km() {
     let mut cases = vec![];
     // Origins in both hemispheres, on the date line and near the poles'
     // limit; tracks up to 200 km in every direction, and the shipped default.
-    let origins = [(36.70, -122.05), (-33.9, 18.4), (0.0, 179.9), (60.5, -0.01), (-84.0, 45.0)];
+    let origins = [
+        (36.70, -122.05),
+        (-33.9, 18.4),
+        (0.0, 179.9),
+        (60.5, -0.01),
+        (-84.0, 45.0),
+    ];
     for (lat0, lon0) in origins {
-        let geo = unrep_msgs::geo::Geo::new(lat0, lon0, unrep_msgs::geo::parse_utc("2026-06-15T12:00:00Z").unwrap());
+        let geo = unrep_msgs::geo::Geo::new(
+            lat0,
+            lon0,
+            unrep_msgs::geo::parse_utc("2026-06-15T12:00:00Z").unwrap(),
+        );
         for i in 0..200 {
-            let r_m = if i < 20 { 200_000.0 } else { rng.gen_range(0.0..200_000.0) };
+            let r_m = if i < 20 {
+                200_000.0
+            } else {
+                rng.gen_range(0.0..200_000.0)
+            };
             let a: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
             let (n, e) = (r_m * a.cos(), r_m * a.sin());
             let (lat, lon) = geo.lat_lon_deg(n / 0.3048, e / 0.3048);
@@ -124,7 +140,9 @@ fn random_ais(n: usize) -> Vec<(Vec<String>, Value)> {
             call_sign: format!("N{}", rng.gen_range(100..999)),
             name: format!("USNS TEST {i}"),
             // Types pyais keeps as they are (it folds reserved ones together).
-            ship_type: [30, 31, 32, 33, 34, 35, 36, 37, 50, 51, 52, 53, 54, 55, 58, 59, 60, 70, 80, 90][i % 20],
+            ship_type: [
+                30, 31, 32, 33, 34, 35, 36, 37, 50, 51, 52, 53, 54, 55, 58, 59, 60, 70, 80, 90,
+            ][i % 20],
             to_bow_m: rng.gen_range(0..511),
             to_stern_m: rng.gen_range(0..511),
             to_port_m: rng.gen_range(0..63),
@@ -170,24 +188,47 @@ fn ais_messages_decode_with_pyais_and_gpsdecode_over_random_values() {
         .filter_map(|l| serde_json::from_str(l).ok())
         .filter(|v: &Value| v["class"] == "AIS")
         .collect();
-    assert_eq!(decoded.len(), cases.len(), "gpsdecode decoded every message");
+    assert_eq!(
+        decoded.len(),
+        cases.len(),
+        "gpsdecode decoded every message"
+    );
     for (d, (lines, w)) in decoded.iter().zip(&cases) {
         assert_eq!(d["mmsi"], w["mmsi"], "{lines:?}");
         assert_eq!(d["type"], w["msg_type"], "{lines:?}");
         if w["msg_type"] == 1 {
             // -u: unscaled, as on the air: 1/10000 min, 0.1 kn, 0.1 deg.
             let f = |k: &str| w[k].as_f64().unwrap();
-            assert_eq!(d["lat"].as_i64().unwrap(), (f("lat") * 600_000.0).round() as i64, "{lines:?}");
-            assert_eq!(d["lon"].as_i64().unwrap(), (f("lon") * 600_000.0).round() as i64, "{lines:?}");
-            assert_eq!(d["speed"].as_i64().unwrap(), (f("speed") * 10.0).round() as i64, "{lines:?}");
-            assert_eq!(d["course"].as_i64().unwrap(), (f("course") * 10.0).round() as i64, "{lines:?}");
+            assert_eq!(
+                d["lat"].as_i64().unwrap(),
+                (f("lat") * 600_000.0).round() as i64,
+                "{lines:?}"
+            );
+            assert_eq!(
+                d["lon"].as_i64().unwrap(),
+                (f("lon") * 600_000.0).round() as i64,
+                "{lines:?}"
+            );
+            assert_eq!(
+                d["speed"].as_i64().unwrap(),
+                (f("speed") * 10.0).round() as i64,
+                "{lines:?}"
+            );
+            assert_eq!(
+                d["course"].as_i64().unwrap(),
+                (f("course") * 10.0).round() as i64,
+                "{lines:?}"
+            );
             assert_eq!(d["heading"], w["heading"], "{lines:?}");
         } else {
             assert_eq!(d["shipname"], w["shipname"], "{lines:?}");
             assert_eq!(d["callsign"], w["callsign"], "{lines:?}");
             assert_eq!(d["to_bow"], w["to_bow"], "{lines:?}");
             assert_eq!(d["to_starboard"], w["to_starboard"], "{lines:?}");
-            assert_eq!(d["draught"].as_i64().unwrap(), (w["draught"].as_f64().unwrap() * 10.0).round() as i64);
+            assert_eq!(
+                d["draught"].as_i64().unwrap(),
+                (w["draught"].as_f64().unwrap() * 10.0).round() as i64
+            );
         }
     }
 }
@@ -292,7 +333,10 @@ fn gpsd_reads_the_run_as_the_log_has_it_and_the_supply_ship_as_an_ais_target() {
     let plant = topic(&mcap, "/plant/state");
     let supply = topic(&mcap, "/supply/fix");
     let at = |list: &[(u64, Value)], t_ns: u64| -> Value {
-        list.iter().find(|(t, _)| *t == t_ns).map(|(_, v)| v.clone()).unwrap_or_else(|| panic!("no message at {t_ns}"))
+        list.iter()
+            .find(|(t, _)| *t == t_ns)
+            .map(|(_, v)| v.clone())
+            .unwrap_or_else(|| panic!("no message at {t_ns}"))
     };
     let start = chrono::DateTime::parse_from_rfc3339("2026-06-15T12:00:00Z").unwrap();
     let (mut tpv, mut att, mut last_tpv) = (0, 0, None::<(u64, u32)>);
@@ -300,17 +344,28 @@ fn gpsd_reads_the_run_as_the_log_has_it_and_the_supply_ship_as_an_ais_target() {
     for v in &lines {
         match v["class"].as_str() {
             Some("TPV") if v["mode"] == 3 => {
-                let utc = chrono::DateTime::parse_from_rfc3339(v["time"].as_str().unwrap()).unwrap();
+                let utc =
+                    chrono::DateTime::parse_from_rfc3339(v["time"].as_str().unwrap()).unwrap();
                 let t_ns = (utc - start).num_nanoseconds().unwrap() as u64;
                 let fix = at(&fixes, t_ns);
                 for k in ["lat", "lon"] {
-                    let want = fix[if k == "lat" { "latitude" } else { "longitude" }].as_f64().unwrap();
+                    let want = fix[if k == "lat" { "latitude" } else { "longitude" }]
+                        .as_f64()
+                        .unwrap();
                     let got = v[k].as_f64().unwrap();
-                    assert!((got - want).abs() < 1e-6, "{k} at {}: gpsd {got}, log {want}", v["time"]);
+                    assert!(
+                        (got - want).abs() < 1e-6,
+                        "{k} at {}: gpsd {got}, log {want}",
+                        v["time"]
+                    );
                 }
                 let kn = v["speed"].as_f64().unwrap() * 3600.0 / 1852.0;
                 let want = sog_kn(&at(&plant, t_ns));
-                assert!((kn - want).abs() < 0.05, "speed at {}: gpsd {kn} kn, log {want}", v["time"]);
+                assert!(
+                    (kn - want).abs() < 0.05,
+                    "speed at {}: gpsd {kn} kn, log {want}",
+                    v["time"]
+                );
                 last_tpv = Some((t_ns, 0));
                 tpv += 1;
             }
@@ -320,10 +375,18 @@ fn gpsd_reads_the_run_as_the_log_has_it_and_the_supply_ship_as_an_ais_target() {
                 if let Some((t0, i)) = last_tpv.as_mut() {
                     let t_ns = *t0 + u64::from(*i) * 100_000_000;
                     *i += 1;
-                    let want = at(&plant, t_ns)["heading_rad"].as_f64().unwrap().to_degrees().rem_euclid(360.0);
+                    let want = at(&plant, t_ns)["heading_rad"]
+                        .as_f64()
+                        .unwrap()
+                        .to_degrees()
+                        .rem_euclid(360.0);
                     let got = v["heading"].as_f64().unwrap();
                     let d = (got - want + 540.0).rem_euclid(360.0) - 180.0;
-                    assert!(d.abs() < 0.05, "heading {:.3} s: gpsd {got}, log {want}", t_ns as f64 * 1e-9);
+                    assert!(
+                        d.abs() < 0.05,
+                        "heading {:.3} s: gpsd {got}, log {want}",
+                        t_ns as f64 * 1e-9
+                    );
                     att += 1;
                 }
             }
@@ -336,7 +399,10 @@ fn gpsd_reads_the_run_as_the_log_has_it_and_the_supply_ship_as_an_ais_target() {
                     let fix = at(&supply, t_ns);
                     let lat = v["lat"].as_f64().unwrap() / 600_000.0;
                     let want = fix["latitude"].as_f64().unwrap();
-                    assert!((lat - want).abs() <= 0.5 / 600_000.0 + 1e-12, "{v}: {lat} against the log's {want}");
+                    assert!(
+                        (lat - want).abs() <= 0.5 / 600_000.0 + 1e-12,
+                        "{v}: {lat} against the log's {want}"
+                    );
                     assert_eq!(v["speed"], 140, "14.0 kn");
                     ais1 += 1;
                 } else if v["type"] == 5 {
@@ -353,9 +419,16 @@ fn gpsd_reads_the_run_as_the_log_has_it_and_the_supply_ship_as_an_ais_target() {
     }
     assert!(tpv >= 15, "{tpv} fixes from gpsd");
     assert!(att >= 150, "{att} headings from gpsd");
-    assert!(ais1 >= 2 && ais5 >= 1, "AIS: {ais1} position reports, {ais5} static");
+    assert!(
+        ais1 >= 2 && ais5 >= 1,
+        "AIS: {ais1} position reports, {ais5} static"
+    );
     let s = summary(&out);
-    assert!(s["nmea"]["clients_connected"].as_u64().unwrap() >= 1, "{}", s["nmea"]);
+    assert!(
+        s["nmea"]["clients_connected"].as_u64().unwrap() >= 1,
+        "{}",
+        s["nmea"]
+    );
     assert_eq!(s["nmea"]["sent"]["RMC"], 31);
 }
 
@@ -374,7 +447,8 @@ fn spawn_fuzz(py: &Path, addr: &str, args: &[&str]) -> std::process::Child {
 fn output_json(c: std::process::Child, what: &str) -> Value {
     let o = c.wait_with_output().unwrap();
     assert!(o.status.success(), "{what}: {}", common::stderr(&o));
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{what}: {e}: {}", common::stdout(&o)))
+    serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|e| panic!("{what}: {e}: {}", common::stdout(&o)))
 }
 
 #[test]
@@ -382,43 +456,103 @@ fn bad_input_and_a_flood_change_nothing_and_are_counted_by_kind() {
     let py = common::python_with(&[]);
     let dir = tempfile::tempdir().unwrap();
     let reference = dir.path().join("ref");
-    let o = common::unrep(&["run", common::scenario("unrep-30s").to_str().unwrap(), "--out", reference.to_str().unwrap(), "--inproc"]);
+    let o = common::unrep(&[
+        "run",
+        common::scenario("unrep-30s").to_str().unwrap(),
+        "--out",
+        reference.to_str().unwrap(),
+        "--inproc",
+    ]);
     assert!(o.status.success(), "{}", common::stderr(&o));
     let out = dir.path().join("fuzz");
     let port = unrep::bus::free_port().unwrap();
     let addr = format!("127.0.0.1:{port}");
     let t0 = Instant::now();
-    let run = spawn_run(&common::scenario("unrep-30s"), &out, &["--nmea", &addr, "--realtime", "2"]);
+    let run = spawn_run(
+        &common::scenario("unrep-30s"),
+        &out,
+        &["--nmea", &addr, "--realtime", "2"],
+    );
     wait_listening(port, Duration::from_secs(30));
     // 10 000 malformed lines from 10 devices, and 10 000 lines in 2 s from an 11th.
-    let fuzz = spawn_fuzz(&py, &addr, &["--clients", "10", "--per-client", "1000", "--flood-lines", "10000", "--flood-rate", "5000"]);
+    let fuzz = spawn_fuzz(
+        &py,
+        &addr,
+        &[
+            "--clients",
+            "10",
+            "--per-client",
+            "1000",
+            "--flood-lines",
+            "10000",
+            "--flood-rate",
+            "5000",
+        ],
+    );
     let sent = output_json(fuzz, "fuzz.py");
     let o = run.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", common::stderr(&o));
     let wall = t0.elapsed().as_secs_f64();
     // Paced at 2x: 15 s; the flood never slowed the lockstep (generously, 3x).
     assert!(wall < 45.0, "{wall} s");
-    assert_eq!(common::summary_hash(&out), common::summary_hash(&reference), "the bridge changed the run");
+    assert_eq!(
+        common::summary_hash(&out),
+        common::summary_hash(&reference),
+        "the bridge changed the run"
+    );
     let s = summary(&out);
     let n = &s["nmea"];
     let r = &n["rejected"];
-    for k in ["checksum", "garbage", "binary", "overlong", "unknown", "out_of_range", "unapplicable"] {
+    for k in [
+        "checksum",
+        "garbage",
+        "binary",
+        "overlong",
+        "unknown",
+        "out_of_range",
+        "unapplicable",
+    ] {
         assert_eq!(r[k], sent[k], "{k}: {n}");
-        assert!(!n["rejected_examples"][k].as_array().unwrap().is_empty(), "{k} examples");
+        assert!(
+            !n["rejected_examples"][k].as_array().unwrap().is_empty(),
+            "{k} examples"
+        );
     }
     // The flood beyond 500 lines a second is counted unread; what was read
     // of it, and every valid command, is refused: the bridge only watches.
     let flood = r["flood"].as_u64().unwrap();
-    assert!(flood >= 10_000 - 500 * 4, "{flood} of the flood's 10 000 dropped");
-    assert_eq!(r["refused"].as_u64().unwrap(), sent["command"].as_u64().unwrap() + 10_000 - flood, "{n}");
-    let total: u64 = ["checksum", "garbage", "binary", "overlong", "unknown", "out_of_range", "unapplicable", "command"]
-        .iter()
-        .map(|k| sent[*k].as_u64().unwrap())
-        .sum();
+    assert!(
+        flood >= 10_000 - 500 * 4,
+        "{flood} of the flood's 10 000 dropped"
+    );
+    assert_eq!(
+        r["refused"].as_u64().unwrap(),
+        sent["command"].as_u64().unwrap() + 10_000 - flood,
+        "{n}"
+    );
+    let total: u64 = [
+        "checksum",
+        "garbage",
+        "binary",
+        "overlong",
+        "unknown",
+        "out_of_range",
+        "unapplicable",
+        "command",
+    ]
+    .iter()
+    .map(|k| sent[*k].as_u64().unwrap())
+    .sum();
     assert_eq!(total, 10_000);
     assert_eq!(n["received"].as_u64().unwrap() + flood, total + 10_000);
     // The bridge's memory stays bounded: its queues and line buffers are.
-    let bridge = s["processes"].as_array().unwrap().iter().find(|p| p["node"] == "nmea").unwrap().clone();
+    let bridge = s["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["node"] == "nmea")
+        .unwrap()
+        .clone();
     let mb = bridge["peak_rss_mb"].as_f64().unwrap();
     assert!(mb < 64.0, "the bridge peaked at {mb} MB");
 }
@@ -428,12 +562,26 @@ fn a_controller_that_speaks_only_nmea_takes_station_and_a_second_client_cannot_s
     let py = common::python_with(&["pyais==3.3.1", "pynmea2==1.19.0", "pynmeagps==1.1.8"]);
     let dir = tempfile::tempdir().unwrap();
     let sc = dir.path().join("device.toml");
-    let text = common::scenario_text("unrep-calm").replace("duration_s = 900.0", "duration_s = 700.0");
+    let text =
+        common::scenario_text("unrep-calm").replace("duration_s = 900.0", "duration_s = 700.0");
     std::fs::write(&sc, text + "\n[nmea]\n").unwrap();
     let out = dir.path().join("device");
     let port = unrep::bus::free_port().unwrap();
     let addr = format!("127.0.0.1:{port}");
-    let run = spawn_run(&sc, &out, &["--profile", "corrected", "--nmea", &addr, "--controller", "nmea", "--realtime", "10"]);
+    let run = spawn_run(
+        &sc,
+        &out,
+        &[
+            "--profile",
+            "corrected",
+            "--nmea",
+            &addr,
+            "--controller",
+            "nmea",
+            "--realtime",
+            "10",
+        ],
+    );
     let ctrl = Command::new(&py)
         .arg(script("nmea_controller.py"))
         .arg(&addr)
@@ -445,13 +593,21 @@ fn a_controller_that_speaks_only_nmea_takes_station_and_a_second_client_cannot_s
     wait_listening(port, Duration::from_secs(30));
     // Once the device steers, a second client orders 33 deg to starboard
     // every 50 ms, and two more send 2000 malformed lines.
-    let intruder = spawn_fuzz(&py, &addr, &["--after-helm", "--intruder-deg", "33", "--clients", "2"]);
+    let intruder = spawn_fuzz(
+        &py,
+        &addr,
+        &["--after-helm", "--intruder-deg", "33", "--clients", "2"],
+    );
     let o = run.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", common::stderr(&o));
     let c = output_json(ctrl, "nmea_controller.py");
     let sent = output_json(intruder, "fuzz.py");
     let s = summary(&out);
-    assert!(s["time_to_station_s"].as_f64().is_some(), "never on station: {}", common::stdout(&o));
+    assert!(
+        s["time_to_station_s"].as_f64().is_some(),
+        "never on station: {}",
+        common::stdout(&o)
+    );
     assert_eq!(s["criteria"]["passed"], true, "{}", s["criteria"]);
     assert!(s["min_clearance_ft"].as_f64().unwrap() > 20.0);
     assert_eq!(s["realtime"], 10.0, "a device runs paced");
@@ -461,21 +617,39 @@ fn a_controller_that_speaks_only_nmea_takes_station_and_a_second_client_cannot_s
     // ended (the device answers the last fix; the intruder sends every 50 ms).
     let in_flight = |got: u64, sent: u64| got <= sent && got + 4 >= sent;
     let applied = n["applied"]["ROR"].as_u64().unwrap() + n["applied"]["PRC"].as_u64().unwrap();
-    assert!(in_flight(applied, c["sent"].as_u64().unwrap()), "{applied} applied: {c}");
+    assert!(
+        in_flight(applied, c["sent"].as_u64().unwrap()),
+        "{applied} applied: {c}"
+    );
     let intruded = sent["intruder"].as_u64().unwrap();
     assert!(intruded > 100, "{sent}");
     let refused = n["rejected"]["refused"].as_u64().unwrap();
-    assert!(in_flight(refused, intruded + sent["command"].as_u64().unwrap()), "{refused} refused: {sent}");
-    let taken: Vec<_> = n["events"].as_array().unwrap().iter().filter(|e| e["event"] == "helm_taken").collect();
+    assert!(
+        in_flight(refused, intruded + sent["command"].as_u64().unwrap()),
+        "{refused} refused: {sent}"
+    );
+    let taken: Vec<_> = n["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["event"] == "helm_taken")
+        .collect();
     assert_eq!(taken.len(), 1, "{n}");
     // The intruder's 33 deg never reached the steering gear (the device orders at most 20).
     let cmds = topic(&out.join("run.mcap"), "/controller/command");
-    let worst = cmds.iter().map(|(_, v)| v["rudder_cmd_deg"].as_f64().unwrap()).fold(0.0_f64, |a, x| a.max(x.abs()));
+    let worst = cmds
+        .iter()
+        .map(|(_, v)| v["rudder_cmd_deg"].as_f64().unwrap())
+        .fold(0.0_f64, |a, x| a.max(x.abs()));
     assert!(worst <= 20.0 + 1e-9, "a rudder order of {worst} deg");
     // Both directions of the traffic are in the log.
     let inbound = topic(&out.join("run.mcap"), "/nmea/in");
-    assert!(inbound.iter().any(|(_, v)| v["text"].as_str().unwrap().starts_with("$IIROR") && v["verdict"] == "applied"));
-    assert!(inbound.iter().any(|(_, v)| v["verdict"].as_str().unwrap().starts_with("refused")));
+    assert!(inbound.iter().any(
+        |(_, v)| v["text"].as_str().unwrap().starts_with("$IIROR") && v["verdict"] == "applied"
+    ));
+    assert!(inbound
+        .iter()
+        .any(|(_, v)| v["verdict"].as_str().unwrap().starts_with("refused")));
     assert!(topic(&out.join("run.mcap"), "/nmea/out").len() > 10_000);
 }
 
@@ -489,7 +663,14 @@ fn signalk() -> PathBuf {
     if !bin.exists() {
         std::fs::create_dir_all(&dir).unwrap();
         let st = Command::new("npm")
-            .args(["install", "--omit=optional", "--no-audit", "--no-fund", "signalk-server@2.23.0", "@signalk/signalk-to-nmea0183@1.18.3"])
+            .args([
+                "install",
+                "--omit=optional",
+                "--no-audit",
+                "--no-fund",
+                "signalk-server@2.23.0",
+                "@signalk/signalk-to-nmea0183@1.18.3",
+            ])
             .current_dir(&dir)
             .stdout(Stdio::null())
             .status()
@@ -505,16 +686,29 @@ fn start_signalk(dir: &Path, bridge_port: u16, apb: bool) -> (common::KillOnDrop
     let bin = signalk();
     let cfg = dir.join("signalk");
     std::fs::create_dir_all(cfg.join("plugin-config-data")).unwrap();
-    std::os::unix::fs::symlink(common::root().join("target/signalk/node_modules"), cfg.join("node_modules")).unwrap();
+    std::os::unix::fs::symlink(
+        common::root().join("target/signalk/node_modules"),
+        cfg.join("node_modules"),
+    )
+    .unwrap();
     let settings = json!({"pipedProviders": [{"id": "unrep", "enabled": true, "pipeElements": [{"type": "providers/simple",
         "options": {"type": "NMEA0183", "subOptions": {"type": "tcp", "host": "127.0.0.1", "port": bridge_port}}}]}],
         "interfaces": {}, "mdns": false});
     std::fs::write(cfg.join("settings.json"), settings.to_string()).unwrap();
     if apb {
-        let plugin = json!({"enabled": true, "configuration": {"conversions": [{"sentence": "APB-true"}]}});
-        std::fs::write(cfg.join("plugin-config-data/sk-to-nmea0183.json"), plugin.to_string()).unwrap();
+        let plugin =
+            json!({"enabled": true, "configuration": {"conversions": [{"sentence": "APB-true"}]}});
+        std::fs::write(
+            cfg.join("plugin-config-data/sk-to-nmea0183.json"),
+            plugin.to_string(),
+        )
+        .unwrap();
     }
-    let (http, nmea, tcp) = (unrep::bus::free_port().unwrap(), unrep::bus::free_port().unwrap(), unrep::bus::free_port().unwrap());
+    let (http, nmea, tcp) = (
+        unrep::bus::free_port().unwrap(),
+        unrep::bus::free_port().unwrap(),
+        unrep::bus::free_port().unwrap(),
+    );
     let p = Command::new("node")
         .arg(bin)
         .arg("-c")
@@ -540,7 +734,8 @@ fn http_get(port: u16, path: &str) -> Option<Value> {
     let mut body = String::new();
     std::io::Read::read_to_string(&mut s, &mut body).ok()?;
     let (head, json) = body.split_once("\r\n\r\n")?;
-    head.starts_with("HTTP/1.1 200").then(|| serde_json::from_str(json).ok())?
+    head.starts_with("HTTP/1.1 200")
+        .then(|| serde_json::from_str(json).ok())?
 }
 
 fn http_put(port: u16, path: &str, body: &Value) -> String {
@@ -558,7 +753,11 @@ fn signal_k_serves_the_ship_and_the_supply_ship_as_the_log_has_them() {
     let port = unrep::bus::free_port().unwrap();
     let (_sk, http, _) = start_signalk(dir.path(), port, false);
     let out = dir.path().join("sk");
-    let run = spawn_run(&common::scenario("unrep-30s"), &out, &["--nmea", &format!("127.0.0.1:{port}"), "--realtime", "2"]);
+    let run = spawn_run(
+        &common::scenario("unrep-30s"),
+        &out,
+        &["--nmea", &format!("127.0.0.1:{port}"), "--realtime", "2"],
+    );
     let o = run.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", common::stderr(&o));
     // The bridge is gone: Signal K holds what it sent last, at t = 30 s.
@@ -566,30 +765,102 @@ fn signal_k_serves_the_ship_and_the_supply_ship_as_the_log_has_them() {
     let vessels = http_get(http, "/signalk/v1/api/vessels").expect("Signal K answers");
     let (own, supply) = {
         let m = vessels.as_object().unwrap();
-        let own = m.iter().find(|(k, _)| k.starts_with("urn:mrn:signalk:uuid")).expect("own vessel").1.clone();
-        let supply = m.get("urn:mrn:imo:mmsi:369970187").expect("the supply ship as an AIS vessel").clone();
+        let own = m
+            .iter()
+            .find(|(k, _)| k.starts_with("urn:mrn:signalk:uuid"))
+            .expect("own vessel")
+            .1
+            .clone();
+        let supply = m
+            .get("urn:mrn:imo:mmsi:369970187")
+            .expect("the supply ship as an AIS vessel")
+            .clone();
         (own, supply)
     };
     let mcap = out.join("run.mcap");
     let last = |t: &str| topic(&mcap, t).last().unwrap().1.clone();
     let (fix, st) = (last("/receiver/fix"), last("/plant/state"));
-    let v = |x: &Value, path: &str| x.pointer(path).and_then(Value::as_f64).unwrap_or_else(|| panic!("{path} in {x}"));
-    let close = |what: &str, got: f64, want: f64, tol: f64| assert!((got - want).abs() <= tol, "{what}: Signal K {got}, log {want}");
-    close("latitude", v(&own, "/navigation/position/value/latitude"), fix["latitude"].as_f64().unwrap(), 1e-6);
-    close("longitude", v(&own, "/navigation/position/value/longitude"), fix["longitude"].as_f64().unwrap(), 1e-6);
+    let v = |x: &Value, path: &str| {
+        x.pointer(path)
+            .and_then(Value::as_f64)
+            .unwrap_or_else(|| panic!("{path} in {x}"))
+    };
+    let close = |what: &str, got: f64, want: f64, tol: f64| {
+        assert!(
+            (got - want).abs() <= tol,
+            "{what}: Signal K {got}, log {want}"
+        )
+    };
+    close(
+        "latitude",
+        v(&own, "/navigation/position/value/latitude"),
+        fix["latitude"].as_f64().unwrap(),
+        1e-6,
+    );
+    close(
+        "longitude",
+        v(&own, "/navigation/position/value/longitude"),
+        fix["longitude"].as_f64().unwrap(),
+        1e-6,
+    );
     let f = |k: &str| st[k].as_f64().unwrap();
-    close("heading", v(&own, "/navigation/headingTrue/value"), f("heading_rad").rem_euclid(std::f64::consts::TAU), 0.005_f64.to_radians());
-    close("rate of turn", v(&own, "/navigation/rateOfTurn/value"), f("yaw_rate_rad_s"), (0.005_f64 / 60.0).to_radians());
+    close(
+        "heading",
+        v(&own, "/navigation/headingTrue/value"),
+        f("heading_rad").rem_euclid(std::f64::consts::TAU),
+        0.005_f64.to_radians(),
+    );
+    close(
+        "rate of turn",
+        v(&own, "/navigation/rateOfTurn/value"),
+        f("yaw_rate_rad_s"),
+        (0.005_f64 / 60.0).to_radians(),
+    );
     // Signal K's rudder angle is positive to starboard (from RSA); the simulator's to port.
-    close("rudder", v(&own, "/steering/rudderAngle/value"), -f("rudder_deg").to_radians(), 0.005_f64.to_radians());
-    let shaft = own["propulsion"].as_object().unwrap().values().next().unwrap().clone();
-    close("shaft", v(&shaft, "/revolutions/value"), f("shaft_rps"), 0.05 / 60.0);
+    close(
+        "rudder",
+        v(&own, "/steering/rudderAngle/value"),
+        -f("rudder_deg").to_radians(),
+        0.005_f64.to_radians(),
+    );
+    let shaft = own["propulsion"]
+        .as_object()
+        .unwrap()
+        .values()
+        .next()
+        .unwrap()
+        .clone();
+    close(
+        "shaft",
+        v(&shaft, "/revolutions/value"),
+        f("shaft_rps"),
+        0.05 / 60.0,
+    );
     // The supply ship: its last report (every 10 s at 14 kn) at 30 s.
-    let sfix = topic(&mcap, "/supply/fix").into_iter().find(|(t, _)| *t == 30_000_000_000).unwrap().1;
-    close("supply latitude", v(&supply, "/navigation/position/value/latitude"), sfix["latitude"].as_f64().unwrap(), 1.0 / 600_000.0);
-    close("supply SOG", v(&supply, "/navigation/speedOverGround/value"), 14.0 * 1852.0 / 3600.0, 0.05);
+    let sfix = topic(&mcap, "/supply/fix")
+        .into_iter()
+        .find(|(t, _)| *t == 30_000_000_000)
+        .unwrap()
+        .1;
+    close(
+        "supply latitude",
+        v(&supply, "/navigation/position/value/latitude"),
+        sfix["latitude"].as_f64().unwrap(),
+        1.0 / 600_000.0,
+    );
+    close(
+        "supply SOG",
+        v(&supply, "/navigation/speedOverGround/value"),
+        14.0 * 1852.0 / 3600.0,
+        0.05,
+    );
     assert_eq!(supply["name"], "T-AO-187");
-    close("supply length", v(&supply, "/design/length/value/overall"), 2.0 * (677.5_f64 * 0.3048 / 2.0).round(), 1e-9);
+    close(
+        "supply length",
+        v(&supply, "/design/length/value/overall"),
+        2.0 * (677.5_f64 * 0.3048 / 2.0).round(),
+        1e-9,
+    );
 }
 
 #[test]
@@ -598,31 +869,78 @@ fn signal_k_steers_the_ship_onto_the_bearing_of_its_destination() {
     let port = unrep::bus::free_port().unwrap();
     let (_sk, http, sk_nmea) = start_signalk(dir.path(), port, true);
     let sc = dir.path().join("sk.toml");
-    let text = common::scenario_text("unrep-calm").replace("duration_s = 900.0", "duration_s = 240.0");
-    std::fs::write(&sc, text + "\n[nmea]\nfirst_command_within_s = 120.0\nsilent_after_s = 20.0\n").unwrap();
+    let text =
+        common::scenario_text("unrep-calm").replace("duration_s = 900.0", "duration_s = 240.0");
+    std::fs::write(
+        &sc,
+        text + "\n[nmea]\nfirst_command_within_s = 120.0\nsilent_after_s = 20.0\n",
+    )
+    .unwrap();
     let out = dir.path().join("steer");
-    let run = spawn_run(&sc, &out, &["--profile", "corrected", "--nmea", &format!("127.0.0.1:{port}"),
-        "--controller", &format!("nmea:tcp://127.0.0.1:{sk_nmea}"), "--realtime", "4"]);
+    let run = spawn_run(
+        &sc,
+        &out,
+        &[
+            "--profile",
+            "corrected",
+            "--nmea",
+            &format!("127.0.0.1:{port}"),
+            "--controller",
+            &format!("nmea:tcp://127.0.0.1:{sk_nmea}"),
+            "--realtime",
+            "4",
+        ],
+    );
     let run = common::KillOnDrop(run);
     // Once Signal K knows where the ship is: a destination 5 nm off on 045.
     let end = Instant::now() + Duration::from_secs(60);
     while http_get(http, "/signalk/v1/api/vessels/self/navigation/position").is_none() {
-        assert!(Instant::now() < end, "Signal K never had the ship's position");
+        assert!(
+            Instant::now() < end,
+            "Signal K never had the ship's position"
+        );
         std::thread::sleep(Duration::from_millis(200));
     }
-    let geo = unrep_msgs::geo::Geo::new(36.70, -122.05, unrep_msgs::geo::parse_utc("2026-06-15T12:00:00Z").unwrap());
+    let geo = unrep_msgs::geo::Geo::new(
+        36.70,
+        -122.05,
+        unrep_msgs::geo::parse_utc("2026-06-15T12:00:00Z").unwrap(),
+    );
     let nm_ft = 1852.0 / 0.3048;
-    let (lat, lon) = geo.lat_lon_deg(5.0 * nm_ft * 45f64.to_radians().cos(), 5.0 * nm_ft * 45f64.to_radians().sin());
-    let r = http_put(http, "/signalk/v2/api/vessels/self/navigation/course/destination", &json!({"position": {"latitude": lat, "longitude": lon}}));
+    let (lat, lon) = geo.lat_lon_deg(
+        5.0 * nm_ft * 45f64.to_radians().cos(),
+        5.0 * nm_ft * 45f64.to_radians().sin(),
+    );
+    let r = http_put(
+        http,
+        "/signalk/v2/api/vessels/self/navigation/course/destination",
+        &json!({"position": {"latitude": lat, "longitude": lon}}),
+    );
     assert!(r.starts_with("HTTP/1.1 200"), "{r}");
     let mut run = run;
     let st = run.0.wait().unwrap();
-    assert!(st.success(), "the run failed: {}", std::fs::read_to_string(out.join("logs/launcher.log")).unwrap_or_default());
+    assert!(
+        st.success(),
+        "the run failed: {}",
+        std::fs::read_to_string(out.join("logs/launcher.log")).unwrap_or_default()
+    );
     let mcap = out.join("run.mcap");
     let apb: Vec<(u64, f64)> = topic(&mcap, "/nmea/in")
         .into_iter()
         .filter(|(_, v)| v["verdict"] == "applied" && v["text"].as_str().unwrap().contains("APB,"))
-        .map(|(t, v)| (t, v["text"].as_str().unwrap().split(',').nth(13).unwrap().parse().unwrap()))
+        .map(|(t, v)| {
+            (
+                t,
+                v["text"]
+                    .as_str()
+                    .unwrap()
+                    .split(',')
+                    .nth(13)
+                    .unwrap()
+                    .parse()
+                    .unwrap(),
+            )
+        })
         .collect();
     assert!(!apb.is_empty(), "Signal K sent no APB");
     let t1 = apb[0].0 + 120_000_000_000;
@@ -630,15 +948,32 @@ fn signal_k_steers_the_ship_onto_the_bearing_of_its_destination() {
     // Signal K's bearing from the ship to the destination: about 045 from the start.
     assert!((want - 45.0).abs() < 5.0, "Signal K steers {want}");
     let plant = topic(&mcap, "/plant/state");
-    let h = plant.iter().find(|(t, _)| *t >= t1).unwrap().1["heading_rad"].as_f64().unwrap().to_degrees();
+    let h = plant.iter().find(|(t, _)| *t >= t1).unwrap().1["heading_rad"]
+        .as_f64()
+        .unwrap()
+        .to_degrees();
     let d = (h - want + 540.0).rem_euclid(360.0) - 180.0;
     let trace: Vec<String> = plant
         .iter()
         .step_by(200)
-        .map(|(t, v)| format!("{:.0}s:{:.1}", *t as f64 * 1e-9, v["heading_rad"].as_f64().unwrap().to_degrees()))
+        .map(|(t, v)| {
+            format!(
+                "{:.0}s:{:.1}",
+                *t as f64 * 1e-9,
+                v["heading_rad"].as_f64().unwrap().to_degrees()
+            )
+        })
         .collect();
-    let apbs: Vec<String> = apb.iter().step_by(5).map(|(t, h)| format!("{:.0}s:{h}", *t as f64 * 1e-9)).collect();
+    let apbs: Vec<String> = apb
+        .iter()
+        .step_by(5)
+        .map(|(t, h)| format!("{:.0}s:{h}", *t as f64 * 1e-9))
+        .collect();
     assert!(d.abs() <= 2.0, "120 s after the first APB the ship heads {h:.2}, Signal K {want}; heading {trace:?}; APB {apbs:?}");
     let s = summary(&out);
-    assert!(s["nmea"]["applied"]["APB"].as_u64().unwrap() > 10, "{}", s["nmea"]);
+    assert!(
+        s["nmea"]["applied"]["APB"].as_u64().unwrap() > 10,
+        "{}",
+        s["nmea"]
+    );
 }

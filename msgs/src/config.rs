@@ -1503,7 +1503,11 @@ impl Scenario {
             ));
         }
         if !(-180.0..=180.0).contains(&g.origin_lon_deg) {
-            return Err(c.fail("geo.origin_lon_deg", g.origin_lon_deg, "must be in [-180, 180]"));
+            return Err(c.fail(
+                "geo.origin_lon_deg",
+                g.origin_lon_deg,
+                "must be in [-180, 180]",
+            ));
         }
         crate::geo::parse_utc(&g.start_utc)
             .map(drop)
@@ -1513,7 +1517,11 @@ impl Scenario {
     fn validate_nmea(&self, c: &Checker, n: &Nmea) -> Result<(), ConfigError> {
         let addr = |field: &str, a: &str| {
             a.parse::<std::net::SocketAddr>().map(drop).map_err(|_| {
-                c.fail(field, format!("\"{a}\""), "must be IP:PORT, e.g. 127.0.0.1:10110")
+                c.fail(
+                    field,
+                    format!("\"{a}\""),
+                    "must be IP:PORT, e.g. 127.0.0.1:10110",
+                )
             })
         };
         addr("nmea.listen", &n.listen)?;
@@ -1536,7 +1544,11 @@ impl Scenario {
             let field = format!("nmea.rates_hz.{k}");
             if !NMEA_SENTENCES.iter().any(|(s, _)| s == k) {
                 let known: Vec<_> = NMEA_SENTENCES.iter().map(|(s, _)| *s).collect();
-                return Err(c.fail(&field, hz, &format!("unknown sentence (known: {})", known.join(", "))));
+                return Err(c.fail(
+                    &field,
+                    hz,
+                    &format!("unknown sentence (known: {})", known.join(", ")),
+                ));
             }
             c.non_negative(&field, *hz)?;
             if *hz > base {
@@ -1544,13 +1556,25 @@ impl Scenario {
             }
         }
         if !["gps", "simulator"].contains(&n.gnss_quality.as_str()) {
-            return Err(c.fail("nmea.gnss_quality", format!("\"{}\"", n.gnss_quality), "must be `gps` or `simulator`"));
+            return Err(c.fail(
+                "nmea.gnss_quality",
+                format!("\"{}\"", n.gnss_quality),
+                "must be `gps` or `simulator`",
+            ));
         }
+        self.validate_nmea_identity_and_helm(c, n)
+    }
+
+    fn validate_nmea_identity_and_helm(&self, c: &Checker, n: &Nmea) -> Result<(), ConfigError> {
         if !(100_000_000..=999_999_999).contains(&n.supply_mmsi) {
             return Err(c.fail("nmea.supply_mmsi", n.supply_mmsi, "must have 9 digits"));
         }
         if n.supply_imo > 999_999_999 {
-            return Err(c.fail("nmea.supply_imo", n.supply_imo, "must have at most 9 digits (0: not available)"));
+            return Err(c.fail(
+                "nmea.supply_imo",
+                n.supply_imo,
+                "must have at most 9 digits (0: not available)",
+            ));
         }
         for (field, t, max) in [
             ("nmea.supply_call_sign", &n.supply_call_sign, 7),
@@ -1563,26 +1587,52 @@ impl Scenario {
         }
         let cf = &n.command_from;
         let cf_ok = cf == "server"
-            || cf.strip_prefix("listen:").is_some_and(|p| p.parse::<u16>().is_ok())
-            || cf.strip_prefix("udp:").is_some_and(|p| p.parse::<u16>().is_ok())
-            || cf.strip_prefix("tcp://").is_some_and(|a| a.parse::<std::net::SocketAddr>().is_ok());
+            || cf
+                .strip_prefix("listen:")
+                .is_some_and(|p| p.parse::<u16>().is_ok())
+            || cf
+                .strip_prefix("udp:")
+                .is_some_and(|p| p.parse::<u16>().is_ok())
+            || cf
+                .strip_prefix("tcp://")
+                .is_some_and(|a| a.parse::<std::net::SocketAddr>().is_ok());
         if !cf_ok {
-            return Err(c.fail("nmea.command_from", format!("\"{cf}\""), "must be `server`, `listen:PORT`, `tcp://IP:PORT` or `udp:PORT`"));
+            return Err(c.fail(
+                "nmea.command_from",
+                format!("\"{cf}\""),
+                "must be `server`, `listen:PORT`, `tcp://IP:PORT` or `udp:PORT`",
+            ));
         }
         if n.device != "first" && n.device.parse::<std::net::IpAddr>().is_err() {
-            return Err(c.fail("nmea.device", format!("\"{}\"", n.device), "must be `first` or an IP address"));
+            return Err(c.fail(
+                "nmea.device",
+                format!("\"{}\"", n.device),
+                "must be `first` or an IP address",
+            ));
         }
         c.positive("nmea.silent_after_s", n.silent_after_s)?;
         c.positive("nmea.first_command_within_s", n.first_command_within_s)?;
         if !["fail", "fallback"].contains(&n.on_silent.as_str()) {
-            return Err(c.fail("nmea.on_silent", format!("\"{}\"", n.on_silent), "must be `fail` or `fallback`"));
+            return Err(c.fail(
+                "nmea.on_silent",
+                format!("\"{}\"", n.on_silent),
+                "must be `fail` or `fallback`",
+            ));
         }
         if !["conning-officer", "station-keeper", "lqg"].contains(&n.fallback.as_str()) {
-            return Err(c.fail("nmea.fallback", format!("\"{}\"", n.fallback), "must be a built-in controller (conning-officer, station-keeper, lqg)"));
+            return Err(c.fail(
+                "nmea.fallback",
+                format!("\"{}\"", n.fallback),
+                "must be a built-in controller (conning-officer, station-keeper, lqg)",
+            ));
         }
         c.positive("nmea.full_ahead_kn", n.full_ahead_kn)?;
         if n.client_queue == 0 || n.max_clients == 0 {
-            return Err(c.fail("nmea.client_queue", n.client_queue, "client_queue and max_clients must be at least 1"));
+            return Err(c.fail(
+                "nmea.client_queue",
+                n.client_queue,
+                "client_queue and max_clients must be at least 1",
+            ));
         }
         Ok(())
     }

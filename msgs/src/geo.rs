@@ -63,9 +63,9 @@ impl Geo {
             return (self.origin_lat_deg, self.origin_lon_deg);
         }
         let azi = e.atan2(n).to_degrees();
-        let (lat, lon): (f64, f64) = self
-            .g
-            .direct(self.origin_lat_deg, self.origin_lon_deg, azi, s12);
+        let (lat, lon): (f64, f64) =
+            self.g
+                .direct(self.origin_lat_deg, self.origin_lon_deg, azi, s12);
         (lat, (lon + 180.0).rem_euclid(360.0) - 180.0)
     }
 
@@ -79,7 +79,9 @@ impl Geo {
 pub fn parse_utc(text: &str) -> Result<DateTime<Utc>, String> {
     DateTime::parse_from_rfc3339(text)
         .map(|t| t.with_timezone(&Utc))
-        .map_err(|e| format!("not an ISO 8601 instant with offset, e.g. 2026-06-15T12:00:00Z ({e})"))
+        .map_err(|e| {
+            format!("not an ISO 8601 instant with offset, e.g. 2026-06-15T12:00:00Z ({e})")
+        })
 }
 
 #[cfg(test)]
@@ -127,7 +129,10 @@ mod tests {
     #[test]
     fn utc_advances_with_simulated_time() {
         let g = geo();
-        assert_eq!(g.utc(1_500_000_000).to_rfc3339(), "2026-06-15T12:00:01.500+00:00");
+        assert_eq!(
+            g.utc(1_500_000_000).to_rfc3339(),
+            "2026-06-15T12:00:01.500+00:00"
+        );
         assert!(parse_utc("15 June").is_err());
     }
 }

@@ -30,7 +30,13 @@ use sha2::{Digest, Sha256};
 /// station keeper (docs/controllers.md), `external` (a controller process
 /// started separately, in any language, that speaks this contract), or
 /// `nmea` (a device that steers through the NMEA 0183 bridge, docs/hil.md).
-pub const CONTROLLERS: &[&str] = &["conning-officer", "station-keeper", "lqg", "external", "nmea"];
+pub const CONTROLLERS: &[&str] = &[
+    "conning-officer",
+    "station-keeper",
+    "lqg",
+    "external",
+    "nmea",
+];
 
 /// The names of the nodes, in hash and data-flow order.
 pub const NODE_NAMES: [&str; 4] = ["plant", "disturbance", "sensor", "controller"];

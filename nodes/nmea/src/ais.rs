@@ -85,18 +85,25 @@ pub fn position_report(p: &Position, talker: &str) -> String {
     });
     b.push_signed(rot, 8);
     b.push(
-        p.sog_kn.map_or(1023, |s| ((s * 10.0).round() as u64).min(1022)),
+        p.sog_kn
+            .map_or(1023, |s| ((s * 10.0).round() as u64).min(1022)),
         10,
     );
     b.push(u64::from(p.high_accuracy), 1);
-    let (lon, lat) = p.lat_lon_deg.map_or((181 * 600_000, 91 * 600_000), |(la, lo)| {
-        ((lo * 600_000.0).round() as i64, (la * 600_000.0).round() as i64)
-    });
+    let (lon, lat) = p
+        .lat_lon_deg
+        .map_or((181 * 600_000, 91 * 600_000), |(la, lo)| {
+            (
+                (lo * 600_000.0).round() as i64,
+                (la * 600_000.0).round() as i64,
+            )
+        });
     b.push_signed(lon, 28);
     b.push_signed(lat, 27);
     b.push(
-        p.cog_deg
-            .map_or(3600, |c| ((c.rem_euclid(360.0) * 10.0).round() as u64) % 3600),
+        p.cog_deg.map_or(3600, |c| {
+            ((c.rem_euclid(360.0) * 10.0).round() as u64) % 3600
+        }),
         12,
     );
     b.push(p.heading_deg.map_or(511, |h| u64::from(h % 360)), 9);

@@ -237,17 +237,23 @@ impl Bridge {
             out.extend(ais::static_report(&self.ais_static, "AI", seq, 'A'));
             *self.stats.sent.entry("VDM".into()).or_default() += 2;
         }
-        if self.steering && !self.silent_reported && silent(
+        if self.steering
+            && !self.silent_reported
+            && silent(
                 &self.held,
                 st.time.t_ns,
                 self.n.silent_after_s,
                 self.n.first_command_within_s,
-            ) {
+            )
+        {
             self.silent_reported = true;
             let detail = format!(
                 "no valid command for {} s from {}; on_silent = {}",
                 self.n.silent_after_s,
-                self.held.device.clone().unwrap_or_else(|| crate::device::source_name(&self.n)),
+                self.held
+                    .device
+                    .clone()
+                    .unwrap_or_else(|| crate::device::source_name(&self.n)),
                 self.n.on_silent
             );
             self.event("controller_silent", st.time.t_s(), detail);
@@ -332,7 +338,10 @@ impl Bridge {
             self.event(
                 "helm_taken",
                 t_ns as f64 * 1e-9,
-                format!("{} holds the helm (nmea.device = {})", who.name, self.n.device),
+                format!(
+                    "{} holds the helm (nmea.device = {})",
+                    who.name, self.n.device
+                ),
             );
             self.helm = Some(who.clone());
         }
@@ -400,7 +409,8 @@ mod tests {
 
     fn scenario(controller: &str) -> ResolvedScenario {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/scenarios");
-        let mut s = unrep_msgs::config::load_scenario(&dir.join("unrep-calm.toml"), None, None).unwrap();
+        let mut s =
+            unrep_msgs::config::load_scenario(&dir.join("unrep-calm.toml"), None, None).unwrap();
         s.scenario.nmea = Some(Nmea::default());
         s.scenario.controller = controller.into();
         s
@@ -447,7 +457,12 @@ mod tests {
         st.surge_fps = 15.0 * FPS_PER_KN;
         let o = b.own_ship(&st);
         assert!((o.wind_rel_kn - 25.0).abs() < 1e-9, "{}", o.wind_rel_kn);
-        assert!(o.wind_rel_deg.rem_euclid(360.0).min(360.0 - o.wind_rel_deg.rem_euclid(360.0)) < 1e-9);
+        assert!(
+            o.wind_rel_deg
+                .rem_euclid(360.0)
+                .min(360.0 - o.wind_rel_deg.rem_euclid(360.0))
+                < 1e-9
+        );
         assert!((o.cog_deg - 90.0).abs() < 1e-9 && (o.sog_kn - 15.0).abs() < 1e-9);
     }
 
@@ -457,18 +472,32 @@ mod tests {
         let mut b = Bridge::new(&s);
         let ror = |deg: f64| crate::frame::frame('$', &format!("IIROR,{deg:.1},A,,V,B"));
         let (a, c) = (client(5000), client(5001));
-        assert!(matches!(b.on_line(&a, ror(-5.0).as_bytes(), 1), Verdict::Applied(_)));
+        assert!(matches!(
+            b.on_line(&a, ror(-5.0).as_bytes(), 1),
+            Verdict::Applied(_)
+        ));
         let v = b.on_line(&c, ror(10.0).as_bytes(), 2);
         assert!(matches!(v, Verdict::Rejected(Reject::Refused, _)), "{v:?}");
-        assert_eq!(b.held().steer, Some(Order::Rudder { rudder_cmd_deg: 5.0 }));
+        assert_eq!(
+            b.held().steer,
+            Some(Order::Rudder {
+                rudder_cmd_deg: 5.0
+            })
+        );
         assert_eq!(b.stats.rejected["refused"], 1);
         // The holder leaves: the next device takes the helm, recorded.
         b.on_disconnect(&a, 3);
-        assert!(matches!(b.on_line(&c, ror(10.0).as_bytes(), 4), Verdict::Applied(_)));
+        assert!(matches!(
+            b.on_line(&c, ror(10.0).as_bytes(), 4),
+            Verdict::Applied(_)
+        ));
         let ev: Vec<_> = b.stats.events.iter().map(|e| e.event.as_str()).collect();
         assert_eq!(ev, ["helm_taken", "helm_released", "helm_taken"]);
         // A bridge that only watches refuses every command.
         let mut w = Bridge::new(&scenario("conning-officer"));
-        assert!(matches!(w.on_line(&a, ror(1.0).as_bytes(), 1), Verdict::Rejected(Reject::Refused, _)));
+        assert!(matches!(
+            w.on_line(&a, ror(1.0).as_bytes(), 1),
+            Verdict::Rejected(Reject::Refused, _)
+        ));
     }
 }

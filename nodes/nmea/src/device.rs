@@ -154,7 +154,9 @@ impl DeviceHelm {
             Some(f) => Some(f.step(time, m)?),
             None => None,
         };
-        if self.fallen_back_at.is_none() && silent(held, time.t_ns, self.silent_after_s, self.first_within_s) {
+        if self.fallen_back_at.is_none()
+            && silent(held, time.t_ns, self.silent_after_s, self.first_within_s)
+        {
             let who = held.device.clone().unwrap_or_else(|| self.source.clone());
             let since = held.last_t_ns.unwrap_or(0) as f64 * 1e-9;
             match self.on_silent {
@@ -193,7 +195,8 @@ impl DeviceHelm {
                 shaft_rps: Some(n), ..
             }) => (
                 n / self.rps_per_fps / FPS_PER_KN,
-                self.torque.predicted_lbf_ft(n / self.rps_per_fps / FPS_PER_KN),
+                self.torque
+                    .predicted_lbf_ft(n / self.rps_per_fps / FPS_PER_KN),
             ),
             Some(Order::Engine {
                 speed_kn: Some(v), ..
@@ -230,7 +233,11 @@ impl DeviceHelm {
         let dr = a * self.dt_s;
         let r = wanted.clamp(self.turn_ref_rad_s - dr, self.turn_ref_rad_s + dr);
         // Land on the order rather than step past it.
-        let step = if (r * self.dt_s).abs() >= gap.abs() { gap } else { r * self.dt_s };
+        let step = if (r * self.dt_s).abs() >= gap.abs() {
+            gap
+        } else {
+            r * self.dt_s
+        };
         self.turn_ref_rad_s = step / self.dt_s;
         let next = unrep_controller::wrap_pi(now + step);
         self.heading_ref_rad = Some(next);
@@ -265,7 +272,8 @@ mod tests {
 
     fn scenario(on_silent: &str) -> ResolvedScenario {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/scenarios");
-        let mut s = unrep_msgs::config::load_scenario(&dir.join("unrep-calm.toml"), None, None).unwrap();
+        let mut s =
+            unrep_msgs::config::load_scenario(&dir.join("unrep-calm.toml"), None, None).unwrap();
         s.scenario.profile = unrep_msgs::Profile::Corrected;
         s.scenario.nmea = Some(Nmea {
             on_silent: on_silent.into(),
@@ -287,13 +295,17 @@ mod tests {
         let mut h = DeviceHelm::new(&s).unwrap();
         let t = s.clock().at(20);
         let mut held = Held {
-            steer: Some(Order::Rudder { rudder_cmd_deg: 50.0 }),
+            steer: Some(Order::Rudder {
+                rudder_cmd_deg: 50.0,
+            }),
             last_t_ns: Some(t.t_ns),
             ..Held::default()
         };
         let c = h.command(t, &meas(), &held).unwrap();
         assert_eq!(c.rudder_cmd_deg, s.hull.rudder.stop_deg);
-        held.steer = Some(Order::Rudder { rudder_cmd_deg: -7.5 });
+        held.steer = Some(Order::Rudder {
+            rudder_cmd_deg: -7.5,
+        });
         assert_eq!(h.command(t, &meas(), &held).unwrap().rudder_cmd_deg, -7.5);
     }
 
@@ -304,8 +316,14 @@ mod tests {
         let d = unrep_plant::derive(&s.hull, s.profile());
         let t = s.clock().at(1);
         let held = Held {
-            steer: Some(Order::Heading { heading_deg: 20.0, mode: 'H' }),
-            engine: Some(Order::Engine { speed_kn: None, shaft_rps: Some(1.5) }),
+            steer: Some(Order::Heading {
+                heading_deg: 20.0,
+                mode: 'H',
+            }),
+            engine: Some(Order::Engine {
+                speed_kn: None,
+                shaft_rps: Some(1.5),
+            }),
             last_t_ns: Some(0),
             device: None,
         };
@@ -314,7 +332,11 @@ mod tests {
         assert!(c.rudder_cmd_deg < 0.0, "{}", c.rudder_cmd_deg);
         // Eq. 10b at rest: K5 Q = K4 N^2 + K3 N.
         let q = (d.K4 * 1.5 * 1.5 + d.K3 * 1.5) / d.K5;
-        assert!((c.torque_cmd_lbf_ft - q).abs() < 1e-6 * q, "{} {q}", c.torque_cmd_lbf_ft);
+        assert!(
+            (c.torque_cmd_lbf_ft - q).abs() < 1e-6 * q,
+            "{} {q}",
+            c.torque_cmd_lbf_ft
+        );
     }
 
     /// The ship (the corrected plant, exact measurements, calm water) under
@@ -327,7 +349,10 @@ mod tests {
         let _ = plant.save();
         let mut h = DeviceHelm::new(&s).unwrap();
         let mut held = Held {
-            steer: Some(Order::Heading { heading_deg: to_deg, mode: 'H' }),
+            steer: Some(Order::Heading {
+                heading_deg: to_deg,
+                mode: 'H',
+            }),
             last_t_ns: Some(0),
             ..Held::default()
         };
@@ -337,7 +362,13 @@ mod tests {
         for k in 0..=(20 * seconds) {
             let t = s.clock().at(k);
             let st = plant
-                .step(t, &unrep_plant::PlantInput { command: cmd, disturbance: Disturbance::default() })
+                .step(
+                    t,
+                    &unrep_plant::PlantInput {
+                        command: cmd,
+                        disturbance: Disturbance::default(),
+                    },
+                )
                 .unwrap();
             if let Some(prev) = last {
                 let (sep_long_ft, sep_lat_ft) = unrep_msgs::geometry::true_separation_ft(&s, &prev);
@@ -384,12 +415,22 @@ mod tests {
             ..Held::default()
         };
         assert!(h.command(s.clock().at(20 * 15), &meas(), &spoke).is_ok());
-        let e = h.command(s.clock().at(20 * 15 + 1), &meas(), &spoke).unwrap_err();
-        assert!(e.to_string().contains("controller_silent") && e.to_string().contains("since t = 10.00 s"), "{e}");
+        let e = h
+            .command(s.clock().at(20 * 15 + 1), &meas(), &spoke)
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("controller_silent")
+                && e.to_string().contains("since t = 10.00 s"),
+            "{e}"
+        );
         // Never a word: 30 s from the start.
         let mut h = DeviceHelm::new(&s).unwrap();
-        assert!(h.command(s.clock().at(20 * 30), &meas(), &Held::default()).is_ok());
-        assert!(h.command(s.clock().at(20 * 30 + 1), &meas(), &Held::default()).is_err());
+        assert!(h
+            .command(s.clock().at(20 * 30), &meas(), &Held::default())
+            .is_ok());
+        assert!(h
+            .command(s.clock().at(20 * 30 + 1), &meas(), &Held::default())
+            .is_err());
 
         let s = scenario("fallback");
         let mut h = DeviceHelm::new(&s).unwrap();
@@ -406,7 +447,10 @@ mod tests {
             if k > 20 * 30 {
                 assert_eq!(got, want, "step {k}: the fallback's own command");
             } else {
-                assert_ne!(got.torque_cmd_lbf_ft, want.torque_cmd_lbf_ft, "step {k}: the device helm's own");
+                assert_ne!(
+                    got.torque_cmd_lbf_ft, want.torque_cmd_lbf_ft,
+                    "step {k}: the device helm's own"
+                );
             }
         }
         assert_eq!(h.fallen_back_at, Some(20 * 30 + 1));

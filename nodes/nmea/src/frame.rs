@@ -17,7 +17,10 @@ pub fn checksum(body: &str) -> u8 {
 /// fields to fit (unit tests try the extremes).
 pub fn frame(start: char, body: &str) -> String {
     let s = format!("{start}{body}*{:02X}\r\n", checksum(body));
-    assert!(s.len() <= MAX_LEN, "sentence over {MAX_LEN} characters: {s}");
+    assert!(
+        s.len() <= MAX_LEN,
+        "sentence over {MAX_LEN} characters: {s}"
+    );
     s
 }
 
@@ -139,7 +142,10 @@ mod tests {
             "$IIAPB,A,A,0.000,R,N,V,V,76,T,,76,T,76,T*34\r\n"
         );
         assert_eq!(
-            frame('$', "GPGGA,120000.00,3650.0000,N,07550.0000,W,1,10,0.9,5.0,M,-35.0,M,,"),
+            frame(
+                '$',
+                "GPGGA,120000.00,3650.0000,N,07550.0000,W,1,10,0.9,5.0,M,-35.0,M,,"
+            ),
             "$GPGGA,120000.00,3650.0000,N,07550.0000,W,1,10,0.9,5.0,M,-35.0,M,,*5C\r\n"
         );
     }

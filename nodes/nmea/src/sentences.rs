@@ -146,7 +146,12 @@ pub fn encode(kind: &str, o: &OwnShip, t: &Talkers) -> Option<String> {
             u.year()
         ),
         "HDT" => format!("{}HDT,{},T", t.heading, bearing(o.heading_deg, 2)),
-        "THS" => format!("{}THS,{},{}", t.heading, bearing(o.heading_deg, 2), t.mode()),
+        "THS" => format!(
+            "{}THS,{},{}",
+            t.heading,
+            bearing(o.heading_deg, 2),
+            t.mode()
+        ),
         "ROT" => format!(
             "{}ROT,{:.2},A",
             t.heading,
@@ -192,7 +197,10 @@ pub struct Steering {
 /// off-track status, vessel heading.
 pub fn htd(s: &Steering, talker: &str) -> String {
     let side = if s.rudder_iec_deg < 0.0 { 'L' } else { 'R' };
-    let hts = s.heading_to_steer_deg.map(|h| bearing(h, 1)).unwrap_or_default();
+    let hts = s
+        .heading_to_steer_deg
+        .map(|h| bearing(h, 1))
+        .unwrap_or_default();
     let body = format!(
         "{talker}HTD,V,{:.1},{side},{},N,{:.0},,,,{hts},,,T,A,A,A,{}",
         s.rudder_iec_deg.abs().min(99.9),
@@ -233,7 +241,10 @@ mod tests {
         assert_eq!(angle(36.833333333333336, 2, 'N', 'S'), "3650.000000,N");
         assert_eq!(angle(-75.83333333333333, 3, 'E', 'W'), "07550.000000,W");
         // 59.99999995 minutes rounds up to the next degree.
-        assert_eq!(angle(-(10.0 + 59.999_999_95 / 60.0), 2, 'N', 'S'), "1100.000000,S");
+        assert_eq!(
+            angle(-(10.0 + 59.999_999_95 / 60.0), 2, 'N', 'S'),
+            "1100.000000,S"
+        );
         assert_eq!(bearing(359.996, 2), "0.00");
         assert_eq!(bearing(-90.0, 1), "270.0");
     }
@@ -246,14 +257,23 @@ mod tests {
         let t = gpsd_talkers();
         assert_eq!(
             encode("RMC", &o, &t).unwrap(),
-            frame('$', "GPRMC,120000.00,A,3650.000000,N,07550.000000,W,12.00,90.00,150626,,,A")
+            frame(
+                '$',
+                "GPRMC,120000.00,A,3650.000000,N,07550.000000,W,12.00,90.00,150626,,,A"
+            )
         );
         // Checksum worked out by Python's reduce(xor, body).
         assert_eq!(encode("HDT", &o, &t).unwrap(), "$IIHDT,90.50,T*2E\r\n");
         // RSA and ROT: negative to port, as the note's AGRSA,-2.0 and TIROT,-3.5.
-        assert!(encode("RSA", &o, &t).unwrap().starts_with("$IIRSA,-2.00,A,,V*"));
-        assert!(encode("ROT", &o, &t).unwrap().starts_with("$IIROT,-3.50,A*"));
-        assert!(encode("MWV", &o, &t).unwrap().starts_with("$WIMWV,45.0,R,18.0,N,A*"));
+        assert!(encode("RSA", &o, &t)
+            .unwrap()
+            .starts_with("$IIRSA,-2.00,A,,V*"));
+        assert!(encode("ROT", &o, &t)
+            .unwrap()
+            .starts_with("$IIROT,-3.50,A*"));
+        assert!(encode("MWV", &o, &t)
+            .unwrap()
+            .starts_with("$WIMWV,45.0,R,18.0,N,A*"));
     }
 
     #[test]
@@ -285,6 +305,9 @@ mod tests {
             },
             "II",
         );
-        assert!(h.len() <= MAX_LEN && parse(h.as_bytes()).unwrap().fields.len() == 17, "{h}");
+        assert!(
+            h.len() <= MAX_LEN && parse(h.as_bytes()).unwrap().fields.len() == 17,
+            "{h}"
+        );
     }
 }

@@ -98,7 +98,8 @@ impl Io {
             cap: n.client_queue,
         };
         let listen: SocketAddr = n.listen.parse().context("nmea.listen")?;
-        let l = TcpListener::bind(listen).with_context(|| format!("listening on tcp://{listen}"))?;
+        let l =
+            TcpListener::bind(listen).with_context(|| format!("listening on tcp://{listen}"))?;
         tracing::info!("NMEA 0183 on tcp://{listen}");
         io.serve(l, false, n.max_clients, tx.clone());
         let cf = n.command_from.as_str();
@@ -128,7 +129,6 @@ impl Io {
         }
         Ok(io)
     }
-
 
     /// Accepts clients on `l` (at most `max` at once).
     fn serve(&self, l: TcpListener, command_channel: bool, max: usize, tx: SyncSender<In>) {
@@ -273,7 +273,11 @@ type Queues = Arc<Mutex<Vec<Arc<Queue>>>>;
 type Greeting = Arc<Mutex<Vec<Arc<str>>>>;
 
 /// A client's queue, holding `greeting` first, and its writer thread.
-fn add_client(queues: &Queues, greeting: &Greeting, mut w: impl Write + Send + 'static) -> Arc<Queue> {
+fn add_client(
+    queues: &Queues,
+    greeting: &Greeting,
+    mut w: impl Write + Send + 'static,
+) -> Arc<Queue> {
     let first: VecDeque<Arc<str>> = greeting.lock().expect("greeting").iter().cloned().collect();
     let q = Arc::new(Queue {
         lines: Mutex::new(first),
@@ -384,7 +388,14 @@ struct Traffic {
 }
 
 impl Traffic {
-    fn push(&mut self, dir: &str, t_ns: i64, text: &[u8], client: Option<&Client>, verdict: Option<String>) {
+    fn push(
+        &mut self,
+        dir: &str,
+        t_ns: i64,
+        text: &[u8],
+        client: Option<&Client>,
+        verdict: Option<String>,
+    ) {
         let s = String::from_utf8_lossy(&text[..text.len().min(200)]);
         self.batch.push(NmeaRecord {
             dir: dir.into(),
@@ -441,89 +452,126 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, stats: Option<&PathBuf>) -> an
         return Ok(());
     };
     let s = start.scenario.clone();
-    let n = s
-        .scenario
-        .nmea
-        .clone()
-        .ok_or_else(|| anyhow!("the scenario has no [nmea] table: the bridge has nothing to do"))?;
+    let n =
+        s.scenario.nmea.clone().ok_or_else(|| {
+            anyhow!("the scenario has no [nmea] table: the bridge has nothing to do")
+        })?;
     let (tx, rx) = sync_channel::<In>(INBOX);
     let io = Io::start(&n, tx)?;
     wait_members(&conn, &mut members, &start, &mut early)?;
-    let mut bridge = Bridge::new(&s);
     let held_port = conn
         .session
         .declare_publisher(conn.keys.nmea_held())
         .wait()
         .map_err(|e| anyhow!("declaring nmea/held: {e}"))?;
-    let mut traffic = Traffic {
-        batch: vec![],
-        last: Instant::now(),
+    let mut b = Bridging {
+        bridge: Bridge::new(&s),
+        io,
+        rx,
+        held_port,
+        traffic: Traffic {
+            batch: vec![],
+            last: Instant::now(),
+        },
+        t_ns: 0,
+        events_logged: 0,
     };
-    let mut t_ns = 0i64;
+    for (node, bytes) in early {
+        b.feed(&node, &bytes);
+    }
     let grace = Duration::from_secs_f64(s.scenario.network.partition_grace_s);
     let mut launcher_heard = Instant::now();
     let mut stats_at = Instant::now();
-    let feed = |bridge: &mut Bridge, node: &str, bytes: &[u8], t_ns: &mut i64, traffic: &mut Traffic| {
-        match node {
-            "plant" => {
-                if let Ok(st) = serde_json::from_slice::<ShipState>(bytes) {
-                    *t_ns = (*t_ns).max(st.time.t_ns);
-                    let lines = bridge.on_plant(&st);
-                    for l in &lines {
-                        traffic.push("out", st.time.t_ns, l.as_bytes(), None, None);
-                    }
-                    io.broadcast(&lines);
-                }
-            }
-            "controller" => {
-                if let Ok(c) = serde_json::from_slice::<Command>(bytes) {
-                    bridge.on_command(&c);
-                }
-            }
-            _ => {}
-        }
-    };
-    for (node, b) in early {
-        feed(&mut bridge, &node, &b, &mut t_ns, &mut traffic);
-    }
-    let mut events_logged = 0;
     loop {
-        take_lines(&rx, &mut bridge, t_ns, &mut traffic, &held_port);
-        for e in &bridge.stats.events[events_logged..] {
-            tracing::warn!(t_s = e.t_s, "{}: {}", e.event, e.detail);
-            traffic.push("event", (e.t_s * 1e9) as i64, format!("{}: {}", e.event, e.detail).as_bytes(), None, None);
-        }
-        events_logged = bridge.stats.events.len();
-        traffic.flush(&conn, false);
-        if let Some(path) = stats {
-            if stats_at.elapsed() >= STATS_EVERY {
-                stats_at = Instant::now();
-                write_stats(path, &stats_json(&bridge, &io.counters));
-            }
+        b.tick(&conn);
+        if let Some(path) = stats.filter(|_| stats_at.elapsed() >= STATS_EVERY) {
+            stats_at = Instant::now();
+            write_stats(path, &stats_json(&b.bridge, &b.io.counters));
         }
         if launcher_heard.elapsed() > grace + SILENCE {
             tracing::warn!("lost the launcher; the bridge stops");
             break;
         }
         match conn.next(Instant::now() + Duration::from_millis(20)) {
-            Some(Event::Out { node, bytes }) => feed(&mut bridge, &node, &bytes, &mut t_ns, &mut traffic),
-            Some(Event::Heartbeat { node, .. }) if node == LAUNCHER => launcher_heard = Instant::now(),
-            Some(Event::Stop(b)) if serde_json::from_slice::<Stop>(&b).is_ok() => break,
+            Some(Event::Out { node, bytes }) => b.feed(&node, &bytes),
+            Some(Event::Heartbeat { node, .. }) if node == LAUNCHER => {
+                launcher_heard = Instant::now()
+            }
+            Some(Event::Stop(m)) if serde_json::from_slice::<Stop>(&m).is_ok() => break,
             Some(Event::Alive { key, up }) => {
                 let who = members.apply(&conn.keys, &key, up);
-                if who.as_deref() == Some(LAUNCHER) && !up && members.state(LAUNCHER) == ProcState::Gone {
+                if who.as_deref() == Some(LAUNCHER)
+                    && !up
+                    && members.state(LAUNCHER) == ProcState::Gone
+                {
                     break;
                 }
             }
             _ => {}
         }
     }
-    take_lines(&rx, &mut bridge, t_ns, &mut traffic, &held_port);
-    traffic.flush(&conn, true);
+    b.tick(&conn);
+    b.traffic.flush(&conn, true);
     if let Some(path) = stats {
-        write_stats(path, &stats_json(&bridge, &io.counters));
+        write_stats(path, &stats_json(&b.bridge, &b.io.counters));
     }
     Ok(())
+}
+
+/// The bridge with its sockets, its traffic on the way to the recorder and
+/// the latest simulated time it has seen.
+struct Bridging<'a> {
+    bridge: Bridge,
+    io: Io,
+    rx: Receiver<In>,
+    held_port: zenoh::pubsub::Publisher<'a>,
+    traffic: Traffic,
+    t_ns: i64,
+    events_logged: usize,
+}
+
+impl Bridging<'_> {
+    /// An output of the run: the plant's makes the sentences due at its step.
+    fn feed(&mut self, node: &str, bytes: &[u8]) {
+        match node {
+            "plant" => {
+                if let Ok(st) = serde_json::from_slice::<ShipState>(bytes) {
+                    self.t_ns = self.t_ns.max(st.time.t_ns);
+                    let lines = self.bridge.on_plant(&st);
+                    for l in &lines {
+                        self.traffic
+                            .push("out", st.time.t_ns, l.as_bytes(), None, None);
+                    }
+                    self.io.broadcast(&lines);
+                }
+            }
+            "controller" => {
+                if let Ok(c) = serde_json::from_slice::<Command>(bytes) {
+                    self.bridge.on_command(&c);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// The devices' lines through the bridge, its new events logged, the traffic sent on.
+    fn tick(&mut self, conn: &Conn) {
+        take_lines(
+            &self.rx,
+            &mut self.bridge,
+            self.t_ns,
+            &mut self.traffic,
+            &self.held_port,
+        );
+        for e in &self.bridge.stats.events[self.events_logged..] {
+            tracing::warn!(t_s = e.t_s, "{}: {}", e.event, e.detail);
+            let text = format!("{}: {}", e.event, e.detail);
+            self.traffic
+                .push("event", (e.t_s * 1e9) as i64, text.as_bytes(), None, None);
+        }
+        self.events_logged = self.bridge.stats.events.len();
+        self.traffic.flush(conn, false);
+    }
 }
 
 /// Every line the devices sent since the last call, through the bridge.
@@ -539,7 +587,9 @@ fn take_lines(
             In::Line(who, line) => {
                 let verdict = match bridge.on_line(&who, &line, t_ns) {
                     Verdict::Applied(held) => {
-                        let _ = held_port.put(serde_json::to_vec(&held).expect("held")).wait();
+                        let _ = held_port
+                            .put(serde_json::to_vec(&held).expect("held"))
+                            .wait();
                         "applied".to_string()
                     }
                     Verdict::Ignored => "ignored".into(),
@@ -561,7 +611,9 @@ fn take_lines(
 /// The orders in force as the device helm sees them: updated by a
 /// subscriber on `nmea/held` (the controller process of a run steered by
 /// an NMEA device).
-pub fn follow_held(conn: &Conn) -> anyhow::Result<(Arc<Mutex<unrep_nmea::Held>>, zenoh::pubsub::Subscriber<()>)> {
+pub fn follow_held(
+    conn: &Conn,
+) -> anyhow::Result<(Arc<Mutex<unrep_nmea::Held>>, zenoh::pubsub::Subscriber<()>)> {
     let held = Arc::new(Mutex::new(unrep_nmea::Held::default()));
     let h = held.clone();
     let sub = conn

@@ -630,7 +630,7 @@ pub fn run(
 /// helm of a run steered through the NMEA bridge (`controller = "nmea"`),
 /// which reads the orders in force when it steps.
 pub enum AnyController {
-    Builtin(unrep_controller::Controller),
+    Builtin(Box<unrep_controller::Controller>),
     Device {
         helm: Box<unrep_nmea::DeviceHelm>,
         held: std::sync::Arc<std::sync::Mutex<unrep_nmea::Held>>,
@@ -650,7 +650,7 @@ impl AnyController {
             });
         }
         unrep_controller::Controller::new(s)
-            .map(AnyController::Builtin)
+            .map(|c| AnyController::Builtin(Box::new(c)))
             .map_err(|e| anyhow!(e))
     }
 }

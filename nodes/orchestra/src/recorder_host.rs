@@ -216,7 +216,14 @@ impl Recording {
     fn ship(&mut self, step: u64, t_ns: i64, p: &ShipState) -> anyhow::Result<()> {
         let s = &self.s;
         let t_s = p.time.t_s();
-        let fix = location_fix_json(&self.geo, t_ns, "receiver", p.x_north_ft, p.y_east_ft, p.heading_rad);
+        let fix = location_fix_json(
+            &self.geo,
+            t_ns,
+            "receiver",
+            p.x_north_ft,
+            p.y_east_ft,
+            p.heading_rad,
+        );
         self.log.write(Topic::ReceiverFix, step, t_ns, &fix)?;
         let (sn, se) = geometry::supply_position_ft(s, t_s);
         let course = s.scenario.supply.course_deg.to_radians();

@@ -143,7 +143,9 @@ impl Topic {
                 "foxglove.SceneUpdate",
                 scene::SCENE_UPDATE_SCHEMA.to_string(),
             ),
-            Topic::NmeaOut | Topic::NmeaIn | Topic::NmeaEvents => ("unrep.NmeaRecord", of::<NmeaRecord>()),
+            Topic::NmeaOut | Topic::NmeaIn | Topic::NmeaEvents => {
+                ("unrep.NmeaRecord", of::<NmeaRecord>())
+            }
             Topic::Snapshot(_) => (
                 "unrep.NodeSnapshot",
                 of::<unrep_msgs::control::NodeSnapshot>(),

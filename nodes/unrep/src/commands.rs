@@ -199,18 +199,25 @@ fn nmea_flags(a: &mut RunArgs, s: &mut ResolvedScenario) -> Result<(), Failure> 
             return Err(bad("--controller nmea: a device steers through the bridge, a process: run without --inproc"));
         }
         if a.ctl.realtime.is_none() {
-            eprintln!("--controller nmea: a device keeps wall-clock time; running with --realtime 1");
+            eprintln!(
+                "--controller nmea: a device keeps wall-clock time; running with --realtime 1"
+            );
             a.ctl.realtime = Some(1.0);
         }
     }
     if a.inproc {
-        return Err(bad("--nmea: the bridge is a process of the run: run without --inproc"));
+        return Err(bad(
+            "--nmea: the bridge is a process of the run: run without --inproc",
+        ));
     }
     s.scenario.nmea = Some(n);
     let file = s.scenario_file.clone();
     s.scenario.validate(&file).map_err(|e| {
         let m = e.to_string();
-        bad(m.replace("field `nmea.command_from`", "--controller nmea:SOURCE (nmea.command_from)"))
+        bad(m.replace(
+            "field `nmea.command_from`",
+            "--controller nmea:SOURCE (nmea.command_from)",
+        ))
     })?;
     Ok(())
 }

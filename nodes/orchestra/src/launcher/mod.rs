@@ -286,7 +286,10 @@ impl Ctx<'_> {
             }
         }
         if n == crate::nmea_host::NMEA {
-            extra.extend(["--stats".into(), self.dir.join(crate::nmea_host::STATS_FILE).into()]);
+            extra.extend([
+                "--stats".into(),
+                self.dir.join(crate::nmea_host::STATS_FILE).into(),
+            ]);
         }
         if let Some((_, fmu)) = self.opts.fmus.iter().find(|(node, _)| node == n) {
             extra.extend(["--fmu".into(), fmu.into()]);
