@@ -985,12 +985,28 @@ fn a_device_that_never_speaks_fails_the_run_naming_it_and_the_time() {
     let text = common::scenario_text("unrep-30s");
     // UDP unicast to a socket of the test's: every sentence, one datagram each.
     let udp = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
-    udp.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+    udp.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
     let to = udp.local_addr().unwrap();
-    std::fs::write(&sc, format!("{text}\n[nmea]\nfirst_command_within_s = 2.0\nudp_to = [\"{to}\"]\n")).unwrap();
+    std::fs::write(
+        &sc,
+        format!("{text}\n[nmea]\nfirst_command_within_s = 2.0\nudp_to = [\"{to}\"]\n"),
+    )
+    .unwrap();
     let port = unrep::bus::free_port().unwrap();
     let out = dir.path().join("silent");
-    let run = spawn_run(&sc, &out, &["--nmea", &format!("127.0.0.1:{port}"), "--controller", "nmea", "--realtime", "4"]);
+    let run = spawn_run(
+        &sc,
+        &out,
+        &[
+            "--nmea",
+            &format!("127.0.0.1:{port}"),
+            "--controller",
+            "nmea",
+            "--realtime",
+            "4",
+        ],
+    );
     let mut got = vec![];
     let mut buf = [0u8; 256];
     let end = Instant::now() + Duration::from_secs(20);
@@ -1002,7 +1018,20 @@ fn a_device_that_never_speaks_fails_the_run_naming_it_and_the_time() {
     let o = run.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", common::stderr(&o));
     let err = common::stderr(&o);
-    assert!(err.contains("controller_silent") && err.contains("t = 2.05 s") && err.contains(&format!("tcp://127.0.0.1:{port}")), "{err}");
-    assert!(got.iter().any(|d| d.starts_with("$GPRMC,") && d.ends_with("\r\n")), "{got:?}");
-    assert!(got.iter().all(|d| unrep_nmea::frame::parse(d.as_bytes()).is_ok()), "{got:?}");
+    assert!(
+        err.contains("controller_silent")
+            && err.contains("t = 2.05 s")
+            && err.contains(&format!("tcp://127.0.0.1:{port}")),
+        "{err}"
+    );
+    assert!(
+        got.iter()
+            .any(|d| d.starts_with("$GPRMC,") && d.ends_with("\r\n")),
+        "{got:?}"
+    );
+    assert!(
+        got.iter()
+            .all(|d| unrep_nmea::frame::parse(d.as_bytes()).is_ok()),
+        "{got:?}"
+    );
 }

@@ -529,7 +529,7 @@ pub fn derive(h: &Hull, profile: Profile) -> Derivatives {
 /// the determinant of the damping matrix H,
 /// C = Y'v (N'r - m' x'G) - N'v (Y'r - m'), positive for a course-stable
 /// ship (with Y'v < 0 and N'r - m' x'G < 0, as every hull here has).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DirectionalStability {
     /// C of the ship as the hull file has it.
     pub c: f64,

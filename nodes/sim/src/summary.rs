@@ -107,7 +107,7 @@ impl Observer {
 }
 
 /// A ship's earth-fixed position.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Position {
     pub north_ft: f64,
     pub east_ft: f64,
@@ -115,7 +115,7 @@ pub struct Position {
 }
 
 /// The outlines touched: the run ends here.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Collision {
     pub t_s: f64,
     pub step: u64,
@@ -154,7 +154,7 @@ pub const STATION_WINDOW_S: f64 = 60.0;
 pub const RMS_WINDOW_S: f64 = 200.0;
 
 /// The metrics of summary.json.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Metrics {
     pub time_to_station_s: Option<f64>,
     /// The same in the wider band of the scenario's `[criteria]`.

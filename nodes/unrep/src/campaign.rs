@@ -7,7 +7,7 @@ use std::path::Path;
 use unrep_msgs::ResolvedScenario;
 
 /// One run of a campaign.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct CampaignRun {
     pub controller: String,
     pub seed: u64,
@@ -43,28 +43,32 @@ pub struct Campaign {
     pub runs: Vec<CampaignRun>,
 }
 
-/// Runs `s` with each controller and seed (in parallel, on every core).
-pub fn run(
-    s: &ResolvedScenario,
-    controllers: &[String],
-    seeds: &[u64],
-) -> anyhow::Result<Campaign> {
-    use rayon::prelude::*;
-    let pairs: Vec<(&String, u64)> = controllers
+/// The work of a campaign, in order: every (controller, seed).
+pub fn pairs(controllers: &[String], seeds: &[u64]) -> Vec<(String, u64)> {
+    controllers
         .iter()
-        .flat_map(|c| seeds.iter().map(move |&seed| (c, seed)))
-        .collect();
-    // In process on every core; collected in (controller, seed) order.
-    let runs: Vec<CampaignRun> = pairs
+        .flat_map(|c| seeds.iter().map(move |&seed| (c.clone(), seed)))
+        .collect()
+}
+
+/// The runs of work items `which` of `pairs` (in parallel, on every core), in that order.
+pub fn run_items(
+    s: &ResolvedScenario,
+    pairs: &[(String, u64)],
+    which: &[usize],
+) -> anyhow::Result<Vec<CampaignRun>> {
+    use rayon::prelude::*;
+    which
         .par_iter()
-        .map(|&(c, seed)| {
+        .map(|&i| {
+            let (c, seed) = &pairs[i];
             let mut r = s.clone();
             r.scenario.controller = c.clone();
-            r.scenario.seed = seed;
+            r.scenario.seed = *seed;
             let m = crate::run_inproc(&r)?.metrics;
             Ok(CampaignRun {
                 controller: c.clone(),
-                seed,
+                seed: *seed,
                 time_to_station_s: m.time_to_station_s,
                 rms_lat_err_ft: m.rms_lat_err_ft,
                 rms_long_err_ft: m.rms_long_err_ft,
@@ -73,7 +77,27 @@ pub fn run(
                 rms_rudder_rate_deg_s: m.rms_rudder_rate_deg_s,
             })
         })
-        .collect::<anyhow::Result<_>>()?;
+        .collect()
+}
+
+/// Runs `s` with each controller and seed (in parallel, on every core).
+pub fn run(
+    s: &ResolvedScenario,
+    controllers: &[String],
+    seeds: &[u64],
+) -> anyhow::Result<Campaign> {
+    let pairs = pairs(controllers, seeds);
+    let all: Vec<usize> = (0..pairs.len()).collect();
+    Ok(assemble(s, controllers, seeds, run_items(s, &pairs, &all)?))
+}
+
+/// The campaign of every run, in (controller, seed) order.
+pub fn assemble(
+    s: &ResolvedScenario,
+    controllers: &[String],
+    seeds: &[u64],
+    runs: Vec<CampaignRun>,
+) -> Campaign {
     let rows = controllers
         .iter()
         .map(|c| {
@@ -98,13 +122,13 @@ pub fn run(
             }
         })
         .collect();
-    Ok(Campaign {
+    Campaign {
         scenario: s.scenario.name.clone(),
         profile: s.profile().to_string(),
         seeds: seeds.to_vec(),
         rows,
         runs,
-    })
+    }
 }
 
 impl Campaign {

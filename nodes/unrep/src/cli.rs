@@ -400,6 +400,17 @@ pub struct CampaignArgs {
     /// Directory for campaign.json, campaign.md and the plots (created).
     #[arg(long)]
     pub out: PathBuf,
+    /// Shard of a job array (docs/cluster.md): K/N (K from 0), `slurm`
+    /// (SLURM_ARRAY_TASK_ID of SLURM_ARRAY_TASK_COUNT) or `k8s/N` (a
+    /// Kubernetes Indexed Job's JOB_COMPLETION_INDEX). Computes every Nth
+    /// work item from the Kth and writes OUT/KIND.part-K-of-N.json.
+    #[arg(long, value_name = "K/N|slurm|k8s/N", conflicts_with = "merge")]
+    pub shard: Option<String>,
+    /// Assemble the parts in OUT (the same command's shards) into the
+    /// results one unsharded run writes; a missing, duplicate or foreign
+    /// part is exit 2, naming it.
+    #[arg(long)]
+    pub merge: bool,
 }
 
 /// `unrep fmu`.
@@ -465,6 +476,17 @@ pub struct SweepArgs {
     /// Directory for sweep.json, sweep.md and the plots (created).
     #[arg(long)]
     pub out: PathBuf,
+    /// Shard of a job array (docs/cluster.md): K/N (K from 0), `slurm`
+    /// (SLURM_ARRAY_TASK_ID of SLURM_ARRAY_TASK_COUNT) or `k8s/N` (a
+    /// Kubernetes Indexed Job's JOB_COMPLETION_INDEX). Computes every Nth
+    /// work item from the Kth and writes OUT/KIND.part-K-of-N.json.
+    #[arg(long, value_name = "K/N|slurm|k8s/N", conflicts_with = "merge")]
+    pub shard: Option<String>,
+    /// Assemble the parts in OUT (the same command's shards) into the
+    /// results one unsharded run writes; a missing, duplicate or foreign
+    /// part is exit 2, naming it.
+    #[arg(long)]
+    pub merge: bool,
 }
 
 /// `unrep envelope`.
@@ -485,6 +507,17 @@ pub struct EnvelopeArgs {
     /// Directory for envelope.json, envelope.md and envelope.png (created).
     #[arg(long)]
     pub out: PathBuf,
+    /// Shard of a job array (docs/cluster.md): K/N (K from 0), `slurm`
+    /// (SLURM_ARRAY_TASK_ID of SLURM_ARRAY_TASK_COUNT) or `k8s/N` (a
+    /// Kubernetes Indexed Job's JOB_COMPLETION_INDEX). Computes every Nth
+    /// work item from the Kth and writes OUT/KIND.part-K-of-N.json.
+    #[arg(long, value_name = "K/N|slurm|k8s/N", conflicts_with = "merge")]
+    pub shard: Option<String>,
+    /// Assemble the parts in OUT (the same command's shards) into the
+    /// results one unsharded run writes; a missing, duplicate or foreign
+    /// part is exit 2, naming it.
+    #[arg(long)]
+    pub merge: bool,
     /// Step between directions [deg]; must divide 360.
     #[arg(long, default_value_t = 15.0)]
     pub step_deg: f64,

@@ -702,7 +702,25 @@ fn campaign(a: CampaignArgs) -> Done {
     for c in &a.controllers {
         in_process("--controllers", c)?;
     }
-    let c = crate::campaign::run(&s, &a.controllers, &seeds)?;
+    let pairs = crate::campaign::pairs(&a.controllers, &seeds);
+    let work = Work {
+        mode: shard_mode(a.shard.as_deref(), a.merge)?,
+        out: &a.out,
+        kind: "campaign",
+        fingerprint: crate::shard::fingerprint(&(
+            &s.scenario,
+            &s.hull,
+            &s.supply_hull,
+            &a.controllers,
+            &seeds,
+        )),
+        items: pairs.len(),
+        what: "runs",
+    };
+    let Some(runs) = work.run(|which| crate::campaign::run_items(&s, &pairs, which))? else {
+        return Ok(());
+    };
+    let c = crate::campaign::assemble(&s, &a.controllers, &seeds, runs);
     let staged = Staged::new(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     write_json(&staged.path().join("campaign.json"), &c)?;
     std::fs::write(staged.path().join("campaign.md"), c.markdown()).map_err(anyhow::Error::from)?;
@@ -756,11 +774,23 @@ fn sweep(a: SweepArgs) -> Done {
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| bad(format!("--vary {e}")))?;
     let variants = crate::sweep::variants(&s, &vary).map_err(|e| bad(format!("--vary {e}")))?;
-    let bar = indicatif::ProgressBar::new(crate::sweep::jobs(
-        variants.len(),
-        a.controllers.len(),
-        seeds.len(),
-    ));
+    let jobs = crate::sweep::jobs_of(variants.len(), &a.controllers, &seeds);
+    let work = Work {
+        mode: shard_mode(a.shard.as_deref(), a.merge)?,
+        out: &a.out,
+        kind: "sweep",
+        fingerprint: crate::shard::fingerprint(&(
+            &s.scenario,
+            &s.hull,
+            &s.supply_hull,
+            &vary,
+            &a.controllers,
+            &seeds,
+        )),
+        items: jobs.len(),
+        what: "runs and handling trials",
+    };
+    let bar = indicatif::ProgressBar::new(work.share() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
             "{bar:40} {pos}/{len} runs and handling trials  {elapsed_precise} (eta {eta})",
@@ -768,8 +798,12 @@ fn sweep(a: SweepArgs) -> Done {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let tick = || bar.inc(1);
-    let w = crate::sweep::run(&s, &vary, &a.controllers, &seeds, variants, &tick)?;
+    let done = work.run(|which| crate::sweep::run_jobs(&variants, &jobs, which, &tick))?;
     bar.finish_and_clear();
+    let Some(done) = done else {
+        return Ok(());
+    };
+    let w = crate::sweep::assemble(&s, &vary, &a.controllers, &seeds, &variants, done)?;
     let staged = Staged::new(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     write_json(&staged.path().join("sweep.json"), &w)?;
     std::fs::write(staged.path().join("sweep.md"), w.markdown()).map_err(anyhow::Error::from)?;
@@ -777,6 +811,89 @@ fn sweep(a: SweepArgs) -> Done {
     staged.commit().context("moving results into place")?;
     print!("{}", w.markdown());
     Ok(())
+}
+
+/// How a shardable command (campaign, sweep, envelope) does its work.
+enum Mode {
+    All,
+    Shard(crate::shard::Shard),
+    Merge,
+}
+
+fn shard_mode(shard: Option<&str>, merge: bool) -> Result<Mode, Failure> {
+    Ok(match (shard, merge) {
+        (Some(spec), _) => Mode::Shard(
+            crate::shard::Shard::parse(spec, &|k| std::env::var(k).ok())
+                .map_err(|e| bad(format!("--shard {spec}: {e}")))?,
+        ),
+        (None, true) => Mode::Merge,
+        (None, false) => Mode::All,
+    })
+}
+
+/// A shardable command's work: `items` work items of `kind`, whose inputs
+/// hash to `fingerprint`.
+struct Work<'a> {
+    mode: Mode,
+    out: &'a Path,
+    kind: &'static str,
+    fingerprint: String,
+    items: usize,
+    what: &'static str,
+}
+
+impl Work<'_> {
+    /// How many items this invocation computes.
+    fn share(&self) -> usize {
+        match &self.mode {
+            Mode::All => self.items,
+            Mode::Shard(sh) => (0..self.items).filter(|i| sh.owns(*i)).count(),
+            Mode::Merge => 0,
+        }
+    }
+
+    /// Every item's result in order (the whole work, or the merged parts),
+    /// or None once a shard has written its part.
+    fn run<T: serde::Serialize + serde::de::DeserializeOwned>(
+        &self,
+        compute: impl FnOnce(&[usize]) -> anyhow::Result<Vec<T>>,
+    ) -> Result<Option<Vec<T>>, Failure> {
+        match &self.mode {
+            Mode::All => Ok(Some(compute(&(0..self.items).collect::<Vec<_>>())?)),
+            Mode::Merge => crate::shard::merge(self.out, self.kind, &self.fingerprint, self.items)
+                .map(Some)
+                .map_err(bad),
+            Mode::Shard(sh) => {
+                sh.check_work(self.items, self.what)
+                    .map_err(|e| bad(format!("--shard: {e}")))?;
+                let which: Vec<usize> = (0..self.items).filter(|i| sh.owns(*i)).collect();
+                let results = compute(&which)?;
+                let part = crate::shard::Part {
+                    unrep_part: crate::shard::PART_VERSION,
+                    kind: self.kind.to_string(),
+                    fingerprint: self.fingerprint.clone(),
+                    shard: sh.k,
+                    of: sh.n,
+                    items: which.into_iter().zip(results).collect(),
+                };
+                let name = crate::shard::part_name(self.kind, *sh);
+                let staged = Staged::new(self.out)
+                    .with_context(|| format!("creating {}", self.out.display()))?;
+                write_json(&staged.path().join(&name), &part)?;
+                staged.commit().context("moving results into place")?;
+                println!(
+                    "shard {} of {}: {} of {} {} in {}",
+                    sh.k,
+                    sh.n,
+                    part.items.len(),
+                    self.items,
+                    self.what,
+                    self.out.join(name).display()
+                );
+                Ok(None)
+            }
+        }
+    }
 }
 
 /// The options of `unrep envelope`, every flag checked.
@@ -820,7 +937,17 @@ fn envelope(a: EnvelopeArgs) -> Done {
             "the scenario's controller is `external`: name one with --controller",
         ));
     }
-    let bar = indicatif::ProgressBar::new(crate::envelope::max_runs(&opts));
+    let directions = crate::envelope::directions_of(&opts);
+    let work = Work {
+        mode: shard_mode(a.shard.as_deref(), a.merge)?,
+        out: &a.out,
+        kind: "envelope",
+        fingerprint: crate::shard::fingerprint(&(&s.scenario, &s.hull, &s.supply_hull, &opts)),
+        items: directions.len(),
+        what: "directions",
+    };
+    let per_direction = crate::envelope::max_runs(&opts) / directions.len() as u64;
+    let bar = indicatif::ProgressBar::new(per_direction * work.share() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
             "{bar:40} {pos} runs (at most {len})  {elapsed_precise}",
@@ -828,8 +955,12 @@ fn envelope(a: EnvelopeArgs) -> Done {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let tick = || bar.inc(1);
-    let e = crate::envelope::run(&s, &opts, &tick)?;
+    let found = work.run(|which| crate::envelope::run_directions(&s, &opts, which, &tick))?;
     bar.finish_and_clear();
+    let Some(found) = found else {
+        return Ok(());
+    };
+    let e = crate::envelope::assemble(&s, &opts, found);
     let staged = Staged::new(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     write_json(&staged.path().join("envelope.json"), &e)?;
     std::fs::write(staged.path().join("envelope.md"), e.markdown()).map_err(anyhow::Error::from)?;

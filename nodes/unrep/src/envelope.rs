@@ -25,7 +25,7 @@ use unrep_msgs::config::SeaState;
 use unrep_msgs::ResolvedScenario;
 
 /// How the envelope is searched.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize)]
 pub struct Options {
     /// Step between relative wind directions [deg] (divides 360).
     pub step_deg: f64,
@@ -49,7 +49,7 @@ impl Default for Options {
 }
 
 /// One run of the search.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Run {
     pub seed: u64,
     pub passed: bool,
@@ -62,7 +62,7 @@ pub struct Run {
 }
 
 /// One wind speed of the search: its runs, one per seed.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Trial {
     pub wind_kn: f64,
     /// More than half of the runs passed.
@@ -74,7 +74,7 @@ pub struct Trial {
 }
 
 /// The result for one relative direction.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Direction {
     /// Where wind and waves come from, relative to the supply ship's course
     /// (0 = ahead, 90 = on the receiving ship's starboard beam) [deg].
@@ -82,7 +82,10 @@ pub struct Direction {
     /// The highest wind speed at which the ship held station [kn].
     pub wind_kn: f64,
     /// The sea state of that wind (fully developed, Pierson-Moskowitz).
+    #[serde(deserialize_with = "crate::shard::f64_or_nan")]
     pub significant_height_ft: f64,
+    /// NaN (null in JSON) without a sea.
+    #[serde(deserialize_with = "crate::shard::f64_or_nan")]
     pub peak_period_s: f64,
     /// True when the ship held station at the highest speed tried.
     pub at_max: bool,
@@ -242,18 +245,39 @@ fn direction(
     })
 }
 
+/// The relative directions of the envelope, in order: its work items.
+pub fn directions_of(o: &Options) -> Vec<f64> {
+    let n = (360.0 / o.step_deg).round() as usize;
+    (0..n).map(|i| i as f64 * o.step_deg).collect()
+}
+
+/// The searches of directions `which` (in parallel), in that order.
+pub fn run_directions(
+    s: &ResolvedScenario,
+    o: &Options,
+    which: &[usize],
+    tick: &(dyn Fn() + Sync),
+) -> anyhow::Result<Vec<Direction>> {
+    let all = directions_of(o);
+    which
+        .par_iter()
+        .map(|&i| direction(s, all[i], o, tick))
+        .collect()
+}
+
 /// Runs the envelope of `s`; `tick` is called after every run (progress).
 pub fn run(
     s: &ResolvedScenario,
     o: &Options,
     tick: &(dyn Fn() + Sync),
 ) -> anyhow::Result<Envelope> {
-    let n = (360.0 / o.step_deg).round() as usize;
-    let directions: Vec<Direction> = (0..n)
-        .into_par_iter()
-        .map(|i| direction(s, i as f64 * o.step_deg, o, tick))
-        .collect::<anyhow::Result<_>>()?;
-    Ok(Envelope {
+    let all: Vec<usize> = (0..directions_of(o).len()).collect();
+    Ok(assemble(s, o, run_directions(s, o, &all, tick)?))
+}
+
+/// The envelope of every direction's search, in [`directions_of`]'s order.
+pub fn assemble(s: &ResolvedScenario, o: &Options, directions: Vec<Direction>) -> Envelope {
+    Envelope {
         scenario: s.scenario.name.clone(),
         profile: s.profile().to_string(),
         controller: s.scenario.controller.clone(),
@@ -272,7 +296,7 @@ pub fn run(
             .map(|d| d.trials.iter().map(|t| t.runs.len()).sum::<usize>())
             .sum(),
         directions,
-    })
+    }
 }
 
 /// The most runs a search can take per direction (for a progress bar).

@@ -33,6 +33,7 @@ pub mod output;
 pub mod play;
 pub mod plots;
 pub mod report;
+pub mod shard;
 pub mod sweep;
 
 // The crates below under the names this crate's users (and its tests) know.

@@ -323,7 +323,7 @@ pub fn closest(key: &str, keys: &[String]) -> Vec<String> {
 
 /// The manoeuvring figures of a variant's hull (MSC.137(76), at the hull's
 /// nominal speed, the scenario's profile).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Handling {
     pub tactical_diameter_l: Option<f64>,
     pub advance_l: Option<f64>,
@@ -464,6 +464,60 @@ fn outcome(
     }
 }
 
+/// A sweep's work item: a variant's handling trials (no controller), or
+/// one run of it with a controller and seed.
+pub type Job = (usize, Option<(String, u64)>);
+
+/// The work of a sweep, in order: per variant its handling, then every
+/// (controller, seed).
+pub fn jobs_of(variants: usize, controllers: &[String], seeds: &[u64]) -> Vec<Job> {
+    (0..variants)
+        .flat_map(|i| {
+            std::iter::once((i, None)).chain(
+                controllers
+                    .iter()
+                    .flat_map(move |c| seeds.iter().map(move |&k| (i, Some((c.clone(), k))))),
+            )
+        })
+        .collect()
+}
+
+/// What a sweep's work item gives.
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Done {
+    Handling(Handling),
+    Run(unrep_sim::summary::Metrics),
+}
+
+/// Work items `which` of `jobs` (in parallel), in that order; `tick` after each.
+pub fn run_jobs(
+    variants: &[VariantRun],
+    jobs: &[Job],
+    which: &[usize],
+    tick: &(dyn Fn() + Sync),
+) -> anyhow::Result<Vec<Done>> {
+    use rayon::prelude::*;
+    which
+        .par_iter()
+        .map(|&j| {
+            let (i, job) = &jobs[j];
+            let v = &variants[*i].1;
+            let out = match job {
+                None => Done::Handling(handling(v)?),
+                Some((c, seed)) => {
+                    let mut r = v.clone();
+                    r.scenario.controller = c.clone();
+                    r.scenario.seed = *seed;
+                    Done::Run(crate::run_inproc(&r)?.metrics)
+                }
+            };
+            tick();
+            Ok(out)
+        })
+        .collect()
+}
+
 /// Runs every variant with each controller and seed, in parallel; `tick`
 /// after every run and every handling trial (progress).
 pub fn run(
@@ -474,40 +528,24 @@ pub fn run(
     variants: Vec<VariantRun>,
     tick: &(dyn Fn() + Sync),
 ) -> anyhow::Result<Sweep> {
-    use rayon::prelude::*;
-    let jobs: Vec<(usize, Option<(&String, u64)>)> = (0..variants.len())
-        .flat_map(|i| {
-            std::iter::once((i, None)).chain(
-                controllers
-                    .iter()
-                    .flat_map(move |c| seeds.iter().map(move |&k| (i, Some((c, k))))),
-            )
-        })
-        .collect();
-    enum Done {
-        Handling(Handling),
-        Run(unrep_sim::summary::Metrics),
-    }
-    let done: Vec<Done> = jobs
-        .par_iter()
-        .map(|&(i, job)| {
-            let v = &variants[i].1;
-            let out = match job {
-                None => Done::Handling(handling(v)?),
-                Some((c, seed)) => {
-                    let mut r = v.clone();
-                    r.scenario.controller = c.clone();
-                    r.scenario.seed = seed;
-                    Done::Run(crate::run_inproc(&r)?.metrics)
-                }
-            };
-            tick();
-            Ok(out)
-        })
-        .collect::<anyhow::Result<_>>()?;
+    let jobs = jobs_of(variants.len(), controllers, seeds);
+    let all: Vec<usize> = (0..jobs.len()).collect();
+    let done = run_jobs(&variants, &jobs, &all, tick)?;
+    assemble(s, vary, controllers, seeds, &variants, done)
+}
+
+/// The sweep of every work item's result, in [`jobs_of`]'s order.
+pub fn assemble(
+    s: &ResolvedScenario,
+    vary: &[Vary],
+    controllers: &[String],
+    seeds: &[u64],
+    variants: &[VariantRun],
+    done: Vec<Done>,
+) -> anyhow::Result<Sweep> {
     let mut done = done.into_iter();
     let mut out = vec![];
-    for (values, v) in &variants {
+    for (values, v) in variants {
         let Some(Done::Handling(h)) = done.next() else {
             anyhow::bail!("sweep: results out of order");
         };

@@ -1,0 +1,300 @@
+//! Work split over a scheduler's array (docs/cluster.md): shard K of N of
+//! a campaign, sweep or envelope computes the work items whose index is K
+//! modulo N and writes them as a part; the same command with `--merge`
+//! checks that the parts are the N of one piece of work and assembles them
+//! into the result one unsharded run writes, equal byte for byte.
+
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+
+/// Format of a part file.
+pub const PART_VERSION: u32 = 1;
+
+/// Shard `k` of `n` (0-based).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
+}
+
+impl Shard {
+    /// `K/N` (0-based K), `slurm` (`SLURM_ARRAY_TASK_ID` less
+    /// `SLURM_ARRAY_TASK_MIN`, of `SLURM_ARRAY_TASK_COUNT`) or `k8s/N`
+    /// (a Kubernetes Indexed Job: `JOB_COMPLETION_INDEX` of N). `env` reads
+    /// the environment.
+    pub fn parse(spec: &str, env: &dyn Fn(&str) -> Option<String>) -> Result<Shard, String> {
+        let num = |what: &str, v: &str| -> Result<usize, String> {
+            v.trim()
+                .parse()
+                .map_err(|_| format!("{what} = `{v}` is not a whole number"))
+        };
+        let var = |name: &str| -> Result<usize, String> {
+            let v = env(name)
+                .ok_or_else(|| format!("{name} is not set (is this a job array's task?)"))?;
+            num(name, &v)
+        };
+        let (k, n) = if spec == "slurm" {
+            let id = var("SLURM_ARRAY_TASK_ID")?;
+            let min =
+                env("SLURM_ARRAY_TASK_MIN").map_or(Ok(0), |v| num("SLURM_ARRAY_TASK_MIN", &v))?;
+            let count = var("SLURM_ARRAY_TASK_COUNT")?;
+            (
+                id.checked_sub(min)
+                    .ok_or("SLURM_ARRAY_TASK_ID is below SLURM_ARRAY_TASK_MIN")?,
+                count,
+            )
+        } else if let Some(n) = spec.strip_prefix("k8s/") {
+            (var("JOB_COMPLETION_INDEX")?, num("N", n)?)
+        } else {
+            let (k, n) = spec
+                .split_once('/')
+                .ok_or_else(|| format!("`{spec}`: expected K/N, slurm or k8s/N"))?;
+            (num("K", k)?, num("N", n)?)
+        };
+        if n == 0 {
+            return Err("N must be at least 1".into());
+        }
+        if k >= n {
+            return Err(format!(
+                "shard {k} of {n}: K counts from 0 and must be below N"
+            ));
+        }
+        Ok(Shard { k, n })
+    }
+
+    /// Whether work item `i` is this shard's.
+    pub fn owns(&self, i: usize) -> bool {
+        i % self.n == self.k
+    }
+
+    /// Refuses more shards than items: a shard with nothing to do is a mistake in the array.
+    pub fn check_work(&self, items: usize, what: &str) -> Result<(), String> {
+        if self.n > items {
+            return Err(format!(
+                "{} shards for {items} {what}: at most {items} (a shard would have nothing to do)",
+                self.n
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One shard's results: the items it computed, by their index in the
+/// unsharded work.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Part<T> {
+    pub unrep_part: u32,
+    /// `campaign`, `sweep` or `envelope`.
+    pub kind: String,
+    /// SHA-256 of the work's inputs (resolved scenario, options): parts of
+    /// other work are refused.
+    pub fingerprint: String,
+    pub shard: usize,
+    pub of: usize,
+    pub items: Vec<(usize, T)>,
+}
+
+/// An `f64` that JSON carries as `null` when it is NaN (serde_json writes
+/// NaN as null): read back as NaN, so a merged result writes what the
+/// unsharded one wrote.
+pub fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// SHA-256 of the JSON of `inputs`.
+pub fn fingerprint(inputs: &impl Serialize) -> String {
+    let json = serde_json::to_vec(inputs).expect("inputs serialise");
+    Sha256::digest(json)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The file name of shard `s`'s part of `kind`.
+pub fn part_name(kind: &str, s: Shard) -> String {
+    format!("{kind}.part-{}-of-{}.json", s.k, s.n)
+}
+
+/// The part files of `kind` in `dir`, sorted.
+fn part_files(dir: &Path, kind: &str) -> Result<Vec<PathBuf>, String> {
+    let prefix = format!("{kind}.part-");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with(&prefix) && n.ends_with(".json"))
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(format!(
+            "{}: no {kind}.part-K-of-N.json files",
+            dir.display()
+        ));
+    }
+    Ok(files)
+}
+
+/// Part file `f`, refused unless it is of `kind` and of the work `fingerprint` names.
+fn read_part<T: DeserializeOwned>(
+    f: &Path,
+    kind: &str,
+    fingerprint: &str,
+) -> Result<Part<T>, String> {
+    let text = std::fs::read_to_string(f).map_err(|e| format!("{}: {e}", f.display()))?;
+    let p: Part<T> = serde_json::from_str(&text)
+        .map_err(|e| format!("{}: not a part of a {kind}: {e}", f.display()))?;
+    if p.kind != kind || p.unrep_part != PART_VERSION {
+        return Err(format!(
+            "{}: a part of a {}, not of this {kind}",
+            f.display(),
+            p.kind
+        ));
+    }
+    if p.fingerprint != fingerprint {
+        return Err(format!(
+            "{}: a part of other work (its scenario or options differ from this command's)",
+            f.display()
+        ));
+    }
+    Ok(p)
+}
+
+/// Every item of the work from the part files of `kind` in `dir`, in order:
+/// an error names a missing shard, a file that duplicates another's shard,
+/// or a file of other work.
+pub fn merge<T: DeserializeOwned>(
+    dir: &Path,
+    kind: &str,
+    fingerprint: &str,
+    items: usize,
+) -> Result<Vec<T>, String> {
+    let files = part_files(dir, kind)?;
+    let mut n_of: Option<(usize, PathBuf)> = None;
+    let mut seen: Vec<Option<PathBuf>> = vec![];
+    let mut out: Vec<Option<T>> = (0..items).map(|_| None).collect();
+    for f in files {
+        let p: Part<T> = read_part(&f, kind, fingerprint)?;
+        match &n_of {
+            None => {
+                n_of = Some((p.of, f.clone()));
+                seen = vec![None; p.of];
+            }
+            Some((n, g)) if *n != p.of => {
+                return Err(format!(
+                    "{}: shard of {}, but {} is of {n}",
+                    f.display(),
+                    p.of,
+                    g.display()
+                ))
+            }
+            _ => {}
+        }
+        if p.shard >= p.of {
+            return Err(format!("{}: shard {} of {}", f.display(), p.shard, p.of));
+        }
+        if let Some(g) = &seen[p.shard] {
+            return Err(format!(
+                "{} and {} are both shard {} of {}",
+                g.display(),
+                f.display(),
+                p.shard,
+                p.of
+            ));
+        }
+        seen[p.shard] = Some(f.clone());
+        for (i, item) in p.items {
+            let owner = Shard {
+                k: p.shard,
+                n: p.of,
+            };
+            if i >= items || !owner.owns(i) {
+                return Err(format!(
+                    "{}: item {i} is not shard {}'s",
+                    f.display(),
+                    p.shard
+                ));
+            }
+            out[i] = Some(item);
+        }
+    }
+    let missing: Vec<usize> = (0..seen.len()).filter(|k| seen[*k].is_none()).collect();
+    if !missing.is_empty() {
+        return Err(format!(
+            "{}: the parts of shards {missing:?} of {} are missing",
+            dir.display(),
+            seen.len()
+        ));
+    }
+    out.into_iter()
+        .enumerate()
+        .map(|(i, x)| x.ok_or_else(|| format!("{}: item {i} is in no part", dir.display())))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_come_from_the_command_line_or_the_scheduler() {
+        let none = |_: &str| None;
+        assert_eq!(Shard::parse("2/5", &none).unwrap(), Shard { k: 2, n: 5 });
+        assert!(Shard::parse("5/5", &none).unwrap_err().contains("below N"));
+        assert!(Shard::parse("1/0", &none).is_err());
+        assert!(Shard::parse("slurm", &none)
+            .unwrap_err()
+            .contains("SLURM_ARRAY_TASK_ID"));
+        let slurm = |k: &str| match k {
+            "SLURM_ARRAY_TASK_ID" => Some("4".to_string()),
+            "SLURM_ARRAY_TASK_MIN" => Some("1".to_string()),
+            "SLURM_ARRAY_TASK_COUNT" => Some("4".to_string()),
+            _ => None,
+        };
+        assert_eq!(Shard::parse("slurm", &slurm).unwrap(), Shard { k: 3, n: 4 });
+        let k8s = |k: &str| (k == "JOB_COMPLETION_INDEX").then(|| "1".to_string());
+        assert_eq!(Shard::parse("k8s/3", &k8s).unwrap(), Shard { k: 1, n: 3 });
+        assert!(Shard { k: 0, n: 9 }.check_work(8, "runs").is_err());
+    }
+
+    #[test]
+    fn parts_merge_in_order_and_refuse_gaps_duplicates_and_strangers() {
+        let dir = tempfile::tempdir().unwrap();
+        let write = |name: &str, p: &Part<u64>| {
+            std::fs::write(dir.path().join(name), serde_json::to_string(p).unwrap()).unwrap()
+        };
+        let part = |k: usize, fp: &str| Part::<u64> {
+            unrep_part: PART_VERSION,
+            kind: "campaign".into(),
+            fingerprint: fp.into(),
+            shard: k,
+            of: 3,
+            items: (0..7)
+                .filter(|i| i % 3 == k)
+                .map(|i| (i, 10 * i as u64))
+                .collect(),
+        };
+        write("campaign.part-0-of-3.json", &part(0, "f"));
+        write("campaign.part-2-of-3.json", &part(2, "f"));
+        let e = merge::<u64>(dir.path(), "campaign", "f", 7).unwrap_err();
+        assert!(e.contains("shards [1] of 3 are missing"), "{e}");
+        write("campaign.part-1-of-3.json", &part(1, "f"));
+        let all = merge::<u64>(dir.path(), "campaign", "f", 7).unwrap();
+        assert_eq!(all, vec![0, 10, 20, 30, 40, 50, 60]);
+        write("campaign.part-1-of-3.copy.json", &part(1, "f"));
+        let e = merge::<u64>(dir.path(), "campaign", "f", 7).unwrap_err();
+        assert!(e.contains("are both shard 1 of 3"), "{e}");
+        std::fs::remove_file(dir.path().join("campaign.part-1-of-3.copy.json")).unwrap();
+        write("campaign.part-1-of-3.json", &part(1, "other"));
+        let e = merge::<u64>(dir.path(), "campaign", "f", 7).unwrap_err();
+        assert!(
+            e.contains("campaign.part-1-of-3.json: a part of other work"),
+            "{e}"
+        );
+    }
+}
