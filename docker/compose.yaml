@@ -1,6 +1,9 @@
 # A distributed run with one container per process, the way they would sit on
-# several hosts, all meeting at one zenoh router (README "Distributed runs"):
-#   docker compose -f docker/compose.yaml up --build --abort-on-container-exit
+# several hosts, all meeting at one zenoh router (README "Distributed runs",
+# docker/README.md):
+#   docker/image.sh                       # the image, with no registry (or: build: below)
+#   podman-compose -f docker/compose.yaml up -d
+#   podman wait docker_launcher_1 && podman-compose -f docker/compose.yaml down
 # Results land in ./out/compose (summary, plots) and ./out/compose.mcap.
 # To spread it over machines, run the router and some services on each host
 # and point --connect at the router's address instead of tcp/router:7447.
@@ -8,12 +11,14 @@
 # Every command here must parse with the current CLI: tests/compose.rs.
 x-unrep: &unrep
   image: unrep:dev
-  build: { context: .., dockerfile: docker/Dockerfile }
+  init: true          # a signal reaches the node: stop takes milliseconds
   depends_on: [router]
 
 services:
   router:
     image: unrep:dev
+    init: true
+    # Only here: with a Rust image at hand, `up --build` builds it once.
     build: { context: .., dockerfile: docker/Dockerfile }
     command: ["router", "--config", "config/zenoh/router.json5"]
   launcher:

@@ -676,9 +676,27 @@ fn router(a: RouterArgs) -> Done {
         .map(|e| e.to_string())
         .unwrap_or_default();
     eprintln!("unrep router {} listening on {eps}", session.zid());
-    loop {
-        std::thread::park();
-    }
+    // Until SIGTERM or SIGINT (as a container's PID 1 nothing else ends it:
+    // a signal without a handler is ignored there).
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("starting the signal handler")?;
+    let sig = rt.block_on(async {
+        use tokio::signal::unix::{signal, SignalKind};
+        let (mut term, mut int) = (
+            signal(SignalKind::terminate())?,
+            signal(SignalKind::interrupt())?,
+        );
+        tokio::select! {
+            _ = term.recv() => Ok::<_, std::io::Error>("SIGTERM"),
+            _ = int.recv() => Ok("SIGINT"),
+        }
+    })
+    .context("waiting for a signal")?;
+    eprintln!("unrep router: {sig}, closing");
+    drop(session);
+    Ok(())
 }
 
 /// Controllers that run in process.

@@ -155,10 +155,13 @@ pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
         "  plots:   {d}/trajectory.png, lateral.png, longitudinal.png, rudder.png, speed.png"
     );
     if s.processes.is_some() {
-        let _ = writeln!(
-            o,
-            "  log:     {d}/run.mcap (Foxglove: import docs/foxglove/unrep-layout.json), {d}/logs/"
-        );
+        // A recorder started by hand writes its own --mcap, maybe on another host.
+        let log = if dir.join("run.mcap").exists() {
+            format!("{d}/run.mcap (Foxglove: import docs/foxglove/unrep-layout.json)")
+        } else {
+            "written by the recorder started by hand (its --mcap)".to_string()
+        };
+        let _ = writeln!(o, "  log:     {log}, {d}/logs/");
     }
     if let Some(addr) = live {
         let _ = writeln!(o, "  live:    was served on ws://{addr}");

@@ -1,0 +1,155 @@
+//! Issue 22: the node set in real containers. Rootful podman with runc
+//! (Debian) builds the FROM scratch image of docker/image.sh with no image
+//! registry, and podman-compose (PyPI) runs docker/compose.yaml as shipped:
+//! a router and every process of the run in its own container, on an
+//! internal network (no NAT, no route out). Everything runs inside a network
+//! namespace the test makes (`nsenter --net`), so that podman's netavark
+//! changes only that namespace's tables and sysctls, never the host's; the
+//! namespace, the containers, the image and podman's cgroups are removed at
+//! the end.
+#![allow(clippy::too_many_lines)]
+
+mod common;
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::Instant;
+
+fn sh(cmd: &str) -> Output {
+    Command::new("sh").args(["-c", cmd]).output().expect("sh runs")
+}
+
+/// podman, runc, netavark and aardvark-dns from Debian, once.
+fn install_podman() {
+    if sh("command -v podman && command -v runc && command -v netavark").status.success() {
+        return;
+    }
+    let _ = Command::new("apt-get").args(["update", "-q"]).status();
+    let st = Command::new("apt-get")
+        .args(["install", "-y", "-q", "--no-install-recommends", "podman", "runc", "netavark", "aardvark-dns", "iptables", "catatonit"])
+        .env("DEBIAN_FRONTEND", "noninteractive")
+        .status()
+        .expect("apt-get runs");
+    assert!(st.success(), "apt-get install podman");
+}
+
+/// A network namespace of the test's, and podman's leftovers, removed when dropped.
+struct Sandbox {
+    ns: String,
+    conf: std::path::PathBuf,
+    image: String,
+    cgroups_before: Vec<String>,
+}
+
+/// podman's cgroup folders outside the shell's own (cgroupfs, v1).
+fn libpod_cgroups() -> Vec<String> {
+    let o = sh("ls -d /sys/fs/cgroup/*/libpod_parent 2>/dev/null");
+    String::from_utf8_lossy(&o.stdout).lines().map(String::from).collect()
+}
+
+impl Sandbox {
+    fn new(dir: &Path) -> Sandbox {
+        install_podman();
+        let ns = format!("unrepc{}", std::process::id());
+        assert!(sh(&format!("ip netns add {ns} && ip netns exec {ns} ip link set lo up")).status.success());
+        // Rootful podman on this VM: limits no higher than the host's
+        // (no CAP_SYS_RESOURCE), runc (crun refuses hybrid cgroups):
+        // shared/notes/containers-slurm.md section 1.
+        let conf = dir.join("containers.conf");
+        std::fs::write(&conf, "[containers]\ndefault_ulimits = [\"nofile=20000:20000\", \"nproc=32768:32768\"]\n[engine]\nruntime = \"runc\"\n").unwrap();
+        Sandbox {
+            ns,
+            conf,
+            image: "localhost/unrep:dev".into(),
+            cgroups_before: libpod_cgroups(),
+        }
+    }
+
+    /// `exe args` in the namespace, with the test's podman configuration.
+    fn cmd(&self, exe: &str) -> Command {
+        let mut c = Command::new("nsenter");
+        c.arg(format!("--net=/run/netns/{}", self.ns)).arg(exe).env("CONTAINERS_CONF", &self.conf);
+        c
+    }
+
+    fn run(&self, exe: &str, args: &[&str]) -> Output {
+        self.cmd(exe).args(args).output().unwrap()
+    }
+}
+
+impl Drop for Sandbox {
+    fn drop(&mut self) {
+        let _ = self.run("podman", &["rm", "-a", "-f", "-t", "0"]);
+        let _ = self.run("podman", &["network", "rm", "-f", "docker_default"]);
+        let _ = self.run("podman", &["rmi", "-f", &self.image]);
+        let _ = sh(&format!("ip netns del {}", self.ns));
+        for c in libpod_cgroups() {
+            if !self.cgroups_before.contains(&c) {
+                let _ = sh(&format!("find {c} -depth -type d -exec rmdir {{}} \\;"));
+            }
+        }
+    }
+}
+
+#[test]
+fn the_compose_file_runs_the_full_unrep_in_containers_with_the_in_process_hash() {
+    let dir = tempfile::tempdir().unwrap();
+    let before = (sh("sysctl -n net.ipv4.ip_forward").stdout, sh("iptables-save 2>/dev/null | grep -c NETAVARK").stdout);
+    let sb = Sandbox::new(dir.path());
+    let root = common::root();
+    // The image, with no registry: FROM scratch, the test build's binary.
+    let t0 = Instant::now();
+    let o = sb.cmd(root.join("docker/image.sh").to_str().unwrap()).arg(env!("CARGO_BIN_EXE_unrep")).arg(&sb.image).output().unwrap();
+    assert!(o.status.success(), "docker/image.sh: {}", common::stderr(&o));
+    let build_s = t0.elapsed().as_secs_f64();
+    // docker/compose.yaml as shipped, in a folder of the test's so that its
+    // ../out is the test's; an override makes its network internal.
+    let docker = dir.path().join("docker");
+    std::fs::create_dir_all(&docker).unwrap();
+    std::fs::copy(root.join("docker/compose.yaml"), docker.join("compose.yaml")).unwrap();
+    std::fs::write(
+        docker.join("internal.yaml"),
+        "networks:\n  default:\n    internal: true\n    ipam:\n      config:\n        - subnet: 10.233.253.0/24\n",
+    )
+    .unwrap();
+    let py = common::python_with(&["podman-compose==1.6.0"]);
+    let compose = py.parent().unwrap().join("podman-compose");
+    let files = ["-f", "compose.yaml", "-f", "internal.yaml"];
+    let up = sb.cmd(compose.to_str().unwrap()).current_dir(&docker).args(files).args(["up", "-d"]).stdout(Stdio::null()).output().unwrap();
+    assert!(up.status.success(), "up: {}", common::stderr(&up));
+    // The launcher finishes its run before anything is torn down.
+    let t0 = Instant::now();
+    let w = sb.run("podman", &["wait", "docker_launcher_1"]);
+    let run_s = t0.elapsed().as_secs_f64();
+    let code = String::from_utf8_lossy(&w.stdout).trim().to_string();
+    let logs = sb.run("podman", &["logs", "docker_launcher_1"]);
+    assert_eq!(code, "0", "the launcher: {}{}", common::stdout(&logs), common::stderr(&logs));
+    // A stop of the router takes well under 2 s (a SIGTERM handler, and init).
+    let t0 = Instant::now();
+    let st = sb.run("podman", &["stop", "-t", "10", "docker_router_1"]);
+    let stop_s = t0.elapsed().as_secs_f64();
+    assert!(st.status.success(), "{}", common::stderr(&st));
+    assert!(stop_s < 2.0, "podman stop of the router took {stop_s:.2} s");
+    let down = sb.cmd(compose.to_str().unwrap()).current_dir(&docker).args(files).arg("down").output().unwrap();
+    assert!(down.status.success(), "down: {}", common::stderr(&down));
+    let left = sb.run("podman", &["ps", "-a", "-q"]);
+    assert!(common::stdout(&left).trim().is_empty(), "left running: {}", common::stdout(&left));
+    // Every process in a container of its own (the router is the seventh);
+    // the hash of the run in one process.
+    let out = dir.path().join("out");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("compose/summary.json")).unwrap()).unwrap();
+    let hosts: std::collections::BTreeSet<&str> = v["processes"].as_array().unwrap().iter().map(|p| p["host"].as_str().unwrap()).collect();
+    assert_eq!(hosts.len(), 5, "the four nodes and the recorder, each in its own container: {hosts:?}");
+    let launcher = v["launcher"]["host"].as_str().unwrap();
+    assert!(!hosts.contains(launcher), "the launcher in a container of its own");
+    let inproc = dir.path().join("inproc");
+    let o = common::unrep(&["run", common::scenario("unrep-full").to_str().unwrap(), "--out", inproc.to_str().unwrap(), "--inproc"]);
+    assert!(o.status.success());
+    assert_eq!(v["state_hash"].as_str().unwrap(), common::summary_hash(&inproc));
+    let o = common::unrep(&["verify", out.join("compose.mcap").to_str().unwrap()]);
+    assert!(o.status.success() && common::stdout(&o).starts_with("identical"), "{}", common::stdout(&o));
+    drop(sb);
+    // The host as it was: no forwarding switched on, no netavark rules.
+    let after = (sh("sysctl -n net.ipv4.ip_forward").stdout, sh("iptables-save 2>/dev/null | grep -c NETAVARK").stdout);
+    assert_eq!(before, after, "the host's network settings changed");
+    eprintln!("image {build_s:.1} s, run {run_s:.1} s, router stop {stop_s:.2} s");
+}
