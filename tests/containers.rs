@@ -15,25 +15,45 @@ use std::process::{Command, Output, Stdio};
 use std::time::Instant;
 
 fn sh(cmd: &str) -> Output {
-    Command::new("sh").args(["-c", cmd]).output().expect("sh runs")
+    Command::new("sh")
+        .args(["-c", cmd])
+        .output()
+        .expect("sh runs")
 }
 
 /// podman, runc, netavark and aardvark-dns from Debian, once.
 fn install_podman() {
-    if sh("command -v podman && command -v runc && command -v netavark").status.success() {
+    if sh("command -v podman && command -v runc && dpkg -s netavark aardvark-dns catatonit")
+        .status
+        .success()
+    {
         return;
     }
     let _ = Command::new("apt-get").args(["update", "-q"]).status();
     let st = Command::new("apt-get")
-        .args(["install", "-y", "-q", "--no-install-recommends", "podman", "runc", "netavark", "aardvark-dns", "iptables", "catatonit"])
+        .args([
+            "install",
+            "-y",
+            "-q",
+            "--no-install-recommends",
+            "podman",
+            "runc",
+            "netavark",
+            "aardvark-dns",
+            "iptables",
+            "catatonit",
+        ])
         .env("DEBIAN_FRONTEND", "noninteractive")
         .status()
         .expect("apt-get runs");
     assert!(st.success(), "apt-get install podman");
 }
 
-/// A network namespace of the test's, and podman's leftovers, removed when dropped.
+/// A network namespace of the test's, and podman's leftovers, removed when
+/// dropped. One at a time: podman's containers, networks and images are
+/// the machine's, not the namespace's.
 struct Sandbox {
+    _one: std::sync::MutexGuard<'static, ()>,
     ns: String,
     conf: std::path::PathBuf,
     image: String,
@@ -43,20 +63,30 @@ struct Sandbox {
 /// podman's cgroup folders outside the shell's own (cgroupfs, v1).
 fn libpod_cgroups() -> Vec<String> {
     let o = sh("ls -d /sys/fs/cgroup/*/libpod_parent 2>/dev/null");
-    String::from_utf8_lossy(&o.stdout).lines().map(String::from).collect()
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(String::from)
+        .collect()
 }
 
 impl Sandbox {
     fn new(dir: &Path) -> Sandbox {
+        static ONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let one = ONE.lock().unwrap_or_else(|e| e.into_inner());
         install_podman();
         let ns = format!("unrepc{}", std::process::id());
-        assert!(sh(&format!("ip netns add {ns} && ip netns exec {ns} ip link set lo up")).status.success());
+        assert!(sh(&format!(
+            "ip netns add {ns} && ip netns exec {ns} ip link set lo up"
+        ))
+        .status
+        .success());
         // Rootful podman on this VM: limits no higher than the host's
         // (no CAP_SYS_RESOURCE), runc (crun refuses hybrid cgroups):
         // shared/notes/containers-slurm.md section 1.
         let conf = dir.join("containers.conf");
         std::fs::write(&conf, "[containers]\ndefault_ulimits = [\"nofile=20000:20000\", \"nproc=32768:32768\"]\n[engine]\nruntime = \"runc\"\n").unwrap();
         Sandbox {
+            _one: one,
             ns,
             conf,
             image: "localhost/unrep:dev".into(),
@@ -67,7 +97,9 @@ impl Sandbox {
     /// `exe args` in the namespace, with the test's podman configuration.
     fn cmd(&self, exe: &str) -> Command {
         let mut c = Command::new("nsenter");
-        c.arg(format!("--net=/run/netns/{}", self.ns)).arg(exe).env("CONTAINERS_CONF", &self.conf);
+        c.arg(format!("--net=/run/netns/{}", self.ns))
+            .arg(exe)
+            .env("CONTAINERS_CONF", &self.conf);
         c
     }
 
@@ -80,6 +112,7 @@ impl Drop for Sandbox {
     fn drop(&mut self) {
         let _ = self.run("podman", &["rm", "-a", "-f", "-t", "0"]);
         let _ = self.run("podman", &["network", "rm", "-f", "docker_default"]);
+        let _ = self.run("podman", &["network", "rm", "-f", "unrepdist"]);
         let _ = self.run("podman", &["rmi", "-f", &self.image]);
         let _ = sh(&format!("ip netns del {}", self.ns));
         for c in libpod_cgroups() {
@@ -93,19 +126,35 @@ impl Drop for Sandbox {
 #[test]
 fn the_compose_file_runs_the_full_unrep_in_containers_with_the_in_process_hash() {
     let dir = tempfile::tempdir().unwrap();
-    let before = (sh("sysctl -n net.ipv4.ip_forward").stdout, sh("iptables-save 2>/dev/null | grep -c NETAVARK").stdout);
+    let before = (
+        sh("sysctl -n net.ipv4.ip_forward").stdout,
+        sh("iptables-save 2>/dev/null | grep -c NETAVARK").stdout,
+    );
     let sb = Sandbox::new(dir.path());
     let root = common::root();
     // The image, with no registry: FROM scratch, the test build's binary.
     let t0 = Instant::now();
-    let o = sb.cmd(root.join("docker/image.sh").to_str().unwrap()).arg(env!("CARGO_BIN_EXE_unrep")).arg(&sb.image).output().unwrap();
-    assert!(o.status.success(), "docker/image.sh: {}", common::stderr(&o));
+    let o = sb
+        .cmd(root.join("docker/image.sh").to_str().unwrap())
+        .arg(env!("CARGO_BIN_EXE_unrep"))
+        .arg(&sb.image)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "docker/image.sh: {}",
+        common::stderr(&o)
+    );
     let build_s = t0.elapsed().as_secs_f64();
     // docker/compose.yaml as shipped, in a folder of the test's so that its
     // ../out is the test's; an override makes its network internal.
     let docker = dir.path().join("docker");
     std::fs::create_dir_all(&docker).unwrap();
-    std::fs::copy(root.join("docker/compose.yaml"), docker.join("compose.yaml")).unwrap();
+    std::fs::copy(
+        root.join("docker/compose.yaml"),
+        docker.join("compose.yaml"),
+    )
+    .unwrap();
     std::fs::write(
         docker.join("internal.yaml"),
         "networks:\n  default:\n    internal: true\n    ipam:\n      config:\n        - subnet: 10.233.253.0/24\n",
@@ -114,7 +163,14 @@ fn the_compose_file_runs_the_full_unrep_in_containers_with_the_in_process_hash()
     let py = common::python_with(&["podman-compose==1.6.0"]);
     let compose = py.parent().unwrap().join("podman-compose");
     let files = ["-f", "compose.yaml", "-f", "internal.yaml"];
-    let up = sb.cmd(compose.to_str().unwrap()).current_dir(&docker).args(files).args(["up", "-d"]).stdout(Stdio::null()).output().unwrap();
+    let up = sb
+        .cmd(compose.to_str().unwrap())
+        .current_dir(&docker)
+        .args(files)
+        .args(["up", "-d"])
+        .stdout(Stdio::null())
+        .output()
+        .unwrap();
     assert!(up.status.success(), "up: {}", common::stderr(&up));
     // The launcher finishes its run before anything is torn down.
     let t0 = Instant::now();
@@ -122,34 +178,217 @@ fn the_compose_file_runs_the_full_unrep_in_containers_with_the_in_process_hash()
     let run_s = t0.elapsed().as_secs_f64();
     let code = String::from_utf8_lossy(&w.stdout).trim().to_string();
     let logs = sb.run("podman", &["logs", "docker_launcher_1"]);
-    assert_eq!(code, "0", "the launcher: {}{}", common::stdout(&logs), common::stderr(&logs));
+    assert_eq!(
+        code,
+        "0",
+        "the launcher: {}{}",
+        common::stdout(&logs),
+        common::stderr(&logs)
+    );
     // A stop of the router takes well under 2 s (a SIGTERM handler, and init).
     let t0 = Instant::now();
     let st = sb.run("podman", &["stop", "-t", "10", "docker_router_1"]);
     let stop_s = t0.elapsed().as_secs_f64();
     assert!(st.status.success(), "{}", common::stderr(&st));
     assert!(stop_s < 2.0, "podman stop of the router took {stop_s:.2} s");
-    let down = sb.cmd(compose.to_str().unwrap()).current_dir(&docker).args(files).arg("down").output().unwrap();
+    let down = sb
+        .cmd(compose.to_str().unwrap())
+        .current_dir(&docker)
+        .args(files)
+        .arg("down")
+        .output()
+        .unwrap();
     assert!(down.status.success(), "down: {}", common::stderr(&down));
     let left = sb.run("podman", &["ps", "-a", "-q"]);
-    assert!(common::stdout(&left).trim().is_empty(), "left running: {}", common::stdout(&left));
+    assert!(
+        common::stdout(&left).trim().is_empty(),
+        "left running: {}",
+        common::stdout(&left)
+    );
     // Every process in a container of its own (the router is the seventh);
     // the hash of the run in one process.
     let out = dir.path().join("out");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("compose/summary.json")).unwrap()).unwrap();
-    let hosts: std::collections::BTreeSet<&str> = v["processes"].as_array().unwrap().iter().map(|p| p["host"].as_str().unwrap()).collect();
-    assert_eq!(hosts.len(), 5, "the four nodes and the recorder, each in its own container: {hosts:?}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("compose/summary.json")).unwrap())
+            .unwrap();
+    let hosts: std::collections::BTreeSet<&str> = v["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["host"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        hosts.len(),
+        5,
+        "the four nodes and the recorder, each in its own container: {hosts:?}"
+    );
     let launcher = v["launcher"]["host"].as_str().unwrap();
-    assert!(!hosts.contains(launcher), "the launcher in a container of its own");
+    assert!(
+        !hosts.contains(launcher),
+        "the launcher in a container of its own"
+    );
     let inproc = dir.path().join("inproc");
-    let o = common::unrep(&["run", common::scenario("unrep-full").to_str().unwrap(), "--out", inproc.to_str().unwrap(), "--inproc"]);
+    let o = common::unrep(&[
+        "run",
+        common::scenario("unrep-full").to_str().unwrap(),
+        "--out",
+        inproc.to_str().unwrap(),
+        "--inproc",
+    ]);
     assert!(o.status.success());
-    assert_eq!(v["state_hash"].as_str().unwrap(), common::summary_hash(&inproc));
+    assert_eq!(
+        v["state_hash"].as_str().unwrap(),
+        common::summary_hash(&inproc)
+    );
     let o = common::unrep(&["verify", out.join("compose.mcap").to_str().unwrap()]);
-    assert!(o.status.success() && common::stdout(&o).starts_with("identical"), "{}", common::stdout(&o));
+    assert!(
+        o.status.success() && common::stdout(&o).starts_with("identical"),
+        "{}",
+        common::stdout(&o)
+    );
     drop(sb);
     // The host as it was: no forwarding switched on, no netavark rules.
-    let after = (sh("sysctl -n net.ipv4.ip_forward").stdout, sh("iptables-save 2>/dev/null | grep -c NETAVARK").stdout);
+    let after = (
+        sh("sysctl -n net.ipv4.ip_forward").stdout,
+        sh("iptables-save 2>/dev/null | grep -c NETAVARK").stdout,
+    );
     assert_eq!(before, after, "the host's network settings changed");
     eprintln!("image {build_s:.1} s, run {run_s:.1} s, router stop {stop_s:.2} s");
+}
+
+#[test]
+fn the_readmes_distributed_run_runs_as_written_with_the_router_and_two_nodes_in_containers() {
+    let dir = tempfile::tempdir().unwrap();
+    let sb = Sandbox::new(dir.path());
+    let root = common::root();
+    let o = sb
+        .cmd(root.join("docker/image.sh").to_str().unwrap())
+        .arg(env!("CARGO_BIN_EXE_unrep"))
+        .arg(&sb.image)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "docker/image.sh: {}",
+        common::stderr(&o)
+    );
+    let net = "unrepdist";
+    let _ = sb.run("podman", &["network", "rm", "-f", net]); // left by a killed test
+    let o = sb.run(
+        "podman",
+        &[
+            "network",
+            "create",
+            "--internal",
+            "--subnet",
+            "10.233.254.0/24",
+            net,
+        ],
+    );
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let podman = |args: &[&str]| {
+        let o = sb.run("podman", args);
+        assert!(
+            o.status.success(),
+            "podman {args:?}: {}",
+            common::stderr(&o)
+        );
+        common::stdout(&o).trim().to_string()
+    };
+    // "on sim-server": the router, and the plant and disturbance nodes, as the README has them.
+    let client = [
+        "--zenoh",
+        "config/zenoh/client.json5",
+        "--connect",
+        "tcp/sim-server:7447",
+    ];
+    podman(&[
+        "run",
+        "-d",
+        "--name",
+        "sim-server",
+        "--network",
+        net,
+        &sb.image,
+        "router",
+        "--config",
+        "config/zenoh/router.json5",
+    ]);
+    let router_ip = podman(&[
+        "inspect",
+        "-f",
+        "{{range .NetworkSettings.Networks}}{{.IPAddress}}{{end}}",
+        "sim-server",
+    ]);
+    for n in ["plant", "disturbance"] {
+        let mut a = vec![
+            "run",
+            "-d",
+            "--name",
+            n,
+            "--network",
+            net,
+            &sb.image,
+            "node",
+            n,
+            "--run-id",
+            "deck1",
+        ];
+        a.extend_from_slice(&client);
+        podman(&a);
+    }
+    // "on the bench machine": the launcher, outside any container (in the
+    // test's network namespace, where the containers' network is).
+    let out = dir.path().join("deck1");
+    let connect = format!("tcp/{router_ip}:7447");
+    let launcher = sb
+        .cmd(env!("CARGO_BIN_EXE_unrep"))
+        .current_dir(&root)
+        .args([
+            "run",
+            "config/scenarios/unrep-full.toml",
+            "--out",
+            out.to_str().unwrap(),
+            "--run-id",
+            "deck1",
+            "--zenoh",
+            "config/zenoh/client.json5",
+            "--connect",
+            &connect,
+            "--manual",
+            "plant,disturbance",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut launcher = common::KillOnDrop(launcher);
+    let status = launcher.0.wait().unwrap();
+    let log = std::fs::read_to_string(out.join("logs/launcher.log")).unwrap_or_default();
+    assert!(status.success(), "{log}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let inproc = dir.path().join("inproc");
+    let o = common::unrep(&[
+        "run",
+        common::scenario("unrep-full").to_str().unwrap(),
+        "--out",
+        inproc.to_str().unwrap(),
+        "--inproc",
+    ]);
+    assert!(o.status.success());
+    assert_eq!(
+        v["state_hash"].as_str().unwrap(),
+        common::summary_hash(&inproc)
+    );
+    let hosts: Vec<&str> = v["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["host"].as_str().unwrap())
+        .collect();
+    assert!(
+        hosts[0] != hosts[2],
+        "the plant in its container, the sensor beside the launcher: {hosts:?}"
+    );
 }

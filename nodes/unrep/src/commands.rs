@@ -682,18 +682,19 @@ fn router(a: RouterArgs) -> Done {
         .enable_all()
         .build()
         .context("starting the signal handler")?;
-    let sig = rt.block_on(async {
-        use tokio::signal::unix::{signal, SignalKind};
-        let (mut term, mut int) = (
-            signal(SignalKind::terminate())?,
-            signal(SignalKind::interrupt())?,
-        );
-        tokio::select! {
-            _ = term.recv() => Ok::<_, std::io::Error>("SIGTERM"),
-            _ = int.recv() => Ok("SIGINT"),
-        }
-    })
-    .context("waiting for a signal")?;
+    let sig = rt
+        .block_on(async {
+            use tokio::signal::unix::{signal, SignalKind};
+            let (mut term, mut int) = (
+                signal(SignalKind::terminate())?,
+                signal(SignalKind::interrupt())?,
+            );
+            tokio::select! {
+                _ = term.recv() => Ok::<_, std::io::Error>("SIGTERM"),
+                _ = int.recv() => Ok("SIGINT"),
+            }
+        })
+        .context("waiting for a signal")?;
     eprintln!("unrep router: {sig}, closing");
     drop(session);
     Ok(())

@@ -414,11 +414,24 @@ impl Machine {
             Input::Output { node, bytes } => self.take_output(now, &node, &bytes, act),
             Input::Snapshot { node, bytes } => self.take_snapshot(&node, &bytes),
             Input::MemberUp { node, pid, host } => {
+                // A node started by hand (on another host, in a container)
+                // whose new process joins: its old one is gone.
+                let replaced = self
+                    .members
+                    .known
+                    .get(&node)
+                    .is_some_and(|(p, _)| *p != pid)
+                    && !self.plan.children.contains(&node)
+                    && !self.restarting.contains_key(&node)
+                    && node != RECORDER
+                    && self.plan.members.contains(&node);
                 self.members.up(&node, pid, &host);
                 self.reach.token(&node, true);
                 self.reach.hear(&node, now);
                 if self.restarting.contains_key(&node) {
                     self.restarted(now, &node, act);
+                } else if replaced {
+                    return self.rejoined(now, node, act);
                 }
             }
             Input::MemberDown { node, pid } => {
@@ -605,6 +618,43 @@ impl Machine {
         self.unrecovered.push((self.restarts.len() - 1, now));
         self.restarting.insert(node.clone(), now);
         act.push(Action::Respawn { node, attempt });
+    }
+
+    /// A node started by hand came back as a new process (a restarted
+    /// container, a node started again on its host): it restores its last
+    /// snapshot and catches up, as a restarted child does, within
+    /// `[restart] max_restarts`.
+    fn rejoined(&mut self, now: Instant, node: String, act: &mut Vec<Action>) {
+        let (step, t_s) = (
+            self.completion.next.saturating_sub(1),
+            self.completion.done_t_s(),
+        );
+        if self.restart_count(&node) >= self.plan.max_restarts as usize {
+            let m = format!(
+                "node `{node}` (started by hand) was replaced by a new process at t = {t_s:.2} s (step {step}){}: restarts are off or used up",
+                self.restarts_of(&node)
+            );
+            return self.fail(now, m, act);
+        }
+        let restored_step = self.snapshots.get(&node).map_or(0, |s| s.step);
+        act.push(Action::Notice {
+            warn: true,
+            text: format!(
+                "node `{node}` (started by hand) joined again as a new process at t = {t_s:.2} s (step {step}); restoring it from its snapshot at step {restored_step} (restart {} of {})",
+                self.restart_count(&node) + 1,
+                self.plan.max_restarts
+            ),
+        });
+        self.restarts.push(Restart {
+            node: node.clone(),
+            status: "replaced by a new process (started by hand)".into(),
+            step,
+            t_s,
+            restored_step,
+            wall_lost_s: None,
+        });
+        self.unrecovered.push((self.restarts.len() - 1, now));
+        self.restarted(now, &node, act);
     }
 
     /// The new process of `node` is up: its start, with its last snapshot.

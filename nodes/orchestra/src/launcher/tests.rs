@@ -55,11 +55,16 @@ impl Script {
     }
 
     fn with_restarts(realtime: Option<f64>, max_restarts: u32) -> Script {
+        Script::with_children(realtime, max_restarts, members())
+    }
+
+    /// `children`: the members the launcher starts (the others are started by hand).
+    fn with_children(realtime: Option<f64>, max_restarts: u32, children: Vec<String>) -> Script {
         let s = scenario();
         let plan = Plan {
             run_id: "t1".into(),
             members: members(),
-            children: members(),
+            children,
             step_timeout: Duration::from_secs(5),
             join_timeout: Duration::from_secs(30),
             grace: Duration::from_secs(10),
@@ -757,4 +762,80 @@ fn a_child_dead_before_the_start_is_restarted_and_joins_but_bad_input_is_not() {
         .clone()
         .unwrap()
         .contains("node `sensor` exited before the run started"));
+}
+
+#[test]
+fn a_node_started_by_hand_that_comes_back_as_a_new_process_restores_its_snapshot() {
+    // The plant runs in a container of its own: the launcher did not start it.
+    let by_hand = || members().into_iter().filter(|m| m != "plant").collect();
+    let mut sc = Script::with_children(None, 3, by_hand());
+    sc.join_all();
+    sc.deliver(0, 10, &[]);
+    let snap = unrep_msgs::control::NodeSnapshot {
+        node: "plant".into(),
+        step: 8,
+        t_s: 0.4,
+        reason: unrep_msgs::control::SNAP_CHECKPOINT.into(),
+        state: serde_json::json!({"x": 1}),
+    };
+    sc.send(Input::Snapshot {
+        node: "plant".into(),
+        bytes: serde_json::to_vec(&snap).unwrap(),
+    });
+    // Killed: its token goes; on another host that is a partition, held.
+    sc.at(100);
+    sc.send(Input::MemberDown {
+        node: "plant".into(),
+        pid: pid("plant"),
+    });
+    sc.heartbeats(&["plant"]);
+    sc.tick(2_000);
+    assert!(sc.m.failure.is_none(), "{:?}", sc.m.failure);
+    // The restarted container's process: the restart, from the snapshot.
+    sc.at(2_100);
+    let a = sc.send(Input::MemberUp {
+        node: "plant".into(),
+        pid: 4242,
+        host: "container-2".into(),
+    });
+    let Some(Action::Restart { node, resume }) =
+        a.iter().find(|x| matches!(x, Action::Restart { .. }))
+    else {
+        panic!("no restart in {a:?}");
+    };
+    assert_eq!(node, "plant");
+    assert_eq!(resume.step, 8);
+    assert_eq!(resume.snapshots["plant"], snap.state);
+    assert!(
+        !a.iter().any(|x| matches!(x, Action::Respawn { .. })),
+        "not ours to spawn"
+    );
+    assert_eq!(sc.m.restarts.len(), 1);
+    assert!(sc
+        .notices()
+        .iter()
+        .any(|n| n.contains("started by hand") && n.contains("step 8")));
+    sc.at(2_200);
+    sc.deliver(10, 41, &[]);
+    assert!(
+        matches!(sc.m.state, State::Stopping { ok: true, .. }),
+        "{:?}",
+        sc.m.failure
+    );
+
+    // With restarts off, the same is a failure naming the node.
+    let mut sc = Script::with_children(None, 0, by_hand());
+    sc.join_all();
+    sc.deliver(0, 5, &[]);
+    sc.send(Input::MemberUp {
+        node: "plant".into(),
+        pid: 4242,
+        host: "container-2".into(),
+    });
+    assert!(
+        sc.failure()
+            .contains("node `plant` (started by hand) was replaced"),
+        "{}",
+        sc.failure()
+    );
 }
