@@ -4,7 +4,7 @@
 
 use crate::cli::*;
 use crate::output::Staged;
-use crate::report::Summary;
+use crate::results::{write_run, Ran};
 use anyhow::Context;
 use std::path::Path;
 use std::sync::Arc;
@@ -12,57 +12,7 @@ use std::time::{Duration, Instant};
 use unrep_msgs::{config, ResolvedScenario};
 use unrep_orchestra::resume::Continuation;
 
-/// Exit code for bad input (files, fields, values).
-pub const EXIT_BAD_INPUT: u8 = 2;
-/// Exit code for a run that failed (a node diverged, crashed or hung).
-pub const EXIT_RUN_FAILED: u8 = 1;
-
-/// A failure with its exit code.
-pub struct Failure {
-    pub code: u8,
-    pub err: anyhow::Error,
-}
-
-impl From<config::ConfigError> for Failure {
-    fn from(e: config::ConfigError) -> Self {
-        Failure {
-            code: EXIT_BAD_INPUT,
-            err: e.into(),
-        }
-    }
-}
-
-impl From<anyhow::Error> for Failure {
-    fn from(err: anyhow::Error) -> Self {
-        Failure {
-            code: EXIT_RUN_FAILED,
-            err,
-        }
-    }
-}
-
-/// Bad input: exit code 2.
-pub fn bad(e: impl std::fmt::Display) -> Failure {
-    Failure {
-        code: EXIT_BAD_INPUT,
-        err: anyhow::anyhow!("{e:#}"),
-    }
-}
-
-type Done = Result<(), Failure>;
-
-pub fn write_json(path: &Path, v: &impl serde::Serialize) -> anyhow::Result<()> {
-    let text = serde_json::to_string_pretty(v)?;
-    std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
-}
-
-pub fn print_json(v: &impl serde::Serialize) -> Done {
-    println!(
-        "{}",
-        serde_json::to_string_pretty(v).map_err(anyhow::Error::from)?
-    );
-    Ok(())
-}
+pub use crate::failure::*;
 
 /// Runs one subcommand.
 pub fn dispatch(cmd: Cmd) -> Done {
@@ -301,38 +251,6 @@ fn check_live(addr: &str, inproc: bool) -> Result<(), Failure> {
         .map_err(|e| bad(format!("--live = {addr}: cannot listen there: {e}")))
 }
 
-/// What a run produced, in process or over zenoh.
-struct Ran {
-    rec: unrep_sim::RunRecord,
-    processes: Option<Vec<crate::launcher::Process>>,
-    launcher: Option<crate::launcher::Process>,
-    run_id: Option<String>,
-    /// Real-time runs: the pacing factor, overruns and the worst lateness [ms].
-    realtime: Option<f64>,
-    paced: Option<(u64, f64)>,
-    /// A signal stopped the run at a step boundary.
-    stopped: Option<crate::launcher::Interrupted>,
-    resumed_from: Option<crate::report::ResumedFrom>,
-    restarts: Vec<crate::launcher::Restart>,
-}
-
-impl Ran {
-    /// A run in this process: no processes, no transport.
-    fn in_process(rec: unrep_sim::RunRecord) -> Ran {
-        Ran {
-            rec,
-            processes: None,
-            launcher: None,
-            run_id: None,
-            realtime: None,
-            paced: None,
-            stopped: None,
-            resumed_from: None,
-            restarts: vec![],
-        }
-    }
-}
-
 /// The zenoh run of `unrep run`; on failure the staged directory is kept
 /// (run.mcap, valid to the failure, and the node logs explain it).
 fn run_zenoh(
@@ -477,68 +395,6 @@ fn execute(a: RunArgs, s: &ResolvedScenario, resume: Option<Arc<Continuation>>) 
         // The run ended on contact: a failed run, with its summary and plots.
         Some(c) => Err(Failure::from(anyhow::anyhow!("{c}"))),
         None => Ok(()),
-    }
-}
-
-/// summary.json and the plots of an in-process run into `staged`.
-pub fn write_results(
-    staged: &Staged,
-    s: &ResolvedScenario,
-    rec: unrep_sim::RunRecord,
-    wall_s: f64,
-) -> anyhow::Result<Summary> {
-    write_run(staged, s, &Ran::in_process(rec), wall_s)
-}
-
-/// summary.json and the plots of `ran` into `staged`.
-fn write_run(
-    staged: &Staged,
-    s: &ResolvedScenario,
-    ran: &Ran,
-    wall_s: f64,
-) -> anyhow::Result<Summary> {
-    let mut summary = summary(s, ran, wall_s);
-    let stats = staged.path().join(unrep_orchestra::nmea_host::STATS_FILE);
-    if s.scenario.nmea.is_some() && ran.processes.is_some() {
-        summary.nmea = std::fs::read(&stats)
-            .ok()
-            .and_then(|b| serde_json::from_slice(&b).ok());
-    }
-    write_json(&staged.path().join("summary.json"), &summary)?;
-    let rec = &ran.rec;
-    crate::figures::plot_run(staged.path(), s, &rec.rows, rec.metrics.collision.as_ref())?;
-    Ok(summary)
-}
-
-fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
-    let rec = &ran.rec;
-    Summary {
-        scenario: s.scenario.name.clone(),
-        profile: s.profile().to_string(),
-        seed: s.seed(),
-        dt_s: s.clock().dt_s(),
-        steps: rec.steps,
-        sim_time_s: rec.rows.last().map(|r| r.t_s).unwrap_or(0.0),
-        transport: if ran.processes.is_some() {
-            "zenoh"
-        } else {
-            "inproc"
-        }
-        .into(),
-        metrics: rec.metrics.clone(),
-        criteria: unrep_sim::summary::verdict(&rec.metrics, s),
-        state_hash: rec.state_hash.clone(),
-        wall_s,
-        processes: ran.processes.clone(),
-        launcher: ran.launcher.clone(),
-        run_id: ran.run_id.clone(),
-        realtime: ran.realtime,
-        overruns: ran.paced.map(|p| p.0),
-        max_lateness_ms: ran.paced.map(|p| p.1),
-        stopped: ran.stopped.clone(),
-        resumed_from: ran.resumed_from.clone(),
-        restarts: ran.restarts.clone(),
-        nmea: None,
     }
 }
 
@@ -698,21 +554,6 @@ fn router(a: RouterArgs) -> Done {
     eprintln!("unrep router: {sig}, closing");
     drop(session);
     Ok(())
-}
-
-/// Controllers that run in process.
-const INPROC_CONTROLLERS: [&str; 3] = ["conning-officer", "station-keeper", "lqg"];
-
-/// Bad input unless controller `c` (given as `what`) has a model this
-/// process can run.
-pub(crate) fn in_process(what: &str, c: &str) -> Result<(), Failure> {
-    if INPROC_CONTROLLERS.contains(&c) {
-        return Ok(());
-    }
-    Err(bad(format!(
-        "{what}: `{c}` cannot run in process (known: {})",
-        INPROC_CONTROLLERS.join(", ")
-    )))
 }
 
 fn campaign(a: CampaignArgs) -> Done {

@@ -10,7 +10,7 @@
 //! replay` (open loop), the ship answers the new controller.
 
 use crate::cli::RunArgs;
-use crate::commands::{bad, Failure};
+use crate::failure::{bad, Failure};
 use crate::output::Staged;
 use anyhow::{anyhow, Context};
 use serde::Serialize;
@@ -96,7 +96,7 @@ fn logged_record(log: &Log) -> (Vec<StepOutputs>, RunRecord) {
 fn fork_scenario(log: &Log, controller: Option<&str>) -> Result<ResolvedScenario, Failure> {
     let mut s = log.scenario.clone();
     if let Some(c) = controller {
-        crate::commands::in_process("--controller (a fork runs in process)", c)?;
+        crate::failure::in_process("--controller (a fork runs in process)", c)?;
         s.scenario.controller = c.to_string();
     }
     Ok(s)
@@ -283,11 +283,11 @@ pub fn run(a: &RunArgs, from: &Path) -> Result<(), Failure> {
         first_diff_step,
         fields,
     };
-    crate::commands::write_results(&staged, &forked, rec, wall.elapsed().as_secs_f64())?;
-    crate::commands::write_json(&staged.path().join("fork.json"), &report)?;
+    crate::results::write_results(&staged, &forked, rec, wall.elapsed().as_secs_f64())?;
+    crate::failure::write_json(&staged.path().join("fork.json"), &report)?;
     staged.commit().context("moving results into place")?;
     if a.ctl.json {
-        crate::commands::print_json(&report)?;
+        crate::failure::print_json(&report)?;
     } else {
         print_report(&report, &a.out);
     }

@@ -5,11 +5,10 @@
 //!
 //! - [`cli`]: the subcommands, their arguments and help;
 //! - [`commands`]: one function per subcommand;
+//! - [`failure`]: exit codes, bad input, JSON out;
+//! - [`results`]: summary.json and the plots a run leaves;
 //! - [`report`]: what summary.json holds;
-//! - [`figures`]: the PNG figures of a run, drawn with [`plots`];
-//! - [`campaign`]: many seeds, several controllers;
-//! - [`envelope`]: the UNREP capability plot;
-//! - [`maneuver`]: turning circle, zig-zag and the IMO MSC.137(76) criteria;
+//! - [`fork`], [`play`]: forks of logged runs, a log streamed to Foxglove;
 //! - [`bench`]: what lockstep over zenoh costs;
 //! - [`certs`]: credentials of a secured run;
 //! - [`output`]: all-or-nothing output directories.
@@ -17,26 +16,23 @@
 //! Layers, each depending only on those above it: `unrep-msgs` (the
 //! contract) -> the node models -> `unrep-sim` (a run in one process) and
 //! `unrep-bus` (the zenoh transport) -> `unrep-orchestra` (the processes of
-//! a run) -> this crate. docs/architecture.md draws the map.
+//! a run) and `unrep-analysis` (campaigns, sweeps, envelopes, manoeuvring
+//! trials, figures, shards) -> this crate. docs/architecture.md draws the map.
 
 pub mod bench;
-pub mod campaign;
 pub mod certs;
 pub mod cli;
 pub mod commands;
-pub mod envelope;
-pub mod figures;
+pub mod failure;
 pub mod fmu;
 pub mod fork;
-pub mod maneuver;
 pub mod output;
 pub mod play;
-pub mod plots;
 pub mod report;
-pub mod shard;
-pub mod sweep;
+pub mod results;
 
 // The crates below under the names this crate's users (and its tests) know.
+pub use unrep_analysis::{campaign, envelope, figures, maneuver, plots, shard, sweep};
 pub use unrep_bus as bus;
 pub use unrep_orchestra::{launcher, node_host, recorder_host, replay};
 pub use unrep_sim::{load_scenario, run_inproc, runner, summary, Observer, RunRecord};

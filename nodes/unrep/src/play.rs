@@ -4,7 +4,7 @@
 //! bytes are the log's own; the rate limit per channel is the live view's
 //! (unrep_recorder::live).
 
-use crate::commands::{bad, Failure};
+use crate::failure::{bad, Failure};
 use anyhow::Context;
 use std::path::Path;
 use std::time::{Duration, Instant};

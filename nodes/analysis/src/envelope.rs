@@ -17,12 +17,12 @@
 //! them pass (as dynamic capability analyses take several realisations).
 
 use crate::plots;
-use crate::summary::{verdict, Verdict};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;
 use unrep_msgs::config::SeaState;
 use unrep_msgs::ResolvedScenario;
+use unrep_sim::summary::{verdict, Verdict};
 
 /// How the envelope is searched.
 #[derive(Debug, Clone, Serialize)]
@@ -140,7 +140,7 @@ fn trial(
     for &seed in seeds {
         let mut v = variant(s, relative_deg, wind_kn);
         v.scenario.seed = seed;
-        let rec = crate::run_inproc(&v)?;
+        let rec = unrep_sim::run_inproc(&v)?;
         let Verdict { passed, limiting } = verdict(&rec.metrics, &v);
         runs.push(Run {
             seed,

@@ -65,7 +65,7 @@ pub fn run_items(
             let mut r = s.clone();
             r.scenario.controller = c.clone();
             r.scenario.seed = *seed;
-            let m = crate::run_inproc(&r)?.metrics;
+            let m = unrep_sim::run_inproc(&r)?.metrics;
             Ok(CampaignRun {
                 controller: c.clone(),
                 seed: *seed,

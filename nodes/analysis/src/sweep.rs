@@ -509,7 +509,7 @@ pub fn run_jobs(
                     let mut r = v.clone();
                     r.scenario.controller = c.clone();
                     r.scenario.seed = *seed;
-                    Done::Run(crate::run_inproc(&r)?.metrics)
+                    Done::Run(unrep_sim::run_inproc(&r)?.metrics)
                 }
             };
             tick();

@@ -1,0 +1,102 @@
+//! What a run leaves in its output folder: summary.json (with the NMEA
+//! bridge's counts when it had one) and the plots, for `unrep run`,
+//! `unrep resume` and `unrep run --from` alike.
+
+use crate::failure::write_json;
+use crate::output::Staged;
+use crate::report::Summary;
+use unrep_msgs::ResolvedScenario;
+
+/// What a run produced, in process or over zenoh.
+pub struct Ran {
+    pub rec: unrep_sim::RunRecord,
+    pub processes: Option<Vec<crate::launcher::Process>>,
+    pub launcher: Option<crate::launcher::Process>,
+    pub run_id: Option<String>,
+    /// Real-time runs: the pacing factor, overruns and the worst lateness [ms].
+    pub realtime: Option<f64>,
+    pub paced: Option<(u64, f64)>,
+    /// A signal stopped the run at a step boundary.
+    pub stopped: Option<crate::launcher::Interrupted>,
+    pub resumed_from: Option<crate::report::ResumedFrom>,
+    pub restarts: Vec<crate::launcher::Restart>,
+}
+
+impl Ran {
+    /// A run in this process: no processes, no transport.
+    pub fn in_process(rec: unrep_sim::RunRecord) -> Ran {
+        Ran {
+            rec,
+            processes: None,
+            launcher: None,
+            run_id: None,
+            realtime: None,
+            paced: None,
+            stopped: None,
+            resumed_from: None,
+            restarts: vec![],
+        }
+    }
+}
+
+/// summary.json and the plots of an in-process run into `staged`.
+pub fn write_results(
+    staged: &Staged,
+    s: &ResolvedScenario,
+    rec: unrep_sim::RunRecord,
+    wall_s: f64,
+) -> anyhow::Result<Summary> {
+    write_run(staged, s, &Ran::in_process(rec), wall_s)
+}
+
+/// summary.json and the plots of `ran` into `staged`.
+pub fn write_run(
+    staged: &Staged,
+    s: &ResolvedScenario,
+    ran: &Ran,
+    wall_s: f64,
+) -> anyhow::Result<Summary> {
+    let mut summary = summary(s, ran, wall_s);
+    let stats = staged.path().join(unrep_orchestra::nmea_host::STATS_FILE);
+    if s.scenario.nmea.is_some() && ran.processes.is_some() {
+        summary.nmea = std::fs::read(&stats)
+            .ok()
+            .and_then(|b| serde_json::from_slice(&b).ok());
+    }
+    write_json(&staged.path().join("summary.json"), &summary)?;
+    let rec = &ran.rec;
+    crate::figures::plot_run(staged.path(), s, &rec.rows, rec.metrics.collision.as_ref())?;
+    Ok(summary)
+}
+
+fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
+    let rec = &ran.rec;
+    Summary {
+        scenario: s.scenario.name.clone(),
+        profile: s.profile().to_string(),
+        seed: s.seed(),
+        dt_s: s.clock().dt_s(),
+        steps: rec.steps,
+        sim_time_s: rec.rows.last().map(|r| r.t_s).unwrap_or(0.0),
+        transport: if ran.processes.is_some() {
+            "zenoh"
+        } else {
+            "inproc"
+        }
+        .into(),
+        metrics: rec.metrics.clone(),
+        criteria: unrep_sim::summary::verdict(&rec.metrics, s),
+        state_hash: rec.state_hash.clone(),
+        wall_s,
+        processes: ran.processes.clone(),
+        launcher: ran.launcher.clone(),
+        run_id: ran.run_id.clone(),
+        realtime: ran.realtime,
+        overruns: ran.paced.map(|p| p.0),
+        max_lateness_ms: ran.paced.map(|p| p.1),
+        stopped: ran.stopped.clone(),
+        resumed_from: ran.resumed_from.clone(),
+        restarts: ran.restarts.clone(),
+        nmea: None,
+    }
+}
