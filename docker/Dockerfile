@@ -1,8 +1,9 @@
-# unrep in a container, built from the repository root:
+# unrep built from the sources in a container, from the repository root:
 #   docker build -f docker/Dockerfile -t unrep:dev .
-# or with everything else, docker compose -f docker/compose.yaml up --build.
-# (Not run by this project's CI: its machines have no Docker engine;
-# tests/compose.rs keeps this file and compose.yaml in step with the CLI.)
+# It needs a Rust image (rust:1.95-slim) from a registry. Without one, as on
+# many lab networks and on this project's machines, docker/image.sh builds
+# the image from a prebuilt binary instead (docker/README.md); that is the
+# image tests/containers.rs runs.
 FROM rust:1.95-slim AS build
 WORKDIR /src
 COPY . .

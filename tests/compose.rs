@@ -1,5 +1,5 @@
-//! docker/ cannot run here (no Docker engine), so this keeps it in step
-//! with the CLI: every service command in docker/compose.yaml must parse
+//! tests/containers.rs runs docker/ under podman; this quicker check keeps
+//! it in step with the CLI: every service command in docker/compose.yaml must parse
 //! with the current `unrep` (clap rejects unknown subcommands and flags
 //! before it prints help), every config file it names must exist, and the
 //! Dockerfile must copy what the commands read.
