@@ -12,37 +12,14 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn sh(cmd: &str) -> std::process::Output {
-    Command::new("sh")
-        .args(["-c", cmd])
-        .output()
-        .expect("sh runs")
-}
+use common::sh;
 
 /// slurmctld, slurmd and munge from Debian, once.
 fn install_slurm() {
-    if sh("command -v slurmctld && command -v slurmd && command -v sbatch && command -v munged")
-        .status
-        .success()
-    {
-        return;
-    }
-    let _ = Command::new("apt-get").args(["update", "-q"]).status();
-    let st = Command::new("apt-get")
-        .args([
-            "install",
-            "-y",
-            "-q",
-            "--no-install-recommends",
-            "slurmctld",
-            "slurmd",
-            "slurm-client",
-            "munge",
-        ])
-        .env("DEBIAN_FRONTEND", "noninteractive")
-        .status()
-        .expect("apt-get runs");
-    assert!(st.success(), "apt-get install slurm");
+    common::apt_install(
+        &["slurmctld", "slurmd", "slurm-client", "munge"],
+        "command -v slurmctld && command -v slurmd && command -v sbatch && command -v munged",
+    );
 }
 
 /// A one-node cluster, torn down when dropped.

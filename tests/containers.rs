@@ -14,39 +14,21 @@ use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::Instant;
 
-fn sh(cmd: &str) -> Output {
-    Command::new("sh")
-        .args(["-c", cmd])
-        .output()
-        .expect("sh runs")
-}
+use common::sh;
 
 /// podman, runc, netavark and aardvark-dns from Debian, once.
 fn install_podman() {
-    if sh("command -v podman && command -v runc && dpkg -s netavark aardvark-dns catatonit")
-        .status
-        .success()
-    {
-        return;
-    }
-    let _ = Command::new("apt-get").args(["update", "-q"]).status();
-    let st = Command::new("apt-get")
-        .args([
-            "install",
-            "-y",
-            "-q",
-            "--no-install-recommends",
+    common::apt_install(
+        &[
             "podman",
             "runc",
             "netavark",
             "aardvark-dns",
             "iptables",
             "catatonit",
-        ])
-        .env("DEBIAN_FRONTEND", "noninteractive")
-        .status()
-        .expect("apt-get runs");
-    assert!(st.success(), "apt-get install podman");
+        ],
+        "command -v podman && command -v runc && dpkg -s netavark aardvark-dns catatonit",
+    );
 }
 
 /// A network namespace of the test's, and podman's leftovers, removed when
@@ -227,18 +209,9 @@ fn the_compose_file_runs_the_full_unrep_in_containers_with_the_in_process_hash()
         !hosts.contains(launcher),
         "the launcher in a container of its own"
     );
-    let inproc = dir.path().join("inproc");
-    let o = common::unrep(&[
-        "run",
-        common::scenario("unrep-full").to_str().unwrap(),
-        "--out",
-        inproc.to_str().unwrap(),
-        "--inproc",
-    ]);
-    assert!(o.status.success());
     assert_eq!(
         v["state_hash"].as_str().unwrap(),
-        common::summary_hash(&inproc)
+        common::inproc_hash("unrep-full", dir.path())
     );
     let o = common::unrep(&["verify", out.join("compose.mcap").to_str().unwrap()]);
     assert!(
@@ -368,18 +341,9 @@ fn the_readmes_distributed_run_runs_as_written_with_the_router_and_two_nodes_in_
     assert!(status.success(), "{log}");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    let inproc = dir.path().join("inproc");
-    let o = common::unrep(&[
-        "run",
-        common::scenario("unrep-full").to_str().unwrap(),
-        "--out",
-        inproc.to_str().unwrap(),
-        "--inproc",
-    ]);
-    assert!(o.status.success());
     assert_eq!(
         v["state_hash"].as_str().unwrap(),
-        common::summary_hash(&inproc)
+        common::inproc_hash("unrep-full", dir.path())
     );
     let hosts: Vec<&str> = v["processes"]
         .as_array()

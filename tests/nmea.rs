@@ -41,23 +41,7 @@ fn python_json(py: &Path, name: &str, input: &Value) -> Value {
 
 /// Installs Debian packages the test needs (gpsd, gpsd-clients), once.
 fn apt(packages: &[&str], probe: &str) {
-    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    let _g = LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    if Command::new("sh")
-        .args(["-c", &format!("command -v {probe}")])
-        .output()
-        .is_ok_and(|o| o.status.success())
-    {
-        return;
-    }
-    let _ = Command::new("apt-get").args(["update", "-q"]).status();
-    let st = Command::new("apt-get")
-        .args(["install", "-y", "-q", "--no-install-recommends"])
-        .args(packages)
-        .env("DEBIAN_FRONTEND", "noninteractive")
-        .status()
-        .expect("apt-get runs");
-    assert!(st.success(), "apt-get install {packages:?}");
+    common::apt_install(packages, &format!("command -v {probe}"));
 }
 
 #[test]
@@ -199,26 +183,18 @@ fn ais_messages_decode_with_pyais_and_gpsdecode_over_random_values() {
         if w["msg_type"] == 1 {
             // -u: unscaled, as on the air: 1/10000 min, 0.1 kn, 0.1 deg.
             let f = |k: &str| w[k].as_f64().unwrap();
-            assert_eq!(
-                d["lat"].as_i64().unwrap(),
-                (f("lat") * 600_000.0).round() as i64,
-                "{lines:?}"
-            );
-            assert_eq!(
-                d["lon"].as_i64().unwrap(),
-                (f("lon") * 600_000.0).round() as i64,
-                "{lines:?}"
-            );
-            assert_eq!(
-                d["speed"].as_i64().unwrap(),
-                (f("speed") * 10.0).round() as i64,
-                "{lines:?}"
-            );
-            assert_eq!(
-                d["course"].as_i64().unwrap(),
-                (f("course") * 10.0).round() as i64,
-                "{lines:?}"
-            );
+            for (k, unit) in [
+                ("lat", 600_000.0),
+                ("lon", 600_000.0),
+                ("speed", 10.0),
+                ("course", 10.0),
+            ] {
+                assert_eq!(
+                    d[k].as_i64().unwrap(),
+                    (f(k) * unit).round() as i64,
+                    "{k}: {lines:?}"
+                );
+            }
             assert_eq!(d["heading"], w["heading"], "{lines:?}");
         } else {
             assert_eq!(d["shipname"], w["shipname"], "{lines:?}");
@@ -455,15 +431,7 @@ fn output_json(c: std::process::Child, what: &str) -> Value {
 fn bad_input_and_a_flood_change_nothing_and_are_counted_by_kind() {
     let py = common::python_with(&[]);
     let dir = tempfile::tempdir().unwrap();
-    let reference = dir.path().join("ref");
-    let o = common::unrep(&[
-        "run",
-        common::scenario("unrep-30s").to_str().unwrap(),
-        "--out",
-        reference.to_str().unwrap(),
-        "--inproc",
-    ]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    let reference = common::inproc_hash("unrep-30s", dir.path());
     let out = dir.path().join("fuzz");
     let port = unrep::bus::free_port().unwrap();
     let addr = format!("127.0.0.1:{port}");
@@ -497,7 +465,7 @@ fn bad_input_and_a_flood_change_nothing_and_are_counted_by_kind() {
     assert!(wall < 45.0, "{wall} s");
     assert_eq!(
         common::summary_hash(&out),
-        common::summary_hash(&reference),
+        reference,
         "the bridge changed the run"
     );
     let s = summary(&out);

@@ -180,3 +180,43 @@ pub const NODE_TOPICS: [&str; 4] = [
     "/sensor/measurement",
     "/controller/command",
 ];
+
+/// `cmd` run by `sh -c`.
+pub fn sh(cmd: &str) -> Output {
+    Command::new("sh")
+        .args(["-c", cmd])
+        .output()
+        .expect("sh runs")
+}
+
+/// Installs Debian `packages` (without their recommends) unless `probe`
+/// (a shell command) succeeds already; once at a time in this process.
+pub fn apt_install(packages: &[&str], probe: &str) {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _g = LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    if sh(probe).status.success() {
+        return;
+    }
+    let _ = Command::new("apt-get").args(["update", "-q"]).status();
+    let st = Command::new("apt-get")
+        .args(["install", "-y", "-q", "--no-install-recommends"])
+        .args(packages)
+        .env("DEBIAN_FRONTEND", "noninteractive")
+        .status()
+        .expect("apt-get runs");
+    assert!(st.success(), "apt-get install {packages:?}");
+}
+
+/// The state hash of shipped scenario `name` run in process (its results in `dir`/inproc-NAME).
+pub fn inproc_hash(name: &str, dir: &std::path::Path) -> String {
+    let out = dir.join(format!("inproc-{name}"));
+    let o = unrep(&[
+        "run",
+        scenario(name).to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--inproc",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    summary_hash(&out)
+}

@@ -10,24 +10,15 @@ kind, as JSON."""
 import argparse
 import json
 import random
-import socket
 import threading
 import time
 from functools import reduce
 
+from nmea_io import connect
+
 
 def frame(body):
     return "$%s*%02X\r\n" % (body, reduce(lambda a, c: a ^ ord(c), body, 0))
-
-
-def connect(addr):
-    host, port = addr.rsplit(":", 1)
-    for _ in range(600):
-        try:
-            return socket.create_connection((host, int(port)))
-        except OSError:
-            time.sleep(0.05)
-    raise SystemExit("no bridge at " + addr)
 
 
 def bad_line(rng, kind):

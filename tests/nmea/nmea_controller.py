@@ -10,12 +10,12 @@ Runs until the bridge closes the connection; prints what it did as JSON.
 import argparse
 import json
 import math
-import socket
-import time
 
 import pyais
 import pynmea2
 from pynmeagps import GET, NMEAMessage
+
+from nmea_io import connect
 
 FT_PER_M = 1 / 0.3048
 KN = 1852 / 3600  # m/s per knot
@@ -89,13 +89,7 @@ def main():
     ap.add_argument("--station-long-ft", type=float, default=0.0)
     ap.add_argument("--full-ahead-kn", type=float, default=25.0)
     a = ap.parse_args()
-    host, port = a.addr.rsplit(":", 1)
-    for _ in range(600):
-        try:
-            s = socket.create_connection((host, int(port)))
-            break
-        except OSError:
-            time.sleep(0.05)
+    s = connect(a.addr)
     c = Conning(a.station_lat_ft, a.station_long_ft, a.full_ahead_kn)
     f = s.makefile("rb")
     last = None
