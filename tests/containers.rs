@@ -85,6 +85,21 @@ impl Sandbox {
         c
     }
 
+    /// docker/image.sh with the test build's binary: the image, with no registry.
+    fn build_image(&self) {
+        let o = self
+            .cmd(common::root().join("docker/image.sh").to_str().unwrap())
+            .arg(env!("CARGO_BIN_EXE_unrep"))
+            .arg(&self.image)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "docker/image.sh: {}",
+            common::stderr(&o)
+        );
+    }
+
     fn run(&self, exe: &str, args: &[&str]) -> Output {
         self.cmd(exe).args(args).output().unwrap()
     }
@@ -116,17 +131,7 @@ fn the_compose_file_runs_the_full_unrep_in_containers_with_the_in_process_hash()
     let root = common::root();
     // The image, with no registry: FROM scratch, the test build's binary.
     let t0 = Instant::now();
-    let o = sb
-        .cmd(root.join("docker/image.sh").to_str().unwrap())
-        .arg(env!("CARGO_BIN_EXE_unrep"))
-        .arg(&sb.image)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "docker/image.sh: {}",
-        common::stderr(&o)
-    );
+    sb.build_image();
     let build_s = t0.elapsed().as_secs_f64();
     // docker/compose.yaml as shipped, in a folder of the test's so that its
     // ../out is the test's; an override makes its network internal.
@@ -234,17 +239,7 @@ fn the_readmes_distributed_run_runs_as_written_with_the_router_and_two_nodes_in_
     let dir = tempfile::tempdir().unwrap();
     let sb = Sandbox::new(dir.path());
     let root = common::root();
-    let o = sb
-        .cmd(root.join("docker/image.sh").to_str().unwrap())
-        .arg(env!("CARGO_BIN_EXE_unrep"))
-        .arg(&sb.image)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "docker/image.sh: {}",
-        common::stderr(&o)
-    );
+    sb.build_image();
     let net = "unrepdist";
     let _ = sb.run("podman", &["network", "rm", "-f", net]); // left by a killed test
     let o = sb.run(

@@ -471,7 +471,8 @@ fn bad_input_and_a_flood_change_nothing_and_are_counted_by_kind() {
     let s = summary(&out);
     let n = &s["nmea"];
     let r = &n["rejected"];
-    for k in [
+    // What fuzz.py sends, by kind: every malformation, and valid commands.
+    const KINDS: [&str; 8] = [
         "checksum",
         "garbage",
         "binary",
@@ -479,7 +480,10 @@ fn bad_input_and_a_flood_change_nothing_and_are_counted_by_kind() {
         "unknown",
         "out_of_range",
         "unapplicable",
-    ] {
+        "command",
+    ];
+    for k in &KINDS[..7] {
+        let k = *k;
         assert_eq!(r[k], sent[k], "{k}: {n}");
         assert!(
             !n["rejected_examples"][k].as_array().unwrap().is_empty(),
@@ -498,19 +502,7 @@ fn bad_input_and_a_flood_change_nothing_and_are_counted_by_kind() {
         sent["command"].as_u64().unwrap() + 10_000 - flood,
         "{n}"
     );
-    let total: u64 = [
-        "checksum",
-        "garbage",
-        "binary",
-        "overlong",
-        "unknown",
-        "out_of_range",
-        "unapplicable",
-        "command",
-    ]
-    .iter()
-    .map(|k| sent[*k].as_u64().unwrap())
-    .sum();
+    let total: u64 = KINDS.iter().map(|k| sent[*k].as_u64().unwrap()).sum();
     assert_eq!(total, 10_000);
     assert_eq!(n["received"].as_u64().unwrap() + flood, total + 10_000);
     // The bridge's memory stays bounded: its queues and line buffers are.
