@@ -235,7 +235,8 @@ fn the_compose_file_runs_the_full_unrep_in_containers_with_the_in_process_hash()
 }
 
 #[test]
-fn the_readmes_distributed_run_runs_as_written_with_the_router_and_two_nodes_in_containers() {
+fn the_readmes_distributed_run_with_the_router_and_two_nodes_in_containers_survives_a_killed_container(
+) {
     let dir = tempfile::tempdir().unwrap();
     let sb = Sandbox::new(dir.path());
     let root = common::root();
@@ -296,6 +297,8 @@ fn the_readmes_distributed_run_runs_as_written_with_the_router_and_two_nodes_in_
             n,
             "--network",
             net,
+            "--restart",
+            "on-failure",
             &sb.image,
             "node",
             n,
@@ -325,20 +328,44 @@ fn the_readmes_distributed_run_runs_as_written_with_the_router_and_two_nodes_in_
             &connect,
             "--manual",
             "plant,disturbance",
+            "--realtime",
+            "30",
         ])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
     let mut launcher = common::KillOnDrop(launcher);
+    // About 8 s after the start (the join takes a second or two; then some
+    // 200 s of the 900 at 30x): kill the plant's process as a crash would;
+    // its container's restart policy brings it back, and the launcher takes
+    // the new process back into the run from the plant's last snapshot.
+    std::thread::sleep(std::time::Duration::from_secs(8));
+    let pid: u32 = podman(&["inspect", "-f", "{{.State.Pid}}", "plant"])
+        .parse()
+        .unwrap();
+    // Only the plant's own process (never 0: that would be this test's group).
+    let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+    let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+    assert!(
+        pid > 1 && cmdline.contains("node plant"),
+        "pid {pid}: {cmdline}"
+    );
+    assert!(sh(&format!("kill -9 {pid}")).status.success());
     let status = launcher.0.wait().unwrap();
     let log = std::fs::read_to_string(out.join("logs/launcher.log")).unwrap_or_default();
     assert!(status.success(), "{log}");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let restarts = v["restarts"]
+        .as_array()
+        .expect("the plant's restart in summary.json");
+    assert_eq!(restarts.len(), 1, "{restarts:?}");
+    assert_eq!(restarts[0]["node"], "plant");
     assert_eq!(
         v["state_hash"].as_str().unwrap(),
-        common::inproc_hash("unrep-full", dir.path())
+        common::inproc_hash("unrep-full", dir.path()),
+        "the run with the restarted container"
     );
     let hosts: Vec<&str> = v["processes"]
         .as_array()

@@ -36,8 +36,15 @@ impl Keys {
     pub fn out_all(&self) -> String {
         format!("unrep/{}/out/*", self.run)
     }
+    /// The liveliness key of this process: its pid and host, and an
+    /// instance id that tells two processes apart when pid and host are
+    /// the same (a restarted container: pid 1, the same hostname).
     pub fn alive(&self, node: &str, pid: u32, host: &str) -> String {
-        format!("unrep/{}/alive/{node}/{pid}/{host}", self.run)
+        format!(
+            "unrep/{}/alive/{node}/{pid}/{host}/{}",
+            self.run,
+            instance()
+        )
     }
     pub fn alive_all(&self) -> String {
         format!("unrep/{}/alive/**", self.run)
@@ -87,12 +94,38 @@ impl Keys {
     /// (node, pid, host) of a liveliness key.
     pub fn parse_alive(&self, key: &str) -> Option<(String, u32, String)> {
         let rest = self.suffix(key, "alive")?;
-        let mut it = rest.splitn(3, '/');
+        let mut it = rest.splitn(4, '/');
         let node = it.next()?.to_string();
         let pid = it.next()?.parse().ok()?;
         let host = it.next()?.to_string();
         Some((node, pid, host))
     }
+    /// The instance id of a liveliness key (empty for a key without one).
+    pub fn parse_instance<'k>(&self, key: &'k str) -> &'k str {
+        self.suffix(key, "alive")
+            .and_then(|r| r.splitn(4, '/').nth(3))
+            .unwrap_or("")
+    }
+}
+
+/// This process's instance id: random at its start (hex), the same for
+/// every key it makes.
+pub fn instance() -> &'static str {
+    static ID: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    ID.get_or_init(|| {
+        let mut b = [0u8; 8];
+        if std::fs::File::open("/dev/urandom")
+            .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut b))
+            .is_err()
+        {
+            let t = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_nanos() as u64)
+                .unwrap_or(0);
+            b = (t ^ (u64::from(std::process::id()) << 32)).to_le_bytes();
+        }
+        b.iter().map(|x| format!("{x:02x}")).collect()
+    })
 }
 
 /// This machine's host name as a key chunk.

@@ -16,7 +16,7 @@
 //!
 //! | key | payload | from -> to |
 //! |---|---|---|
-//! | `alive/<node>/<pid>/<host>` | liveliness token | every process |
+//! | `alive/<node>/<pid>/<host>/<instance>` | liveliness token (the instance id tells a restarted container's process, same pid and host, from the old one) | every process |
 //! | `ctl/start` | `Start` (JSON) | launcher -> every node |
 //! | `ctl/stop` | `Stop` (JSON) | launcher -> every node |
 //! | `ctl/grant` | `Grant` (JSON), real-time runs only | launcher -> every node |

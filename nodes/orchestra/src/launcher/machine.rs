@@ -54,6 +54,8 @@ pub enum Input {
         node: String,
         pid: u32,
         host: String,
+        /// The process's instance id (its liveliness key's last chunk).
+        instance: String,
     },
     /// A member's liveliness token vanished.
     MemberDown { node: String, pid: u32 },
@@ -167,6 +169,8 @@ pub struct Machine {
     pub restarts: Vec<Restart>,
     /// Members being restarted: since when (the new process not yet up).
     restarting: std::collections::BTreeMap<String, Instant>,
+    /// The instance id of each member's latest process.
+    instances: std::collections::BTreeMap<String, String>,
     /// Restarts not yet followed by a completed step: (index, since).
     unrecovered: Vec<(usize, Instant)>,
     /// Each compute node's latest checkpoint snapshot.
@@ -226,6 +230,7 @@ impl Machine {
             interrupted: None,
             restarts: vec![],
             restarting: Default::default(),
+            instances: Default::default(),
             unrecovered: vec![],
             snapshots: Default::default(),
         }
@@ -322,8 +327,14 @@ impl Machine {
 
     fn joining(&mut self, now: Instant, input: Input, act: &mut Vec<Action>) {
         match input {
-            Input::MemberUp { node, pid, host } => {
+            Input::MemberUp {
+                node,
+                pid,
+                host,
+                instance,
+            } => {
                 self.members.up(&node, pid, &host);
+                self.instances.insert(node.clone(), instance);
                 // A restarted member joins like the others: the start is to come.
                 self.restarting.remove(&node);
             }
@@ -413,19 +424,23 @@ impl Machine {
             }
             Input::Output { node, bytes } => self.take_output(now, &node, &bytes, act),
             Input::Snapshot { node, bytes } => self.take_snapshot(&node, &bytes),
-            Input::MemberUp { node, pid, host } => {
+            Input::MemberUp {
+                node,
+                pid,
+                host,
+                instance,
+            } => {
                 // A node started by hand (on another host, in a container)
-                // whose new process joins: its old one is gone.
-                let replaced = self
-                    .members
-                    .known
-                    .get(&node)
-                    .is_some_and(|(p, _)| *p != pid)
+                // whose new process joins: its old one is gone. The instance
+                // tells it from the old one coming back after a partition
+                // (a restarted container has the same pid and hostname).
+                let replaced = self.instances.get(&node).is_some_and(|i| *i != instance)
                     && !self.plan.children.contains(&node)
                     && !self.restarting.contains_key(&node)
                     && node != RECORDER
                     && self.plan.members.contains(&node);
                 self.members.up(&node, pid, &host);
+                self.instances.insert(node.clone(), instance);
                 self.reach.token(&node, true);
                 self.reach.hear(&node, now);
                 if self.restarting.contains_key(&node) {

@@ -198,7 +198,13 @@ fn input(keys: &Keys, e: Event) -> Option<Input> {
         Event::Alive { key, up } => {
             let (node, pid, host) = keys.parse_alive(&key)?;
             if up {
-                Input::MemberUp { node, pid, host }
+                let instance = keys.parse_instance(&key).to_string();
+                Input::MemberUp {
+                    node,
+                    pid,
+                    host,
+                    instance,
+                }
             } else {
                 Input::MemberDown { node, pid }
             }

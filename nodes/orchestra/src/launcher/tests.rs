@@ -105,6 +105,7 @@ impl Script {
             node: node.into(),
             pid: pid(node),
             host: "h".into(),
+            instance: format!("i{}", pid(node)),
         })
     }
 
@@ -658,6 +659,7 @@ fn a_dead_child_is_restarted_from_its_last_snapshot_and_the_run_goes_on() {
         node: "sensor".into(),
         pid: 999,
         host: "h".into(),
+        instance: format!("i{}", 999),
     });
     let Some(Action::Restart { node, resume }) =
         a.iter().find(|x| matches!(x, Action::Restart { .. }))
@@ -712,6 +714,7 @@ fn a_child_that_keeps_dying_fails_the_run_after_its_restarts() {
             node: "controller".into(),
             pid: 900 + attempt,
             host: "h".into(),
+            instance: format!("i{}", 900 + attempt),
         });
     }
     let a = exit(&mut sc, "controller");
@@ -797,6 +800,7 @@ fn a_node_started_by_hand_that_comes_back_as_a_new_process_restores_its_snapshot
         node: "plant".into(),
         pid: 4242,
         host: "container-2".into(),
+        instance: format!("i{}", 4242),
     });
     let Some(Action::Restart { node, resume }) =
         a.iter().find(|x| matches!(x, Action::Restart { .. }))
@@ -831,6 +835,7 @@ fn a_node_started_by_hand_that_comes_back_as_a_new_process_restores_its_snapshot
         node: "plant".into(),
         pid: 4242,
         host: "container-2".into(),
+        instance: format!("i{}", 4242),
     });
     assert!(
         sc.failure()
