@@ -333,8 +333,7 @@ impl Machine {
                 host,
                 instance,
             } => {
-                self.members.up(&node, pid, &host);
-                self.instances.insert(node.clone(), instance);
+                self.note_up(&node, pid, &host, instance);
                 // A restarted member joins like the others: the start is to come.
                 self.restarting.remove(&node);
             }
@@ -430,23 +429,8 @@ impl Machine {
                 host,
                 instance,
             } => {
-                // A node started by hand (on another host, in a container)
-                // whose new process joins: its old one is gone. The instance
-                // tells it from the old one coming back after a partition
-                // (a restarted container has the same pid and hostname).
-                let replaced = self.instances.get(&node).is_some_and(|i| *i != instance)
-                    && !self.plan.children.contains(&node)
-                    && !self.restarting.contains_key(&node)
-                    && node != RECORDER
-                    && self.plan.members.contains(&node);
-                self.members.up(&node, pid, &host);
-                self.instances.insert(node.clone(), instance);
-                self.reach.token(&node, true);
-                self.reach.hear(&node, now);
-                if self.restarting.contains_key(&node) {
-                    self.restarted(now, &node, act);
-                } else if replaced {
-                    return self.rejoined(now, node, act);
+                if self.member_up(now, node, pid, &host, instance, act) {
+                    return;
                 }
             }
             Input::MemberDown { node, pid } => {
@@ -633,6 +617,44 @@ impl Machine {
         self.unrecovered.push((self.restarts.len() - 1, now));
         self.restarting.insert(node.clone(), now);
         act.push(Action::Respawn { node, attempt });
+    }
+
+    /// A member's process is up (pid, host and instance noted).
+    fn note_up(&mut self, node: &str, pid: u32, host: &str, instance: String) {
+        self.members.up(node, pid, host);
+        self.instances.insert(node.to_string(), instance);
+    }
+
+    /// A member's token appeared while the run goes on: a restarted child
+    /// joining, a partition healing, or a node started by hand (on another
+    /// host, in a container) whose new process joins, its old one gone. The
+    /// instance tells that one from the old process coming back after a
+    /// partition (a restarted container has the same pid and hostname).
+    /// True when it was taken back as a new process (the step's rules wait).
+    fn member_up(
+        &mut self,
+        now: Instant,
+        node: String,
+        pid: u32,
+        host: &str,
+        instance: String,
+        act: &mut Vec<Action>,
+    ) -> bool {
+        let replaced = self.instances.get(&node).is_some_and(|i| *i != instance)
+            && !self.plan.children.contains(&node)
+            && !self.restarting.contains_key(&node)
+            && node != RECORDER
+            && self.plan.members.contains(&node);
+        self.note_up(&node, pid, host, instance);
+        self.reach.token(&node, true);
+        self.reach.hear(&node, now);
+        if self.restarting.contains_key(&node) {
+            self.restarted(now, &node, act);
+        } else if replaced {
+            self.rejoined(now, node, act);
+            return true;
+        }
+        false
     }
 
     /// A node started by hand came back as a new process (a restarted
