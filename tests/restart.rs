@@ -145,6 +145,48 @@ fn kill_9_of_the_recorder_is_survived_and_its_log_continued() {
     trials("recorder");
 }
 
+/// The CI failure of issue 23's first stop: a controller killed early and
+/// restarted on a loaded machine came up after the paced run had granted
+/// its every step. Grants are puts, so the new process never saw one and
+/// the run stalled. Here the new process is frozen (SIGSTOP) before it
+/// joins, past the run's last grant but within the step timeout (so that a
+/// freeze that came late, after it joined, is no stall either), then let
+/// go: the launcher says its latest grant again and the run ends with the
+/// hash of the run never disturbed.
+#[test]
+fn a_node_restarted_after_every_step_was_granted_catches_up() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let run_id = "restart-late-grant";
+    // 30 s at 6x: every step is granted 5 s after the start.
+    let run = start(&out, run_id, &["--realtime", "6"]);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let find = |not: Option<i32>| loop {
+        if let Some(p) = node_pid(run_id, "controller").filter(|p| Some(*p) != not) {
+            break p;
+        }
+        assert!(Instant::now() < deadline, "no controller process");
+        std::thread::sleep(Duration::from_millis(1));
+    };
+    let old = find(None);
+    std::thread::sleep(Duration::from_millis(3500));
+    let signal = |sig: &str, pid: i32| {
+        let st = Command::new("kill").args([sig, &pid.to_string()]).status();
+        assert!(st.unwrap().success());
+    };
+    signal("-KILL", old);
+    let new = find(Some(old));
+    signal("-STOP", new);
+    std::thread::sleep(Duration::from_millis(3500));
+    signal("-CONT", new);
+    let o = run.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["state_hash"].as_str().unwrap(), reference_hash());
+    assert_eq!(v["restarts"][0]["node"], "controller", "{v}");
+}
+
 #[test]
 fn a_node_that_crashes_at_the_same_step_every_time_fails_after_its_restarts() {
     let dir = tempfile::tempdir().unwrap();

@@ -776,12 +776,18 @@ impl Machine {
     }
 
     /// Outputs of the next step still missing a while after the last
-    /// progress are asked for again (lost in a partition, say).
+    /// progress are asked for again (lost in a partition, say), and a paced
+    /// run's latest grant is said again: a grant is a put, which a process
+    /// that subscribed after it (a node restarted once every step was
+    /// granted) or a partition never delivers.
     fn ask_again(&mut self, now: Instant, act: &mut Vec<Action>) {
         if now - self.last_progress >= REFETCH_AFTER && now - self.last_ask >= REFETCH_AFTER {
             self.last_ask = now;
             for (node, step) in self.completion.missing() {
                 act.push(Action::Refetch { node, step });
+            }
+            if let Some(until) = self.pacer.as_ref().and_then(Pacer::granted) {
+                act.push(Action::Grant(until));
             }
         }
     }

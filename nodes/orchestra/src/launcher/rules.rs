@@ -368,6 +368,11 @@ impl Pacer {
         Some(until)
     }
 
+    /// The last step granted so far, if any.
+    pub fn granted(&self) -> Option<u64> {
+        (self.next_grant > self.first).then(|| self.next_grant - 1)
+    }
+
     /// When the next grant falls due, if any is left.
     pub fn next_due(&self) -> Option<Instant> {
         (self.next_grant <= self.last).then(|| self.due(self.next_grant))

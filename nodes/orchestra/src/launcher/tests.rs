@@ -561,6 +561,40 @@ fn real_time_runs_grant_steps_as_they_fall_due_and_count_late_ones() {
 }
 
 #[test]
+fn a_paced_run_says_its_latest_grant_again_while_no_step_completes() {
+    // A grant is a put: a node restarted after it (or cut off when it was
+    // sent) never sees it, so a run without progress says it again.
+    let mut sc = Script::new(Some(1.0));
+    sc.join_all();
+    let grants = |a: Vec<Action>| {
+        a.into_iter()
+            .filter(|x| matches!(x, Action::Grant(_)))
+            .collect::<Vec<_>>()
+    };
+    // 2 s of 50 ms steps: all granted 2 s after the start.
+    let last = sc.s.steps();
+    assert_eq!(last, 40);
+    assert_eq!(
+        grants(sc.tick(2_000)).last(),
+        Some(&Action::Grant(last)),
+        "after the latest grant said again (no progress for 2 s)"
+    );
+    sc.at(2_000);
+    sc.deliver(0, 3, &[]);
+    assert!(grants(sc.tick(2_249)).is_empty(), "progress 249 ms ago");
+    assert_eq!(grants(sc.tick(2_250)), vec![Action::Grant(last)]);
+    assert!(
+        grants(sc.tick(2_400)).is_empty(),
+        "said at most every 250 ms"
+    );
+    assert_eq!(grants(sc.tick(2_500)), vec![Action::Grant(last)]);
+    // Unpaced runs grant nothing.
+    let mut sc = Script::new(None);
+    sc.join_all();
+    assert!(grants(sc.tick(1_000)).is_empty());
+}
+
+#[test]
 fn a_collision_ends_the_run_at_its_step() {
     let mut sc = Script::new(None);
     // Put the receiving ship on top of the supply ship from step 6 on.
