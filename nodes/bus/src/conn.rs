@@ -74,6 +74,11 @@ pub struct Conn {
     pub refetched: Cell<u64>,
     /// How many of those asks were answered.
     pub answered: Arc<AtomicU64>,
+    /// An observer's subscriptions to the `out/<node>` of members that do
+    /// not publish batches (a node of another program), by node.
+    followed: RefCell<HashMap<String, zenoh::pubsub::Subscriber<()>>>,
+    /// Opened to every output (the launcher, the recorder).
+    observer: bool,
 }
 
 impl Drop for Conn {
@@ -94,7 +99,7 @@ type History = Arc<Mutex<VecDeque<(u64, Vec<u8>)>>>;
 
 /// A node's output: its lockstep publisher and the queryable that serves
 /// what it published again, so that samples lost in a partition are asked
-/// for, not skipped.
+/// for, not skipped; and the batches for the observers.
 pub struct OutputPort {
     publisher: zenoh::pubsub::Publisher<'static>,
     history: History,
@@ -102,23 +107,118 @@ pub struct OutputPort {
     /// Fault injection (`unrep node --drop-steps`): steps not published,
     /// only kept for the queryable.
     drop_steps: Vec<u64>,
+    batch: Batcher,
+}
+
+/// The outputs a node has published and the observers not yet seen, sent
+/// together on `batch/<node>` (below the lockstep's priority) once the
+/// oldest is [`Batcher::wait`] old or [`BATCH_MAX`] are held: the launcher
+/// and the recorder take a delivery per batch, not per output.
+struct Batcher {
+    publisher: zenoh::pubsub::Publisher<'static>,
+    /// Framed outputs: [`frame`] each.
+    held: Vec<u8>,
+    count: usize,
+    since: Option<Instant>,
+    wait: Duration,
+}
+
+/// The most outputs in one batch (about 100 KB of JSON).
+pub const BATCH_MAX: usize = 256;
+
+/// How long a node holds an output for its batch in a run as fast as it
+/// goes: a fraction of every bound the observers keep (the step timeout,
+/// asking again after 250 ms, heartbeats every 250 ms). Real-time runs
+/// send every output at once (a batch of one).
+pub const BATCH_WAIT: Duration = Duration::from_millis(20);
+
+/// Appends one output to a batch: its length (u32, little-endian), then its bytes.
+pub fn frame(batch: &mut Vec<u8>, bytes: &[u8]) {
+    let n = u32::try_from(bytes.len()).expect("an output under 4 GB");
+    batch.extend_from_slice(&n.to_le_bytes());
+    batch.extend_from_slice(bytes);
+}
+
+/// The outputs of a batch, in order; `None` when it is malformed.
+pub fn unframe(batch: &[u8]) -> Option<Vec<&[u8]>> {
+    let mut out = vec![];
+    let mut rest = batch;
+    while !rest.is_empty() {
+        let (n, tail) = rest.split_at_checked(4)?;
+        let n = u32::from_le_bytes(n.try_into().ok()?) as usize;
+        let (one, tail) = tail.split_at_checked(n)?;
+        out.push(one);
+        rest = tail;
+    }
+    Some(out)
+}
+
+impl Batcher {
+    fn hold(&mut self, bytes: &[u8], now: Instant) -> anyhow::Result<()> {
+        frame(&mut self.held, bytes);
+        self.count += 1;
+        self.since.get_or_insert(now);
+        if self.count >= BATCH_MAX || self.wait.is_zero() {
+            return self.flush();
+        }
+        self.flush_due(now)
+    }
+
+    /// When the held outputs must go out at the latest.
+    fn due(&self) -> Option<Instant> {
+        self.since.map(|t| t + self.wait)
+    }
+
+    fn flush_due(&mut self, now: Instant) -> anyhow::Result<()> {
+        if self.due().is_some_and(|d| now >= d) {
+            return self.flush();
+        }
+        Ok(())
+    }
+
+    fn flush(&mut self) -> anyhow::Result<()> {
+        if self.count == 0 {
+            return Ok(());
+        }
+        let bytes = std::mem::take(&mut self.held);
+        self.count = 0;
+        self.since = None;
+        z(self.publisher.put(bytes).wait())
+    }
 }
 
 impl OutputPort {
-    /// Publishes the output of `step` and keeps it for re-requests.
-    pub fn publish(&self, step: u64, bytes: Vec<u8>) -> anyhow::Result<()> {
-        {
-            let mut h = self.history.lock().expect("history lock");
-            h.push_back((step, bytes.clone()));
-            if h.len() > HISTORY_LEN {
-                h.pop_front();
-            }
-        }
+    /// Publishes the output of `step`, keeps it for re-requests and holds
+    /// it for the observers' batch.
+    pub fn publish(&mut self, step: u64, bytes: Vec<u8>) -> anyhow::Result<()> {
         if self.drop_steps.contains(&step) {
             tracing::warn!(step, "fault injection: output not published");
-            return Ok(());
+        } else {
+            z(self.publisher.put(bytes.as_slice()).wait())?;
+            self.batch.hold(&bytes, Instant::now())?;
         }
-        z(self.publisher.put(bytes).wait())
+        let mut h = self.history.lock().expect("history lock");
+        h.push_back((step, bytes));
+        if h.len() > HISTORY_LEN {
+            h.pop_front();
+        }
+        Ok(())
+    }
+
+    /// When the outputs held for the observers are due (a node waiting for
+    /// its inputs wakes then to send them).
+    pub fn batch_due(&self) -> Option<Instant> {
+        self.batch.due()
+    }
+
+    /// Sends the held outputs if they are due.
+    pub fn flush_due(&mut self) -> anyhow::Result<()> {
+        self.batch.flush_due(Instant::now())
+    }
+
+    /// Sends every held output now (the end of the run, a stop).
+    pub fn flush(&mut self) -> anyhow::Result<()> {
+        self.batch.flush()
     }
 }
 
@@ -164,6 +264,22 @@ fn subscribe(
         .wait())
 }
 
+/// A subscription to `out/<node>`, each sample an [`Event::Out`].
+fn follow(
+    session: &zenoh::Session,
+    keys: &Keys,
+    node: &str,
+    sink: &Sink,
+) -> anyhow::Result<zenoh::pubsub::Subscriber<()>> {
+    let node = node.to_string();
+    subscribe(session, keys.out(&node), sink, move |s| {
+        Some(Event::Out {
+            node: node.clone(),
+            bytes: s.payload().to_bytes().into_owned(),
+        })
+    })
+}
+
 /// The subscriptions of process `name`: the outputs it reads (all when
 /// `None`), the control keys, the heartbeats it follows and liveliness.
 /// An observer of every output (the launcher, the recorder) also follows
@@ -177,21 +293,32 @@ fn subscriptions(
 ) -> anyhow::Result<Vec<zenoh::pubsub::Subscriber<()>>> {
     let bytes = |s: &zenoh::sample::Sample| s.payload().to_bytes().into_owned();
     let mut subs = Vec::new();
-    let out_keys: Vec<String> = match outputs {
-        Some(list) => list.iter().map(|n| keys.out(n)).collect(),
-        None => vec![keys.out_all()],
-    };
-    for key in out_keys {
-        let k = keys.clone();
-        subs.push(subscribe(session, key, sink, move |s| {
-            let node = k.suffix(s.key_expr().as_str(), "out")?.to_string();
-            Some(Event::Out {
-                node,
-                bytes: bytes(s),
-            })
-        })?);
+    for n in outputs.unwrap_or_default() {
+        subs.push(follow(session, keys, n, sink)?);
     }
     if outputs.is_none() {
+        // An observer: every node's outputs, a batch at a time.
+        let (k, to) = (keys.clone(), sink.clone());
+        subs.push(z(session
+            .declare_subscriber(keys.batch_all())
+            .callback(move |s| {
+                let Some(node) = k.suffix(s.key_expr().as_str(), "batch") else {
+                    return;
+                };
+                let b = s.payload().to_bytes();
+                match unframe(&b) {
+                    Some(outs) => {
+                        for o in outs {
+                            to(Event::Out {
+                                node: node.to_string(),
+                                bytes: o.to_vec(),
+                            });
+                        }
+                    }
+                    None => tracing::warn!("ignored a malformed batch on batch/{node}"),
+                }
+            })
+            .wait())?);
         let k = keys.clone();
         subs.push(subscribe(session, keys.snap_all(), sink, move |s| {
             let node = k.suffix(s.key_expr().as_str(), "snap")?.to_string();
@@ -296,7 +423,25 @@ impl Conn {
         let sink: Sink = Arc::new(move |e| {
             let _ = tx.send(e);
         });
-        let mut c = Conn::open_with(name, run_id, cfg, outputs, sink)?;
+        let mut c = Conn::open_inner(name, run_id, cfg, outputs, sink, false)?;
+        c.rx = Some(rx);
+        Ok(c)
+    }
+
+    /// [`Conn::open`] for a compute node that publishes its outputs in
+    /// batches too ([`OutputPort`]): its liveliness token says so, and the
+    /// observers follow its batches, not its every output.
+    pub fn open_node(
+        name: &str,
+        run_id: &str,
+        cfg: &serde_json::Value,
+        outputs: &[&str],
+    ) -> anyhow::Result<Conn> {
+        let (tx, rx) = channel::<Event>();
+        let sink: Sink = Arc::new(move |e| {
+            let _ = tx.send(e);
+        });
+        let mut c = Conn::open_inner(name, run_id, cfg, Some(outputs), sink, true)?;
         c.rx = Some(rx);
         Ok(c)
     }
@@ -312,13 +457,29 @@ impl Conn {
         outputs: Option<&[&str]>,
         sink: Sink,
     ) -> anyhow::Result<Conn> {
+        Conn::open_inner(name, run_id, cfg, outputs, sink, false)
+    }
+
+    fn open_inner(
+        name: &str,
+        run_id: &str,
+        cfg: &serde_json::Value,
+        outputs: Option<&[&str]>,
+        sink: Sink,
+        batches: bool,
+    ) -> anyhow::Result<Conn> {
         crate::check_run_id(run_id)?;
         let keys = Keys::new(run_id);
         let session = config::open(cfg)?;
         let subs = subscriptions(&session, &keys, name, outputs, &sink)?;
         let token = z(session
             .liveliness()
-            .declare_token(keys.alive(name, std::process::id(), &crate::host_name()))
+            .declare_token(keys.alive_as(
+                name,
+                std::process::id(),
+                &crate::host_name(),
+                batches,
+            ))
             .wait())?;
         let beat = Arc::new(AtomicU64::new(0));
         let heart = heartbeat(&session, keys.hb(name), beat.clone())?;
@@ -336,7 +497,31 @@ impl Conn {
             asked: Default::default(),
             refetched: Cell::new(0),
             answered: Default::default(),
+            followed: Default::default(),
+            observer: outputs.is_none(),
         })
+    }
+
+    /// An observer (a connection to every output) learns of a member from
+    /// its liveliness token: one that publishes no batches (a node of
+    /// another program, such as the Python controller) is followed on
+    /// `out/<node>` from now on (what it published before is asked for
+    /// again). [`Conn::next`] does this itself; a connection with its own
+    /// sink calls it.
+    pub fn follow_unbatched(&self, node: &str, instance: &str) -> anyhow::Result<()> {
+        if !self.observer
+            || node == self.name
+            || node == COORDINATOR
+            || crate::keys::batches(instance)
+            || self.followed.borrow().contains_key(node)
+        {
+            return Ok(());
+        }
+        let node = node.to_string();
+        tracing::info!(node, "{node} publishes no batches: following out/{node}");
+        let sub = follow(&self.session, &self.keys, &node, &self.sink)?;
+        self.followed.borrow_mut().insert(node, sub);
+        Ok(())
     }
 
     /// The step this process's heartbeats report from now on.
@@ -410,7 +595,16 @@ impl Conn {
     /// always for a connection opened with its own sink).
     pub fn next(&self, deadline: Instant) -> Option<Event> {
         let wait = deadline.saturating_duration_since(Instant::now());
-        self.rx.as_ref()?.recv_timeout(wait).ok()
+        let e = self.rx.as_ref()?.recv_timeout(wait).ok()?;
+        if let Event::Alive { key, up: true } = &e {
+            if let Some((node, _, _)) = self.keys.parse_alive(key) {
+                let instance = self.keys.parse_instance(key);
+                if let Err(e) = self.follow_unbatched(&node, instance) {
+                    tracing::warn!("following out/{node}: {e:#}");
+                }
+            }
+        }
+        Some(e)
     }
 
     /// Publishes a control message (on a publisher that has found its subscribers).
@@ -440,8 +634,15 @@ impl Conn {
     }
 
     /// `node`'s output port: the queryable of its history, then the
-    /// lockstep publisher, once it has found its subscribers.
-    pub fn output_port(&self, node: &str, drop_steps: Vec<u64>) -> anyhow::Result<OutputPort> {
+    /// lockstep publisher, once it has found its subscribers, and the
+    /// observers' batches, each held up to `batch_wait` (zero: a batch per
+    /// output).
+    pub fn output_port(
+        &self,
+        node: &str,
+        drop_steps: Vec<u64>,
+        batch_wait: Duration,
+    ) -> anyhow::Result<OutputPort> {
         let history: History = Default::default();
         let h = history.clone();
         let queryable = z(self
@@ -473,6 +674,18 @@ impl Conn {
             history,
             _queryable: queryable,
             drop_steps,
+            batch: Batcher {
+                publisher: z(self
+                    .session
+                    .declare_publisher(self.keys.batch(node))
+                    .congestion_control(zenoh::qos::CongestionControl::Block)
+                    .priority(zenoh::qos::Priority::Data)
+                    .wait())?,
+                held: Vec::with_capacity(64 * 1024),
+                count: 0,
+                since: None,
+                wait: batch_wait,
+            },
         })
     }
 

@@ -40,11 +40,25 @@ impl Keys {
     /// instance id that tells two processes apart when pid and host are
     /// the same (a restarted container: pid 1, the same hostname).
     pub fn alive(&self, node: &str, pid: u32, host: &str) -> String {
+        self.alive_as(node, pid, host, false)
+    }
+    /// The liveliness key of a process that also publishes its outputs in
+    /// batches on `batch/<node>` (`batches`): its instance id ends in
+    /// [`BATCHES`], and observers follow those instead of `out/<node>`.
+    pub fn alive_as(&self, node: &str, pid: u32, host: &str, batches: bool) -> String {
+        let mark = if batches { BATCHES } else { "" };
         format!(
-            "unrep/{}/alive/{node}/{pid}/{host}/{}",
+            "unrep/{}/alive/{node}/{pid}/{host}/{}{mark}",
             self.run,
             instance()
         )
+    }
+    /// A node's outputs in batches, for the observers (launcher, recorder).
+    pub fn batch(&self, node: &str) -> String {
+        format!("unrep/{}/batch/{node}", self.run)
+    }
+    pub fn batch_all(&self) -> String {
+        format!("unrep/{}/batch/*", self.run)
     }
     pub fn alive_all(&self) -> String {
         format!("unrep/{}/alive/**", self.run)
@@ -106,6 +120,15 @@ impl Keys {
             .and_then(|r| r.splitn(4, '/').nth(3))
             .unwrap_or("")
     }
+}
+
+/// The end of the instance id of a process that publishes its outputs in
+/// batches (`batch/<node>`) besides `out/<node>`.
+pub const BATCHES: &str = ".b";
+
+/// Whether the process of a liveliness key's `instance` publishes batches.
+pub fn batches(instance: &str) -> bool {
+    instance.ends_with(BATCHES)
 }
 
 /// This process's instance id: random at its start (hex), the same for

@@ -34,7 +34,7 @@ pub mod members;
 pub use config::{
     child_config, embedded_config, embedded_config_on, free_port, open, read_config, Local,
 };
-pub use conn::{Conn, Event, OutputPort};
+pub use conn::{Conn, Event, OutputPort, BATCH_WAIT};
 pub use keys::{check_run_id, host_name, Keys};
 pub use members::{proc_state, proc_usage, Members, ProcState};
 

@@ -16,7 +16,9 @@ use crate::store::{log_reject, Store};
 use anyhow::{anyhow, bail, Context};
 use serde::Serialize;
 use std::time::{Duration, Instant};
-use unrep_bus::{Conn, Event, Members, ProcState, COORDINATOR as LAUNCHER, REFETCH_AFTER, SILENCE};
+use unrep_bus::{
+    Conn, Event, Members, OutputPort, ProcState, COORDINATOR as LAUNCHER, REFETCH_AFTER, SILENCE,
+};
 use unrep_msgs::control::{
     Failed, Grant, NodeSnapshot, Resume, Start, Stop, RECORDER, SNAP_CHECKPOINT, SNAP_END,
     SNAP_STOPPED,
@@ -381,7 +383,11 @@ impl Host<'_> {
     /// time-out, or when the launcher has not been heard for longer than the
     /// partition grace. Inputs still missing after [`REFETCH_AFTER`] are
     /// asked for again.
-    fn wait<N: Node + Snapshot>(&mut self, core: &mut NodeCore<N>) -> anyhow::Result<Waited>
+    fn wait<N: Node + Snapshot>(
+        &mut self,
+        core: &mut NodeCore<N>,
+        port: &mut OutputPort,
+    ) -> anyhow::Result<Waited>
     where
         N::Output: Serialize,
     {
@@ -412,7 +418,11 @@ impl Host<'_> {
                     self.conn.refetch(n, st);
                 }
             }
-            if let Some(ev) = self.conn.next(deadline.min(now + REFETCH_AFTER)) {
+            // Outputs held for the observers go out while this node waits.
+            port.flush_due()?;
+            let wake = deadline.min(now + REFETCH_AFTER);
+            let wake = port.batch_due().map_or(wake, |d| d.min(wake));
+            if let Some(ev) = self.conn.next(wake) {
                 if !self.take(core, ev)? {
                     return Ok(Waited::Stopped);
                 }
@@ -521,7 +531,14 @@ where
     let mut core = core_of(&name, &start, make(s)?, input)?;
     let snaps = conn.snapshot_port(&name)?;
     let put_snapshot = |snap: NodeSnapshot| publish_snapshot(&snaps, &snap);
-    let port = conn.output_port(&name, drop_steps)?;
+    // Real-time runs send the observers every output at once (they are
+    // not short of CPU, and their pacing counts late steps); the others
+    // hold outputs for the observers' batches.
+    let batch_wait = match start.realtime {
+        Some(_) => Duration::ZERO,
+        None => unrep_bus::BATCH_WAIT,
+    };
+    let mut port = conn.output_port(&name, drop_steps, batch_wait)?;
     let mut host = Host {
         conn: &conn,
         members,
@@ -543,7 +560,8 @@ where
         if let Some(snap) = core.due_snapshot() {
             put_snapshot(snap)?;
         }
-        if let Waited::Stopped = host.wait(&mut core)? {
+        if let Waited::Stopped = host.wait(&mut core, &mut port)? {
+            port.flush()?;
             put_snapshot(core.final_snapshot())?;
             return Ok(());
         }
@@ -554,12 +572,14 @@ where
                     node: name.clone(),
                     message: e.to_string(),
                 };
+                let _ = port.flush();
                 let _ = conn.put(conn.keys.failed(&name), serde_json::to_vec(&f)?);
                 return Err(anyhow!(e));
             }
         };
         port.publish(k, bytes).context("publishing")?;
     }
+    port.flush().context("publishing")?;
     conn.set_beat(s.steps() + 1);
     put_snapshot(core.final_snapshot())?;
     host.linger(&name);
@@ -587,7 +607,7 @@ pub fn run(
     drop_steps: Vec<u64>,
     fmu: Option<&std::path::Path>,
 ) -> anyhow::Result<()> {
-    let conn = Conn::open(name, run_id, cfg, Some(upstream(name)))?;
+    let conn = Conn::open_node(name, run_id, cfg, upstream(name))?;
     if let Some(path) = fmu {
         return run_fmu(conn, name, path, drop_steps);
     }

@@ -481,6 +481,12 @@ impl EventLoop<'_> {
                 _ = term.recv() => Input::Signal("SIGTERM".into()),
                 _ = tokio::time::sleep_until(wake.into()) => Input::Tick,
             };
+            if let Input::MemberUp { node, instance, .. } = &input {
+                // A member of another program (no batches): its every output.
+                if let Err(e) = self.conn.follow_unbatched(node, instance) {
+                    return Err(failed(format!("following out/{node}: {e:#}")));
+                }
+            }
             for a in m.handle(Instant::now(), input) {
                 if let Some(e) = self.act(m, a, children).await? {
                     // The launcher's own transport failed: the run fails with it.
