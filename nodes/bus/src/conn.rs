@@ -79,6 +79,8 @@ pub struct Conn {
     followed: RefCell<HashMap<String, zenoh::pubsub::Subscriber<()>>>,
     /// Opened to every output (the launcher, the recorder).
     observer: bool,
+    /// Batches an observer has received.
+    pub batches: Arc<AtomicU64>,
 }
 
 impl Drop for Conn {
@@ -290,6 +292,7 @@ fn subscriptions(
     name: &str,
     outputs: Option<&[&str]>,
     sink: &Sink,
+    batches: &Arc<AtomicU64>,
 ) -> anyhow::Result<Vec<zenoh::pubsub::Subscriber<()>>> {
     let bytes = |s: &zenoh::sample::Sample| s.payload().to_bytes().into_owned();
     let mut subs = Vec::new();
@@ -298,13 +301,14 @@ fn subscriptions(
     }
     if outputs.is_none() {
         // An observer: every node's outputs, a batch at a time.
-        let (k, to) = (keys.clone(), sink.clone());
+        let (k, to, count) = (keys.clone(), sink.clone(), batches.clone());
         subs.push(z(session
             .declare_subscriber(keys.batch_all())
             .callback(move |s| {
                 let Some(node) = k.suffix(s.key_expr().as_str(), "batch") else {
                     return;
                 };
+                count.fetch_add(1, Ordering::Relaxed);
                 let b = s.payload().to_bytes();
                 match unframe(&b) {
                     Some(outs) => {
@@ -471,15 +475,11 @@ impl Conn {
         crate::check_run_id(run_id)?;
         let keys = Keys::new(run_id);
         let session = config::open(cfg)?;
-        let subs = subscriptions(&session, &keys, name, outputs, &sink)?;
+        let received = Arc::new(AtomicU64::new(0));
+        let subs = subscriptions(&session, &keys, name, outputs, &sink, &received)?;
         let token = z(session
             .liveliness()
-            .declare_token(keys.alive_as(
-                name,
-                std::process::id(),
-                &crate::host_name(),
-                batches,
-            ))
+            .declare_token(keys.alive_as(name, std::process::id(), &crate::host_name(), batches))
             .wait())?;
         let beat = Arc::new(AtomicU64::new(0));
         let heart = heartbeat(&session, keys.hb(name), beat.clone())?;
@@ -499,6 +499,7 @@ impl Conn {
             answered: Default::default(),
             followed: Default::default(),
             observer: outputs.is_none(),
+            batches: received,
         })
     }
 

@@ -106,17 +106,19 @@ pub enum Cmd {
     /// FMI 2.0 co-simulation FMUs of the nodes (docs/fmi.md).
     #[command(subcommand)]
     Fmu(FmuCmd),
-    /// Measure what lockstep costs over zenoh against zenoh's own round trip.
+    /// Measure what a lockstep step costs against the floor of its shape and against HELICS.
     ///
-    /// In one invocation: the zenoh pub/sub round trip between two processes;
-    /// the full UNREP scenario with every node its own process and the recorder
-    /// on (wall time per lockstep step); the in-process runner (node-steps per
-    /// second); the recorder (messages per second, messages lost). Repeated and
-    /// interleaved so machine noise shows as min/median/max.
+    /// In one invocation, repeated and interleaved (min / median / max): the
+    /// floor (four processes with unrep's coupling over the same zenoh
+    /// sessions, and nothing else); the scenario over zenoh with every node
+    /// its own process, the recorder and the launcher (us and CPU per step,
+    /// deliveries per step, the ratio to the floor, the recorder's messages);
+    /// the in-process runner; and HELICS, the same four-federate lockstep,
+    /// when `import helics` works in --python.
     Bench(BenchArgs),
-    /// The echo side of `unrep bench` (started by it).
+    /// One process of `unrep bench`'s floor (started by it).
     #[command(hide = true)]
-    BenchPong(BenchPongArgs),
+    BenchFloor(BenchFloorArgs),
     /// Standard maneuvering trials of a hull.
     Maneuver(ManeuverArgs),
     /// Stream a logged run to Foxglove, at X times real time (like `ros2 bag play`).
@@ -545,9 +547,15 @@ pub struct BenchArgs {
     /// Repetitions.
     #[arg(long, default_value_t = 3)]
     pub reps: usize,
-    /// Round trips per repetition.
-    #[arg(long, default_value_t = 5000)]
-    pub rtt_samples: usize,
+    /// Steps of each HELICS run (it is slower; its figure is per step).
+    #[arg(long, default_value_t = 2000)]
+    pub helics_steps: u64,
+    /// The Python that runs the HELICS peer (`pip install helics` there).
+    #[arg(long, default_value = "python3")]
+    pub python: PathBuf,
+    /// Leave HELICS out.
+    #[arg(long)]
+    pub no_helics: bool,
     /// Scenario to run.
     #[arg(long, default_value = "config/scenarios/unrep-full.toml")]
     pub scenario: PathBuf,
@@ -558,9 +566,13 @@ pub struct BenchArgs {
     pub transport: String,
 }
 
-/// `unrep bench-pong`.
+/// `unrep bench-floor`.
 #[derive(Args, Debug)]
-pub struct BenchPongArgs {
+pub struct BenchFloorArgs {
+    #[arg(long)]
+    pub role: String,
+    #[arg(long)]
+    pub steps: u64,
     #[arg(long)]
     pub run_id: String,
     #[arg(long)]

@@ -41,10 +41,10 @@ pub fn dispatch(cmd: Cmd) -> Done {
         Cmd::Fmu(FmuCmd::Export(a)) => fmu_export(a),
         Cmd::Envelope(a) => envelope(a),
         Cmd::Bench(a) => bench(a),
-        Cmd::BenchPong(a) => {
-            let cfg = unrep_bus::read_config(&a.zenoh, "bench-pong").map_err(bad)?;
+        Cmd::BenchFloor(a) => {
+            let cfg = unrep_bus::read_config(&a.zenoh, &a.role).map_err(bad)?;
             unrep_bus::config::default_runtime(&cfg);
-            crate::bench::pong(&a.run_id, &cfg)?;
+            crate::floor::node(&a.role, a.steps, &a.run_id, &cfg)?;
             Ok(())
         }
         Cmd::Play(a) => play(a),
@@ -832,8 +832,8 @@ fn envelope(a: EnvelopeArgs) -> Done {
 
 fn bench(a: BenchArgs) -> Done {
     let s = unrep_sim::load_scenario(&a.scenario, None, None)?;
-    if a.steps == 0 || a.reps == 0 || a.rtt_samples == 0 {
-        return Err(bad("--steps, --reps and --rtt-samples must be at least 1"));
+    if a.steps == 0 || a.reps == 0 || a.helics_steps == 0 {
+        return Err(bad("--steps, --reps and --helics-steps must be at least 1"));
     }
     unrep_bus::config::default_runtime(&unrep_bus::embedded_config(0));
     let local = match a.transport.as_str() {
@@ -841,7 +841,18 @@ fn bench(a: BenchArgs) -> Done {
         "unixsock" => unrep_bus::Local::Unixsock,
         other => return Err(bad(format!("--transport = {other}: tcp or unixsock"))),
     };
-    let r = crate::bench::run(&s, a.steps, a.reps, a.rtt_samples, !a.json, local)?;
+    let helics = if a.no_helics {
+        Err("left out (--no-helics)".to_string())
+    } else {
+        crate::bench::Helics::find(&a.python, a.helics_steps)
+    };
+    let plan = crate::bench::Plan {
+        steps: a.steps,
+        reps: a.reps,
+        local,
+        helics,
+    };
+    let r = crate::bench::run(&s, &plan, !a.json)?;
     if a.json {
         return print_json(&r);
     }

@@ -24,6 +24,7 @@ pub mod certs;
 pub mod cli;
 pub mod commands;
 pub mod failure;
+pub mod floor;
 pub mod fmu;
 pub mod fork;
 pub mod output;

@@ -161,8 +161,6 @@ pub struct Machine {
     last_ask: Instant,
     last_check: Instant,
     last_done: Instant,
-    /// Wall time between the completions of consecutive steps [us].
-    pub step_wall_us: Vec<f64>,
     /// The failure, once there is one.
     pub failure: Option<String>,
     /// Every restart so far, in order.
@@ -225,7 +223,6 @@ impl Machine {
             last_ask: now,
             last_check: now,
             last_done: now,
-            step_wall_us: vec![],
             failure: None,
             interrupted: None,
             restarts: vec![],
@@ -491,8 +488,6 @@ impl Machine {
             }
         }
         for k in before..before + n {
-            self.step_wall_us
-                .push((now - self.last_done).as_secs_f64() * 1e6);
             self.last_done = now;
             if let Some(p) = &mut self.pacer {
                 p.completed(k, now);

@@ -97,9 +97,6 @@ pub struct ZenohRun {
     pub run_id: String,
     /// Samples on the run's keys that were refused (malformed, off-clock, duplicate).
     pub rejected: u64,
-    /// Wall time between the completions of consecutive steps, from the
-    /// start message on (step 0's entry is start to its completion) [us].
-    pub step_wall_us: Vec<f64>,
     /// Wall time from the start message to the last step's completion [s].
     pub lockstep_wall_s: f64,
     /// Real-time runs: steps that completed after their wall-clock deadline
@@ -111,6 +108,9 @@ pub struct ZenohRun {
     pub stopped: Option<Interrupted>,
     /// Nodes whose process died and was started again.
     pub restarts: Vec<machine::Restart>,
+    /// Batches of outputs the launcher received (the recorder receives the
+    /// same): the observers' deliveries.
+    pub observer_batches: u64,
 }
 
 /// A failed zenoh run: the message names the node and the simulated time.
@@ -355,9 +355,10 @@ impl Ctx<'_> {
         };
         ev.run(&mut m, &mut children).await?;
         let usage = ev.usage.take();
+        let batches = conn.batches.load(std::sync::atomic::Ordering::Relaxed);
         drop(conn);
         self.recover_log();
-        self.result(m, &usage)
+        self.result(m, &usage, batches)
     }
 
     /// A killed recorder leaves an unfinished log: rewrite it into a valid
@@ -381,7 +382,7 @@ impl Ctx<'_> {
         }
     }
 
-    fn result(&self, m: Machine, usage: &Usage) -> Result<ZenohRun, RunFailed> {
+    fn result(&self, m: Machine, usage: &Usage, batches: u64) -> Result<ZenohRun, RunFailed> {
         if let Some(f) = m.failure {
             return Err(failed(f));
         }
@@ -427,12 +428,12 @@ impl Ctx<'_> {
             launcher,
             run_id: self.run_id.to_string(),
             rejected,
-            step_wall_us: m.step_wall_us,
             lockstep_wall_s,
             overruns: pacing.map(|p| p.0),
             max_lateness_ms: pacing.map(|p| p.1),
             stopped,
             restarts,
+            observer_batches: batches,
         })
     }
 }
