@@ -10,8 +10,11 @@
 //! `[geo]` table), the same positions the NMEA bridge sends.
 //!
 //! The writer finishes a chunk and hands it to the OS every half simulated
-//! second ([`FLUSH_EVERY_NS`]), so a killed recorder loses at most that much
-//! (plus what it had not yet received when it died);
+//! second ([`FLUSH_EVERY_NS`]) but no more often than every
+//! [`FLUSH_MIN_WALL`] of wall time (a run faster than real time would
+//! otherwise cut a chunk every 10 steps), so a killed recorder loses at most
+//! that much (plus what it had not yet received when it died), and a
+//! restarted one records it again;
 //! [`recover`] rewrites an unfinished file into a valid one.
 
 use anyhow::Context;
@@ -28,6 +31,8 @@ pub mod scene;
 pub use unrep_msgs::geo::M_PER_FT;
 /// Simulated time between flushes [ns].
 pub const FLUSH_EVERY_NS: u64 = 500_000_000;
+/// Wall time between flushes, at least.
+pub const FLUSH_MIN_WALL: std::time::Duration = std::time::Duration::from_millis(100);
 
 /// Channels of a run log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -232,6 +237,8 @@ pub struct McapLog {
     w: Writer<BufWriter<File>>,
     channels: BTreeMap<Topic, u16>,
     next_flush_ns: u64,
+    last_flush: std::time::Instant,
+    flush_min_wall: std::time::Duration,
     messages: u64,
     live: Option<live::Live>,
 }
@@ -243,6 +250,9 @@ impl McapLog {
         let opts = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(1)
+            // One thread: zstd's workers (one per core by default) compete
+            // with the run's processes for the same cores.
+            .compression_threads(0)
             .chunk_size(Some(256 * 1024));
         let mut w = Writer::with_options(BufWriter::new(f), opts)?;
         w.write_metadata(&Metadata {
@@ -260,9 +270,17 @@ impl McapLog {
             w,
             channels,
             next_flush_ns: FLUSH_EVERY_NS,
+            last_flush: std::time::Instant::now(),
+            flush_min_wall: FLUSH_MIN_WALL,
             messages: 0,
             live: None,
         })
+    }
+
+    /// Flushes no more often than every `d` of wall time (default [`FLUSH_MIN_WALL`]).
+    pub fn with_flush_min_wall(mut self, d: std::time::Duration) -> McapLog {
+        self.flush_min_wall = d;
+        self
     }
 
     /// Also sends every message written to a live Foxglove server.
@@ -286,7 +304,8 @@ impl McapLog {
             .collect()
     }
 
-    /// Writes one message; flushes every [`FLUSH_EVERY_NS`] of simulated time.
+    /// Writes one message; flushes every [`FLUSH_EVERY_NS`] of simulated
+    /// time, at most every [`FLUSH_MIN_WALL`].
     pub fn write(&mut self, topic: Topic, step: u64, t_ns: i64, json: &[u8]) -> anyhow::Result<()> {
         let t = t_ns.max(0) as u64;
         self.w.write_to_known_channel(
@@ -302,9 +321,10 @@ impl McapLog {
         if let Some(l) = &mut self.live {
             l.send(topic.name(), t, json);
         }
-        if t >= self.next_flush_ns {
+        if t >= self.next_flush_ns && self.last_flush.elapsed() >= self.flush_min_wall {
             self.w.flush()?;
             self.next_flush_ns = (t / FLUSH_EVERY_NS + 1) * FLUSH_EVERY_NS;
+            self.last_flush = std::time::Instant::now();
         }
         Ok(())
     }
@@ -324,11 +344,41 @@ impl McapLog {
 }
 
 /// True when `path` is a complete MCAP file (summary and end magic readable).
+///
+/// Reads the file's tail only (the footer, then the summary section it
+/// points to), so that checking a 4-hour log costs kilobytes, not the log.
 pub fn is_complete(path: &Path) -> bool {
-    std::fs::read(path)
-        .ok()
-        .and_then(|b| mcap::Summary::read(&b).ok().flatten())
-        .is_some()
+    summary_section(path)
+        .is_some_and(|buf| mcap::read::LinearReader::sans_magic(&buf).all(|r| r.is_ok()))
+}
+
+/// The summary section of a finished MCAP file (the records between the
+/// summary start its footer names and the footer), read from the file's end.
+fn summary_section(path: &Path) -> Option<Vec<u8>> {
+    use std::io::{Read, Seek, SeekFrom};
+    // The footer record: opcode 0x02, length 20, summary start, summary
+    // offset start, summary CRC; then the magic.
+    const TAIL: u64 = 1 + 8 + 20 + 8;
+    let mut f = File::open(path).ok()?;
+    let len = f.metadata().ok()?.len();
+    if len < TAIL + 8 {
+        return None;
+    }
+    let mut tail = [0u8; TAIL as usize];
+    f.seek(SeekFrom::Start(len - TAIL)).ok()?;
+    f.read_exact(&mut tail).ok()?;
+    if &tail[29..] != mcap::MAGIC || tail[0] != 0x02 || tail[1..9] != 20u64.to_le_bytes() {
+        return None;
+    }
+    let start = u64::from_le_bytes(tail[9..17].try_into().ok()?);
+    let footer = len - TAIL;
+    if start == 0 || start > footer {
+        return None;
+    }
+    let mut buf = vec![0u8; (footer - start) as usize];
+    f.seek(SeekFrom::Start(start)).ok()?;
+    f.read_exact(&mut buf).ok()?;
+    Some(buf)
 }
 
 /// Rewrites a possibly unfinished MCAP file into a valid one: its metadata and
@@ -377,12 +427,40 @@ fn enumset_ignore_end() -> enumset::EnumSet<mcap::read::Options> {
 mod tests {
     use super::*;
 
+    /// 100 steps written at once (a run 1000 times faster than real time):
+    /// no chunk is cut before 100 ms of wall time, then one is at the next
+    /// half second of simulated time.
+    #[test]
+    fn a_fast_run_flushes_at_most_every_100_ms_of_wall_time() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.mcap");
+        let mut log = McapLog::create(&p, BTreeMap::new()).unwrap();
+        let write = |log: &mut McapLog, k: u64| {
+            let t = k as i64 * 50_000_000;
+            log.write(Topic::Control, k, t, br#"{"event":"x"}"#)
+                .unwrap();
+        };
+        for k in 0..100u64 {
+            write(&mut log, k);
+        }
+        let on_disk = |p: &Path| recover(p, &dir.path().join("r.mcap")).unwrap();
+        assert_eq!(on_disk(&p), 0, "nothing flushed within 100 ms");
+        std::thread::sleep(FLUSH_MIN_WALL);
+        write(&mut log, 100);
+        assert_eq!(on_disk(&p), 101, "flushed once 100 ms had passed");
+        std::mem::forget(log);
+    }
+
     #[test]
     fn a_killed_log_recovers_its_metadata_and_flushed_messages() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.mcap");
-        let mut log =
-            McapLog::create(&p, BTreeMap::from([("k".to_string(), "v".to_string())])).unwrap();
+        let meta = BTreeMap::from([("k".to_string(), "v".to_string())]);
+        // Written faster than real time: without the wall-time minimum, the
+        // flushes follow simulated time.
+        let mut log = McapLog::create(&p, meta)
+            .unwrap()
+            .with_flush_min_wall(std::time::Duration::ZERO);
         for k in 0..100u64 {
             log.write(
                 Topic::Control,

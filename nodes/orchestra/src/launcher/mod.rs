@@ -401,7 +401,10 @@ impl Ctx<'_> {
                 }
             })
             .collect();
-        let launcher = usage.get(LAUNCHER).map(|&(cpu_s, rss)| Process {
+        // The launcher's own figures now, after the log's end-of-run checks:
+        // its peak includes them.
+        let own = unrep_bus::proc_usage(std::process::id()).or(usage.get(LAUNCHER).copied());
+        let launcher = own.map(|(cpu_s, rss)| Process {
             node: LAUNCHER.into(),
             pid: std::process::id(),
             host: unrep_bus::host_name(),
