@@ -1,11 +1,12 @@
 //! Issue 23: every process's memory is bounded by the scenario's shape, not
-//! its length. The same scenario (unrep-full) 20 times longer, over zenoh:
+//! its length. The same scenario (unrep-full) 5 times longer, over zenoh:
 //! each process's peak resident memory, as the run's own summary.json
-//! reports it (the launcher's included), stays within a generous 1.5 times
-//! the short run's. Before the launcher stopped keeping per-step figures
-//! (and before the observers took batches, so that its queue no longer
-//! backs up), its peak grew by about 0.6 KB a step: 24 MB over these
-//! 40 000 steps, against about 20 MB for the short run.
+//! reports it (the launcher's taken after its end-of-run checks), stays
+//! within a generous 1.5 times the short run's. The short run is longer than
+//! a node's history ring (16 384 outputs, which fills in its first 820 s),
+//! so both hold the same shape. Before the launcher stopped keeping
+//! per-step figures and the observers took batches, its peak grew by about
+//! 0.6 KB a step (58 MB over these 100 000 steps).
 
 mod common;
 
@@ -40,17 +41,22 @@ fn peaks(duration_s: f64, dir: &std::path::Path) -> Vec<(String, f64)> {
 }
 
 #[test]
-fn every_process_keeps_its_memory_over_a_run_20_times_longer() {
+fn every_process_keeps_its_memory_over_a_run_5_times_longer() {
     let dir = tempfile::tempdir().unwrap();
-    let short = peaks(100.0, dir.path());
-    let long = peaks(2000.0, dir.path());
-    assert_eq!(short.len(), 6, "4 nodes, the recorder and the launcher: {short:?}");
+    let short = peaks(1000.0, dir.path());
+    let long = peaks(5000.0, dir.path());
+    assert_eq!(
+        short.len(),
+        6,
+        "4 nodes, the recorder and the launcher: {short:?}"
+    );
     assert!(short.iter().any(|(n, _)| n == "launcher"));
+    eprintln!("peak RSS [MB], 20 000 steps: {short:?}\n100 000 steps: {long:?}");
     for ((n, a), (m, b)) in short.iter().zip(&long) {
         assert_eq!(n, m);
         assert!(
             *b <= 1.5 * a,
-            "{n}: peak {b:.1} MB over 40 000 steps against {a:.1} MB over 2000"
+            "{n}: peak {b:.1} MB over 100 000 steps against {a:.1} MB over 20 000"
         );
     }
 }
