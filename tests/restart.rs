@@ -211,9 +211,20 @@ fn a_node_that_crashes_at_the_same_step_every_time_fails_after_its_restarts() {
     assert!(err.contains("(restart 3 of 3)"), "{err}");
     assert!(err.contains("node `controller`"), "{err}");
     assert!(err.contains("after 3 restarts"), "{err}");
-    // The controller dies before its step 300, the run's completion a step or two behind.
+    // The controller dies before its step 300. The run's completion, which
+    // the message names, is behind it by what the launcher had not yet
+    // received: the dead process's last batch (at most 20 ms of outputs,
+    // and 256 of them) is gone with it. It is past the snapshot at step 200.
+    let failure = err.lines().last().unwrap_or_default();
+    let step: u64 = failure
+        .split("(step ")
+        .nth(1)
+        .and_then(|r| r.split(')').next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("no step in: {err}"));
+    assert!((200..300).contains(&step), "{err}");
     assert!(
-        err.contains("at t = 14.") && err.contains("(step 29"),
+        failure.contains("left the run") || failure.contains("exited"),
         "{err}"
     );
     for k in 1..=3 {

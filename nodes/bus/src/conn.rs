@@ -710,3 +710,27 @@ impl Conn {
         Ok(p)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A batch is its outputs, each a u32 LE length then its bytes: three
+    /// outputs (one empty) frame into 4+3 + 4+0 + 4+5 bytes and come back
+    /// in order; a batch cut anywhere inside a frame is malformed.
+    #[test]
+    fn batches_frame_and_unframe_their_outputs_in_order() {
+        let mut b = vec![];
+        for o in [&b"abc"[..], b"", b"{\"k\":1}"] {
+            frame(&mut b, o);
+        }
+        assert_eq!(b.len(), 7 + 4 + 4 + 7);
+        assert_eq!(&b[..4], &3u32.to_le_bytes());
+        let outs = unframe(&b).unwrap();
+        assert_eq!(outs, vec![&b"abc"[..], b"", b"{\"k\":1}"]);
+        assert_eq!(unframe(&[]).unwrap(), Vec::<&[u8]>::new());
+        for cut in [1, 3, 5, b.len() - 1] {
+            assert!(unframe(&b[..cut]).is_none(), "cut at {cut}");
+        }
+    }
+}

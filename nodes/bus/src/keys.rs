@@ -180,6 +180,22 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_token_says_whether_its_process_publishes_batches() {
+        let k = Keys::new("r1");
+        let plain = k.alive("plant", 7, "h");
+        let batching = k.alive_as("plant", 7, "h", true);
+        assert_eq!(
+            k.parse_alive(&batching),
+            Some(("plant".into(), 7, "h".into()))
+        );
+        assert!(!batches(k.parse_instance(&plain)));
+        assert!(batches(k.parse_instance(&batching)));
+        assert_eq!(k.parse_instance(&batching), format!("{}.b", instance()));
+        // The Python controller's token has no instance at all.
+        assert!(!batches(k.parse_instance("unrep/r1/alive/controller/9/h")));
+    }
+
+    #[test]
     fn keys_are_scoped_by_run() {
         let k = Keys::new("r1");
         assert_eq!(k.out("plant"), "unrep/r1/out/plant");

@@ -16,12 +16,13 @@
 //!
 //! | key | payload | from -> to |
 //! |---|---|---|
-//! | `alive/<node>/<pid>/<host>/<instance>` | liveliness token (the instance id tells a restarted container's process, same pid and host, from the old one) | every process |
+//! | `alive/<node>/<pid>/<host>/<instance>` | liveliness token (the instance id tells a restarted container's process, same pid and host, from the old one; `.b` at its end: the process publishes batches) | every process |
 //! | `ctl/start` | `Start` (JSON) | launcher -> every node |
 //! | `ctl/stop` | `Stop` (JSON) | launcher -> every node |
 //! | `ctl/grant` | `Grant` (JSON), real-time runs only | launcher -> every node |
 //! | `ctl/failed/<node>` | `Failed` (JSON) | a node that failed -> launcher |
-//! | `out/<node>` | the node's message (JSON, `unrep_msgs` types) | node -> consumers, launcher, recorder |
+//! | `out/<node>` | the node's message (JSON, `unrep_msgs` types) | node -> consumers (observers: of a node without batches) |
+//! | `batch/<node>` | the node's outputs since its last batch, each a u32 LE length then its JSON ([`conn::frame`]) | node -> launcher, recorder |
 //! | `hist/<node>?step=K` | queryable: the node's output of step K, again | node -> whoever missed it |
 //! | `snap/<node>` | `NodeSnapshot` (JSON) every checkpoint, at the end, when stopped | node -> recorder |
 //! | `hb/<node>` | [`Heartbeat`] (JSON) every 250 ms | every process -> launcher (nodes follow the launcher's) |

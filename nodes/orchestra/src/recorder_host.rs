@@ -30,8 +30,13 @@ pub struct Recording {
     log: McapLog,
     scene: Scene,
     store: Store,
-    /// Every output written, so one that arrives twice (asked for again) is written once.
+    /// Every output taken, so one that arrives twice (asked for again) is written once.
     seen: Seen,
+    /// Outputs taken but not yet written, by (step, node): the log is
+    /// written in step order although the nodes' batches arrive one node
+    /// at a time. A step is written once every node's outputs before it
+    /// have arrived (or at the stop).
+    pending: BTreeMap<(u64, usize), (&'static str, Msg, Vec<u8>)>,
     pub written: u64,
     /// How many node outputs the run makes (fewer when it ends early).
     pub expected: u64,
@@ -117,6 +122,7 @@ impl Recording {
             scene: Scene::new(&s),
             store: Store::default(),
             seen,
+            pending: BTreeMap::new(),
             written: 0,
             expected: outputs_upto(&s, s.steps()) - before,
             before,
@@ -161,16 +167,44 @@ impl Recording {
             }
         };
         let t = msg.time();
+        self.store.prune(node, t.step);
         if !self.seen.see(node, t.step, p) {
             return Ok(());
         }
-        let topic = Topic::for_node(node).expect("compute node");
-        self.log.write(topic, t.step, t.t_ns, bytes)?;
-        self.written += 1;
-        if let Msg::Plant(p) = msg {
-            self.ship(t.step, t.t_ns, &p)?;
+        let i = NODE_NAMES
+            .iter()
+            .position(|n| *n == node)
+            .expect("compute node");
+        self.pending
+            .insert((t.step, i), (NODE_NAMES[i], msg, bytes.to_vec()));
+        self.write_ready(self.stop.is_some())
+    }
+
+    /// Writes the outputs taken, in step order, up to the first step some
+    /// node's output before it is still missing for (`all`: every one).
+    fn write_ready(&mut self, all: bool) -> anyhow::Result<()> {
+        let upto = if all {
+            u64::MAX
+        } else {
+            NODE_NAMES
+                .iter()
+                .map(|n| self.seen.next(n))
+                .min()
+                .unwrap_or(0)
+        };
+        while let Some(entry) = self.pending.first_entry() {
+            if entry.key().0 >= upto {
+                break;
+            }
+            let (node, msg, bytes) = entry.remove();
+            let t = msg.time();
+            let topic = Topic::for_node(node).expect("compute node");
+            self.log.write(topic, t.step, t.t_ns, &bytes)?;
+            self.written += 1;
+            if let Msg::Plant(p) = msg {
+                self.ship(t.step, t.t_ns, &p)?;
+            }
         }
-        self.store.prune(node, t.step);
         Ok(())
     }
 
@@ -257,6 +291,7 @@ impl Recording {
     /// and so does every output up to the stop's last step when it names
     /// one (a collision or a signal ended the run there).
     pub fn stopped(&mut self, msg: Stop, now: Instant) -> anyhow::Result<()> {
+        self.write_ready(true)?;
         self.control("stop", LAUNCHER, &msg.reason)?;
         let last = self.s.steps();
         if let Some(k) = msg.last_step {
@@ -304,6 +339,7 @@ impl Recording {
 
     /// Writes the closing record and finishes the file.
     pub fn finish(mut self) -> anyhow::Result<()> {
+        self.write_ready(true)?;
         let lost = self.expected.saturating_sub(self.written);
         let detail = format!(
             "{} node messages, {lost} missing, {} refused, {} snapshots",
@@ -648,9 +684,12 @@ mod tests {
                 }
             }
         }
-        // A second copy (asked again, crossed the original) is written once.
+        // A second copy (asked again, crossed the original) is taken once.
         rec.record("plant", &bytes("plant", &steps[3])).unwrap();
-        assert_eq!(rec.written, rec.expected - 2);
+        assert_eq!(rec.written + rec.pending.len() as u64, rec.expected - 2);
+        // The log is in step order: written up to the gap (steps 0 to 6,
+        // the sensor's at 0, 2, 4, 6), the rest held until it is filled.
+        assert_eq!(rec.written, 3 * 7 + 4);
         assert!(
             rec.to_ask(false).is_empty(),
             "nothing is known lost before the launcher says"
@@ -662,6 +701,7 @@ mod tests {
         );
         rec.record("disturbance", &bytes("disturbance", &steps[7]))
             .unwrap();
+        assert_eq!(rec.written, 3 * 8 + 4, "step 7 written, 8 waits");
         let t0 = Instant::now();
         let ok = Stop {
             ok: true,
@@ -669,6 +709,7 @@ mod tests {
             last_step: None,
         };
         rec.stopped(ok, t0).unwrap();
+        assert_eq!(rec.written, rec.expected - 1, "at the stop, all it has");
         assert_eq!(rec.to_ask(true), vec![("disturbance", 8)]);
         assert!(!rec.finished(t0 + Duration::from_secs(2)));
         assert!(

@@ -132,6 +132,10 @@ impl Seen {
     pub fn start_at(&mut self, node: &str, step: u64) {
         self.by_node.entry(node.to_string()).or_default().0 = step;
     }
+    /// The first step of `node` not yet seen: every one before it has been.
+    pub fn next(&self, node: &str) -> u64 {
+        self.by_node.get(node).map_or(0, |(n, _)| *n)
+    }
     /// The latest step of `node` that has arrived.
     pub fn latest(&self, node: &str) -> Option<u64> {
         let (next, ahead) = self.by_node.get(node)?;

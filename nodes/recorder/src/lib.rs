@@ -10,11 +10,8 @@
 //! `[geo]` table), the same positions the NMEA bridge sends.
 //!
 //! The writer finishes a chunk and hands it to the OS every half simulated
-//! second ([`FLUSH_EVERY_NS`]) but no more often than every
-//! [`FLUSH_MIN_WALL`] of wall time (a run faster than real time would
-//! otherwise cut a chunk every 10 steps), so a killed recorder loses at most
-//! that much (plus what it had not yet received when it died), and a
-//! restarted one records it again;
+//! second ([`FLUSH_EVERY_NS`]), so a killed recorder loses at most that much
+//! (plus what it had not yet received when it died);
 //! [`recover`] rewrites an unfinished file into a valid one.
 
 use anyhow::Context;
@@ -31,8 +28,6 @@ pub mod scene;
 pub use unrep_msgs::geo::M_PER_FT;
 /// Simulated time between flushes [ns].
 pub const FLUSH_EVERY_NS: u64 = 500_000_000;
-/// Wall time between flushes, at least.
-pub const FLUSH_MIN_WALL: std::time::Duration = std::time::Duration::from_millis(100);
 
 /// Channels of a run log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -237,8 +232,6 @@ pub struct McapLog {
     w: Writer<BufWriter<File>>,
     channels: BTreeMap<Topic, u16>,
     next_flush_ns: u64,
-    last_flush: std::time::Instant,
-    flush_min_wall: std::time::Duration,
     messages: u64,
     live: Option<live::Live>,
 }
@@ -270,17 +263,9 @@ impl McapLog {
             w,
             channels,
             next_flush_ns: FLUSH_EVERY_NS,
-            last_flush: std::time::Instant::now(),
-            flush_min_wall: FLUSH_MIN_WALL,
             messages: 0,
             live: None,
         })
-    }
-
-    /// Flushes no more often than every `d` of wall time (default [`FLUSH_MIN_WALL`]).
-    pub fn with_flush_min_wall(mut self, d: std::time::Duration) -> McapLog {
-        self.flush_min_wall = d;
-        self
     }
 
     /// Also sends every message written to a live Foxglove server.
@@ -304,8 +289,7 @@ impl McapLog {
             .collect()
     }
 
-    /// Writes one message; flushes every [`FLUSH_EVERY_NS`] of simulated
-    /// time, at most every [`FLUSH_MIN_WALL`].
+    /// Writes one message; flushes every [`FLUSH_EVERY_NS`] of simulated time.
     pub fn write(&mut self, topic: Topic, step: u64, t_ns: i64, json: &[u8]) -> anyhow::Result<()> {
         let t = t_ns.max(0) as u64;
         self.w.write_to_known_channel(
@@ -321,10 +305,9 @@ impl McapLog {
         if let Some(l) = &mut self.live {
             l.send(topic.name(), t, json);
         }
-        if t >= self.next_flush_ns && self.last_flush.elapsed() >= self.flush_min_wall {
+        if t >= self.next_flush_ns {
             self.w.flush()?;
             self.next_flush_ns = (t / FLUSH_EVERY_NS + 1) * FLUSH_EVERY_NS;
-            self.last_flush = std::time::Instant::now();
         }
         Ok(())
     }
@@ -427,40 +410,12 @@ fn enumset_ignore_end() -> enumset::EnumSet<mcap::read::Options> {
 mod tests {
     use super::*;
 
-    /// 100 steps written at once (a run 1000 times faster than real time):
-    /// no chunk is cut before 100 ms of wall time, then one is at the next
-    /// half second of simulated time.
-    #[test]
-    fn a_fast_run_flushes_at_most_every_100_ms_of_wall_time() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("a.mcap");
-        let mut log = McapLog::create(&p, BTreeMap::new()).unwrap();
-        let write = |log: &mut McapLog, k: u64| {
-            let t = k as i64 * 50_000_000;
-            log.write(Topic::Control, k, t, br#"{"event":"x"}"#)
-                .unwrap();
-        };
-        for k in 0..100u64 {
-            write(&mut log, k);
-        }
-        let on_disk = |p: &Path| recover(p, &dir.path().join("r.mcap")).unwrap();
-        assert_eq!(on_disk(&p), 0, "nothing flushed within 100 ms");
-        std::thread::sleep(FLUSH_MIN_WALL);
-        write(&mut log, 100);
-        assert_eq!(on_disk(&p), 101, "flushed once 100 ms had passed");
-        std::mem::forget(log);
-    }
-
     #[test]
     fn a_killed_log_recovers_its_metadata_and_flushed_messages() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.mcap");
-        let meta = BTreeMap::from([("k".to_string(), "v".to_string())]);
-        // Written faster than real time: without the wall-time minimum, the
-        // flushes follow simulated time.
-        let mut log = McapLog::create(&p, meta)
-            .unwrap()
-            .with_flush_min_wall(std::time::Duration::ZERO);
+        let mut log =
+            McapLog::create(&p, BTreeMap::from([("k".to_string(), "v".to_string())])).unwrap();
         for k in 0..100u64 {
             log.write(
                 Topic::Control,
