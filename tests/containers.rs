@@ -312,12 +312,24 @@ fn the_readmes_distributed_run_with_the_router_and_two_nodes_in_containers_survi
     // test's network namespace, where the containers' network is).
     let out = dir.path().join("deck1");
     let connect = format!("tcp/{router_ip}:7447");
+    // The plant's container comes back by podman's restart policy, which
+    // on a loaded machine (a CI runner building beside it) has taken more
+    // than the scenario's 10 s of partition grace: 30 s here. The grace is
+    // no part of the state hash.
+    let scenario = dir.path().join("unrep-full-grace30.toml");
+    let text = common::scenario_text("unrep-full");
+    assert!(text.contains("partition_grace_s = 10.0"));
+    std::fs::write(
+        &scenario,
+        text.replace("partition_grace_s = 10.0", "partition_grace_s = 30.0"),
+    )
+    .unwrap();
     let launcher = sb
         .cmd(env!("CARGO_BIN_EXE_unrep"))
         .current_dir(&root)
         .args([
             "run",
-            "config/scenarios/unrep-full.toml",
+            scenario.to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
             "--run-id",
