@@ -125,8 +125,11 @@ fn check_log(dir: &Path, message: &str) {
         last_s > 1.0,
         "the log holds the run up to the failure ({last_s} s)"
     );
+    // The recorder finishes a chunk every FLUSH_EVERY_NS (2 s) of simulated
+    // time: a killed one loses at most that, and the step before the boundary.
+    let flush_s = unrep_recorder::FLUSH_EVERY_NS as f64 * 1e-9;
     assert!(
-        last_s >= t - 1.01,
+        last_s >= t - flush_s - 0.06,
         "log reaches {last_s} s, failure at {t} s"
     );
 }

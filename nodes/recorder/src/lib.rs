@@ -9,9 +9,13 @@
 //! through the run's WGS-84 placement (`unrep_msgs::geo`, the scenario's
 //! `[geo]` table), the same positions the NMEA bridge sends.
 //!
-//! The writer finishes a chunk and hands it to the OS every half simulated
-//! second ([`FLUSH_EVERY_NS`]), so a killed recorder loses at most that much
-//! (plus what it had not yet received when it died);
+//! The writer finishes a chunk and hands it to the OS every 2 simulated
+//! seconds ([`FLUSH_EVERY_NS`]), so a killed recorder loses at most that
+//! much (plus what it had not yet received when it died; a restarted one
+//! records it again). Each chunk leaves an index in the writer's memory
+//! until the summary is written: a chunk every half second made a 4-hour
+//! run's recorder 1.31 times its 15-minute peak, every second 1.21 times
+//! (docs/performance.md);
 //! [`recover`] rewrites an unfinished file into a valid one.
 
 use anyhow::Context;
@@ -27,7 +31,7 @@ pub mod scene;
 
 pub use unrep_msgs::geo::M_PER_FT;
 /// Simulated time between flushes [ns].
-pub const FLUSH_EVERY_NS: u64 = 500_000_000;
+pub const FLUSH_EVERY_NS: u64 = 2_000_000_000;
 
 /// Channels of a run log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -430,7 +434,7 @@ mod tests {
         assert!(!is_complete(&p));
         let q = dir.path().join("b.mcap");
         let n = recover(&p, &q).unwrap();
-        // Flushed at 1 s, 2 s, ..., 4 s: the messages of steps 0..=80 are on disk.
+        // Flushed at 2 s and 4 s: the messages of steps 0..=80 are on disk.
         assert!(n >= 81, "recovered {n}");
         assert!(is_complete(&q));
         let buf = std::fs::read(&q).unwrap();
