@@ -182,7 +182,9 @@ impl Batcher {
         if self.count == 0 {
             return Ok(());
         }
-        let bytes = std::mem::take(&mut self.held);
+        // The next batch starts with room for one the size of this one.
+        let room = self.held.len();
+        let bytes = std::mem::replace(&mut self.held, Vec::with_capacity(room));
         self.count = 0;
         self.since = None;
         z(self.publisher.put(bytes).wait())
@@ -282,6 +284,37 @@ fn follow(
     })
 }
 
+/// An observer's subscription to every node's batches: each output of a
+/// batch an [`Event::Out`], in order; `count` counts the batches.
+fn observe_batches(
+    session: &zenoh::Session,
+    keys: &Keys,
+    sink: &Sink,
+    count: &Arc<AtomicU64>,
+) -> anyhow::Result<zenoh::pubsub::Subscriber<()>> {
+    let (k, sink, count) = (keys.clone(), sink.clone(), count.clone());
+    z(session
+        .declare_subscriber(keys.batch_all())
+        .callback(move |s| {
+            let Some(node) = k.suffix(s.key_expr().as_str(), "batch") else {
+                return;
+            };
+            count.fetch_add(1, Ordering::Relaxed);
+            let b = s.payload().to_bytes();
+            let Some(outs) = unframe(&b) else {
+                tracing::warn!("ignored a malformed batch on batch/{node}");
+                return;
+            };
+            for o in outs {
+                sink(Event::Out {
+                    node: node.to_string(),
+                    bytes: o.to_vec(),
+                });
+            }
+        })
+        .wait())
+}
+
 /// The subscriptions of process `name`: the outputs it reads (all when
 /// `None`), the control keys, the heartbeats it follows and liveliness.
 /// An observer of every output (the launcher, the recorder) also follows
@@ -300,29 +333,7 @@ fn subscriptions(
         subs.push(follow(session, keys, n, sink)?);
     }
     if outputs.is_none() {
-        // An observer: every node's outputs, a batch at a time.
-        let (k, to, count) = (keys.clone(), sink.clone(), batches.clone());
-        subs.push(z(session
-            .declare_subscriber(keys.batch_all())
-            .callback(move |s| {
-                let Some(node) = k.suffix(s.key_expr().as_str(), "batch") else {
-                    return;
-                };
-                count.fetch_add(1, Ordering::Relaxed);
-                let b = s.payload().to_bytes();
-                match unframe(&b) {
-                    Some(outs) => {
-                        for o in outs {
-                            to(Event::Out {
-                                node: node.to_string(),
-                                bytes: o.to_vec(),
-                            });
-                        }
-                    }
-                    None => tracing::warn!("ignored a malformed batch on batch/{node}"),
-                }
-            })
-            .wait())?);
+        subs.push(observe_batches(session, keys, sink, batches)?);
         let k = keys.clone();
         subs.push(subscribe(session, keys.snap_all(), sink, move |s| {
             let node = k.suffix(s.key_expr().as_str(), "snap")?.to_string();
@@ -423,13 +434,7 @@ impl Conn {
         cfg: &serde_json::Value,
         outputs: Option<&[&str]>,
     ) -> anyhow::Result<Conn> {
-        let (tx, rx) = channel::<Event>();
-        let sink: Sink = Arc::new(move |e| {
-            let _ = tx.send(e);
-        });
-        let mut c = Conn::open_inner(name, run_id, cfg, outputs, sink, false)?;
-        c.rx = Some(rx);
-        Ok(c)
+        Conn::open_queued(name, run_id, cfg, outputs, false)
     }
 
     /// [`Conn::open`] for a compute node that publishes its outputs in
@@ -441,11 +446,21 @@ impl Conn {
         cfg: &serde_json::Value,
         outputs: &[&str],
     ) -> anyhow::Result<Conn> {
+        Conn::open_queued(name, run_id, cfg, Some(outputs), true)
+    }
+
+    fn open_queued(
+        name: &str,
+        run_id: &str,
+        cfg: &serde_json::Value,
+        outputs: Option<&[&str]>,
+        batches: bool,
+    ) -> anyhow::Result<Conn> {
         let (tx, rx) = channel::<Event>();
         let sink: Sink = Arc::new(move |e| {
             let _ = tx.send(e);
         });
-        let mut c = Conn::open_inner(name, run_id, cfg, Some(outputs), sink, true)?;
+        let mut c = Conn::open_inner(name, run_id, cfg, outputs, sink, batches)?;
         c.rx = Some(rx);
         Ok(c)
     }

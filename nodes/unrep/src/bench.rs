@@ -405,8 +405,12 @@ pub struct Plan {
     pub helics: Result<Helics, String>,
 }
 
-/// One repetition of unrep over zenoh and in process.
-fn unrep_rep(s: &ResolvedScenario, local: bus::Local) -> anyhow::Result<Rep> {
+/// One repetition of unrep over zenoh and in process, beside `floor`.
+fn unrep_rep(
+    s: &ResolvedScenario,
+    local: bus::Local,
+    floor: crate::floor::FloorRun,
+) -> anyhow::Result<Rep> {
     let dir = tempfile::tempdir()?;
     let opts = crate::launcher::Options {
         local,
@@ -424,8 +428,8 @@ fn unrep_rep(s: &ResolvedScenario, local: bus::Local) -> anyhow::Result<Rep> {
     let cpu_s: f64 = all.clone().filter_map(|p| p.cpu_s).sum();
     let peak_rss_mb = all.filter_map(|p| p.peak_rss_mb).fold(0.0, f64::max);
     Ok(Rep {
-        floor_step_us: f64::NAN,
-        floor_cpu_us_per_step: f64::NAN,
+        floor_step_us: floor.step_us,
+        floor_cpu_us_per_step: floor.cpu_us_per_step,
         lockstep_step_us: z.lockstep_wall_s * 1e6 / steps,
         run_wall_s,
         cpu_us_per_step: cpu_s * 1e6 / steps,
@@ -455,9 +459,7 @@ pub fn run(base: &ResolvedScenario, plan: &Plan, progress: bool) -> anyhow::Resu
         say(rep, "the floor, 4 processes");
         let floor = crate::floor::run(plan.steps, plan.local)?;
         say(rep, "unrep over zenoh, 6 processes, then in process");
-        let mut r = unrep_rep(&s, plan.local)?;
-        r.floor_step_us = floor.step_us;
-        r.floor_cpu_us_per_step = floor.cpu_us_per_step;
+        let mut r = unrep_rep(&s, plan.local, floor)?;
         if let Ok(h) = &plan.helics {
             say(rep, &format!("HELICS, {} steps", h.steps));
             r.helics_step_us = Some(h.run()?);

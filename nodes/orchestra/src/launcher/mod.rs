@@ -403,8 +403,7 @@ impl Ctx<'_> {
             .collect();
         // The launcher's own figures now, after the log's end-of-run checks:
         // its peak includes them.
-        let own = unrep_bus::proc_usage(std::process::id()).or(usage.get(LAUNCHER).copied());
-        let launcher = own.map(|(cpu_s, rss)| Process {
+        let launcher = unrep_bus::proc_usage(std::process::id()).map(|(cpu_s, rss)| Process {
             node: LAUNCHER.into(),
             pid: std::process::id(),
             host: unrep_bus::host_name(),
@@ -467,7 +466,7 @@ struct EventLoop<'a> {
     usage: std::cell::RefCell<Usage>,
 }
 
-/// CPU time [s] and peak resident memory [MB] by member (and the launcher).
+/// CPU time [s] and peak resident memory [MB] by member.
 type Usage = std::collections::BTreeMap<String, (f64, f64)>;
 
 impl EventLoop<'_> {
@@ -570,9 +569,6 @@ impl EventLoop<'_> {
                     u.insert(node.clone(), x);
                 }
             }
-        }
-        if let Some(x) = unrep_bus::proc_usage(std::process::id()) {
-            u.insert(LAUNCHER.to_string(), x);
         }
     }
 

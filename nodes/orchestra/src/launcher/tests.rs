@@ -205,6 +205,7 @@ fn joining_becomes_running_once_every_member_is_up_and_early_outputs_count() {
 fn a_complete_run_stops_ok_waits_for_the_recorder_then_reaps() {
     let mut sc = Script::new(None);
     sc.join_all();
+    sc.at(700);
     sc.deliver(0, 41, &[]);
     assert!(matches!(sc.m.state, State::Stopping { ok: true, .. }));
     let stop = sc.stop().unwrap();
@@ -239,7 +240,12 @@ fn a_complete_run_stops_ok_waits_for_the_recorder_then_reaps() {
     }
     assert_eq!(sc.m.completion.state_hash(), r.state_hash());
     assert_eq!(sc.m.completion.tracker.rows(), 41);
-    assert!(sc.m.lockstep_wall_s() >= 0.0);
+    // Started at 0 ms, every step complete at 700 ms.
+    assert!(
+        (sc.m.lockstep_wall_s() - 0.7).abs() < 1e-9,
+        "{}",
+        sc.m.lockstep_wall_s()
+    );
 }
 
 #[test]
