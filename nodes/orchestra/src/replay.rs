@@ -273,9 +273,40 @@ struct Stage<'a> {
     live: &'a str,
     conn: Conn,
     _tokens: Vec<zenoh::liveliness::LivelinessToken>,
+    _histories: Vec<zenoh::query::Queryable<()>>,
     pubs: BTreeMap<&'static str, zenoh::pubsub::Publisher<'static>>,
     children: Vec<(String, std::process::Child)>,
     child_cfg: PathBuf,
+}
+
+/// A replayed node's history, `hist/<node>?step=K`, answered from the log,
+/// as a node answers from its ring: an observer that missed an output (the
+/// recorder follows a member that sends no batches only once it has seen
+/// it join, so the first outputs can pass it by) asks for it again.
+fn serve_history(
+    conn: &Conn,
+    node: &str,
+    log: &Log,
+) -> anyhow::Result<zenoh::query::Queryable<()>> {
+    let logged: BTreeMap<u64, Vec<u8>> = log
+        .outputs
+        .range((node.to_string(), 0)..=(node.to_string(), u64::MAX))
+        .map(|((_, k), (_, bytes))| (*k, bytes.clone()))
+        .collect();
+    unrep_bus::z(
+        conn.session
+            .declare_queryable(conn.keys.hist(node))
+            .callback(move |q| {
+                let step = q
+                    .parameters()
+                    .get("step")
+                    .and_then(|x| x.parse::<u64>().ok());
+                if let Some(bytes) = step.and_then(|k| logged.get(&k)) {
+                    let _ = q.reply(q.key_expr().clone(), bytes.clone()).wait();
+                }
+            })
+            .wait(),
+    )
 }
 
 /// Field differences of the live node from the log: max, sum of squares, first step.
@@ -290,12 +321,13 @@ impl<'a> Stage<'a> {
         let conn = Conn::open(LAUNCHER, &run_id, &cfg, Some(&[live]))?;
         // The replayed nodes join under their own names, so the live node sees a full run.
         let host = unrep_bus::host_name();
-        let (mut tokens, mut pubs) = (vec![], BTreeMap::new());
+        let (mut tokens, mut histories, mut pubs) = (vec![], vec![], BTreeMap::new());
         for n in NODE_NAMES.iter().filter(|n| **n != live) {
             let key = conn.keys.alive(n, std::process::id(), &host);
             tokens.push(unrep_bus::z(
                 conn.session.liveliness().declare_token(key).wait(),
             )?);
+            histories.push(serve_history(&conn, n, log)?);
             pubs.insert(
                 *n,
                 conn.lockstep_publisher(&conn.keys.out(n), Duration::ZERO)?,
@@ -307,6 +339,7 @@ impl<'a> Stage<'a> {
             live,
             conn,
             _tokens: tokens,
+            _histories: histories,
             pubs,
             children: vec![],
             child_cfg,
@@ -423,6 +456,8 @@ impl<'a> Stage<'a> {
                     _ => {}
                 }
             }
+            // Every step before k is complete: the recorder asks for what it lacks below it.
+            self.conn.set_beat(k);
             if k <= last {
                 self.publish(k)?;
             }
