@@ -410,6 +410,13 @@ pub struct Scenario {
     /// starts it with the run.
     #[serde(default)]
     pub nmea: Option<Nmea>,
+    /// A replenishment group (docs/group.md): one table per ship; none: the
+    /// two-ship scenario of `[supply]`, `[receiver]` and `[station]`.
+    #[serde(default, rename = "ship", skip_serializing_if = "Vec::is_empty")]
+    pub ships: Vec<crate::group::ShipSpec>,
+    /// The group's plan: course and speed changes, a breakaway.
+    #[serde(default, skip_serializing_if = "crate::group::GroupPlan::is_default")]
+    pub group: crate::group::GroupPlan,
 }
 
 fn one() -> u64 {
@@ -1060,6 +1067,9 @@ pub struct ResolvedScenario {
     pub supply_hull_file: PathBuf,
     /// The supply hull file's text, recorded verbatim in logs.
     pub supply_hull_text: String,
+    /// The ships of a group, hulls read (empty: the two-ship case).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ships: Vec<crate::group::ResolvedShip>,
 }
 
 impl ResolvedScenario {
@@ -1133,16 +1143,51 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &Path) -> Result<T, Con
 /// Reads and validates a hull file.
 pub fn load_hull(path: &Path) -> Result<(Hull, String), ConfigError> {
     let text = read(path)?;
-    let hull: Hull = parse_toml(&text, path)?;
-    hull.validate(path)?;
-    Ok((hull, text))
+    Ok((parse_hull(&text, path)?, text))
+}
+
+/// Parses and validates a hull from its text (`file` names it in errors).
+pub fn parse_hull(text: &str, file: &Path) -> Result<Hull, ConfigError> {
+    let hull: Hull = parse_toml(text, file)?;
+    hull.validate(file)?;
+    Ok(hull)
 }
 
 /// Parses and validates a supply hull from its text (`file` names it in errors).
+/// A full hull file (one with an `[engine]` table, which a ship of a group
+/// needs to be a plant) serves as a supply hull too: its length overall is
+/// `wind.length_oa_ft`.
 pub fn parse_supply_hull(text: &str, file: &Path) -> Result<SupplyHull, ConfigError> {
-    let hull: SupplyHull = parse_toml(text, file)?;
+    let full = text
+        .parse::<toml::Table>()
+        .is_ok_and(|t| t.contains_key("engine"));
+    let hull = if full {
+        SupplyHull::from(&parse_hull(text, file)?)
+    } else {
+        parse_toml(text, file)?
+    };
     hull.validate(file)?;
     Ok(hull)
+}
+
+impl From<&Hull> for SupplyHull {
+    fn from(h: &Hull) -> SupplyHull {
+        SupplyHull {
+            name: h.name.clone(),
+            source: h.source.clone(),
+            principal: SupplyPrincipal {
+                length_ft: h.wind.length_oa_ft,
+                beam_ft: h.principal.beam_ft,
+                draft_ft: h.principal.draft_ft,
+                displacement_lt: h.principal.displacement_lt,
+            },
+            stations: SupplyStations {
+                x_ft: h.stations.x_ft.clone(),
+                section_area_ft2: h.stations.section_area_ft2.clone(),
+                beam_ft: h.stations.beam_ft.clone(),
+            },
+        }
+    }
 }
 
 /// Reads and validates a supply hull file.
@@ -1186,7 +1231,18 @@ pub fn load_scenario(
             )
         }
     };
+    let ships = crate::group::resolve_ships(
+        &scenario,
+        path,
+        (&hull, &hull_file, &hull_text),
+        scenario
+            .supply
+            .hull
+            .is_some()
+            .then_some(supply_hull_file.as_path()),
+    )?;
     Ok(ResolvedScenario {
+        ships,
         scenario,
         scenario_file: path.to_path_buf(),
         hull,
@@ -1480,6 +1536,7 @@ impl Scenario {
         self.validate_conning_officer(&c)?;
         self.validate_periods_and_network(&c)?;
         self.validate_geo(&c)?;
+        crate::group::validate(self, file)?;
         match &self.nmea {
             Some(n) => self.validate_nmea(&c, n),
             None if self.controller == "nmea" => Err(c.fail(

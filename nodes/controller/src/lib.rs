@@ -5,6 +5,7 @@
 //! root-locus engine loop of Ch. IV B. Input at step k: the measurement of
 //! step k-1.
 
+pub mod autopilot;
 pub mod guidance;
 pub mod lqg;
 pub mod riccati;
@@ -98,6 +99,8 @@ pub enum Controller {
     ConningOfficer(ConningOfficer),
     StationKeeper(station_keeper::StationKeeper),
     Lqg(Box<lqg::Lqg>),
+    /// The control ship of a group (docs/group.md).
+    Autopilot(autopilot::Autopilot),
 }
 
 impl Controller {
@@ -110,6 +113,7 @@ impl Controller {
             "lqg" => lqg::Lqg::new(s)
                 .map(|c| Controller::Lqg(Box::new(c)))
                 .map_err(|e| format!("the LQG design failed: {e}")),
+            unrep_msgs::group::AUTOPILOT => Ok(Controller::Autopilot(autopilot::Autopilot::new(s))),
             other => Err(format!(
                 "controller `{other}` runs as its own process: use `unrep run` (zenoh) and start it by hand"
             )),
@@ -146,6 +150,7 @@ impl Node for Controller {
             Controller::ConningOfficer(c) => c.step(time, m),
             Controller::StationKeeper(c) => c.step(time, m),
             Controller::Lqg(c) => c.step(time, m),
+            Controller::Autopilot(c) => c.step(time, m),
         }
     }
 }

@@ -92,6 +92,83 @@ pub fn check(s: &ResolvedScenario) -> Result<(), ConfigError> {
     Ok(())
 }
 
+/// A group's ships (docs/group.md): each receiver and the lifeguard
+/// against the control ship as [`check`] has it (its view), and every two
+/// of them at their starts and stations. Errors name the ship's table.
+pub fn check_group(s: &ResolvedScenario) -> Result<(), ConfigError> {
+    let control = s.control_index();
+    let others: Vec<usize> = (0..s.ships.len()).filter(|&i| i != control).collect();
+    for &i in &others {
+        check(&s.ship_view(i)).map_err(|e| in_ship(e, i, &s.ships[i].spec.name))?;
+    }
+    for (n, &a) in others.iter().enumerate() {
+        for &b in &others[n + 1..] {
+            let (sa, sb) = (&s.ships[a].spec, &s.ships[b].spec);
+            let clearance = Clearance::new(
+                &HullForm::receiver(&s.ships[a].hull),
+                &HullForm::supply(&unrep_msgs::config::SupplyHull::from(&s.ships[b].hull)),
+            );
+            let at = |p: Option<(f64, f64)>, q: Option<(f64, f64)>| {
+                p.zip(q)
+                    .map(|(p, q)| clearance.clearance_ft(p.0 - q.0, p.1 - q.1, 0.0))
+            };
+            let start = |x: &unrep_msgs::group::ShipSpec| {
+                x.start.as_ref().map(|v| (v.sep_long_ft, v.sep_lat_ft))
+            };
+            let station = |x: &unrep_msgs::group::ShipSpec| {
+                x.station.as_ref().map(|v| (v.sep_long_ft, v.sep_lat_ft))
+            };
+            for (what, c) in [
+                ("start", at(start(sa), start(sb))),
+                ("station", at(station(sa), station(sb))),
+            ] {
+                if c.is_some_and(|c| c <= 0.0) {
+                    return Err(ConfigError::Value {
+                        file: s.scenario_file.clone(),
+                        field: format!("ship[{b}].{what}"),
+                        value: format!("{:?}", if what == "start" { start(sb) } else { station(sb) }.unwrap_or_default()),
+                        reason: format!(
+                            "ship `{}` overlaps ship `{}` (ship[{a}]) there: their waterlines touch",
+                            sb.name, sa.name
+                        ),
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// An error of ship `i`'s view, named as its `[[ship]]` table's field.
+fn in_ship(e: ConfigError, i: usize, name: &str) -> ConfigError {
+    match e {
+        ConfigError::Value {
+            file,
+            field,
+            value,
+            reason,
+        } => {
+            let field = match field.as_str() {
+                "receiver.start_sep_long_ft" => "start.sep_long_ft".to_string(),
+                "receiver.start_sep_lat_ft" => "start.sep_lat_ft".to_string(),
+                f => f.to_string(),
+            };
+            let field = if field.starts_with("station.") || field.starts_with("start.") {
+                format!("ship[{i}].{field}")
+            } else {
+                field
+            };
+            ConfigError::Value {
+                file,
+                field,
+                value,
+                reason: format!("ship `{name}`: {reason}"),
+            }
+        }
+        other => other,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

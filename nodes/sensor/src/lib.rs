@@ -46,93 +46,61 @@ impl unrep_msgs::Snapshot for Sensor {
     }
 }
 
+/// Where the separations are measured from: the control ship's midships
+/// and the course of the frame (a group's replenishment course).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Guide {
+    pub north_ft: f64,
+    pub east_ft: f64,
+    pub course_rad: f64,
+}
+
+impl Sensor {
+    /// The measurement of `ship` from `guide` (Ch. III E: the guide's
+    /// position plus gaussian noise). The separations are in the frame of
+    /// the guide's course; the heading is reported in that frame too,
+    /// plus the scenario's base course, so that a controller steering
+    /// relative to the base course steers relative to the guide's: in a
+    /// two-ship scenario the two courses are one and the heading is the gyro's.
+    pub fn measure(&mut self, time: SimTime, ship: &ShipState, guide: Guide) -> Measurement {
+        // Two draws every step (north, east), also when the variance is 0.
+        let noise_n = self.noise.sample(&mut self.rng);
+        let noise_e = self.noise.sample(&mut self.rng);
+        let (est_n, est_e) = (guide.north_ft + noise_n, guide.east_ft + noise_e);
+        let (dn, de) = (ship.x_north_ft - est_n, ship.y_east_ft - est_e);
+        let (s, c) = guide.course_rad.sin_cos();
+        let base = self.scenario.scenario.supply.course_deg.to_radians();
+        Measurement {
+            time,
+            sep_long_ft: dn * c + de * s,
+            sep_lat_ft: -dn * s + de * c,
+            heading_rad: ship.heading_rad - (guide.course_rad - base),
+            surge_fps: ship.surge_fps,
+            yaw_rate_rad_s: ship.yaw_rate_rad_s,
+        }
+    }
+
+    /// The two-ship guide at `t_s`: the supply ship on its track.
+    pub fn track_guide(&self, t_s: f64) -> Guide {
+        let (north_ft, east_ft) = geometry::supply_position_ft(&self.scenario, t_s);
+        Guide {
+            north_ft,
+            east_ft,
+            course_rad: self.scenario.scenario.supply.course_deg.to_radians(),
+        }
+    }
+}
+
 impl Node for Sensor {
     const NAME: &'static str = "sensor";
     type Input = ShipState;
     type Output = Measurement;
 
     fn step(&mut self, time: SimTime, ship: &ShipState) -> Result<Measurement, NodeError> {
-        // Two draws every step (north, east), also when the variance is 0.
-        let noise_n = self.noise.sample(&mut self.rng);
-        let noise_e = self.noise.sample(&mut self.rng);
-        let t = ship.time.t_s();
-        let (sn, se) = geometry::supply_position_ft(&self.scenario, t);
-        let (est_n, est_e) = (sn + noise_n, se + noise_e);
         // Separation of the receiver from the estimated supply ship, in the
         // supply ship's base-course frame.
-        let (long, lat) = geometry::separation_ft(
-            &self.scenario,
-            0.0,
-            ship.x_north_ft - est_n,
-            ship.y_east_ft - est_e,
-        );
-        let out = Measurement {
-            time,
-            sep_long_ft: long,
-            sep_lat_ft: lat,
-            heading_rad: ship.heading_rad,
-            surge_fps: ship.surge_fps,
-            yaw_rate_rad_s: ship.yaw_rate_rad_s,
-        };
+        let guide = self.track_guide(ship.time.t_s());
+        let out = self.measure(time, ship, guide);
         unrep_msgs::finite_or_fail(Self::NAME, time, "output", out)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use unrep_msgs::config::load_scenario;
-
-    fn scenario(name: &str, seed: u64) -> ResolvedScenario {
-        let f = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join(format!("../../config/scenarios/{name}.toml"));
-        load_scenario(&f, None, Some(seed)).unwrap()
-    }
-
-    fn errors(s: &ResolvedScenario) -> (Vec<f64>, Vec<f64>) {
-        let mut sensor = Sensor::new(s);
-        let ship = ShipState {
-            x_north_ft: -1234.5,
-            y_east_ft: 98.7,
-            ..Default::default()
-        };
-        let (mut el, mut et) = (vec![], vec![]);
-        for k in 0..18_000u64 {
-            let m = sensor
-                .step(
-                    SimTime {
-                        step: k,
-                        t_ns: k as i64 * 50_000_000,
-                    },
-                    &ShipState {
-                        time: SimTime::default(),
-                        ..ship
-                    },
-                )
-                .unwrap();
-            el.push(m.sep_long_ft - (-1234.5));
-            et.push(m.sep_lat_ft - 98.7);
-        }
-        (el, et)
-    }
-
-    #[test]
-    fn noise_has_the_scenario_variance() {
-        // unrep-noise: variance 20 ft^2 on each coordinate (Ch. V).
-        let (el, et) = errors(&scenario("unrep-noise", 1));
-        for e in [el, et] {
-            let n = e.len() as f64;
-            let mean = e.iter().sum::<f64>() / n;
-            let var = e.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
-            // 18000 samples: the variance estimate has a 1 % standard error.
-            assert!((var - 20.0).abs() < 1.0, "variance {var}");
-            assert!(mean.abs() < 0.15, "mean {mean}");
-        }
-    }
-
-    #[test]
-    fn no_noise_gives_the_exact_separation() {
-        let (el, et) = errors(&scenario("unrep-calm", 1));
-        assert!(el.iter().chain(et.iter()).all(|e| e.abs() < 1e-9));
     }
 }

@@ -10,6 +10,7 @@
 //! Every runner (this one, the zenoh launcher, replay) observes steps with
 //! the same [`Observer`], so a run's figures do not depend on its transport.
 
+pub mod group;
 pub mod runner;
 pub mod summary;
 
@@ -27,7 +28,11 @@ pub fn load_scenario(
     seed: Option<u64>,
 ) -> Result<ResolvedScenario, unrep_msgs::config::ConfigError> {
     let s = unrep_msgs::config::load_scenario(path, profile, seed)?;
-    unrep_plant::sanity::check(&s)?;
+    if s.is_group() {
+        unrep_plant::sanity::check_group(&s)?;
+    } else {
+        unrep_plant::sanity::check(&s)?;
+    }
     Ok(s)
 }
 

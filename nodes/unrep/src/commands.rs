@@ -313,6 +313,9 @@ fn run(mut a: RunArgs) -> Done {
         return crate::fork::run(&a, &from);
     }
     let s = run_scenario(&mut a)?;
+    if s.is_group() {
+        return crate::group::run(&s, &a.out, a.inproc, a.ctl.json);
+    }
     execute(a, &s, None)
 }
 

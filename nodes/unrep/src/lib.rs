@@ -27,6 +27,7 @@ pub mod failure;
 pub mod floor;
 pub mod fmu;
 pub mod fork;
+pub mod group;
 pub mod output;
 pub mod play;
 pub mod report;

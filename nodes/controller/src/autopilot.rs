@@ -1,0 +1,210 @@
+//! The control ship's autopilot (docs/group.md): it holds the replenishment
+//! course and speed of the group plan while ships are alongside.
+//!
+//! Heading: the helm every controller of this crate steers with
+//! ([`Helm`], docs/controllers.md), on the course order the group plan
+//! ramps at its turn rate; its integral carries the steady rudder that
+//! balances the interaction's yaw moment (the rudder a conning officer of
+//! the control ship "carries" alongside, NWP 4-01.4). Speed: the engine loop
+//! of Ch. IV B, Q = Q(V) - K (u - V), with the torques the ship's own engine
+//! constants predict (Eqs. 10-15 at rest) and K scaled with the ship's
+//! torque at its nominal speed. The autopilot reads its own gyro and log
+//! (noise-free, as Ch. III E has them); the separations of its measurement
+//! are not used.
+
+use crate::guidance::{Helm, Weather};
+use crate::{default_helm, TorqueSchedule};
+use unrep_msgs::config::FPS_PER_KN;
+use unrep_msgs::group::GroupPlan;
+use unrep_msgs::{Command, Measurement, Node, NodeError, Phase, ResolvedScenario, SimTime};
+
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct Autopilot {
+    wheel: Helm,
+    torque: TorqueSchedule,
+    engine_gain_lbf_ft_per_fps: f64,
+    plan: GroupPlan,
+    base_course_deg: f64,
+    base_speed_kn: f64,
+    rudder_limit_deg: f64,
+    /// Steady yaw rate per rudder angle of the linear model at the nominal
+    /// speed [1/s] (negative: positive rudder turns to port).
+    yaw_rate_per_rudder: f64,
+    dt_s: f64,
+}
+
+/// The steady yaw rate per unit rudder angle of the corrected linear model
+/// (Eqs. 17-19 in real time, docs/model.md point 14) at `u_fps` [1/s]:
+/// 0 = a v + b r + c delta for sway and yaw, solved for r / delta.
+pub fn yaw_rate_per_rudder(d: &unrep_plant::Derivatives, u_fps: f64) -> f64 {
+    let (a, b, l) = (&d.Apri, &d.Bpri, d.L_ft);
+    let (a11, a12) = (a[0][0] * u_fps / l, a[0][1] * u_fps);
+    let (a21, a22) = (a[1][0] * u_fps / (l * l), a[1][1] * u_fps / l);
+    let (b1, b2) = (b[0] * u_fps * u_fps / l, b[1] * u_fps * u_fps / (l * l));
+    -(a11 * b2 - a21 * b1) / (a11 * a22 - a12 * a21)
+}
+
+/// The rudder the autopilot may order [deg]: small rudder alongside.
+pub const RUDDER_LIMIT_DEG: f64 = 10.0;
+/// Its integral gain [deg of rudder per deg s]: a tenth of the conning
+/// officer's, enough to carry the steady rudder alongside without
+/// overshooting a course change (measured on unrep-group: 0.01 gives 0.99
+/// deg of largest error through the 5 deg change, 0.05 1.17, 0.1 1.43).
+pub const INTEGRAL_PER_S: f64 = 0.01;
+/// L/U of RDS-2010 at its nominal 14 kn [s], the ship the helm's yaw
+/// damping (60 s) was tuned on; a ship of longer L/U answers its rudder
+/// that much more slowly, and gets the damping scaled by its own L/U.
+pub const RDS_L_OVER_U_S: f64 = 409.315 / (14.0 * FPS_PER_KN);
+
+impl Autopilot {
+    /// The autopilot of the control ship whose view is `s`
+    /// ([`ResolvedScenario::ship_view`]).
+    pub fn new(s: &ResolvedScenario) -> Autopilot {
+        let sc = &s.scenario;
+        let d = unrep_plant::derive(&s.hull, sc.profile);
+        let g = default_helm(sc.profile);
+        let nominal_fps = s.hull.principal.nominal_speed_kn * FPS_PER_KN;
+        let l_over_u_s = s.hull.principal.length_ft / nominal_fps;
+        let dt_s = s.clock().dt_s() * sc.periods.controller as f64;
+        let yaw_rate_per_rudder = yaw_rate_per_rudder(&d, nominal_fps);
+        let torque = TorqueSchedule::new(&s.hull.engine, d);
+        // The conning officer's K = 1e5 lbf ft per ft/s on RDS-2010, whose
+        // steady torque at 14 kn is 1.791e5 lbf ft (corrected, `unrep
+        // derive`: K1 N^2 = K2 u^2, K5 Q = K4 N^2 + K3 N): the same loop
+        // gain relative to the ship's own torque.
+        let rds_q14 = 1.791e5;
+        let k = sc.conning_officer.engine_gain_lbf_ft_per_fps
+            * torque.predicted_lbf_ft(sc.supply.speed_kn)
+            / rds_q14;
+        Autopilot {
+            wheel: Helm::new(
+                g.heading_gain,
+                INTEGRAL_PER_S,
+                g.yaw_damping_s * l_over_u_s / RDS_L_OVER_U_S,
+                nominal_fps,
+                sc.conning_officer.wave_filter_s.unwrap_or(0.0),
+                dt_s,
+            )
+            .with_weather(Weather::from_scenario(s)),
+            yaw_rate_per_rudder,
+            dt_s,
+            torque,
+            engine_gain_lbf_ft_per_fps: k,
+            plan: sc.group.clone(),
+            base_course_deg: sc.supply.course_deg,
+            base_speed_kn: sc.supply.speed_kn,
+            rudder_limit_deg: RUDDER_LIMIT_DEG.min(s.hull.rudder.stop_deg),
+        }
+    }
+}
+
+impl Node for Autopilot {
+    const NAME: &'static str = "controller";
+    type Input = Measurement;
+    type Output = Command;
+
+    /// The helm acts on the error to the ordered course and on the yaw
+    /// rate less the ordered turn's; a feed-forward rudder gives the ordered
+    /// turn rate in steady turning (the linear model's, at nominal speed):
+    /// the reference-model autopilot of Fossen (2021, Sec. 15.2).
+    fn step(&mut self, time: SimTime, m: &Measurement) -> Result<Command, NodeError> {
+        let t = time.t_s();
+        let heading_cmd_rad = self.plan.course_rad(self.base_course_deg, t);
+        let h = 0.5 * self.dt_s;
+        let turn_rad_s = (self.plan.course_rad(self.base_course_deg, t + h)
+            - self.plan.course_rad(self.base_course_deg, (t - h).max(0.0)))
+            / (t + h - (t - h).max(0.0));
+        let speed_cmd_kn = self.plan.speed_kn(self.base_speed_kn, t);
+        let relative = Measurement {
+            yaw_rate_rad_s: m.yaw_rate_rad_s - turn_rad_s,
+            ..*m
+        };
+        let feed_deg = (turn_rad_s / self.yaw_rate_per_rudder).to_degrees();
+        let rudder_cmd_deg =
+            (self
+                .wheel
+                .rudder_deg(heading_cmd_rad, &relative, self.rudder_limit_deg)
+                + feed_deg)
+                .clamp(-self.rudder_limit_deg, self.rudder_limit_deg);
+        let torque_cmd_lbf_ft = (self.torque.predicted_lbf_ft(speed_cmd_kn)
+            - self.engine_gain_lbf_ft_per_fps * (m.surge_fps - speed_cmd_kn * FPS_PER_KN))
+            .max(0.0);
+        let out = Command {
+            time,
+            rudder_cmd_deg,
+            torque_cmd_lbf_ft,
+            speed_cmd_kn,
+            heading_cmd_rad,
+            phase: Phase::StationKeeping,
+        };
+        unrep_msgs::finite_or_fail("controller", time, "output", out)
+    }
+}
+
+/// An emergency breakaway (NWP 4-01.4): the receiver comes off its station
+/// by speeding up and opening out at a small angle, with small rudder, so
+/// that its stern does not swing in toward the control ship. It orders a
+/// heading `open_deg` off the replenishment course, away from the control
+/// ship, with the rudder within `rudder_limit_deg`, and the replenishment
+/// speed plus `speed_increase_kn` through the engine loop of Ch. IV B.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct Breakaway {
+    wheel: Helm,
+    torque: TorqueSchedule,
+    engine_gain_lbf_ft_per_fps: f64,
+    heading_cmd_rad: f64,
+    speed_cmd_kn: f64,
+    rudder_limit_deg: f64,
+}
+
+impl Breakaway {
+    /// The breakaway of the receiver whose view is `s`.
+    pub fn new(s: &ResolvedScenario, b: &unrep_msgs::group::Breakaway) -> Breakaway {
+        let sc = &s.scenario;
+        let g = default_helm(sc.profile);
+        let d = unrep_plant::derive(&s.hull, sc.profile);
+        let dt_s = s.clock().dt_s() * sc.periods.controller as f64;
+        let away = sc.station.sep_lat_ft.signum();
+        Breakaway {
+            wheel: Helm::new(
+                g.heading_gain,
+                0.0,
+                g.yaw_damping_s,
+                s.hull.principal.nominal_speed_kn * FPS_PER_KN,
+                0.0,
+                dt_s,
+            ),
+            torque: TorqueSchedule::new(&s.hull.engine, d),
+            engine_gain_lbf_ft_per_fps: sc.conning_officer.engine_gain_lbf_ft_per_fps,
+            heading_cmd_rad: sc.supply.course_deg.to_radians() + away * b.open_deg.to_radians(),
+            speed_cmd_kn: sc.supply.speed_kn + b.speed_increase_kn,
+            rudder_limit_deg: b.rudder_limit_deg.min(s.hull.rudder.stop_deg),
+        }
+    }
+}
+
+impl Node for Breakaway {
+    const NAME: &'static str = "controller";
+    type Input = Measurement;
+    type Output = Command;
+
+    /// `m` is the receiver's measurement (its heading in the frame of the
+    /// replenishment course plus the base course, as the sensor gives it).
+    fn step(&mut self, time: SimTime, m: &Measurement) -> Result<Command, NodeError> {
+        let rudder_cmd_deg = self
+            .wheel
+            .rudder_deg(self.heading_cmd_rad, m, self.rudder_limit_deg);
+        let torque_cmd_lbf_ft = (self.torque.torque_lbf_ft(self.speed_cmd_kn)
+            - self.engine_gain_lbf_ft_per_fps * (m.surge_fps - self.speed_cmd_kn * FPS_PER_KN))
+            .max(0.0);
+        let out = Command {
+            time,
+            rudder_cmd_deg,
+            torque_cmd_lbf_ft,
+            speed_cmd_kn: self.speed_cmd_kn,
+            heading_cmd_rad: self.heading_cmd_rad,
+            phase: Phase::Approach,
+        };
+        unrep_msgs::finite_or_fail("controller", time, "output", out)
+    }
+}

@@ -1,0 +1,165 @@
+//! `unrep run` of a replenishment group (docs/group.md): every ship's node
+//! set in this process; summary.json (per ship and per pair) and the plots.
+
+use crate::failure::{bad, Done, Failure};
+use crate::output::Staged;
+use anyhow::Context;
+use std::path::Path;
+use unrep_analysis::plots::{self, Chart, Series};
+use unrep_msgs::group::Role;
+use unrep_msgs::ResolvedScenario;
+use unrep_sim::group::GroupRecord;
+
+/// Colours of the ships in the plots, in `[[ship]]` order.
+const COLOURS: [plotters::style::RGBColor; 6] = [
+    plotters::style::RGBColor(40, 40, 40),
+    plotters::style::RGBColor(31, 119, 180),
+    plotters::style::RGBColor(214, 39, 40),
+    plotters::style::RGBColor(44, 160, 44),
+    plotters::style::RGBColor(148, 103, 189),
+    plotters::style::RGBColor(255, 127, 14),
+];
+
+/// Runs the group `s` (in process: `inproc` must be set) into `out`.
+pub fn run(s: &ResolvedScenario, out: &Path, inproc: bool, json: bool) -> Done {
+    if !inproc {
+        return Err(bad(
+            "a replenishment group runs in process in this release: add --inproc (docs/group.md says what its zenoh node sets still lack)",
+        ));
+    }
+    let staged =
+        Staged::new(out).with_context(|| format!("creating output directory {}", out.display()))?;
+    let rec = unrep_sim::group::run_group(s).map_err(anyhow::Error::from)?;
+    let summary = serde_json::to_string_pretty(&rec).expect("plain data");
+    std::fs::write(staged.path().join("summary.json"), format!("{summary}\n"))
+        .context("writing summary.json")?;
+    plot(&rec, s, staged.path())?;
+    staged.commit().context("moving results into place")?;
+    if json {
+        println!("{summary}");
+    } else {
+        print!("{}", short(&rec, out));
+    }
+    match &rec.collision {
+        Some(c) => Err(Failure::from(anyhow::anyhow!("{c}"))),
+        None => Ok(()),
+    }
+}
+
+fn fmt(v: Option<f64>, unit: &str) -> String {
+    v.map_or("-".into(), |v| format!("{v:.1} {unit}"))
+}
+
+/// The report on the terminal.
+pub fn short(r: &GroupRecord, out: &Path) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{} ({}), {} steps, state hash {}",
+        r.scenario,
+        r.profile.name(),
+        r.steps,
+        r.state_hash
+    );
+    for sh in &r.ships {
+        let _ = write!(
+            s,
+            "  {:<12} {:<9} {:<28}",
+            sh.name,
+            format!("{:?}", sh.role).to_lowercase(),
+            sh.hull
+        );
+        if let Some(m) = &sh.station {
+            let _ = write!(
+                s,
+                " on station {}, RMS lateral {:.2} ft, closest alongside {}",
+                fmt(m.time_to_station_s, "s"),
+                m.rms_lat_err_ft,
+                fmt(m.min_lat_sep_alongside_ft, "ft")
+            );
+        }
+        if let Some(e) = sh.max_range_err_yd {
+            let _ = write!(s, ", range held within {e:.1} yd");
+        }
+        if let (Some(e), Some(st)) = (sh.max_heading_err_deg, sh.steady) {
+            let _ = write!(
+                s,
+                " heading within {e:.2} deg; alongside: rudder {:+.2} deg against {:+.0} ft lbf of interaction",
+                st.mean_rudder_deg, st.mean_interaction_yaw_lbf_ft
+            );
+        }
+        if let Some(b) = sh.breakaway {
+            let _ = write!(
+                s,
+                "; breakaway at {:.0} s: clear in {}, closest {:.1} ft",
+                b.at_s,
+                fmt(b.time_to_safe_s, "s"),
+                b.min_lat_sep_ft
+            );
+        }
+        let _ = writeln!(s);
+    }
+    for p in &r.pairs {
+        let _ = writeln!(
+            s,
+            "  {} - {}: closest clearance {:.1} ft at {:.0} s",
+            p.a, p.b, p.min_clearance_ft, p.at_s
+        );
+    }
+    let _ = writeln!(s, "results in {}", out.display());
+    s
+}
+
+/// group-tracks.png (every ship relative to the control ship, in the frame
+/// of the replenishment course) and group-lateral.png (each lateral
+/// separation against time).
+fn plot(r: &GroupRecord, s: &ResolvedScenario, dir: &Path) -> anyhow::Result<()> {
+    let mut tracks = vec![];
+    let mut lateral = vec![];
+    for (i, rows) in r.rows.iter().enumerate() {
+        if rows.is_empty() {
+            continue;
+        }
+        let name = &s.ships[i].spec.name;
+        let colour = COLOURS[i % COLOURS.len()];
+        tracks.push(Series {
+            label: name,
+            points: rows.iter().map(|x| (x.sep_lat_ft, x.sep_long_ft)).collect(),
+            color: colour,
+        });
+        if s.ships[i].role() == Role::Receiver {
+            lateral.push(Series {
+                label: name,
+                points: rows.iter().map(|x| (x.t_s, x.sep_lat_ft.abs())).collect(),
+                color: colour,
+            });
+        }
+    }
+    plots::draw(
+        &dir.join("group-tracks.png"),
+        &Chart {
+            title: "every ship relative to the control ship",
+            x_label: "lateral separation [ft] (starboard +)",
+            y_label: "longitudinal separation [ft] (ahead +)",
+            series: tracks,
+            hlines: vec![],
+            equal_aspect: false,
+        },
+        900,
+        900,
+    )?;
+    plots::draw(
+        &dir.join("group-lateral.png"),
+        &Chart {
+            title: "receivers: lateral separation from the control ship",
+            x_label: "t [s]",
+            y_label: "|lateral separation| [ft]",
+            series: lateral,
+            hlines: vec![(130.0, "station")],
+            equal_aspect: false,
+        },
+        1000,
+        600,
+    )
+}
