@@ -301,7 +301,6 @@ pub fn validate(sc: &Scenario, file: &Path) -> Result<(), ConfigError> {
 
 fn validate_ship(sc: &Scenario, file: &Path, i: usize, s: &ShipSpec) -> Result<(), ConfigError> {
     let f = |field: &str| format!("ship[{i}].{field}");
-    let who = format!("ship `{}`", s.name);
     if s.name.is_empty()
         || !s
             .name
@@ -324,138 +323,157 @@ fn validate_ship(sc: &Scenario, file: &Path, i: usize, s: &ShipSpec) -> Result<(
         ));
     }
     match s.role {
-        Role::Control => {
-            for (field, given) in [
-                ("start", s.start.is_some()),
-                ("station", s.station.is_some()),
-            ] {
-                if given {
-                    return Err(fail(
-                        file,
-                        f(field),
-                        "(a table)",
-                        &format!("{who} is the control ship: it starts at the origin and every station is relative to it"),
-                    ));
-                }
-            }
-            if let Some(c) = s.controller.as_deref().filter(|c| *c != AUTOPILOT) {
-                return Err(fail(
-                    file,
-                    f("controller"),
-                    format!("{c:?}"),
-                    &format!("the control ship is steered by `{AUTOPILOT}`"),
-                ));
-            }
-            if sc.profile == Profile::Thesis1996 && s.kinematic == Some(false) {
-                return Err(fail(
-                    file,
-                    f("kinematic"),
-                    false,
-                    "thesis-1996 has the thesis's kinematic guide (Ch. III A): a control ship with a plant needs the corrected profile",
-                ));
-            }
-        }
-        Role::Receiver | Role::Lifeguard => {
-            if s.kinematic.is_some() {
-                return Err(fail(
-                    file,
-                    f("kinematic"),
-                    s.kinematic.unwrap_or_default(),
-                    "only the control ship can be held on its track",
-                ));
-            }
-            let Some(st) = &s.station else {
-                return Err(fail(
-                    file,
-                    f("station"),
-                    "(missing)",
-                    &format!("{who} needs a station"),
-                ));
-            };
-            let Some(start) = &s.start else {
-                return Err(fail(
-                    file,
-                    f("start"),
-                    "(missing)",
-                    &format!("{who} needs a start"),
-                ));
-            };
-            for (field, v) in [
-                ("station.sep_long_ft", st.sep_long_ft),
-                ("station.sep_lat_ft", st.sep_lat_ft),
-                ("start.sep_long_ft", start.sep_long_ft),
-                ("start.sep_lat_ft", start.sep_lat_ft),
-            ] {
-                if !v.is_finite() {
-                    return Err(fail(file, f(field), v, "must be a finite number"));
-                }
-            }
-            if let Some(v) = start.speed_kn {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(fail(
-                        file,
-                        f("start.speed_kn"),
-                        v,
-                        "must be greater than zero",
-                    ));
-                }
-            }
-            let side_ok = match (s.role, st.side) {
-                (Role::Receiver, Side::Starboard) => st.sep_lat_ft > 0.0,
-                (Role::Receiver, Side::Port) => st.sep_lat_ft < 0.0,
-                (Role::Lifeguard, Side::Astern) => st.sep_long_ft < 0.0,
-                _ => {
-                    return Err(fail(
-                        file,
-                        f("station.side"),
-                        format!("{:?}", st.side).to_lowercase(),
-                        if s.role == Role::Receiver {
-                            "a receiver's station is alongside: side = \"port\" or \"starboard\""
-                        } else {
-                            "the lifeguard's station is astern: side = \"astern\""
-                        },
-                    ))
-                }
-            };
-            if !side_ok {
-                let (field, v, why) = match st.side {
-                    Side::Starboard => (
-                        "station.sep_lat_ft",
-                        st.sep_lat_ft,
-                        "a starboard station has sep_lat_ft > 0",
-                    ),
-                    Side::Port => (
-                        "station.sep_lat_ft",
-                        st.sep_lat_ft,
-                        "a port station has sep_lat_ft < 0",
-                    ),
-                    Side::Astern => (
-                        "station.sep_long_ft",
-                        st.sep_long_ft,
-                        "a station astern has sep_long_ft < 0",
-                    ),
-                };
-                return Err(fail(
+        Role::Control => validate_control(sc, file, i, s),
+        Role::Receiver | Role::Lifeguard => validate_alongside(file, i, s),
+    }
+}
+
+/// The control ship's table: no start or station of its own, its autopilot.
+fn validate_control(sc: &Scenario, file: &Path, i: usize, s: &ShipSpec) -> Result<(), ConfigError> {
+    let f = |field: &str| format!("ship[{i}].{field}");
+    let who = format!("ship `{}`", s.name);
+    for (field, given) in [
+        ("start", s.start.is_some()),
+        ("station", s.station.is_some()),
+    ] {
+        if given {
+            return Err(fail(
                     file,
                     f(field),
-                    v,
-                    &format!("{who}: the station is on the wrong side: {why}"),
+                    "(a table)",
+                    &format!("{who} is the control ship: it starts at the origin and every station is relative to it"),
                 ));
-            }
-            if let Some(c) = s.controller.as_deref() {
-                if !GROUP_CONTROLLERS.contains(&c) {
-                    return Err(fail(
-                        file,
-                        f("controller"),
-                        format!("{c:?}"),
-                        &format!(
-                            "a ship of a group runs one of {} in process",
-                            GROUP_CONTROLLERS.join(", ")
-                        ),
-                    ));
-                }
-            }
         }
+    }
+    if let Some(c) = s.controller.as_deref().filter(|c| *c != AUTOPILOT) {
+        return Err(fail(
+            file,
+            f("controller"),
+            format!("{c:?}"),
+            &format!("the control ship is steered by `{AUTOPILOT}`"),
+        ));
+    }
+    if sc.profile == Profile::Thesis1996 && s.kinematic == Some(false) {
+        return Err(fail(
+                file,
+                f("kinematic"),
+                false,
+                "thesis-1996 has the thesis's kinematic guide (Ch. III A): a control ship with a plant needs the corrected profile",
+            ));
+    }
+    Ok(())
+}
+
+/// A receiver's or the lifeguard's table: its start and station, on its side.
+fn validate_alongside(file: &Path, i: usize, s: &ShipSpec) -> Result<(), ConfigError> {
+    let f = |field: &str| format!("ship[{i}].{field}");
+    let who = format!("ship `{}`", s.name);
+    if s.kinematic.is_some() {
+        return Err(fail(
+            file,
+            f("kinematic"),
+            s.kinematic.unwrap_or_default(),
+            "only the control ship can be held on its track",
+        ));
+    }
+    let Some(st) = &s.station else {
+        return Err(fail(
+            file,
+            f("station"),
+            "(missing)",
+            &format!("{who} needs a station"),
+        ));
+    };
+    let Some(start) = &s.start else {
+        return Err(fail(
+            file,
+            f("start"),
+            "(missing)",
+            &format!("{who} needs a start"),
+        ));
+    };
+    for (field, v) in [
+        ("station.sep_long_ft", st.sep_long_ft),
+        ("station.sep_lat_ft", st.sep_lat_ft),
+        ("start.sep_long_ft", start.sep_long_ft),
+        ("start.sep_lat_ft", start.sep_lat_ft),
+    ] {
+        if !v.is_finite() {
+            return Err(fail(file, f(field), v, "must be a finite number"));
+        }
+    }
+    if let Some(v) = start.speed_kn {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(fail(
+                file,
+                f("start.speed_kn"),
+                v,
+                "must be greater than zero",
+            ));
+        }
+    }
+    validate_side(file, i, s, st)?;
+    if let Some(c) = s.controller.as_deref() {
+        if !GROUP_CONTROLLERS.contains(&c) {
+            return Err(fail(
+                file,
+                f("controller"),
+                format!("{c:?}"),
+                &format!(
+                    "a ship of a group runs one of {} in process",
+                    GROUP_CONTROLLERS.join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A station on its ship's side: a receiver's alongside, the lifeguard's astern.
+fn validate_side(file: &Path, i: usize, s: &ShipSpec, st: &ShipStation) -> Result<(), ConfigError> {
+    let f = |field: &str| format!("ship[{i}].{field}");
+    let who = format!("ship `{}`", s.name);
+    let side_ok = match (s.role, st.side) {
+        (Role::Receiver, Side::Starboard) => st.sep_lat_ft > 0.0,
+        (Role::Receiver, Side::Port) => st.sep_lat_ft < 0.0,
+        (Role::Lifeguard, Side::Astern) => st.sep_long_ft < 0.0,
+        _ => {
+            return Err(fail(
+                file,
+                f("station.side"),
+                format!("{:?}", st.side).to_lowercase(),
+                if s.role == Role::Receiver {
+                    "a receiver's station is alongside: side = \"port\" or \"starboard\""
+                } else {
+                    "the lifeguard's station is astern: side = \"astern\""
+                },
+            ))
+        }
+    };
+    if !side_ok {
+        let (field, v, why) = match st.side {
+            Side::Starboard => (
+                "station.sep_lat_ft",
+                st.sep_lat_ft,
+                "a starboard station has sep_lat_ft > 0",
+            ),
+            Side::Port => (
+                "station.sep_lat_ft",
+                st.sep_lat_ft,
+                "a port station has sep_lat_ft < 0",
+            ),
+            Side::Astern => (
+                "station.sep_long_ft",
+                st.sep_long_ft,
+                "a station astern has sep_long_ft < 0",
+            ),
+        };
+        return Err(fail(
+            file,
+            f(field),
+            v,
+            &format!("{who}: the station is on the wrong side: {why}"),
+        ));
     }
     Ok(())
 }
@@ -555,43 +573,7 @@ fn validate_plan(sc: &Scenario, file: &Path) -> Result<(), ConfigError> {
         t = c.at_s;
     }
     if let Some(b) = &g.breakaway {
-        if !(b.at_s.is_finite() && b.at_s >= 0.0 && b.at_s <= sc.duration_s) {
-            return Err(fail(
-                file,
-                "group.breakaway.at_s".into(),
-                b.at_s,
-                "must be within the run",
-            ));
-        }
-        for (i, n) in b.ships.iter().enumerate() {
-            if !sc
-                .ships
-                .iter()
-                .any(|s| s.name == *n && s.role == Role::Receiver)
-            {
-                return Err(fail(
-                    file,
-                    format!("group.breakaway.ships[{i}]"),
-                    format!("{n:?}"),
-                    "names no receiver of the group",
-                ));
-            }
-        }
-        for (field, v) in [
-            ("speed_increase_kn", b.speed_increase_kn),
-            ("open_deg", b.open_deg),
-            ("rudder_limit_deg", b.rudder_limit_deg),
-            ("safe_sep_lat_ft", b.safe_sep_lat_ft),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(fail(
-                    file,
-                    format!("group.breakaway.{field}"),
-                    v,
-                    "must be greater than zero",
-                ));
-            }
-        }
+        validate_breakaway(sc, file, b)?;
     }
     let kinematic = sc.ships.iter().any(|s| {
         s.role == Role::Control && s.kinematic.unwrap_or(sc.profile == Profile::Thesis1996)
@@ -603,6 +585,48 @@ fn validate_plan(sc: &Scenario, file: &Path) -> Result<(), ConfigError> {
             "(changes)",
             "a kinematic control ship holds course and speed (Ch. III A): course and speed changes need its plant (the corrected profile)",
         ));
+    }
+    Ok(())
+}
+
+/// The breakaway: within the run, of receivers, its settings positive.
+fn validate_breakaway(sc: &Scenario, file: &Path, b: &Breakaway) -> Result<(), ConfigError> {
+    if !(b.at_s.is_finite() && b.at_s >= 0.0 && b.at_s <= sc.duration_s) {
+        return Err(fail(
+            file,
+            "group.breakaway.at_s".into(),
+            b.at_s,
+            "must be within the run",
+        ));
+    }
+    for (i, n) in b.ships.iter().enumerate() {
+        if !sc
+            .ships
+            .iter()
+            .any(|s| s.name == *n && s.role == Role::Receiver)
+        {
+            return Err(fail(
+                file,
+                format!("group.breakaway.ships[{i}]"),
+                format!("{n:?}"),
+                "names no receiver of the group",
+            ));
+        }
+    }
+    for (field, v) in [
+        ("speed_increase_kn", b.speed_increase_kn),
+        ("open_deg", b.open_deg),
+        ("rudder_limit_deg", b.rudder_limit_deg),
+        ("safe_sep_lat_ft", b.safe_sep_lat_ft),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(fail(
+                file,
+                format!("group.breakaway.{field}"),
+                v,
+                "must be greater than zero",
+            ));
+        }
     }
     Ok(())
 }

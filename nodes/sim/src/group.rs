@@ -49,6 +49,30 @@ pub struct Member {
     hash: StateHash,
 }
 
+impl Member {
+    /// The ship's command at step `k`: its controller's, or from the
+    /// breakaway's start on (`breaking`), the breakaway law's.
+    fn command(
+        &mut self,
+        k: u64,
+        time: SimTime,
+        m: &unrep_msgs::Measurement,
+        breaking: Option<&unrep_msgs::group::Breakaway>,
+    ) -> Result<unrep_msgs::Command, NodeError> {
+        match (breaking, &mut self.breakaway) {
+            (Some(_), Some((_, law))) => law.step(time, m),
+            (Some(b), None) => {
+                let mut law = Breakaway::new(&self.view, b);
+                let out = law.step(time, m);
+                self.breakaway = Some((k, law));
+                out
+            }
+            (None, _) => self.controller.step(time, m),
+        }
+        .map_err(|e| named(e, &self.name))
+    }
+}
+
 /// The interaction on ship `on` from ship `from`.
 struct Pair {
     on: usize,
@@ -285,17 +309,7 @@ impl GroupRun {
                 let breaking = breakaway
                     .as_ref()
                     .filter(|b| time.t_s() >= b.at_s && b.ships.contains(&m.name));
-                controller = match (breaking, &mut m.breakaway) {
-                    (Some(_), Some((_, law))) => law.step(time, &p.sensor),
-                    (Some(b), None) => {
-                        let mut law = Breakaway::new(&m.view, b);
-                        let out = law.step(time, &p.sensor);
-                        m.breakaway = Some((k, law));
-                        out
-                    }
-                    (None, _) => m.controller.step(time, &p.sensor),
-                }
-                .map_err(|e| named(e, &m.name))?;
+                controller = m.command(k, time, &p.sensor, breaking)?;
             }
             let out = StepOutputs {
                 plant,
@@ -540,7 +554,7 @@ pub struct GroupRecord {
 /// the first course change or breakaway (or the end of the run).
 pub const STEADY_S: f64 = 200.0;
 
-/// Sums over a window of the control ship's steps.
+/// Sums over the control ship's steady window.
 #[derive(Default)]
 struct Window {
     n: f64,
@@ -561,51 +575,109 @@ pub fn run_group_observed(
     mut observe: impl FnMut(u64, &[StepOutputs]),
 ) -> Result<GroupRecord, NodeError> {
     let mut run = GroupRun::new(s)?;
-    let obs = GroupObserver::new(s);
-    let control = run.control();
-    let n = s.ships.len();
-    let mut trackers: Vec<Option<Tracker>> = (0..n)
-        .map(|i| (i != control).then(|| Tracker::new(&run.members[i].view)))
-        .collect();
-    let mut pair_min: Vec<(f64, f64)> = vec![(f64::INFINITY, 0.0); obs.pairs.len()];
-    let mut collision = None;
-    let plan = &s.scenario.group;
-    let base = s.scenario.supply.course_deg;
-    let first_change = plan.course_change.first().map(|c| c.at_s);
-    let settle_s = 120.0;
-    let in_change = |t: f64| {
-        plan.course_change.iter().any(|c| {
-            let full = c.at_s + (c.course_deg - base).abs().max(5.0) / plan.turn_rate_deg_s;
-            t >= c.at_s && t <= full + settle_s
-        })
-    };
-    let (mut max_err, mut max_err_steady) = (0.0f64, 0.0f64);
-    // The control ship's steady window: once the last receiver is on
-    // station (known only at the end), so the sums are kept per second.
-    let mut per_s: Vec<(f64, Window)> = vec![];
-    let mut lifeguard: Vec<Vec<(f64, f64)>> = vec![vec![]; n];
-    let mut breaking: Vec<Option<BreakawayReport>> = vec![None; n];
-    let steps = s.steps() + 1;
-    let one_s = s.clock().steps_in(1.0).max(1);
-    for _ in 0..steps {
+    let mut stats = Stats::new(s, &run);
+    for _ in 0..=s.steps() {
         run.step()?;
         let out = run.last();
         let k = run.next_step() - 1;
         observe(k, &out);
-        let t = out[control].plant.time.t_s();
-        for i in 0..n {
-            let Some(tr) = trackers[i].as_mut() else {
-                continue;
-            };
-            let row = obs.row(i, &out);
+        stats.ships(&run, k, &out);
+        stats.control(&run, &out);
+        if stats.pairs(k, &out) {
+            break;
+        }
+    }
+    Ok(stats.finish(&run))
+}
+
+/// What a group run's figures are made of, as its steps arrive (memory
+/// bounded by the scenario's rate, as [`Tracker`]'s, plus the lifeguard's
+/// range once a second).
+struct Stats {
+    s: ResolvedScenario,
+    obs: GroupObserver,
+    control: usize,
+    trackers: Vec<Option<Tracker>>,
+    pair_min: Vec<(f64, f64)>,
+    collision: Option<GroupCollision>,
+    max_err: f64,
+    max_err_steady: f64,
+    /// The steady window [s) and its sums.
+    steady: (f64, f64, Window),
+    lifeguard: Vec<Vec<(f64, f64)>>,
+    breaking: Vec<Option<BreakawayReport>>,
+    one_s: u64,
+}
+
+/// The time after a course change is ordered in full that the control
+/// ship's heading error still counts to the change [s].
+const SETTLE_S: f64 = 120.0;
+
+impl Stats {
+    fn new(s: &ResolvedScenario, run: &GroupRun) -> Stats {
+        let control = run.control();
+        let n = s.ships.len();
+        let obs = GroupObserver::new(s);
+        let plan = &s.scenario.group;
+        let to = plan
+            .course_change
+            .first()
+            .map(|c| c.at_s)
+            .into_iter()
+            .chain(plan.breakaway.as_ref().map(|b| b.at_s))
+            .fold(s.scenario.duration_s, f64::min);
+        Stats {
+            trackers: (0..n)
+                .map(|i| (i != control).then(|| Tracker::new(&run.members[i].view)))
+                .collect(),
+            pair_min: vec![(f64::INFINITY, 0.0); obs.pairs.len()],
+            obs,
+            collision: None,
+            max_err: 0.0,
+            max_err_steady: 0.0,
+            steady: ((to - STEADY_S).max(0.0), to, Window::default()),
+            lifeguard: vec![vec![]; n],
+            breaking: vec![None; n],
+            one_s: s.clock().steps_in(1.0).max(1),
+            control,
+            s: s.clone(),
+        }
+    }
+
+    /// Whether `t` is within a course change (from its order until
+    /// [`SETTLE_S`] after the new course is ordered in full).
+    fn in_change(&self, t: f64) -> bool {
+        let plan = &self.s.scenario.group;
+        let mut from = self.s.scenario.supply.course_deg;
+        plan.course_change.iter().any(|c| {
+            let full = c.at_s + (c.course_deg - from).abs() / plan.turn_rate_deg_s;
+            from = c.course_deg;
+            t >= c.at_s && t <= full + SETTLE_S
+        })
+    }
+
+    /// Every ship but the control ship against its station; the
+    /// lifeguard's range; a breakaway's progress.
+    fn ships(&mut self, run: &GroupRun, k: u64, out: &[StepOutputs]) {
+        let t = out[self.control].plant.time.t_s();
+        let safe = self
+            .s
+            .scenario
+            .group
+            .breakaway
+            .as_ref()
+            .map_or(200.0, |b| b.safe_sep_lat_ft);
+        for (i, tr) in self.trackers.iter_mut().enumerate() {
+            let Some(tr) = tr.as_mut() else { continue };
+            let row = self.obs.row(i, out);
             tr.push(row);
-            if run.members[i].role == Role::Lifeguard && k.is_multiple_of(one_s) {
-                lifeguard[i].push((t, row.sep_long_ft.hypot(row.sep_lat_ft)));
+            if run.members[i].role == Role::Lifeguard && k.is_multiple_of(self.one_s) {
+                self.lifeguard[i].push((t, row.sep_long_ft.hypot(row.sep_lat_ft)));
             }
             if let Some(k0) = run.breakaway_step(i) {
                 let side = run.members[i].view.scenario.station.sep_lat_ft.signum();
-                let b = breaking[i].get_or_insert(BreakawayReport {
-                    at_s: s.clock().at(k0).t_s(),
+                let b = self.breaking[i].get_or_insert(BreakawayReport {
+                    at_s: self.s.clock().at(k0).t_s(),
                     time_to_safe_s: None,
                     min_lat_sep_ft: f64::INFINITY,
                     min_clearance_ft: f64::INFINITY,
@@ -613,132 +685,126 @@ pub fn run_group_observed(
                 if b.time_to_safe_s.is_none() {
                     b.min_lat_sep_ft = b.min_lat_sep_ft.min(side * row.sep_lat_ft);
                     b.min_clearance_ft = b.min_clearance_ft.min(row.clearance_ft);
-                    let safe = plan.breakaway.as_ref().map_or(200.0, |b| b.safe_sep_lat_ft);
                     if side * row.sep_lat_ft >= safe {
                         b.time_to_safe_s = Some(t - b.at_s);
                     }
                 }
             }
         }
-        let c = &out[control];
-        if !s.ships[control].kinematic {
-            let err = unrep_controller::wrap_pi(c.plant.heading_rad - s.course_rad(t))
-                .to_degrees()
-                .abs();
-            max_err = max_err.max(err);
-            if !in_change(t) {
-                max_err_steady = max_err_steady.max(err);
-            }
-            let sec = t.floor() as usize;
-            while per_s.len() <= sec {
-                per_s.push((per_s.len() as f64, Window::default()));
-            }
-            let (fs, ms) = run.members[control].scales;
-            let w = &mut per_s[sec].1;
+    }
+
+    /// The control ship's heading error and its steady window.
+    fn control(&mut self, run: &GroupRun, out: &[StepOutputs]) {
+        if self.s.ships[self.control].kinematic {
+            return;
+        }
+        let c = &out[self.control];
+        let t = c.plant.time.t_s();
+        let err = unrep_controller::wrap_pi(c.plant.heading_rad - self.s.course_rad(t))
+            .to_degrees()
+            .abs();
+        self.max_err = self.max_err.max(err);
+        if !self.in_change(t) {
+            self.max_err_steady = self.max_err_steady.max(err);
+        }
+        let (from, to, w) = &mut self.steady;
+        if t >= *from && t < *to {
+            let (fs, ms) = run.members[self.control].scales;
             w.n += 1.0;
             w.rudder += c.plant.rudder_deg;
             w.yaw += c.disturbance.venturi_n_nd * ms;
             w.sway += c.disturbance.venturi_y_nd * fs;
         }
-        for (slot, (a, b, cl)) in pair_min.iter_mut().zip(obs.clearances(&out)) {
+    }
+
+    /// Every pair's clearance; true when two hulls touch (the run ends).
+    fn pairs(&mut self, k: u64, out: &[StepOutputs]) -> bool {
+        let t = out[self.control].plant.time.t_s();
+        for (slot, (a, b, cl)) in self.pair_min.iter_mut().zip(self.obs.clearances(out)) {
             if cl < slot.0 {
                 *slot = (cl, t);
             }
-            if cl <= 0.0 && collision.is_none() {
-                collision = Some(GroupCollision {
+            if cl <= 0.0 && self.collision.is_none() {
+                self.collision = Some(GroupCollision {
                     t_s: t,
                     step: k,
-                    a: s.ships[a].name().to_string(),
-                    b: s.ships[b].name().to_string(),
+                    a: self.s.ships[a].name().to_string(),
+                    b: self.s.ships[b].name().to_string(),
                 });
             }
         }
-        if collision.is_some() {
-            break;
-        }
+        self.collision.is_some()
     }
-    let mut ships = vec![];
-    let mut rows = vec![];
-    for (i, tr) in trackers.into_iter().enumerate() {
-        let ship = &s.ships[i];
-        let (metrics, plot) = match tr {
-            Some(tr) => {
-                let (m, plot) = tr.finish(None);
-                (Some(m), plot)
-            }
-            None => (None, vec![]),
-        };
-        let max_range_err_yd = (ship.role() == Role::Lifeguard).then(|| {
-            let st = &run.members[i].view.scenario.station;
-            let range = st.sep_long_ft.hypot(st.sep_lat_ft);
-            let from = metrics
-                .as_ref()
-                .and_then(|m| m.time_to_station_s)
-                .unwrap_or(0.0);
-            lifeguard[i]
+
+    fn finish(self, run: &GroupRun) -> GroupRecord {
+        let s = &self.s;
+        let mut ships = vec![];
+        let mut rows = vec![];
+        for (i, tr) in self.trackers.into_iter().enumerate() {
+            let ship = &s.ships[i];
+            let (metrics, plot) = match tr {
+                Some(tr) => {
+                    let (m, plot) = tr.finish(None);
+                    (Some(m), plot)
+                }
+                None => (None, vec![]),
+            };
+            let max_range_err_yd = (ship.role() == Role::Lifeguard).then(|| {
+                let st = &run.members[i].view.scenario.station;
+                let range = st.sep_long_ft.hypot(st.sep_lat_ft);
+                let from = metrics
+                    .as_ref()
+                    .and_then(|m| m.time_to_station_s)
+                    .unwrap_or(0.0);
+                self.lifeguard[i]
+                    .iter()
+                    .filter(|(t, _)| *t >= from)
+                    .map(|(_, r)| (r - range).abs() / 3.0)
+                    .fold(0.0, f64::max)
+            });
+            let dynamic_control = i == self.control && !ship.kinematic;
+            let (from, to, w) = &self.steady;
+            ships.push(ShipReport {
+                name: ship.name().to_string(),
+                role: ship.role(),
+                hull: ship.hull.name.clone(),
+                controller: ship.controller.clone(),
+                kinematic: ship.kinematic,
+                station: metrics,
+                max_range_err_yd,
+                max_heading_err_deg: dynamic_control.then_some(self.max_err),
+                max_heading_err_steady_deg: dynamic_control.then_some(self.max_err_steady),
+                steady: (dynamic_control && w.n > 0.0).then(|| Steady {
+                    from_s: *from,
+                    to_s: *to,
+                    mean_rudder_deg: w.rudder / w.n,
+                    mean_interaction_yaw_lbf_ft: w.yaw / w.n,
+                    mean_interaction_sway_lbf: w.sway / w.n,
+                }),
+                breakaway: self.breaking[i],
+            });
+            rows.push(plot);
+        }
+        GroupRecord {
+            scenario: s.scenario.name.clone(),
+            profile: s.profile(),
+            steps: run.next_step(),
+            state_hash: run.state_hash(),
+            pairs: self
+                .obs
+                .pairs
                 .iter()
-                .filter(|(t, _)| *t >= from)
-                .map(|(_, r)| (r - range).abs() / 3.0)
-                .fold(0.0, f64::max)
-        });
-        ships.push(ShipReport {
-            name: ship.name().to_string(),
-            role: ship.role(),
-            hull: ship.hull.name.clone(),
-            controller: ship.controller.clone(),
-            kinematic: ship.kinematic,
-            station: metrics,
-            max_range_err_yd,
-            max_heading_err_deg: None,
-            max_heading_err_steady_deg: None,
-            steady: None,
-            breakaway: breaking[i],
-        });
-        rows.push(plot);
-    }
-    if !s.ships[control].kinematic {
-        let c = &mut ships[control];
-        c.max_heading_err_deg = Some(max_err);
-        c.max_heading_err_steady_deg = Some(max_err_steady);
-        // The last STEADY_S before the first change (or breakaway, or the end).
-        let to = first_change
-            .into_iter()
-            .chain(plan.breakaway.as_ref().map(|b| b.at_s))
-            .fold(per_s.len() as f64, f64::min);
-        let from = (to - STEADY_S).max(0.0);
-        let mut w = Window::default();
-        for (_, x) in per_s.iter().filter(|(t, _)| *t >= from && *t + 1.0 <= to) {
-            w.n += x.n;
-            w.rudder += x.rudder;
-            w.yaw += x.yaw;
-            w.sway += x.sway;
+                .zip(self.pair_min)
+                .map(|((a, b, _), (m, t))| PairReport {
+                    a: s.ships[*a].name().to_string(),
+                    b: s.ships[*b].name().to_string(),
+                    min_clearance_ft: m,
+                    at_s: t,
+                })
+                .collect(),
+            ships,
+            collision: self.collision,
+            rows,
         }
-        c.steady = (w.n > 0.0).then(|| Steady {
-            from_s: from,
-            to_s: to,
-            mean_rudder_deg: w.rudder / w.n,
-            mean_interaction_yaw_lbf_ft: w.yaw / w.n,
-            mean_interaction_sway_lbf: w.sway / w.n,
-        });
     }
-    Ok(GroupRecord {
-        scenario: s.scenario.name.clone(),
-        profile: s.profile(),
-        steps: run.next_step(),
-        state_hash: run.state_hash(),
-        pairs: obs
-            .pairs
-            .iter()
-            .zip(pair_min)
-            .map(|((a, b, _), (m, t))| PairReport {
-                a: s.ships[*a].name().to_string(),
-                b: s.ships[*b].name().to_string(),
-                min_clearance_ft: m,
-                at_s: t,
-            })
-            .collect(),
-        ships,
-        collision,
-        rows,
-    })
 }
