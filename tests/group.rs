@@ -1,0 +1,172 @@
+//! Issue 24 end to end: `unrep run` of a replenishment group, and bad
+//! `[[ship]]` tables (exit 2, naming the ship's table and field).
+
+mod common;
+
+/// unrep-group's text with `edit` applied, written into `dir`.
+fn edited(dir: &std::path::Path, edit: impl Fn(String) -> String) -> std::path::PathBuf {
+    let hulls = common::root().join("config/hulls");
+    let text = std::fs::read_to_string(common::scenario("unrep-group"))
+        .unwrap()
+        .replace("\"../hulls/", &format!("\"{}/", hulls.display()));
+    let p = dir.join("group.toml");
+    std::fs::write(&p, edit(text)).unwrap();
+    p
+}
+
+fn run(p: &std::path::Path, out: &std::path::Path, inproc: bool) -> std::process::Output {
+    let (p, o) = (p.to_str().unwrap(), out.to_str().unwrap());
+    let mut args = vec!["run", p, "--out", o];
+    if inproc {
+        args.push("--inproc");
+    }
+    common::unrep(&args)
+}
+
+#[test]
+fn unrep_group_runs_in_process_and_writes_its_summary_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = run(&common::scenario("unrep-group"), &out, true);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let names: Vec<&str> = j["ships"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["oiler", "starboard", "port", "lifeguard"]);
+    // Every pair of four ships.
+    assert_eq!(j["pairs"].as_array().unwrap().len(), 6);
+    for f in ["group-tracks.png", "group-lateral.png"] {
+        assert!(
+            std::fs::metadata(out.join(f)).unwrap().len() > 10_000,
+            "{f}"
+        );
+    }
+    let text = common::stdout(&o);
+    assert!(
+        text.contains("oiler - starboard: closest clearance"),
+        "{text}"
+    );
+    // Over zenoh a group is not there yet: said, exit 2, nothing written.
+    let o = run(
+        &common::scenario("unrep-group"),
+        &dir.path().join("z"),
+        false,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
+    assert!(
+        common::stderr(&o).contains("--inproc"),
+        "{}",
+        common::stderr(&o)
+    );
+    assert!(!dir.path().join("z").exists());
+}
+
+#[test]
+fn bad_ship_tables_are_bad_input_naming_the_ship_and_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: Vec<(&str, Box<dyn Fn(String) -> String>, &[&str])> = vec![
+        (
+            "two control ships",
+            Box::new(|t| {
+                t.replacen("name = \"lifeguard\"\nrole = \"lifeguard\"\ncontroller = \"station-keeper\"\nstart = { sep_long_ft = -3000.0, sep_lat_ft = 0.0 }\nstation = { side = \"astern\", sep_long_ft = -3000.0 }", "name = \"lifeguard\"\nrole = \"control\"", 1)
+            }),
+            &["ship[3].role", "`lifeguard`", "ship[0]", "`oiler`"],
+        ),
+        (
+            "unknown role",
+            Box::new(|t| t.replacen("role = \"lifeguard\"", "role = \"escort\"", 1)),
+            &["ship", "role", "escort"],
+        ),
+        (
+            "a station on the wrong side",
+            Box::new(|t| {
+                t.replacen(
+                    "station = { side = \"port\", sep_lat_ft = -130.0 }",
+                    "station = { side = \"port\", sep_lat_ft = 130.0 }",
+                    1,
+                )
+            }),
+            &["ship[2].station.sep_lat_ft", "`port`", "wrong side"],
+        ),
+        (
+            "a station on the far side of another receiver",
+            Box::new(|t| {
+                t.replacen(
+                    "station = { side = \"port\", sep_lat_ft = -130.0 }",
+                    "station = { side = \"starboard\", sep_lat_ft = 300.0 }",
+                    1,
+                )
+                .replacen(
+                    "sep_long_ft = -2400.0, sep_lat_ft = -130.0",
+                    "sep_long_ft = -2400.0, sep_lat_ft = 300.0",
+                    1,
+                )
+            }),
+            &["ship[2].station.side", "`port`", "`starboard`", "far side"],
+        ),
+        (
+            "overlapping stations",
+            Box::new(|t| {
+                t.replacen(
+                    "station = { side = \"astern\", sep_long_ft = -3000.0 }",
+                    "station = { side = \"astern\", sep_long_ft = -200.0 }",
+                    1,
+                )
+                .replacen(
+                    "start = { sep_long_ft = -3000.0, sep_lat_ft = 0.0 }",
+                    "start = { sep_long_ft = -200.0, sep_lat_ft = 0.0 }",
+                    1,
+                )
+            }),
+            &["ship[3].", "`lifeguard`", "overlap"],
+        ),
+        (
+            "two receivers starting on top of each other",
+            Box::new(|t| {
+                t.replacen(
+                    "sep_long_ft = -2400.0, sep_lat_ft = -130.0",
+                    "sep_long_ft = -2400.0, sep_lat_ft = 100.0",
+                    1,
+                )
+            }),
+            &["ship[2].start", "`port`", "`starboard`", "overlaps"],
+        ),
+        (
+            "a course change of more than 5 deg",
+            Box::new(|t| t.replacen("course_deg = 5.0", "course_deg = 10.0", 1)),
+            &[
+                "group.course_change[0].course_deg",
+                "10",
+                "5 deg",
+                "NWP 4-01.4",
+            ],
+        ),
+        (
+            "a receiver with the control ship's autopilot",
+            Box::new(|t| {
+                t.replacen(
+                    "name = \"port\"\nrole = \"receiver\"",
+                    "name = \"port\"\nrole = \"receiver\"\ncontroller = \"autopilot\"",
+                    1,
+                )
+            }),
+            &["ship[2].controller", "autopilot"],
+        ),
+    ];
+    for (what, edit, want) in cases {
+        let p = edited(dir.path(), edit);
+        let out = dir.path().join("out");
+        let o = run(&p, &out, true);
+        let err = common::stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{what}: {err}");
+        for w in want {
+            assert!(err.contains(w), "{what}: `{w}` not in: {err}");
+        }
+        assert!(!out.exists(), "{what}: nothing is written");
+    }
+}
