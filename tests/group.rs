@@ -170,3 +170,39 @@ fn bad_ship_tables_are_bad_input_naming_the_ship_and_field() {
         assert!(!out.exists(), "{what}: nothing is written");
     }
 }
+
+#[test]
+fn a_campaign_runs_a_group_and_reports_its_worst_receiver_and_every_ship() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c");
+    let o = common::unrep(&[
+        "campaign",
+        common::scenario("unrep-group").to_str().unwrap(),
+        "--controllers",
+        "conning-officer,station-keeper",
+        "--seeds",
+        "1-2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("campaign.json")).unwrap()).unwrap();
+    let runs = j["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 4);
+    for r in runs {
+        let ships = r["ships"].as_array().unwrap();
+        let names: Vec<&str> = ships.iter().map(|s| s["name"].as_str().unwrap()).collect();
+        assert_eq!(names, ["starboard", "port", "lifeguard"]);
+        // The run's figure is its worst receiver's (the lifeguard is not one).
+        let worst = ships[..2]
+            .iter()
+            .map(|s| s["rms_lat_err_ft"].as_f64().unwrap())
+            .fold(0.0, f64::max);
+        assert_eq!(r["rms_lat_err_ft"].as_f64().unwrap(), worst);
+        assert!(r["min_pair_clearance_ft"].as_f64().unwrap() > 20.0, "{r}");
+    }
+    // The receivers take the campaign's controller; the seeds differ.
+    assert_ne!(runs[0]["rms_lat_err_ft"], runs[2]["rms_lat_err_ft"]);
+    assert_ne!(runs[0]["rms_lat_err_ft"], runs[1]["rms_lat_err_ft"]);
+}

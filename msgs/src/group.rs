@@ -681,6 +681,19 @@ impl ResolvedScenario {
         v
     }
 
+    /// The group with `controller` for every receiver and lifeguard whose
+    /// table names none (as loading it with that `controller` would give).
+    pub fn with_controller(&self, controller: &str) -> ResolvedScenario {
+        let mut r = self.clone();
+        r.scenario.controller = controller.to_string();
+        for ship in &mut r.ships {
+            if ship.spec.role != Role::Control && ship.spec.controller.is_none() {
+                ship.controller = controller.to_string();
+            }
+        }
+        r
+    }
+
     /// The replenishment course at `t_s` [rad] (the group plan; the base
     /// course of a two-ship scenario).
     pub fn course_rad(&self, t_s: f64) -> f64 {

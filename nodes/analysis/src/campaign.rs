@@ -17,6 +17,74 @@ pub struct CampaignRun {
     pub min_lat_sep_alongside_ft: Option<f64>,
     pub max_rudder_deg: f64,
     pub rms_rudder_rate_deg_s: f64,
+    /// A group scenario (docs/group.md): the figures above are its worst
+    /// receiver's (the latest time to station, the largest RMS errors and
+    /// rudder, the closest approach alongside); each ship's are here.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ships: Vec<CampaignShip>,
+    /// A group scenario: the closest clearance between any two hulls [ft].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_pair_clearance_ft: Option<f64>,
+}
+
+/// One ship's figures in a group campaign's run.
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
+pub struct CampaignShip {
+    pub name: String,
+    pub time_to_station_s: Option<f64>,
+    pub rms_lat_err_ft: f64,
+    pub min_lat_sep_alongside_ft: Option<f64>,
+}
+
+/// A group's run with `controller` for every receiver and lifeguard whose
+/// table names none, and `seed`: its campaign figures.
+fn group_run(s: &ResolvedScenario, controller: &str, seed: u64) -> anyhow::Result<CampaignRun> {
+    let mut r = s.with_controller(controller);
+    r.scenario.seed = seed;
+    let rec = unrep_sim::group::run_group(&r)?;
+    let receivers: Vec<(&str, &unrep_sim::Metrics)> = rec
+        .ships
+        .iter()
+        .filter(|x| x.role == unrep_msgs::group::Role::Receiver)
+        .filter_map(|x| x.station.as_ref().map(|m| (x.name.as_str(), m)))
+        .collect();
+    let worst = |f: &dyn Fn(&unrep_sim::Metrics) -> f64| {
+        receivers.iter().map(|(_, m)| f(m)).fold(f64::NAN, f64::max)
+    };
+    Ok(CampaignRun {
+        controller: controller.to_string(),
+        seed,
+        time_to_station_s: receivers
+            .iter()
+            .map(|(_, m)| m.time_to_station_s)
+            .collect::<Option<Vec<f64>>>()
+            .map(|v| v.into_iter().fold(f64::NAN, f64::max)),
+        rms_lat_err_ft: worst(&|m| m.rms_lat_err_ft),
+        rms_long_err_ft: worst(&|m| m.rms_long_err_ft),
+        min_lat_sep_alongside_ft: receivers
+            .iter()
+            .filter_map(|(_, m)| m.min_lat_sep_alongside_ft)
+            .reduce(f64::min),
+        max_rudder_deg: worst(&|m| m.max_rudder_deg),
+        rms_rudder_rate_deg_s: worst(&|m| m.rms_rudder_rate_deg_s),
+        ships: rec
+            .ships
+            .iter()
+            .filter_map(|x| {
+                x.station.as_ref().map(|m| CampaignShip {
+                    name: x.name.clone(),
+                    time_to_station_s: m.time_to_station_s,
+                    rms_lat_err_ft: m.rms_lat_err_ft,
+                    min_lat_sep_alongside_ft: m.min_lat_sep_alongside_ft,
+                })
+            })
+            .collect(),
+        min_pair_clearance_ft: rec
+            .pairs
+            .iter()
+            .map(|p| p.min_clearance_ft)
+            .reduce(f64::min),
+    })
 }
 
 /// Per-controller aggregates.
@@ -62,6 +130,9 @@ pub fn run_items(
         .par_iter()
         .map(|&i| {
             let (c, seed) = &pairs[i];
+            if s.is_group() {
+                return group_run(s, c, *seed);
+            }
             let mut r = s.clone();
             r.scenario.controller = c.clone();
             r.scenario.seed = *seed;
@@ -75,6 +146,8 @@ pub fn run_items(
                 min_lat_sep_alongside_ft: m.min_lat_sep_alongside_ft,
                 max_rudder_deg: m.max_rudder_deg,
                 rms_rudder_rate_deg_s: m.rms_rudder_rate_deg_s,
+                ships: vec![],
+                min_pair_clearance_ft: None,
             })
         })
         .collect()

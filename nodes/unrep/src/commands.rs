@@ -576,6 +576,7 @@ fn campaign(a: CampaignArgs) -> Done {
             &s.supply_hull,
             &a.controllers,
             &seeds,
+            &s.ships,
         )),
         items: pairs.len(),
         what: "runs",
