@@ -66,105 +66,103 @@ fn unrep_group_runs_in_process_and_writes_its_summary_and_plots() {
     assert!(!dir.path().join("z").exists());
 }
 
+/// A bad table: what it is, the replacements that make it from
+/// unrep-group, the words its error must hold.
+type Case = (
+    &'static str,
+    &'static [(&'static str, &'static str)],
+    &'static [&'static str],
+);
+
+const PORT_STATION: &str = "station = { side = \"port\", sep_lat_ft = -130.0 }";
+const PORT_START: &str = "sep_long_ft = -2400.0, sep_lat_ft = -130.0";
+const LIFEGUARD: &str = "name = \"lifeguard\"\nrole = \"lifeguard\"\ncontroller = \"station-keeper\"\nstart = { sep_long_ft = -3000.0, sep_lat_ft = 0.0 }\nstation = { side = \"astern\", sep_long_ft = -3000.0 }";
+
+const BAD: &[Case] = &[
+    (
+        "two control ships",
+        &[(LIFEGUARD, "name = \"lifeguard\"\nrole = \"control\"")],
+        &["ship[3].role", "`lifeguard`", "ship[0]", "`oiler`"],
+    ),
+    (
+        "unknown role",
+        &[("role = \"lifeguard\"", "role = \"escort\"")],
+        &["ship", "role", "escort"],
+    ),
+    (
+        "a station on the wrong side",
+        &[(
+            PORT_STATION,
+            "station = { side = \"port\", sep_lat_ft = 130.0 }",
+        )],
+        &["ship[2].station.sep_lat_ft", "`port`", "wrong side"],
+    ),
+    (
+        "a station on the far side of another receiver",
+        &[
+            (
+                PORT_STATION,
+                "station = { side = \"starboard\", sep_lat_ft = 300.0 }",
+            ),
+            (PORT_START, "sep_long_ft = -2400.0, sep_lat_ft = 300.0"),
+        ],
+        &["ship[2].station.side", "`port`", "`starboard`", "far side"],
+    ),
+    (
+        "overlapping stations",
+        &[
+            (
+                "station = { side = \"astern\", sep_long_ft = -3000.0 }",
+                "station = { side = \"astern\", sep_long_ft = -200.0 }",
+            ),
+            (
+                "start = { sep_long_ft = -3000.0, sep_lat_ft = 0.0 }",
+                "start = { sep_long_ft = -200.0, sep_lat_ft = 0.0 }",
+            ),
+        ],
+        &["ship[3].", "`lifeguard`", "overlap"],
+    ),
+    (
+        "two receivers starting on top of each other",
+        &[(PORT_START, "sep_long_ft = -2400.0, sep_lat_ft = 100.0")],
+        &["ship[2].start", "`port`", "`starboard`", "overlaps"],
+    ),
+    (
+        "a course change of more than 5 deg",
+        &[("course_deg = 5.0", "course_deg = 10.0")],
+        &[
+            "group.course_change[0].course_deg",
+            "10",
+            "5 deg",
+            "NWP 4-01.4",
+        ],
+    ),
+    (
+        "a receiver with the control ship's autopilot",
+        &[(
+            "name = \"port\"\nrole = \"receiver\"",
+            "name = \"port\"\nrole = \"receiver\"\ncontroller = \"autopilot\"",
+        )],
+        &["ship[2].controller", "autopilot"],
+    ),
+];
+
 #[test]
 fn bad_ship_tables_are_bad_input_naming_the_ship_and_field() {
     let dir = tempfile::tempdir().unwrap();
-    let cases: Vec<(&str, Box<dyn Fn(String) -> String>, &[&str])> = vec![
-        (
-            "two control ships",
-            Box::new(|t| {
-                t.replacen("name = \"lifeguard\"\nrole = \"lifeguard\"\ncontroller = \"station-keeper\"\nstart = { sep_long_ft = -3000.0, sep_lat_ft = 0.0 }\nstation = { side = \"astern\", sep_long_ft = -3000.0 }", "name = \"lifeguard\"\nrole = \"control\"", 1)
-            }),
-            &["ship[3].role", "`lifeguard`", "ship[0]", "`oiler`"],
-        ),
-        (
-            "unknown role",
-            Box::new(|t| t.replacen("role = \"lifeguard\"", "role = \"escort\"", 1)),
-            &["ship", "role", "escort"],
-        ),
-        (
-            "a station on the wrong side",
-            Box::new(|t| {
-                t.replacen(
-                    "station = { side = \"port\", sep_lat_ft = -130.0 }",
-                    "station = { side = \"port\", sep_lat_ft = 130.0 }",
-                    1,
-                )
-            }),
-            &["ship[2].station.sep_lat_ft", "`port`", "wrong side"],
-        ),
-        (
-            "a station on the far side of another receiver",
-            Box::new(|t| {
-                t.replacen(
-                    "station = { side = \"port\", sep_lat_ft = -130.0 }",
-                    "station = { side = \"starboard\", sep_lat_ft = 300.0 }",
-                    1,
-                )
-                .replacen(
-                    "sep_long_ft = -2400.0, sep_lat_ft = -130.0",
-                    "sep_long_ft = -2400.0, sep_lat_ft = 300.0",
-                    1,
-                )
-            }),
-            &["ship[2].station.side", "`port`", "`starboard`", "far side"],
-        ),
-        (
-            "overlapping stations",
-            Box::new(|t| {
-                t.replacen(
-                    "station = { side = \"astern\", sep_long_ft = -3000.0 }",
-                    "station = { side = \"astern\", sep_long_ft = -200.0 }",
-                    1,
-                )
-                .replacen(
-                    "start = { sep_long_ft = -3000.0, sep_lat_ft = 0.0 }",
-                    "start = { sep_long_ft = -200.0, sep_lat_ft = 0.0 }",
-                    1,
-                )
-            }),
-            &["ship[3].", "`lifeguard`", "overlap"],
-        ),
-        (
-            "two receivers starting on top of each other",
-            Box::new(|t| {
-                t.replacen(
-                    "sep_long_ft = -2400.0, sep_lat_ft = -130.0",
-                    "sep_long_ft = -2400.0, sep_lat_ft = 100.0",
-                    1,
-                )
-            }),
-            &["ship[2].start", "`port`", "`starboard`", "overlaps"],
-        ),
-        (
-            "a course change of more than 5 deg",
-            Box::new(|t| t.replacen("course_deg = 5.0", "course_deg = 10.0", 1)),
-            &[
-                "group.course_change[0].course_deg",
-                "10",
-                "5 deg",
-                "NWP 4-01.4",
-            ],
-        ),
-        (
-            "a receiver with the control ship's autopilot",
-            Box::new(|t| {
-                t.replacen(
-                    "name = \"port\"\nrole = \"receiver\"",
-                    "name = \"port\"\nrole = \"receiver\"\ncontroller = \"autopilot\"",
-                    1,
-                )
-            }),
-            &["ship[2].controller", "autopilot"],
-        ),
-    ];
-    for (what, edit, want) in cases {
-        let p = edited(dir.path(), edit);
+    for (what, edits, want) in BAD {
+        let p = edited(dir.path(), |mut t| {
+            for (from, to) in *edits {
+                assert!(t.contains(from), "{what}: `{from}` is in unrep-group");
+                t = t.replacen(from, to, 1);
+            }
+            t
+        });
         let out = dir.path().join("out");
         let o = run(&p, &out, true);
         let err = common::stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{what}: {err}");
-        for w in want {
+        for w in *want {
             assert!(err.contains(w), "{what}: `{w}` not in: {err}");
         }
         assert!(!out.exists(), "{what}: nothing is written");
