@@ -51,6 +51,57 @@ fn unrep_group_runs_in_process_and_writes_its_summary_and_plots() {
         text.contains("oiler - starboard: closest clearance"),
         "{text}"
     );
+    // run.mcap, read by the Python mcap reader: every ship's channels, every
+    // step; at the end each receiver's fix is its station's distance from
+    // the oiler's on the WGS-84 ellipsoid (geographiclib's inverse problem).
+    let py = common::python_with(&["mcap", "geographiclib"]);
+    let script = r#"
+import json, sys
+from mcap.reader import make_reader
+from geographiclib.geodesic import Geodesic
+with open(sys.argv[1], "rb") as f:
+    r = make_reader(f)
+    s = r.get_summary()
+    counts = {c.topic: s.statistics.channel_message_counts[c.id] for c in s.channels.values()}
+    last = {}
+    for _, ch, m in r.iter_messages(topics=[t for t in counts if t.endswith("/fix")]):
+        last[ch.topic] = json.loads(m.data)
+o = last["/oiler/fix"]
+d = {k: Geodesic.WGS84.Inverse(o["latitude"], o["longitude"], v["latitude"], v["longitude"])["s12"] / 0.3048 for k, v in last.items()}
+print(json.dumps({"counts": counts, "range_ft": d}))
+"#;
+    let o = std::process::Command::new(py)
+        .args(["-c", script, out.join("run.mcap").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let counts = r["counts"].as_object().unwrap();
+    assert_eq!(counts.len(), 4 * 5, "{counts:?}");
+    for ship in &names {
+        for ch in [
+            "plant/state",
+            "disturbance/forces",
+            "sensor/measurement",
+            "controller/command",
+            "fix",
+        ] {
+            assert_eq!(counts[&format!("/{ship}/{ch}")], 18001, "/{ship}/{ch}");
+        }
+    }
+    let range = |ship: &str| r["range_ft"][ship].as_f64().unwrap();
+    for ship in ["/starboard/fix", "/port/fix"] {
+        assert!(
+            (range(ship) - 130.0).abs() < 15.0,
+            "{ship}: {} ft",
+            range(ship)
+        );
+    }
+    assert!(
+        (range("/lifeguard/fix") - 3000.0).abs() < 150.0,
+        "{}",
+        range("/lifeguard/fix")
+    );
     // Over zenoh a group is not there yet: said, exit 2, nothing written.
     let o = run(
         &common::scenario("unrep-group"),
@@ -203,4 +254,72 @@ fn a_campaign_runs_a_group_and_reports_its_worst_receiver_and_every_ship() {
     // The receivers take the campaign's controller; the seeds differ.
     assert_ne!(runs[0]["rms_lat_err_ft"], runs[2]["rms_lat_err_ft"]);
     assert_ne!(runs[0]["rms_lat_err_ft"], runs[1]["rms_lat_err_ft"]);
+}
+
+/// Copies a log, changing the port receiver's ordered rudder at `step`.
+fn altered(src: &std::path::Path, dst: &std::path::Path, step: u32) {
+    let buf = std::fs::read(src).unwrap();
+    let mut w =
+        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(dst).unwrap())).unwrap();
+    for r in mcap::read::LinearReader::new(&buf).unwrap() {
+        if let mcap::records::Record::Metadata(m) = r.unwrap() {
+            w.write_metadata(&m).unwrap();
+        }
+    }
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let mut m = m.unwrap();
+        if m.channel.topic == "/port/controller/command" && m.sequence == step {
+            let mut v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            let r = v["rudder_cmd_deg"].as_f64().unwrap();
+            v["rudder_cmd_deg"] = serde_json::json!(r + 1e-9);
+            m.data = std::borrow::Cow::Owned(serde_json::to_vec(&v).unwrap());
+        }
+        w.write(&m).unwrap();
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn verify_finds_a_group_log_identical_and_an_altered_one_different() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = edited(dir.path(), |t| {
+        t.replace("duration_s = 900.0", "duration_s = 60.0")
+            .replace("at_s = 600.0", "at_s = 30.0")
+    });
+    let out = dir.path().join("out");
+    let o = run(&p, &out, true);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let log = out.join("run.mcap");
+    let o = common::unrep(&["verify", log.to_str().unwrap()]);
+    // 4 ships, 4 nodes, 1201 steps.
+    assert!(
+        common::stdout(&o).starts_with("identical (19216 messages over 1201 steps)"),
+        "{}{}",
+        common::stdout(&o),
+        common::stderr(&o)
+    );
+    let bad = dir.path().join("altered.mcap");
+    altered(&log, &bad, 700);
+    let o = common::unrep(&["verify", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", common::stderr(&o));
+    let text = common::stdout(&o);
+    assert!(
+        text.contains("step 700") && text.contains("/port/controller/command"),
+        "{text}"
+    );
+    // What reads a two-ship log only says so.
+    let o = common::unrep(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--live",
+        "plant",
+        "--out",
+        dir.path().join("r").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        common::stderr(&o).contains("replenishment group"),
+        "{}",
+        common::stderr(&o)
+    );
 }

@@ -34,13 +34,13 @@ pub fn read_log(path: &Path) -> anyhow::Result<Log> {
     read_chain(path, 0)
 }
 
-fn read_chain(path: &Path, depth: usize) -> anyhow::Result<Log> {
-    if depth > 64 {
-        bail!("{}: a chain of more than 64 parent logs", path.display());
-    }
-    let buf = read_mcap(path)?;
+/// A run log's `unrep.run` metadata and the scenario it ran.
+fn run_metadata(
+    buf: &[u8],
+    path: &Path,
+) -> anyhow::Result<(BTreeMap<String, String>, ResolvedScenario)> {
     let mut meta = None;
-    for r in mcap::read::LinearReader::new(&buf)
+    for r in mcap::read::LinearReader::new(buf)
         .with_context(|| format!("{}: not an MCAP file", path.display()))?
     {
         if let mcap::records::Record::Metadata(m) =
@@ -56,6 +56,89 @@ fn read_chain(path: &Path, depth: usize) -> anyhow::Result<Log> {
         .get("resolved_scenario")
         .with_context(|| format!("{}: metadata lacks resolved_scenario", path.display()))?;
     let scenario = serde_json::from_str::<ResolvedScenario>(text)?;
+    Ok((meta, scenario))
+}
+
+/// `unrep verify` of a group's log (docs/group.md): the group re-run in
+/// process, every ship's every node output compared with the log's, byte
+/// for byte (one serializer wrote both).
+fn verify_group(path: &Path, buf: &[u8], s: &ResolvedScenario) -> anyhow::Result<Verdict> {
+    let mut logged: BTreeMap<(String, u64), Vec<u8>> = BTreeMap::new();
+    for m in mcap::MessageStream::new(buf)? {
+        let m = m?;
+        if !m.channel.topic.ends_with("/fix") {
+            logged.insert(
+                (m.channel.topic.clone(), u64::from(m.sequence)),
+                m.data.to_vec(),
+            );
+        }
+    }
+    let names: Vec<String> = s.ships.iter().map(|x| x.name().to_string()).collect();
+    let mut seen = 0usize;
+    let mut diverged = None;
+    let mut steps = 0;
+    unrep_sim::group::run_group_observed(s, |k, out| {
+        if diverged.is_some() {
+            return;
+        }
+        steps = k + 1;
+        for (ship, o) in names.iter().zip(out) {
+            for node in NODE_NAMES {
+                let topic = unrep_recorder::group::topic(ship, node);
+                let mine = Msg::of(node, o).expect("compute node");
+                let bytes = mine.encode();
+                match logged.get(&(topic.clone(), k)) {
+                    Some(b) if *b == bytes => seen += 1,
+                    other => {
+                        diverged = Some(Divergence {
+                            step: k,
+                            t_s: s.clock().at(k).t_s(),
+                            topic,
+                            field: "(message)".into(),
+                            logged: other.map_or("(none)".into(), |b| {
+                                String::from_utf8_lossy(b).into_owned()
+                            }),
+                            rerun: String::from_utf8_lossy(&bytes).into_owned(),
+                        });
+                        return;
+                    }
+                }
+            }
+        }
+    })
+    .map_err(|e| anyhow!("{}: the re-run failed: {e}", path.display()))?;
+    if let Some(d) = diverged {
+        return Ok(Verdict::Diverged(d));
+    }
+    if seen != logged.len() {
+        return Ok(Verdict::Diverged(Divergence {
+            step: s.steps(),
+            t_s: s.clock().at(s.steps()).t_s(),
+            topic: "(log)".into(),
+            field: "(message)".into(),
+            logged: format!("{} messages more than the run makes", logged.len() - seen),
+            rerun: String::new(),
+        }));
+    }
+    Ok(Verdict::Identical {
+        messages: seen,
+        steps,
+        of: s.steps() + 1,
+    })
+}
+
+fn read_chain(path: &Path, depth: usize) -> anyhow::Result<Log> {
+    if depth > 64 {
+        bail!("{}: a chain of more than 64 parent logs", path.display());
+    }
+    let buf = read_mcap(path)?;
+    let (meta, scenario) = run_metadata(&buf, path)?;
+    if scenario.is_group() {
+        bail!(
+            "{}: the log of a replenishment group: `unrep verify` and `unrep play` read it in this release, nothing else does yet (docs/group.md)",
+            path.display()
+        );
+    }
     let parent_step = meta
         .get("parent_step")
         .map(|x| x.parse::<u64>())
@@ -197,6 +280,11 @@ pub fn compare(log: &Log, node: &str, k: u64, mine: &Msg) -> Option<Divergence> 
 /// for bit. A log that ends early (the run was stopped, or ended at a
 /// collision) is compared up to its last complete step.
 pub fn verify(path: &Path) -> anyhow::Result<Verdict> {
+    let buf = read_mcap(path)?;
+    let (_, scenario) = run_metadata(&buf, path)?;
+    if scenario.is_group() {
+        return verify_group(path, &buf, &scenario);
+    }
     let log = read_log(path)?;
     let s = &log.scenario;
     let mut r = InProcess::new(s).map_err(|e| anyhow!("cannot re-run: {e}"))?;

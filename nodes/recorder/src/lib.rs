@@ -26,6 +26,7 @@ use std::io::BufWriter;
 use std::path::Path;
 use unrep_msgs::{Command, Disturbance, Measurement, ShipState};
 
+pub mod group;
 pub mod live;
 pub mod scene;
 

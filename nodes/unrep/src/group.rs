@@ -29,7 +29,24 @@ pub fn run(s: &ResolvedScenario, out: &Path, inproc: bool, json: bool) -> Done {
     }
     let staged =
         Staged::new(out).with_context(|| format!("creating output directory {}", out.display()))?;
-    let rec = unrep_sim::group::run_group(s).map_err(anyhow::Error::from)?;
+    let names: Vec<String> = s.ships.iter().map(|x| x.name().to_string()).collect();
+    let mut log = unrep_recorder::group::GroupLog::create(
+        &staged.path().join("run.mcap"),
+        &names,
+        unrep_msgs::geo::Geo::of(s),
+        metadata(s)?,
+    )?;
+    let mut failed = None;
+    let rec = unrep_sim::group::run_group_observed(s, |k, out| {
+        if failed.is_none() {
+            failed = log.write_step(k, out).err();
+        }
+    })
+    .map_err(anyhow::Error::from)?;
+    if let Some(e) = failed {
+        return Err(e.context("writing run.mcap").into());
+    }
+    log.finish().context("finishing run.mcap")?;
     let summary = serde_json::to_string_pretty(&rec).expect("plain data");
     std::fs::write(staged.path().join("summary.json"), format!("{summary}\n"))
         .context("writing summary.json")?;
@@ -44,6 +61,37 @@ pub fn run(s: &ResolvedScenario, out: &Path, inproc: bool, json: bool) -> Done {
         Some(c) => Err(Failure::from(anyhow::anyhow!("{c}"))),
         None => Ok(()),
     }
+}
+
+/// The log's metadata: what a run log carries (scenario, its text, the
+/// hulls' texts), so the log says what ran.
+fn metadata(s: &ResolvedScenario) -> anyhow::Result<std::collections::BTreeMap<String, String>> {
+    let mut m = std::collections::BTreeMap::from([
+        ("scenario".to_string(), serde_json::to_string(&s.scenario)?),
+        (
+            "scenario_file".to_string(),
+            s.scenario_file.display().to_string(),
+        ),
+        ("scenario_text".to_string(), s.scenario_text.clone()),
+        ("profile".to_string(), s.profile().to_string()),
+        ("seed".to_string(), s.seed().to_string()),
+        (
+            "program_version".to_string(),
+            env!("CARGO_PKG_VERSION").to_string(),
+        ),
+        ("resolved_scenario".to_string(), serde_json::to_string(s)?),
+    ]);
+    for ship in &s.ships {
+        m.insert(
+            format!("ship.{}.hull_file", ship.name()),
+            ship.hull_file.display().to_string(),
+        );
+        m.insert(
+            format!("ship.{}.hull_text", ship.name()),
+            ship.hull_text.clone(),
+        );
+    }
+    Ok(m)
 }
 
 fn fmt(v: Option<f64>, unit: &str) -> String {
