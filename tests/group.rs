@@ -23,6 +23,60 @@ fn run(p: &std::path::Path, out: &std::path::Path, inproc: bool) -> std::process
     common::unrep(&args)
 }
 
+/// run.mcap, read by the Python mcap reader: every ship's channels, every
+/// step; at the end each receiver's fix is its station's distance from
+/// the oiler's on the WGS-84 ellipsoid (geographiclib's inverse problem).
+fn check_log(log: &std::path::Path, names: &[&str]) {
+    let py = common::python_with(&["mcap", "geographiclib"]);
+    let script = r#"
+import json, sys
+from mcap.reader import make_reader
+from geographiclib.geodesic import Geodesic
+with open(sys.argv[1], "rb") as f:
+    r = make_reader(f)
+    s = r.get_summary()
+    counts = {c.topic: s.statistics.channel_message_counts[c.id] for c in s.channels.values()}
+    last = {}
+    for _, ch, m in r.iter_messages(topics=[t for t in counts if t.endswith("/fix")]):
+        last[ch.topic] = json.loads(m.data)
+o = last["/oiler/fix"]
+d = {k: Geodesic.WGS84.Inverse(o["latitude"], o["longitude"], v["latitude"], v["longitude"])["s12"] / 0.3048 for k, v in last.items()}
+print(json.dumps({"counts": counts, "range_ft": d}))
+"#;
+    let o = std::process::Command::new(py)
+        .args(["-c", script, log.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let counts = r["counts"].as_object().unwrap();
+    assert_eq!(counts.len(), 4 * 5, "{counts:?}");
+    for ship in names {
+        for ch in [
+            "plant/state",
+            "disturbance/forces",
+            "sensor/measurement",
+            "controller/command",
+            "fix",
+        ] {
+            assert_eq!(counts[&format!("/{ship}/{ch}")], 18001, "/{ship}/{ch}");
+        }
+    }
+    let range = |ship: &str| r["range_ft"][ship].as_f64().unwrap();
+    for ship in ["/starboard/fix", "/port/fix"] {
+        assert!(
+            (range(ship) - 130.0).abs() < 15.0,
+            "{ship}: {} ft",
+            range(ship)
+        );
+    }
+    assert!(
+        (range("/lifeguard/fix") - 3000.0).abs() < 150.0,
+        "{}",
+        range("/lifeguard/fix")
+    );
+}
+
 #[test]
 fn unrep_group_runs_in_process_and_writes_its_summary_and_plots() {
     let dir = tempfile::tempdir().unwrap();
@@ -51,57 +105,7 @@ fn unrep_group_runs_in_process_and_writes_its_summary_and_plots() {
         text.contains("oiler - starboard: closest clearance"),
         "{text}"
     );
-    // run.mcap, read by the Python mcap reader: every ship's channels, every
-    // step; at the end each receiver's fix is its station's distance from
-    // the oiler's on the WGS-84 ellipsoid (geographiclib's inverse problem).
-    let py = common::python_with(&["mcap", "geographiclib"]);
-    let script = r#"
-import json, sys
-from mcap.reader import make_reader
-from geographiclib.geodesic import Geodesic
-with open(sys.argv[1], "rb") as f:
-    r = make_reader(f)
-    s = r.get_summary()
-    counts = {c.topic: s.statistics.channel_message_counts[c.id] for c in s.channels.values()}
-    last = {}
-    for _, ch, m in r.iter_messages(topics=[t for t in counts if t.endswith("/fix")]):
-        last[ch.topic] = json.loads(m.data)
-o = last["/oiler/fix"]
-d = {k: Geodesic.WGS84.Inverse(o["latitude"], o["longitude"], v["latitude"], v["longitude"])["s12"] / 0.3048 for k, v in last.items()}
-print(json.dumps({"counts": counts, "range_ft": d}))
-"#;
-    let o = std::process::Command::new(py)
-        .args(["-c", script, out.join("run.mcap").to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", common::stderr(&o));
-    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let counts = r["counts"].as_object().unwrap();
-    assert_eq!(counts.len(), 4 * 5, "{counts:?}");
-    for ship in &names {
-        for ch in [
-            "plant/state",
-            "disturbance/forces",
-            "sensor/measurement",
-            "controller/command",
-            "fix",
-        ] {
-            assert_eq!(counts[&format!("/{ship}/{ch}")], 18001, "/{ship}/{ch}");
-        }
-    }
-    let range = |ship: &str| r["range_ft"][ship].as_f64().unwrap();
-    for ship in ["/starboard/fix", "/port/fix"] {
-        assert!(
-            (range(ship) - 130.0).abs() < 15.0,
-            "{ship}: {} ft",
-            range(ship)
-        );
-    }
-    assert!(
-        (range("/lifeguard/fix") - 3000.0).abs() < 150.0,
-        "{}",
-        range("/lifeguard/fix")
-    );
+    check_log(&out.join("run.mcap"), &names);
     // Over zenoh a group is not there yet: said, exit 2, nothing written.
     let o = run(
         &common::scenario("unrep-group"),
