@@ -327,3 +327,64 @@ fn verify_finds_a_group_log_identical_and_an_altered_one_different() {
         common::stderr(&o)
     );
 }
+
+#[test]
+fn a_sweep_varies_the_receivers_hull_of_a_group_and_its_base_variant_is_the_plain_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = common::scenario("unrep-group");
+    let o = common::unrep(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--inproc",
+        "--json",
+        "--out",
+        dir.path().join("run").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let run: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let receivers: Vec<&serde_json::Value> = run["ships"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["role"] == "receiver")
+        .map(|s| &s["station"])
+        .collect();
+    let worst_rms = receivers
+        .iter()
+        .map(|m| m["rms_lat_err_ft"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    let closest = receivers
+        .iter()
+        .map(|m| m["min_lat_sep_alongside_ft"].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    let out = dir.path().join("sweep");
+    let o = common::unrep(&[
+        "sweep",
+        sc.to_str().unwrap(),
+        "--vary",
+        "appendage[kind=rudder].profile_area_ft2=80%..100%:2",
+        "--seeds",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    let v = j["variants"].as_array().unwrap();
+    let outcome = |i: usize| &v[i]["outcomes"][0];
+    // The unvaried variant is the group as loaded, run the same way.
+    assert_eq!(
+        outcome(1)["rms_lat_err_ft_mean"].as_f64().unwrap(),
+        worst_rms
+    );
+    assert_eq!(
+        outcome(1)["min_lat_sep_alongside_ft_min"].as_f64().unwrap(),
+        closest
+    );
+    // The receivers' smaller rudders are felt (the oiler has its own hull).
+    assert_ne!(
+        outcome(0)["rms_lat_err_ft_mean"],
+        outcome(1)["rms_lat_err_ft_mean"]
+    );
+}

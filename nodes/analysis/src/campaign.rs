@@ -42,31 +42,16 @@ fn group_run(s: &ResolvedScenario, controller: &str, seed: u64) -> anyhow::Resul
     let mut r = s.with_controller(controller);
     r.scenario.seed = seed;
     let rec = unrep_sim::group::run_group(&r)?;
-    let receivers: Vec<(&str, &unrep_sim::Metrics)> = rec
-        .ships
-        .iter()
-        .filter(|x| x.role == unrep_msgs::group::Role::Receiver)
-        .filter_map(|x| x.station.as_ref().map(|m| (x.name.as_str(), m)))
-        .collect();
-    let worst = |f: &dyn Fn(&unrep_sim::Metrics) -> f64| {
-        receivers.iter().map(|(_, m)| f(m)).fold(f64::NAN, f64::max)
-    };
+    let m = rec.worst_receiver();
     Ok(CampaignRun {
         controller: controller.to_string(),
         seed,
-        time_to_station_s: receivers
-            .iter()
-            .map(|(_, m)| m.time_to_station_s)
-            .collect::<Option<Vec<f64>>>()
-            .map(|v| v.into_iter().fold(f64::NAN, f64::max)),
-        rms_lat_err_ft: worst(&|m| m.rms_lat_err_ft),
-        rms_long_err_ft: worst(&|m| m.rms_long_err_ft),
-        min_lat_sep_alongside_ft: receivers
-            .iter()
-            .filter_map(|(_, m)| m.min_lat_sep_alongside_ft)
-            .reduce(f64::min),
-        max_rudder_deg: worst(&|m| m.max_rudder_deg),
-        rms_rudder_rate_deg_s: worst(&|m| m.rms_rudder_rate_deg_s),
+        time_to_station_s: m.time_to_station_s,
+        rms_lat_err_ft: m.rms_lat_err_ft,
+        rms_long_err_ft: m.rms_long_err_ft,
+        min_lat_sep_alongside_ft: m.min_lat_sep_alongside_ft,
+        max_rudder_deg: m.max_rudder_deg,
+        rms_rudder_rate_deg_s: m.rms_rudder_rate_deg_s,
         ships: rec
             .ships
             .iter()

@@ -554,6 +554,49 @@ pub struct GroupRecord {
 /// the first course change or breakaway (or the end of the run).
 pub const STEADY_S: f64 = 200.0;
 
+impl GroupRecord {
+    /// The two-ship metrics of the group's worst receiver, figure by
+    /// figure: the latest time to station (None if one never settles), the
+    /// largest RMS errors, rudder, rudder rate and speed, the closest
+    /// approach alongside, and the closest clearance of any pair (what a
+    /// campaign or sweep compares a group by).
+    pub fn worst_receiver(&self) -> Metrics {
+        let rs: Vec<&Metrics> = self
+            .ships
+            .iter()
+            .filter(|x| x.role == Role::Receiver)
+            .filter_map(|x| x.station.as_ref())
+            .collect();
+        let max = |f: &dyn Fn(&Metrics) -> f64| rs.iter().map(|m| f(m)).fold(f64::NAN, f64::max);
+        let latest = |f: &dyn Fn(&Metrics) -> Option<f64>| {
+            rs.iter()
+                .map(|m| f(m))
+                .collect::<Option<Vec<f64>>>()
+                .map(|v| v.into_iter().fold(f64::NAN, f64::max))
+        };
+        Metrics {
+            time_to_station_s: latest(&|m| m.time_to_station_s),
+            time_in_band_s: latest(&|m| m.time_in_band_s),
+            t_lat5_s: latest(&|m| m.t_lat5_s),
+            min_lat_sep_alongside_ft: rs
+                .iter()
+                .filter_map(|m| m.min_lat_sep_alongside_ft)
+                .reduce(f64::min),
+            min_clearance_ft: self
+                .pairs
+                .iter()
+                .map(|p| p.min_clearance_ft)
+                .fold(f64::INFINITY, f64::min),
+            rms_lat_err_ft: max(&|m| m.rms_lat_err_ft),
+            rms_long_err_ft: max(&|m| m.rms_long_err_ft),
+            rms_rudder_rate_deg_s: max(&|m| m.rms_rudder_rate_deg_s),
+            max_rudder_deg: max(&|m| m.max_rudder_deg),
+            max_speed_kn: max(&|m| m.max_speed_kn),
+            collision: None,
+        }
+    }
+}
+
 /// Sums over the control ship's steady window.
 #[derive(Default)]
 struct Window {
