@@ -208,3 +208,60 @@ impl Node for Breakaway {
         unrep_msgs::finite_or_fail("controller", time, "output", out)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use unrep_msgs::{Profile, ShipState};
+
+    /// Second method: the oiler's plant held at 2 deg of rudder and its
+    /// steady torque settles into the turn the linear formula predicts.
+    #[test]
+    fn the_feed_forward_gain_is_the_plants_steady_turn_per_rudder() {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/hulls/t-ao-187.toml");
+        let (h, _) = unrep_msgs::config::load_hull(&p).unwrap();
+        let d = unrep_plant::derive(&h, Profile::Corrected);
+        let u = h.principal.nominal_speed_kn * FPS_PER_KN;
+        let q = d.trim_torque_lbf_ft(d.trim_shaft_rps(u));
+        let mut plant = unrep_plant::Plant::build(
+            &h,
+            Profile::Corrected,
+            0.05,
+            ShipState {
+                surge_fps: u,
+                ..Default::default()
+            },
+        );
+        let mut last = ShipState::default();
+        for k in 0..=(3000.0 / 0.05) as u64 {
+            let input = unrep_plant::PlantInput {
+                command: Command {
+                    rudder_cmd_deg: 2.0,
+                    torque_cmd_lbf_ft: q,
+                    ..Default::default()
+                },
+                disturbance: Default::default(),
+            };
+            last = plant
+                .step(
+                    SimTime {
+                        step: k,
+                        t_ns: k as i64 * 50_000_000,
+                    },
+                    &input,
+                )
+                .unwrap();
+        }
+        let measured = last.yaw_rate_rad_s / 2f64.to_radians();
+        let predicted = yaw_rate_per_rudder(&d, last.surge_fps);
+        assert!(
+            predicted < 0.0,
+            "positive rudder turns to port: {predicted}"
+        );
+        assert!(
+            ((measured - predicted) / predicted).abs() < 0.01,
+            "plant {measured} against formula {predicted} 1/s"
+        );
+    }
+}
