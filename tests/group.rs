@@ -388,3 +388,56 @@ fn a_sweep_varies_the_receivers_hull_of_a_group_and_its_base_variant_is_the_plai
         outcome(1)["rms_lat_err_ft_mean"]
     );
 }
+
+#[test]
+fn run_flags_reach_every_ship_or_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = edited(dir.path(), |t| {
+        t.replace("duration_s = 900.0", "duration_s = 30.0")
+            .replace("at_s = 600.0", "at_s = 10.0")
+    });
+    let out = dir.path().join("out");
+    let (p, o) = (p.to_str().unwrap(), out.to_str().unwrap());
+    let r = common::unrep(&[
+        "run",
+        p,
+        "--inproc",
+        "--json",
+        "--controller",
+        "lqg",
+        "--out",
+        o,
+    ]);
+    assert!(r.status.success(), "{}", common::stderr(&r));
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let controllers: Vec<&str> = j["ships"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["controller"].as_str().unwrap())
+        .collect();
+    // The lifeguard names its own; the oiler has its autopilot.
+    assert_eq!(controllers, ["autopilot", "lqg", "lqg", "station-keeper"]);
+    for flags in [
+        &["--live"][..],
+        &["--realtime", "1"],
+        &["--manual", "plant"],
+        &["--nmea"],
+        &["--controller", "external"],
+    ] {
+        let mut args = vec!["run", p, "--inproc", "--out", o];
+        args.extend_from_slice(flags);
+        let r = common::unrep(&args);
+        assert_eq!(
+            r.status.code(),
+            Some(2),
+            "{flags:?}: {}",
+            common::stderr(&r)
+        );
+        assert!(
+            common::stderr(&r).contains(flags[0]),
+            "{flags:?}: {}",
+            common::stderr(&r)
+        );
+    }
+}

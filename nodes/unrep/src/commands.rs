@@ -92,6 +92,9 @@ fn derive(a: DeriveArgs) -> Done {
 fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
     let file = a.scenario.clone().expect("clap: a scenario without --from");
     let mut s = unrep_sim::load_scenario(&file, a.profile, a.seed)?;
+    if s.is_group() {
+        crate::group::check_flags(a)?;
+    }
     if let Some(path) = a.controller.as_deref().and_then(|c| c.strip_prefix("fmu:")) {
         a.fmu_nodes.push(format!("controller=fmu:{path}"));
         a.controller = None;
@@ -314,6 +317,7 @@ fn run(mut a: RunArgs) -> Done {
     }
     let s = run_scenario(&mut a)?;
     if s.is_group() {
+        let s = s.with_controller(&s.scenario.controller.clone());
         return crate::group::run(&s, &a.out, a.inproc, a.ctl.json);
     }
     execute(a, &s, None)

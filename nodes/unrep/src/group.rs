@@ -20,6 +20,33 @@ const COLOURS: [plotters::style::RGBColor; 6] = [
     plotters::style::RGBColor(255, 127, 14),
 ];
 
+/// The flags of `unrep run` that a group, run in process, cannot take:
+/// bad input, named, rather than ignored.
+pub fn check_flags(a: &crate::cli::RunArgs) -> Result<(), Failure> {
+    let refused = [
+        ("--manual", !a.manual.is_empty()),
+        ("--nmea", a.nmea.is_some()),
+        ("--live", a.live.is_some()),
+        ("--node", !a.fmu_nodes.is_empty()),
+        ("--realtime", a.ctl.realtime.is_some()),
+        ("--run-id", a.ctl.run_id.is_some()),
+    ];
+    if let Some((flag, _)) = refused.iter().find(|(_, given)| *given) {
+        return Err(bad(format!(
+            "{flag}: a replenishment group runs in process in this release, without zenoh processes (docs/group.md)"
+        )));
+    }
+    if let Some(c) = a.controller.as_deref() {
+        if !unrep_msgs::group::GROUP_CONTROLLERS.contains(&c) {
+            return Err(bad(format!(
+                "--controller {c}: a ship of a group runs one of {} in process",
+                unrep_msgs::group::GROUP_CONTROLLERS.join(", ")
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Runs the group `s` (in process: `inproc` must be set) into `out`.
 pub fn run(s: &ResolvedScenario, out: &Path, inproc: bool, json: bool) -> Done {
     if !inproc {
