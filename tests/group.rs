@@ -260,29 +260,6 @@ fn a_campaign_runs_a_group_and_reports_its_worst_receiver_and_every_ship() {
     assert_ne!(runs[0]["rms_lat_err_ft"], runs[1]["rms_lat_err_ft"]);
 }
 
-/// Copies a log, changing the port receiver's ordered rudder at `step`.
-fn altered(src: &std::path::Path, dst: &std::path::Path, step: u32) {
-    let buf = std::fs::read(src).unwrap();
-    let mut w =
-        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(dst).unwrap())).unwrap();
-    for r in mcap::read::LinearReader::new(&buf).unwrap() {
-        if let mcap::records::Record::Metadata(m) = r.unwrap() {
-            w.write_metadata(&m).unwrap();
-        }
-    }
-    for m in mcap::MessageStream::new(&buf).unwrap() {
-        let mut m = m.unwrap();
-        if m.channel.topic == "/port/controller/command" && m.sequence == step {
-            let mut v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-            let r = v["rudder_cmd_deg"].as_f64().unwrap();
-            v["rudder_cmd_deg"] = serde_json::json!(r + 1e-9);
-            m.data = std::borrow::Cow::Owned(serde_json::to_vec(&v).unwrap());
-        }
-        w.write(&m).unwrap();
-    }
-    w.finish().unwrap();
-}
-
 #[test]
 fn verify_finds_a_group_log_identical_and_an_altered_one_different() {
     let dir = tempfile::tempdir().unwrap();
@@ -303,7 +280,7 @@ fn verify_finds_a_group_log_identical_and_an_altered_one_different() {
         common::stderr(&o)
     );
     let bad = dir.path().join("altered.mcap");
-    altered(&log, &bad, 700);
+    common::alter_rudder(&log, &bad, "/port/controller/command", 700, 1e-9);
     let o = common::unrep(&["verify", bad.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1), "{}", common::stderr(&o));
     let text = common::stdout(&o);

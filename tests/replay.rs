@@ -22,29 +22,6 @@ fn noisy_log(dir: &Path) -> PathBuf {
     out.join("run.mcap")
 }
 
-/// Copies a log, changing the controller's `rudder_cmd_deg` at `step` by `delta`.
-fn altered(src: &Path, dst: &Path, step: u64, delta: f64) {
-    let buf = std::fs::read(src).unwrap();
-    let mut w =
-        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(dst).unwrap())).unwrap();
-    for r in mcap::read::LinearReader::new(&buf).unwrap() {
-        if let mcap::records::Record::Metadata(m) = r.unwrap() {
-            w.write_metadata(&m).unwrap();
-        }
-    }
-    for m in mcap::MessageStream::new(&buf).unwrap() {
-        let mut m = m.unwrap();
-        if m.channel.topic == "/controller/command" && m.sequence as u64 == step {
-            let mut v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-            let r = v["rudder_cmd_deg"].as_f64().unwrap();
-            v["rudder_cmd_deg"] = serde_json::json!(r + delta);
-            m.data = std::borrow::Cow::Owned(serde_json::to_vec(&v).unwrap());
-        }
-        w.write(&m).unwrap();
-    }
-    w.finish().unwrap();
-}
-
 #[test]
 fn verify_finds_a_fresh_log_identical_and_an_altered_one_different() {
     let dir = tempfile::tempdir().unwrap();
@@ -63,7 +40,7 @@ fn verify_finds_a_fresh_log_identical_and_an_altered_one_different() {
         common::stdout(&o)
     );
     let bad = dir.path().join("altered.mcap");
-    altered(&log, &bad, 300, 1e-9);
+    common::alter_rudder(&log, &bad, "/controller/command", 300, 1e-9);
     let o = common::unrep(&["verify", bad.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     let text = common::stdout(&o);

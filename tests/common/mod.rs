@@ -220,3 +220,33 @@ pub fn inproc_hash(name: &str, dir: &std::path::Path) -> String {
     assert!(o.status.success(), "{}", stderr(&o));
     summary_hash(&out)
 }
+
+/// Copies the log `src` to `dst`, adding `delta` to `rudder_cmd_deg` of the
+/// message of channel `topic` at step `step` (what `unrep verify` must find).
+pub fn alter_rudder(
+    src: &std::path::Path,
+    dst: &std::path::Path,
+    topic: &str,
+    step: u64,
+    delta: f64,
+) {
+    let buf = std::fs::read(src).unwrap();
+    let mut w =
+        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(dst).unwrap())).unwrap();
+    for r in mcap::read::LinearReader::new(&buf).unwrap() {
+        if let mcap::records::Record::Metadata(m) = r.unwrap() {
+            w.write_metadata(&m).unwrap();
+        }
+    }
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let mut m = m.unwrap();
+        if m.channel.topic == topic && u64::from(m.sequence) == step {
+            let mut v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            let r = v["rudder_cmd_deg"].as_f64().unwrap();
+            v["rudder_cmd_deg"] = serde_json::json!(r + delta);
+            m.data = std::borrow::Cow::Owned(serde_json::to_vec(&v).unwrap());
+        }
+        w.write(&m).unwrap();
+    }
+    w.finish().unwrap();
+}

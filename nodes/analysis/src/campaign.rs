@@ -27,6 +27,24 @@ pub struct CampaignRun {
     pub min_pair_clearance_ft: Option<f64>,
 }
 
+impl CampaignRun {
+    /// The run of `controller` and `seed` whose figures are `m`.
+    fn of(controller: &str, seed: u64, m: &unrep_sim::Metrics) -> CampaignRun {
+        CampaignRun {
+            controller: controller.to_string(),
+            seed,
+            time_to_station_s: m.time_to_station_s,
+            rms_lat_err_ft: m.rms_lat_err_ft,
+            rms_long_err_ft: m.rms_long_err_ft,
+            min_lat_sep_alongside_ft: m.min_lat_sep_alongside_ft,
+            max_rudder_deg: m.max_rudder_deg,
+            rms_rudder_rate_deg_s: m.rms_rudder_rate_deg_s,
+            ships: vec![],
+            min_pair_clearance_ft: None,
+        }
+    }
+}
+
 /// One ship's figures in a group campaign's run.
 #[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct CampaignShip {
@@ -44,14 +62,6 @@ fn group_run(s: &ResolvedScenario, controller: &str, seed: u64) -> anyhow::Resul
     let rec = unrep_sim::group::run_group(&r)?;
     let m = rec.worst_receiver();
     Ok(CampaignRun {
-        controller: controller.to_string(),
-        seed,
-        time_to_station_s: m.time_to_station_s,
-        rms_lat_err_ft: m.rms_lat_err_ft,
-        rms_long_err_ft: m.rms_long_err_ft,
-        min_lat_sep_alongside_ft: m.min_lat_sep_alongside_ft,
-        max_rudder_deg: m.max_rudder_deg,
-        rms_rudder_rate_deg_s: m.rms_rudder_rate_deg_s,
         ships: rec
             .ships
             .iter()
@@ -69,6 +79,7 @@ fn group_run(s: &ResolvedScenario, controller: &str, seed: u64) -> anyhow::Resul
             .iter()
             .map(|p| p.min_clearance_ft)
             .reduce(f64::min),
+        ..CampaignRun::of(controller, seed, &m)
     })
 }
 
@@ -118,22 +129,13 @@ pub fn run_items(
             if s.is_group() {
                 return group_run(s, c, *seed);
             }
-            let mut r = s.clone();
-            r.scenario.controller = c.clone();
+            let mut r = s.with_controller(c);
             r.scenario.seed = *seed;
-            let m = unrep_sim::run_inproc(&r)?.metrics;
-            Ok(CampaignRun {
-                controller: c.clone(),
-                seed: *seed,
-                time_to_station_s: m.time_to_station_s,
-                rms_lat_err_ft: m.rms_lat_err_ft,
-                rms_long_err_ft: m.rms_long_err_ft,
-                min_lat_sep_alongside_ft: m.min_lat_sep_alongside_ft,
-                max_rudder_deg: m.max_rudder_deg,
-                rms_rudder_rate_deg_s: m.rms_rudder_rate_deg_s,
-                ships: vec![],
-                min_pair_clearance_ft: None,
-            })
+            Ok(CampaignRun::of(
+                c,
+                *seed,
+                &unrep_sim::run_inproc(&r)?.metrics,
+            ))
         })
         .collect()
 }

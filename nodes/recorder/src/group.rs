@@ -4,8 +4,7 @@
 //! every hull. The metadata record is a run log's (`unrep.run`).
 
 use crate::{location_fix_json, Topic, FLUSH_EVERY_NS, LOCATION_FIX_SCHEMA};
-use anyhow::Context;
-use mcap::{records::MessageHeader, records::Metadata, WriteOptions, Writer};
+use mcap::{records::MessageHeader, Writer};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
@@ -42,17 +41,7 @@ impl GroupLog {
         geo: unrep_msgs::geo::Geo,
         metadata: BTreeMap<String, String>,
     ) -> anyhow::Result<GroupLog> {
-        let f = File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        let opts = WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(1)
-            .compression_threads(0)
-            .chunk_size(Some(256 * 1024));
-        let mut w = Writer::with_options(BufWriter::new(f), opts)?;
-        w.write_metadata(&Metadata {
-            name: "unrep.run".into(),
-            metadata,
-        })?;
+        let mut w = crate::open_writer(path, metadata)?;
         let mut schemas = BTreeMap::new();
         for node in NODE_NAMES {
             let (name, schema) = Topic::for_node(node).expect("compute node").schema();

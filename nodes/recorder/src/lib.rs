@@ -232,6 +232,28 @@ pub fn location_fix_json(
     .expect("json")
 }
 
+/// A run log's writer on a new file at `path`, its `unrep.run` metadata
+/// record written: zstd at level 1 on one thread (zstd's workers, one per
+/// core by default, compete with the run's processes for the same cores),
+/// 256 KiB chunks.
+pub fn open_writer(
+    path: &Path,
+    metadata: BTreeMap<String, String>,
+) -> anyhow::Result<Writer<BufWriter<File>>> {
+    let f = File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let opts = WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_level(1)
+        .compression_threads(0)
+        .chunk_size(Some(256 * 1024));
+    let mut w = Writer::with_options(BufWriter::new(f), opts)?;
+    w.write_metadata(&Metadata {
+        name: "unrep.run".into(),
+        metadata,
+    })?;
+    Ok(w)
+}
+
 /// An open run log.
 pub struct McapLog {
     w: Writer<BufWriter<File>>,
@@ -244,19 +266,7 @@ pub struct McapLog {
 impl McapLog {
     /// Creates `path` and writes the metadata record.
     pub fn create(path: &Path, metadata: BTreeMap<String, String>) -> anyhow::Result<McapLog> {
-        let f = File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        let opts = WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(1)
-            // One thread: zstd's workers (one per core by default) compete
-            // with the run's processes for the same cores.
-            .compression_threads(0)
-            .chunk_size(Some(256 * 1024));
-        let mut w = Writer::with_options(BufWriter::new(f), opts)?;
-        w.write_metadata(&Metadata {
-            name: "unrep.run".into(),
-            metadata,
-        })?;
+        let mut w = open_writer(path, metadata)?;
         let mut channels = BTreeMap::new();
         for t in Topic::ALL {
             let (name, schema) = t.schema();

@@ -16,6 +16,7 @@
 //! thesis's Eq. 24 from it, as in the two-ship case, and nothing from each
 //! other (the thesis has no model for it).
 
+use crate::runner::step_node;
 use unrep_controller::autopilot::Breakaway;
 use unrep_controller::Controller;
 use unrep_disturbance::interaction::Interaction;
@@ -90,22 +91,6 @@ pub struct GroupRun {
     clock: Clock,
     next_step: u64,
     hash: StateHash,
-}
-
-/// Advances a node of period `period` at `step`, or holds its last output.
-fn step_node<N: Node>(
-    node: &mut N,
-    period: u64,
-    clock: &Clock,
-    step: u64,
-    input: &N::Input,
-    held: N::Output,
-) -> Result<N::Output, NodeError> {
-    if step.is_multiple_of(period) {
-        node.step(clock.at(step), input)
-    } else {
-        Ok(held)
-    }
 }
 
 /// The state of a kinematic control ship at `time`: on its track at the

@@ -58,7 +58,7 @@ pub struct InProcess {
 }
 
 /// Advances a node of period `period` at `step`, or holds its last output.
-fn step_node<N: Node>(
+pub fn step_node<N: Node>(
     node: &mut N,
     period: u64,
     clock: &Clock,

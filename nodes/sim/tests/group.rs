@@ -42,6 +42,15 @@ start = { sep_long_ft = -3000.0, sep_lat_ft = 0.0 }
 station = { side = "starboard", sep_lat_ft = 130.0 }
 "#;
 
+/// [`PAIR`] with the oiler a plant and the receiver starting in its lane
+/// (astern of its station, at its lateral separation).
+fn alongside_pair() -> String {
+    PAIR.replace("KINEMATIC", "false").replace(
+        "sep_long_ft = -3000.0, sep_lat_ft = 0.0",
+        "sep_long_ft = -2400.0, sep_lat_ft = 130.0",
+    )
+}
+
 #[test]
 fn one_receiver_and_a_kinematic_control_ship_are_the_two_ship_run_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
@@ -93,13 +102,7 @@ fn a_receiver_to_port_in_the_mirrored_scenario_has_the_mirrored_run() {
             "position_variance_ft2 = 0.0",
         )
         .replace("duration_s = 900.0", "duration_s = 600.0");
-    let body = format!(
-        "{base}\n{}",
-        PAIR.replace("KINEMATIC", "false").replace(
-            "sep_long_ft = -3000.0, sep_lat_ft = 0.0",
-            "sep_long_ft = -2400.0, sep_lat_ft = 130.0"
-        )
-    );
+    let body = format!("{base}\n{}", alongside_pair());
     let stbd = load(dir.path(), "stbd", &body);
     let port = load(dir.path(), "port", &mirrored(&body));
     assert_eq!(
@@ -219,13 +222,7 @@ fn the_control_ship_carries_rudder_against_the_interaction_moment_computed_by_br
     let dir = tempfile::tempdir().unwrap();
     // Calm water, no noise: only the receiver acts on the oiler.
     let base = text("unrep-calm").replace("profile = \"thesis-1996\"", "profile = \"corrected\"");
-    let body = format!(
-        "{base}\n[venturi]\nenabled = true\n{}",
-        PAIR.replace("KINEMATIC", "false").replace(
-            "sep_long_ft = -3000.0, sep_lat_ft = 0.0",
-            "sep_long_ft = -2400.0, sep_lat_ft = 130.0"
-        )
-    );
+    let body = format!("{base}\n[venturi]\nenabled = true\n{}", alongside_pair());
     let s = load(dir.path(), "pair", &body);
     assert!(s.scenario.venturi.enabled);
     let rec = run_group(&s).unwrap();
