@@ -22,14 +22,375 @@ use unrep_controller::Controller;
 use unrep_disturbance::interaction::Interaction;
 use unrep_disturbance::DisturbanceNode;
 use unrep_msgs::config::SupplyHull;
+use unrep_msgs::flow::{group_node, Msg};
 use unrep_msgs::group::Role;
 use unrep_msgs::{
-    geometry, initial_messages, Clock, Disturbance, Node, NodeError, Profile, ResolvedScenario,
-    ShipState, SimTime, StateHash, StepOutputs,
+    geometry, initial_messages, Clock, Command, Disturbance, Measurement, Node, NodeError, Profile,
+    ResolvedScenario, ShipState, SimTime, Snapshot, SnapshotError, StateHash, StepOutputs,
 };
 use unrep_plant::hullform::HullForm;
 use unrep_plant::{Plant, PlantInput};
 use unrep_sensor::{Guide, Sensor};
+
+/// The view ship `i`'s nodes are built from ([`ResolvedScenario::ship_view`]):
+/// in the corrected profile the group computes the interaction between its
+/// ships, so the thesis's Eq. 24 is off in it (it stays with each receiver
+/// in thesis-1996).
+pub fn member_view(s: &ResolvedScenario, i: usize) -> ResolvedScenario {
+    let mut view = s.ship_view(i);
+    if s.profile() == Profile::Corrected {
+        view.scenario.venturi.enabled = false;
+    }
+    view
+}
+
+/// The messages ship `i`'s nodes see at step 0: those of its view, the
+/// kinematic control ship on its track.
+pub fn member_initial(s: &ResolvedScenario, i: usize) -> StepOutputs {
+    let view = member_view(s, i);
+    let mut last = initial_messages(&view);
+    if s.ships[i].kinematic {
+        last.plant = track_state(&view, SimTime::default());
+    }
+    last
+}
+
+/// (rho/2) L^2 U^2 [lbf], (rho/2) L^3 U^2 [lbf ft]: ship `i`'s load scales
+/// (the non-dimensional loads of Eq. 20 times these are forces).
+fn scales(s: &ResolvedScenario, i: usize) -> (f64, f64) {
+    let d = unrep_plant::derive(&s.ships[i].hull, s.profile());
+    let q = 0.5 * d.rho * d.L_ft * d.L_ft * d.U_fps * d.U_fps;
+    (q, q * d.L_ft)
+}
+
+/// The step ship `i`'s breakaway starts at: its controller's first step at
+/// or after the breakaway's time, if the breakaway names it.
+pub fn breakaway_start(s: &ResolvedScenario, i: usize) -> Option<u64> {
+    let b = s.scenario.group.breakaway.as_ref()?;
+    if !b.ships.iter().any(|n| n == s.ships[i].name()) {
+        return None;
+    }
+    let c = s.clock();
+    let pc = s.scenario.periods.controller as u64;
+    let k = (b.at_s / c.dt_s()).floor().max(0.0) as u64;
+    (k.saturating_sub(1)..)
+        .find(|k| k.is_multiple_of(pc) && c.at(*k).t_s() >= b.at_s)
+        .filter(|k| *k <= s.steps())
+}
+
+fn named(mut e: NodeError, ship: &str) -> NodeError {
+    e.reason = format!("ship `{ship}`: {}", e.reason);
+    e
+}
+
+// ------------------------------------------------------------ a ship's four nodes
+
+/// A ship's plant (Eqs. 20-23 on its own hull), or a kinematic control ship
+/// held on its track at the base course and speed over ground (Ch. III A).
+pub struct GroupPlant {
+    ship: String,
+    view: ResolvedScenario,
+    plant: Option<Plant>,
+}
+
+impl GroupPlant {
+    pub fn new(s: &ResolvedScenario, i: usize) -> GroupPlant {
+        let view = member_view(s, i);
+        GroupPlant {
+            ship: s.ships[i].name().to_string(),
+            plant: (!s.ships[i].kinematic).then(|| Plant::new(&view)),
+            view,
+        }
+    }
+    /// Its input from the messages of its upstreams ([`unrep_msgs::flow::upstream_in`] order).
+    pub fn input(msgs: &[Msg]) -> PlantInput {
+        let mut o = StepOutputs::default();
+        for m in msgs {
+            m.place(&mut o);
+        }
+        crate::runner::plant_input(&o)
+    }
+}
+
+impl Node for GroupPlant {
+    const NAME: &'static str = "plant";
+    type Input = PlantInput;
+    type Output = ShipState;
+    fn step(&mut self, time: SimTime, input: &PlantInput) -> Result<ShipState, NodeError> {
+        match &mut self.plant {
+            Some(p) => p.step(time, input).map_err(|e| named(e, &self.ship)),
+            None => Ok(track_state(&self.view, time)),
+        }
+    }
+}
+
+impl Snapshot for GroupPlant {
+    fn save(&self) -> serde_json::Value {
+        self.plant
+            .as_ref()
+            .map_or(serde_json::Value::Null, Plant::save)
+    }
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), SnapshotError> {
+        match &mut self.plant {
+            Some(p) => p.restore(state),
+            None => Ok(()),
+        }
+    }
+}
+
+/// A ship's disturbance: its wind, seas and current (Eqs. 25-30, as in the
+/// two-ship run), plus the interaction of every other ship (Tuck & Newman
+/// 1974, docs/model.md "Interaction") at their true relative positions.
+/// A kinematic control ship feels nothing.
+pub struct GroupDisturbance {
+    ship: String,
+    on: usize,
+    node: Option<DisturbanceNode>,
+    /// The interaction from ship `.0`.
+    pairs: Vec<(usize, Interaction)>,
+    scales: (f64, f64),
+}
+
+impl GroupDisturbance {
+    pub fn new(s: &ResolvedScenario, on: usize) -> GroupDisturbance {
+        let a = &s.ships[on];
+        let corrected = s.profile() == Profile::Corrected;
+        let mut pairs = vec![];
+        if corrected && s.scenario.venturi.enabled && !a.kinematic {
+            let d = unrep_plant::derive(&a.hull, Profile::Corrected);
+            let form = HullForm::receiver(&a.hull);
+            let a22 = unrep_plant::derive::sway_added_mass_slug_ft(&a.hull, &d, &form);
+            for (from, b) in s.ships.iter().enumerate() {
+                if from != on {
+                    let source = HullForm::supply(&SupplyHull::from(&b.hull));
+                    pairs.push((from, Interaction::new(&form, &a22, &source, d.rho)));
+                }
+            }
+        }
+        GroupDisturbance {
+            ship: a.name().to_string(),
+            on,
+            node: (!a.kinematic).then(|| DisturbanceNode::new(&member_view(s, on))),
+            pairs,
+            scales: scales(s, on),
+        }
+    }
+    /// Every ship's state, in the group's order.
+    pub fn input(msgs: &[Msg]) -> Vec<ShipState> {
+        msgs.iter()
+            .map(|m| match m {
+                Msg::Plant(p) => *p,
+                _ => ShipState::default(),
+            })
+            .collect()
+    }
+
+    /// The interaction on this ship from every other one at their states
+    /// `states`, in its body frame [lbf, lbf, lbf ft]; None without any.
+    fn interaction(&self, states: &[ShipState]) -> Option<(f64, f64, f64)> {
+        let mut acc: Option<(f64, f64, f64)> = None;
+        for (from, model) in &self.pairs {
+            let (a, b) = (&states[self.on], &states[*from]);
+            let (long, lat) = relative_ft(a, b);
+            let l = model.loads(long, lat, a.surge_fps, b.surge_fps);
+            // From b's heading frame into a's.
+            let (sr, cr) = (a.heading_rad - b.heading_rad).sin_cos();
+            let f = (
+                l.x_lbf * cr + l.y_lbf * sr,
+                -l.x_lbf * sr + l.y_lbf * cr,
+                l.n_lbf_ft,
+            );
+            acc = Some(match acc {
+                None => f,
+                Some(s) => (s.0 + f.0, s.1 + f.1, s.2 + f.2),
+            });
+        }
+        acc
+    }
+}
+
+impl Node for GroupDisturbance {
+    const NAME: &'static str = "disturbance";
+    type Input = Vec<ShipState>;
+    type Output = Disturbance;
+    fn step(&mut self, time: SimTime, states: &Vec<ShipState>) -> Result<Disturbance, NodeError> {
+        let Some(node) = &mut self.node else {
+            return Ok(Disturbance {
+                time,
+                ..Default::default()
+            });
+        };
+        let mut d = node
+            .step(time, &states[self.on])
+            .map_err(|e| named(e, &self.ship))?;
+        if let Some((x, y, n)) = self.interaction(states) {
+            d.venturi_x_nd = x / self.scales.0;
+            d.venturi_y_nd = y / self.scales.0;
+            d.venturi_n_nd = n / self.scales.1;
+        }
+        Ok(d)
+    }
+}
+
+impl Snapshot for GroupDisturbance {
+    fn save(&self) -> serde_json::Value {
+        self.node
+            .as_ref()
+            .map_or(serde_json::Value::Null, DisturbanceNode::save)
+    }
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), SnapshotError> {
+        match &mut self.node {
+            Some(n) => n.restore(state),
+            None => Ok(()),
+        }
+    }
+}
+
+/// A ship's sensor: its position measured from the control ship's in the
+/// frame of the replenishment course (the control ship's own autopilot
+/// reads its gyro as it is), with the ship's own noise.
+pub struct GroupSensor {
+    ship: String,
+    sensor: Sensor,
+    is_control: bool,
+    s: ResolvedScenario,
+}
+
+impl GroupSensor {
+    pub fn new(s: &ResolvedScenario, i: usize) -> GroupSensor {
+        let control = s.control_index();
+        // Each ship's sensor draws its own noise; the sea is the same for all.
+        let mut v = member_view(s, i);
+        v.scenario.seed = ship_seed(s.seed(), i, control);
+        GroupSensor {
+            ship: s.ships[i].name().to_string(),
+            sensor: Sensor::new(&v),
+            is_control: i == control,
+            s: s.clone(),
+        }
+    }
+    /// (own state, the control ship's state) from its upstreams' messages.
+    pub fn input(msgs: &[Msg]) -> (ShipState, ShipState) {
+        let plant = |m: Option<&Msg>| match m {
+            Some(Msg::Plant(p)) => Some(*p),
+            _ => None,
+        };
+        let own = plant(msgs.first()).unwrap_or_default();
+        (own, plant(msgs.get(1)).unwrap_or(own))
+    }
+}
+
+impl Node for GroupSensor {
+    const NAME: &'static str = "sensor";
+    type Input = (ShipState, ShipState);
+    type Output = Measurement;
+    fn step(
+        &mut self,
+        time: SimTime,
+        (own, control): &(ShipState, ShipState),
+    ) -> Result<Measurement, NodeError> {
+        let guide = Guide {
+            north_ft: control.x_north_ft,
+            east_ft: control.y_east_ft,
+            course_rad: if self.is_control {
+                self.s.scenario.supply.course_deg.to_radians()
+            } else {
+                self.s.course_rad(own.time.t_s())
+            },
+        };
+        let m = self.sensor.measure(time, own, guide);
+        unrep_msgs::finite_or_fail("sensor", time, "output", m).map_err(|e| named(e, &self.ship))
+    }
+}
+
+impl Snapshot for GroupSensor {
+    fn save(&self) -> serde_json::Value {
+        self.sensor.save()
+    }
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), SnapshotError> {
+        self.sensor.restore(state)
+    }
+}
+
+/// A ship's controller: its own (docs/controllers.md; the control ship's
+/// autopilot), and from the breakaway's start on, if the breakaway names
+/// the ship, the breakaway law (NWP 4-01.4).
+pub struct GroupController {
+    ship: String,
+    view: ResolvedScenario,
+    controller: Controller,
+    plan: Option<unrep_msgs::group::Breakaway>,
+    breakaway: Option<Breakaway>,
+}
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct ControllerState {
+    controller: serde_json::Value,
+    breakaway: Option<Breakaway>,
+}
+
+impl GroupController {
+    pub fn new(s: &ResolvedScenario, i: usize) -> Result<GroupController, NodeError> {
+        let view = member_view(s, i);
+        let ship = s.ships[i].name().to_string();
+        let controller = Controller::new(&view).map_err(|e| {
+            NodeError::new("controller", s.clock().at(0), format!("ship `{ship}`: {e}"))
+        })?;
+        let plan = s
+            .scenario
+            .group
+            .breakaway
+            .clone()
+            .filter(|b| b.ships.contains(&ship));
+        Ok(GroupController {
+            ship,
+            view,
+            controller,
+            plan,
+            breakaway: None,
+        })
+    }
+    pub fn input(msgs: &[Msg]) -> Measurement {
+        match msgs.first() {
+            Some(Msg::Sensor(m)) => *m,
+            _ => Measurement::default(),
+        }
+    }
+}
+
+impl Node for GroupController {
+    const NAME: &'static str = "controller";
+    type Input = Measurement;
+    type Output = Command;
+    fn step(&mut self, time: SimTime, m: &Measurement) -> Result<Command, NodeError> {
+        let out = match &self.plan {
+            Some(b) if time.t_s() >= b.at_s => self
+                .breakaway
+                .get_or_insert_with(|| Breakaway::new(&self.view, b))
+                .step(time, m),
+            _ => self.controller.step(time, m),
+        };
+        out.map_err(|e| named(e, &self.ship))
+    }
+}
+
+impl Snapshot for GroupController {
+    fn save(&self) -> serde_json::Value {
+        serde_json::to_value(ControllerState {
+            controller: self.controller.save(),
+            breakaway: self.breakaway.clone(),
+        })
+        .expect("plain data")
+    }
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), SnapshotError> {
+        let st: ControllerState = unrep_msgs::restore_as("controller", state)?;
+        self.controller.restore(&st.controller)?;
+        self.breakaway = st.breakaway;
+        Ok(())
+    }
+}
+
+// ------------------------------------------------------------ the group in one process
 
 /// One ship's node set.
 pub struct Member {
@@ -37,56 +398,18 @@ pub struct Member {
     pub role: Role,
     /// The ship's view of the group: what its nodes are built from.
     pub view: ResolvedScenario,
-    /// None: the control ship is held on its track.
-    pub plant: Option<Plant>,
-    pub disturbance: DisturbanceNode,
-    pub sensor: Sensor,
-    pub controller: Controller,
-    /// The breakaway's law, from the step it starts.
-    breakaway: Option<(u64, Breakaway)>,
-    /// (rho/2) L^2 U^2 [lbf], (rho/2) L^3 U^2 [lbf ft]: the ship's load scales.
-    scales: (f64, f64),
+    pub plant: GroupPlant,
+    pub disturbance: GroupDisturbance,
+    pub sensor: GroupSensor,
+    pub controller: GroupController,
     last: StepOutputs,
     hash: StateHash,
 }
 
-impl Member {
-    /// The ship's command at step `k`: its controller's, or from the
-    /// breakaway's start on (`breaking`), the breakaway law's.
-    fn command(
-        &mut self,
-        k: u64,
-        time: SimTime,
-        m: &unrep_msgs::Measurement,
-        breaking: Option<&unrep_msgs::group::Breakaway>,
-    ) -> Result<unrep_msgs::Command, NodeError> {
-        match (breaking, &mut self.breakaway) {
-            (Some(_), Some((_, law))) => law.step(time, m),
-            (Some(b), None) => {
-                let mut law = Breakaway::new(&self.view, b);
-                let out = law.step(time, m);
-                self.breakaway = Some((k, law));
-                out
-            }
-            (None, _) => self.controller.step(time, m),
-        }
-        .map_err(|e| named(e, &self.name))
-    }
-}
-
-/// The interaction on ship `on` from ship `from`.
-struct Pair {
-    on: usize,
-    from: usize,
-    model: Interaction,
-}
-
 /// Every ship of a group, in one process.
 pub struct GroupRun {
-    s: ResolvedScenario,
     pub members: Vec<Member>,
     control: usize,
-    pairs: Vec<Pair>,
     periods: [u64; 4],
     clock: Clock,
     next_step: u64,
@@ -120,67 +443,19 @@ impl GroupRun {
     /// Builds every ship's nodes; fails for a controller that cannot run
     /// in process.
     pub fn new(s: &ResolvedScenario) -> Result<GroupRun, NodeError> {
-        let corrected = s.profile() == Profile::Corrected;
-        let control = s.control_index();
         let mut members = vec![];
         for (i, ship) in s.ships.iter().enumerate() {
-            let mut view = s.ship_view(i);
-            // The group computes the interaction between its ships (the
-            // thesis's Eq. 24 stays with each receiver's disturbance).
-            if corrected {
-                view.scenario.venturi.enabled = false;
-            }
-            // Each ship's sensor draws its own noise; the sea is the same for all.
-            let sensor = {
-                let mut v = view.clone();
-                v.scenario.seed = ship_seed(s.seed(), i, control);
-                Sensor::new(&v)
-            };
-            let controller = Controller::new(&view).map_err(|e| {
-                NodeError::new(
-                    "controller",
-                    s.clock().at(0),
-                    format!("ship `{}`: {e}", ship.name()),
-                )
-            })?;
-            let d = unrep_plant::derive(&ship.hull, s.profile());
-            let q = 0.5 * d.rho * d.L_ft * d.L_ft * d.U_fps * d.U_fps;
-            let mut last = initial_messages(&view);
-            let plant = (!ship.kinematic).then(|| Plant::new(&view));
-            if ship.kinematic {
-                last.plant = track_state(&view, SimTime::default());
-            }
             members.push(Member {
                 name: ship.name().to_string(),
                 role: ship.role(),
-                disturbance: DisturbanceNode::new(&view),
-                sensor,
-                controller,
-                breakaway: None,
-                scales: (q, q * d.L_ft),
-                plant,
-                view,
-                last,
+                view: member_view(s, i),
+                plant: GroupPlant::new(s, i),
+                disturbance: GroupDisturbance::new(s, i),
+                sensor: GroupSensor::new(s, i),
+                controller: GroupController::new(s, i)?,
+                last: member_initial(s, i),
                 hash: StateHash::new(),
             });
-        }
-        let mut pairs = vec![];
-        if corrected && s.scenario.venturi.enabled {
-            for (on, a) in s.ships.iter().enumerate() {
-                if a.kinematic {
-                    continue;
-                }
-                let d = unrep_plant::derive(&a.hull, Profile::Corrected);
-                let form = HullForm::receiver(&a.hull);
-                let a22 = unrep_plant::derive::sway_added_mass_slug_ft(&a.hull, &d, &form);
-                for (from, b) in s.ships.iter().enumerate() {
-                    if from != on {
-                        let source = HullForm::supply(&SupplyHull::from(&b.hull));
-                        let model = Interaction::new(&form, &a22, &source, d.rho);
-                        pairs.push(Pair { on, from, model });
-                    }
-                }
-            }
         }
         let p = &s.scenario.periods;
         Ok(GroupRun {
@@ -191,10 +466,8 @@ impl GroupRun {
                 p.controller as u64,
             ],
             clock: s.clock(),
-            s: s.clone(),
             members,
-            control,
-            pairs,
+            control: s.control_index(),
             next_step: 0,
             hash: StateHash::new(),
         })
@@ -205,102 +478,24 @@ impl GroupRun {
         self.control
     }
 
-    /// The interaction on ship `on` from every other ship, at their states
-    /// `prev`, in `on`'s body frame [lbf, lbf, lbf ft]; None without any.
-    fn interaction(&self, on: usize, prev: &[ShipState]) -> Option<(f64, f64, f64)> {
-        let mut acc: Option<(f64, f64, f64)> = None;
-        for p in self.pairs.iter().filter(|p| p.on == on) {
-            let (a, b) = (&prev[on], &prev[p.from]);
-            let (long, lat) = relative_ft(a, b);
-            let l = p.model.loads(long, lat, a.surge_fps, b.surge_fps);
-            // From b's heading frame into a's.
-            let (sr, cr) = (a.heading_rad - b.heading_rad).sin_cos();
-            let f = (
-                l.x_lbf * cr + l.y_lbf * sr,
-                -l.x_lbf * sr + l.y_lbf * cr,
-                l.n_lbf_ft,
-            );
-            acc = Some(match acc {
-                None => f,
-                Some(s) => (s.0 + f.0, s.1 + f.1, s.2 + f.2),
-            });
-        }
-        acc
-    }
-
-    /// Computes step `k` (the next one) for every ship from the outputs of step k-1.
+    /// Computes step `k` (the next one) for every ship from the outputs of
+    /// step k-1, each node fed what [`unrep_msgs::flow::upstream_in`] says
+    /// it reads (the node set over zenoh feeds it the same).
     pub fn step(&mut self) -> Result<(), NodeError> {
         let k = self.next_step;
         let c = self.clock;
-        let time = c.at(k);
         let prev: Vec<StepOutputs> = self.members.iter().map(|m| m.last).collect();
         let states: Vec<ShipState> = prev.iter().map(|o| o.plant).collect();
         let control_prev = states[self.control];
-        let loads: Vec<Option<(f64, f64, f64)>> = (0..self.members.len())
-            .map(|i| self.interaction(i, &states))
-            .collect();
         let [pp, pd, ps, pc] = self.periods;
-        let breakaway = self.s.scenario.group.breakaway.clone();
         for (i, m) in self.members.iter_mut().enumerate() {
             let p = &prev[i];
-            let plant = match &mut m.plant {
-                Some(plant) => step_node(
-                    plant,
-                    pp,
-                    &c,
-                    k,
-                    &PlantInput {
-                        command: p.controller,
-                        disturbance: p.disturbance,
-                    },
-                    p.plant,
-                )
-                .map_err(|e| named(e, &m.name))?,
-                None => track_state(&m.view, time),
-            };
-            let mut disturbance = Disturbance {
-                time,
-                ..p.disturbance
-            };
-            if m.plant.is_some() && k.is_multiple_of(pd) {
-                disturbance = m
-                    .disturbance
-                    .step(time, &p.plant)
-                    .map_err(|e| named(e, &m.name))?;
-                if let Some((x, y, n)) = loads[i] {
-                    disturbance.venturi_x_nd = x / m.scales.0;
-                    disturbance.venturi_y_nd = y / m.scales.0;
-                    disturbance.venturi_n_nd = n / m.scales.1;
-                }
-            }
-            let mut sensor = p.sensor;
-            if k.is_multiple_of(ps) {
-                let guide = Guide {
-                    north_ft: control_prev.x_north_ft,
-                    east_ft: control_prev.y_east_ft,
-                    // The control ship's autopilot reads its gyro as it is.
-                    course_rad: if i == self.control {
-                        self.s.scenario.supply.course_deg.to_radians()
-                    } else {
-                        self.s.course_rad(p.plant.time.t_s())
-                    },
-                };
-                sensor = m.sensor.measure(time, &p.plant, guide);
-                sensor = unrep_msgs::finite_or_fail("sensor", time, "output", sensor)
-                    .map_err(|e| named(e, &m.name))?;
-            }
-            let mut controller = p.controller;
-            if k.is_multiple_of(pc) {
-                let breaking = breakaway
-                    .as_ref()
-                    .filter(|b| time.t_s() >= b.at_s && b.ships.contains(&m.name));
-                controller = m.command(k, time, &p.sensor, breaking)?;
-            }
+            let input = crate::runner::plant_input(p);
             let out = StepOutputs {
-                plant,
-                disturbance,
-                sensor,
-                controller,
+                plant: step_node(&mut m.plant, pp, &c, k, &input, p.plant)?,
+                disturbance: step_node(&mut m.disturbance, pd, &c, k, &states, p.disturbance)?,
+                sensor: step_node(&mut m.sensor, ps, &c, k, &(p.plant, control_prev), p.sensor)?,
+                controller: step_node(&mut m.controller, pc, &c, k, &p.sensor, p.controller)?,
             };
             m.hash.feed_step(&out);
             self.hash.feed_step(&out);
@@ -325,15 +520,15 @@ impl GroupRun {
         self.members[i].hash.hex()
     }
 
-    /// The step the breakaway of ship `i` started at, if it has.
-    pub fn breakaway_step(&self, i: usize) -> Option<u64> {
-        self.members[i].breakaway.as_ref().map(|(k, _)| *k)
-    }
-
     /// The next step [`Self::step`] computes.
     pub fn next_step(&self) -> u64 {
         self.next_step
     }
+}
+
+/// The nodes of ship `i` of a group, by kind, as [`unrep_msgs::flow::node_names`] names them.
+pub fn member_nodes(s: &ResolvedScenario, i: usize) -> [&'static str; 4] {
+    unrep_msgs::NODE_NAMES.map(|k| group_node(s.ships[i].name(), k))
 }
 
 /// The seed of ship `i`'s sensor: the scenario's for the first ship that is
@@ -342,11 +537,6 @@ impl GroupRun {
 fn ship_seed(seed: u64, i: usize, control: usize) -> u64 {
     let rank = if i > control { i - 1 } else { i } as u64;
     seed.wrapping_add(rank.wrapping_mul(0x9E37_79B9_7F4A_7C15))
-}
-
-fn named(mut e: NodeError, ship: &str) -> NodeError {
-    e.reason = format!("ship `{ship}`: {}", e.reason);
-    e
 }
 
 // ------------------------------------------------------------ observing a group
@@ -603,26 +793,28 @@ pub fn run_group_observed(
     mut observe: impl FnMut(u64, &[StepOutputs]),
 ) -> Result<GroupRecord, NodeError> {
     let mut run = GroupRun::new(s)?;
-    let mut stats = Stats::new(s, &run);
+    let mut stats = GroupStats::new(s);
     for _ in 0..=s.steps() {
         run.step()?;
         let out = run.last();
         let k = run.next_step() - 1;
         observe(k, &out);
-        stats.ships(&run, k, &out);
-        stats.control(&run, &out);
-        if stats.pairs(k, &out) {
+        if stats.push(k, &out) {
             break;
         }
     }
-    Ok(stats.finish(&run))
+    Ok(stats.finish(run.next_step(), run.state_hash()))
 }
 
 /// What a group run's figures are made of, as its steps arrive (memory
 /// bounded by the scenario's rate, as [`Tracker`]'s, plus the lifeguard's
-/// range once a second).
-struct Stats {
+/// range once a second): the same in process and over zenoh, where the
+/// launcher feeds it the steps it completes.
+pub struct GroupStats {
     s: ResolvedScenario,
+    views: Vec<ResolvedScenario>,
+    breakaway_at: Vec<Option<u64>>,
+    control_scales: (f64, f64),
     obs: GroupObserver,
     control: usize,
     trackers: Vec<Option<Tracker>>,
@@ -641,10 +833,11 @@ struct Stats {
 /// ship's heading error still counts to the change [s].
 const SETTLE_S: f64 = 120.0;
 
-impl Stats {
-    fn new(s: &ResolvedScenario, run: &GroupRun) -> Stats {
-        let control = run.control();
+impl GroupStats {
+    pub fn new(s: &ResolvedScenario) -> GroupStats {
+        let control = s.control_index();
         let n = s.ships.len();
+        let views: Vec<ResolvedScenario> = (0..n).map(|i| member_view(s, i)).collect();
         let obs = GroupObserver::new(s);
         let plan = &s.scenario.group;
         let to = plan
@@ -654,10 +847,13 @@ impl Stats {
             .into_iter()
             .chain(plan.breakaway.as_ref().map(|b| b.at_s))
             .fold(s.scenario.duration_s, f64::min);
-        Stats {
+        GroupStats {
             trackers: (0..n)
-                .map(|i| (i != control).then(|| Tracker::new(&run.members[i].view)))
+                .map(|i| (i != control).then(|| Tracker::new(&views[i])))
                 .collect(),
+            breakaway_at: (0..n).map(|i| breakaway_start(s, i)).collect(),
+            control_scales: scales(s, control),
+            views,
             pair_min: vec![(f64::INFINITY, 0.0); obs.pairs.len()],
             obs,
             collision: None,
@@ -684,9 +880,17 @@ impl Stats {
         })
     }
 
+    /// Takes step `k`'s outputs (every ship's, in the group's order); true
+    /// when two hulls touch (the run ends there).
+    pub fn push(&mut self, k: u64, out: &[StepOutputs]) -> bool {
+        self.ships(k, out);
+        self.control(out);
+        self.pairs(k, out)
+    }
+
     /// Every ship but the control ship against its station; the
     /// lifeguard's range; a breakaway's progress.
-    fn ships(&mut self, run: &GroupRun, k: u64, out: &[StepOutputs]) {
+    fn ships(&mut self, k: u64, out: &[StepOutputs]) {
         let t = out[self.control].plant.time.t_s();
         let safe = self
             .s
@@ -699,11 +903,11 @@ impl Stats {
             let Some(tr) = tr.as_mut() else { continue };
             let row = self.obs.row(i, out);
             tr.push(row);
-            if run.members[i].role == Role::Lifeguard && k.is_multiple_of(self.one_s) {
+            if self.s.ships[i].role() == Role::Lifeguard && k.is_multiple_of(self.one_s) {
                 self.lifeguard[i].push((t, row.sep_long_ft.hypot(row.sep_lat_ft)));
             }
-            if let Some(k0) = run.breakaway_step(i) {
-                let side = run.members[i].view.scenario.station.sep_lat_ft.signum();
+            if let Some(k0) = self.breakaway_at[i].filter(|k0| k >= *k0) {
+                let side = self.views[i].scenario.station.sep_lat_ft.signum();
                 let b = self.breaking[i].get_or_insert(BreakawayReport {
                     at_s: self.s.clock().at(k0).t_s(),
                     time_to_safe_s: None,
@@ -722,7 +926,7 @@ impl Stats {
     }
 
     /// The control ship's heading error and its steady window.
-    fn control(&mut self, run: &GroupRun, out: &[StepOutputs]) {
+    fn control(&mut self, out: &[StepOutputs]) {
         if self.s.ships[self.control].kinematic {
             return;
         }
@@ -737,7 +941,7 @@ impl Stats {
         }
         let (from, to, w) = &mut self.steady;
         if t >= *from && t < *to {
-            let (fs, ms) = run.members[self.control].scales;
+            let (fs, ms) = self.control_scales;
             w.n += 1.0;
             w.rudder += c.plant.rudder_deg;
             w.yaw += c.disturbance.venturi_n_nd * ms;
@@ -764,7 +968,8 @@ impl Stats {
         self.collision.is_some()
     }
 
-    fn finish(self, run: &GroupRun) -> GroupRecord {
+    /// The record of a run of `steps` steps whose state hash is `state_hash`.
+    pub fn finish(self, steps: u64, state_hash: String) -> GroupRecord {
         let s = &self.s;
         let mut ships = vec![];
         let mut rows = vec![];
@@ -778,7 +983,7 @@ impl Stats {
                 None => (None, vec![]),
             };
             let max_range_err_yd = (ship.role() == Role::Lifeguard).then(|| {
-                let st = &run.members[i].view.scenario.station;
+                let st = &self.views[i].scenario.station;
                 let range = st.sep_long_ft.hypot(st.sep_lat_ft);
                 let from = metrics
                     .as_ref()
@@ -816,8 +1021,8 @@ impl Stats {
         GroupRecord {
             scenario: s.scenario.name.clone(),
             profile: s.profile(),
-            steps: run.next_step(),
-            state_hash: run.state_hash(),
+            steps,
+            state_hash,
             pairs: self
                 .obs
                 .pairs
