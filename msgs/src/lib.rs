@@ -79,7 +79,7 @@ impl NodeError {
 pub trait Node {
     /// Node name, as in [`NODE_NAMES`].
     const NAME: &'static str;
-    type Input;
+    type Input: 'static;
     type Output: Fields;
     /// Computes the node's output at `time` from inputs of the previous step.
     fn step(&mut self, time: SimTime, input: &Self::Input) -> Result<Self::Output, NodeError>;

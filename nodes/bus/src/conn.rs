@@ -276,9 +276,16 @@ fn follow(
     sink: &Sink,
 ) -> anyhow::Result<zenoh::pubsub::Subscriber<()>> {
     let node = node.to_string();
+    // A pattern (`$*.plant`: every ship's plant) names its node in each sample's key.
+    let pattern = node.contains('*');
+    let k = keys.clone();
     subscribe(session, keys.out(&node), sink, move |s| {
+        let node = match pattern {
+            true => k.suffix(s.key_expr().as_str(), "out")?.to_string(),
+            false => node.clone(),
+        };
         Some(Event::Out {
-            node: node.clone(),
+            node,
             bytes: s.payload().to_bytes().into_owned(),
         })
     })

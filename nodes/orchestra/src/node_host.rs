@@ -23,7 +23,7 @@ use unrep_msgs::control::{
     Failed, Grant, NodeSnapshot, Resume, Start, Stop, RECORDER, SNAP_CHECKPOINT, SNAP_END,
     SNAP_STOPPED,
 };
-use unrep_msgs::flow::{current_step, period_of, upstream};
+use unrep_msgs::flow::{current_step, period_of, ship_of, upstream_in, Msg};
 use unrep_msgs::{
     initial_messages, Clock, Node, NodeError, ResolvedScenario, Snapshot, StepOutputs, MSGS_VERSION,
 };
@@ -38,14 +38,17 @@ pub const JOIN_TIMEOUT: Duration = Duration::from_secs(60);
 pub struct NodeCore<N: Node> {
     pub name: String,
     node: N,
-    input: fn(&StepOutputs) -> N::Input,
-    ups: &'static [&'static str],
-    periods: [u64; 4],
+    /// The node's input from its upstreams' messages, in `ups` order.
+    input: Box<dyn Fn(&[Msg]) -> N::Input + Send>,
+    ups: Vec<&'static str>,
+    /// The upstreams' periods, in `ups` order.
+    periods: Vec<u64>,
     clock: Clock,
     last: u64,
     my_period: u64,
     store: Store,
-    initial: StepOutputs,
+    /// What the upstreams' messages are at step 0, in `ups` order.
+    initial: Vec<Msg>,
     /// The next step to compute.
     pub k: u64,
     /// Real-time runs: the last step granted (None: none yet).
@@ -56,16 +59,13 @@ pub struct NodeCore<N: Node> {
     next_checkpoint: u64,
 }
 
-fn periods_of(s: &ResolvedScenario) -> [u64; 4] {
-    unrep_msgs::NODE_NAMES.map(|n| period_of(s, n))
-}
-
 impl<N: Node + Snapshot> NodeCore<N>
 where
     N::Output: Serialize,
 {
     /// Node `name` (`node`, reading its input from step outputs with
-    /// `input`) of a run of `s`; `paced`: real-time, compute only granted steps.
+    /// `input`) of a two-ship run of `s`; `paced`: real-time, compute only
+    /// granted steps.
     pub fn new(
         name: &str,
         s: &ResolvedScenario,
@@ -73,17 +73,67 @@ where
         input: fn(&StepOutputs) -> N::Input,
         paced: bool,
     ) -> Self {
+        let initial = initial_messages(s);
+        let ups = upstream_in(s, name);
+        let first = ups
+            .iter()
+            .map(|u| Msg::of(u, &initial).expect("a compute node"))
+            .collect();
+        let adapt = move |msgs: &[Msg]| {
+            let mut o = initial;
+            for m in msgs {
+                m.place(&mut o);
+            }
+            input(&o)
+        };
+        NodeCore::with_inputs(name, s, node, Box::new(adapt), first, paced)
+    }
+
+    /// Node `name` of a group of `s` (docs/group.md): its input from its
+    /// upstreams' messages with `input`, each ship's messages at step 0
+    /// those of [`unrep_sim::group::member_initial`].
+    pub fn group(
+        name: &str,
+        s: &ResolvedScenario,
+        node: N,
+        input: fn(&[Msg]) -> N::Input,
+        paced: bool,
+    ) -> Self {
+        let first = upstream_in(s, name)
+            .iter()
+            .map(|u| {
+                let i = s
+                    .ships
+                    .iter()
+                    .position(|x| Some(x.name()) == ship_of(u))
+                    .expect("a ship of the group");
+                let o = unrep_sim::group::member_initial(s, i);
+                Msg::of(u, &o).expect("a compute node")
+            })
+            .collect();
+        NodeCore::with_inputs(name, s, node, Box::new(input), first, paced)
+    }
+
+    fn with_inputs(
+        name: &str,
+        s: &ResolvedScenario,
+        node: N,
+        input: Box<dyn Fn(&[Msg]) -> N::Input + Send>,
+        initial: Vec<Msg>,
+        paced: bool,
+    ) -> Self {
+        let ups = upstream_in(s, name);
         NodeCore {
             name: name.to_string(),
             node,
             input,
-            ups: upstream(name),
-            periods: periods_of(s),
+            periods: ups.iter().map(|u| period_of(s, u)).collect(),
+            ups,
             clock: s.clock(),
             last: s.steps(),
             my_period: period_of(s, name),
             store: Store::default(),
-            initial: initial_messages(s),
+            initial,
             k: 0,
             granted: None,
             paced,
@@ -149,7 +199,7 @@ where
     }
 
     fn period(&self, node: &str) -> u64 {
-        unrep_msgs::NODE_NAMES
+        self.ups
             .iter()
             .position(|n| *n == node)
             .map_or(1, |i| self.periods[i])
@@ -223,21 +273,17 @@ where
     /// [`Self::ready`].
     pub fn step(&mut self) -> Result<(u64, Vec<u8>), NodeError> {
         let k = self.k;
-        let mut prev = self.initial;
+        let mut prev = self.initial.clone();
         if k > 0 {
-            let periods = self.periods;
-            let of = |n: &str| {
-                unrep_msgs::NODE_NAMES
-                    .iter()
-                    .position(|x| *x == n)
-                    .map_or(1, |i| periods[i])
-            };
-            self.store.assemble(&mut prev, k - 1, self.ups, of);
+            for (i, u) in self.ups.iter().enumerate() {
+                let st = current_step(k - 1, self.periods[i]);
+                prev[i] = *self.store.get(u, st).expect("ready: every input is held");
+            }
         }
         let out = self.node.step(self.clock.at(k), &(self.input)(&prev))?;
         if k > 0 {
-            for u in self.ups {
-                self.store.prune(u, current_step(k - 1, self.period(u)));
+            for (i, u) in self.ups.iter().enumerate() {
+                self.store.prune(u, current_step(k - 1, self.periods[i]));
             }
         }
         self.k += self.my_period;
@@ -473,18 +519,29 @@ impl Host<'_> {
 
 /// The node core of a run that `start` begins: resumed (or restarted) from
 /// its snapshot when the start says so.
+/// How a node's process reads its upstreams: a two-ship node from step
+/// outputs, a group's node (docs/group.md) from its upstreams' messages.
+pub enum InputOf<I> {
+    Outputs(fn(&StepOutputs) -> I),
+    Group(fn(&[Msg]) -> I),
+}
+
 fn core_of<N>(
     name: &str,
     start: &Start,
     node: N,
-    input: fn(&StepOutputs) -> N::Input,
+    input: InputOf<N::Input>,
 ) -> anyhow::Result<NodeCore<N>>
 where
     N: Node + Snapshot,
     N::Output: Serialize,
 {
     let s = &start.scenario;
-    let mut core = NodeCore::new(name, s, node, input, start.realtime.is_some());
+    let paced = start.realtime.is_some();
+    let mut core = match input {
+        InputOf::Outputs(f) => NodeCore::new(name, s, node, f, paced),
+        InputOf::Group(f) => NodeCore::group(name, s, node, f, paced),
+    };
     if let Some(r) = &start.resume {
         core.resume(r)?;
         if start.restart_of.is_some() {
@@ -513,7 +570,7 @@ fn publish_snapshot(
 fn drive<N>(
     conn: Conn,
     make: impl FnOnce(&ResolvedScenario) -> anyhow::Result<N>,
-    input: fn(&StepOutputs) -> N::Input,
+    input: InputOf<N::Input>,
     drop_steps: Vec<u64>,
 ) -> anyhow::Result<()>
 where
@@ -607,27 +664,32 @@ pub fn run(
     drop_steps: Vec<u64>,
     fmu: Option<&std::path::Path>,
 ) -> anyhow::Result<()> {
-    let conn = Conn::open_node(name, run_id, cfg, upstream(name))?;
+    let subs = unrep_msgs::flow::subscriptions(name);
+    let subs: Vec<&str> = subs.iter().map(String::as_str).collect();
+    let conn = Conn::open_node(name, run_id, cfg, &subs)?;
     if let Some(path) = fmu {
         return run_fmu(conn, name, path, drop_steps);
+    }
+    if let Some(ship) = unrep_msgs::flow::ship_of(name) {
+        return run_group_node(conn, ship.to_string(), drop_steps);
     }
     match name {
         "plant" => drive(
             conn,
             |s| Ok(unrep_plant::Plant::new(s)),
-            runner::plant_input,
+            InputOf::Outputs(runner::plant_input),
             drop_steps,
         ),
         "disturbance" => drive(
             conn,
             |s| Ok(unrep_disturbance::DisturbanceNode::new(s)),
-            runner::disturbance_input,
+            InputOf::Outputs(runner::disturbance_input),
             drop_steps,
         ),
         "sensor" => drive(
             conn,
             |s| Ok(unrep_sensor::Sensor::new(s)),
-            runner::sensor_input,
+            InputOf::Outputs(runner::sensor_input),
             drop_steps,
         ),
         "controller" => {
@@ -636,13 +698,53 @@ pub fn run(
             drive(
                 conn,
                 move |s| AnyController::new(s, held),
-                runner::controller_input,
+                InputOf::Outputs(runner::controller_input),
                 drop_steps,
             )
         }
         other => bail!(
             "unknown node `{other}` (known: plant, disturbance, sensor, controller, recorder)"
         ),
+    }
+}
+
+/// Node `<ship>.<kind>` of a group (docs/group.md): the ship's node model
+/// of unrep_sim::group, the same code the in-process group steps.
+fn run_group_node(conn: Conn, ship: String, drop_steps: Vec<u64>) -> anyhow::Result<()> {
+    use unrep_sim::group::*;
+    let kind = unrep_msgs::flow::kind_of(&conn.name).to_string();
+    let index = move |s: &ResolvedScenario| {
+        s.ships
+            .iter()
+            .position(|x| x.name() == ship)
+            .ok_or_else(|| anyhow!("the run's group has no ship `{ship}`"))
+    };
+    match kind.as_str() {
+        "plant" => drive(
+            conn,
+            |s| Ok(GroupPlant::new(s, index(s)?)),
+            InputOf::Group(GroupPlant::input),
+            drop_steps,
+        ),
+        "disturbance" => drive(
+            conn,
+            |s| Ok(GroupDisturbance::new(s, index(s)?)),
+            InputOf::Group(GroupDisturbance::input),
+            drop_steps,
+        ),
+        "sensor" => drive(
+            conn,
+            |s| Ok(GroupSensor::new(s, index(s)?)),
+            InputOf::Group(GroupSensor::input),
+            drop_steps,
+        ),
+        "controller" => drive(
+            conn,
+            |s| GroupController::new(s, index(s)?).map_err(|e| anyhow!(e)),
+            InputOf::Group(GroupController::input),
+            drop_steps,
+        ),
+        other => bail!("unknown node kind `{other}` (plant, disturbance, sensor, controller)"),
     }
 }
 
@@ -728,25 +830,25 @@ fn run_fmu(
         "plant" => drive(
             conn,
             move |s| FmuPlant::load(&p, s).map_err(err),
-            runner::plant_input,
+            InputOf::Outputs(runner::plant_input),
             drop_steps,
         ),
         "disturbance" => drive(
             conn,
             move |s| FmuDisturbance::load(&p, s).map_err(err),
-            runner::disturbance_input,
+            InputOf::Outputs(runner::disturbance_input),
             drop_steps,
         ),
         "sensor" => drive(
             conn,
             move |s| FmuSensor::load(&p, s).map_err(err),
-            runner::sensor_input,
+            InputOf::Outputs(runner::sensor_input),
             drop_steps,
         ),
         "controller" => drive(
             conn,
             move |s| FmuController::load(&p, s).map_err(err),
-            runner::controller_input,
+            InputOf::Outputs(runner::controller_input),
             drop_steps,
         ),
         other => {

@@ -27,6 +27,8 @@ use zenoh::Wait;
 /// fixes with every plant state, and the control events.
 pub struct Recording {
     s: ResolvedScenario,
+    /// The compute nodes, in hash order ([`unrep_msgs::flow::node_names`]).
+    nodes: Vec<&'static str>,
     log: McapLog,
     scene: Scene,
     store: Store,
@@ -37,6 +39,8 @@ pub struct Recording {
     /// at a time. A step is written once every node's outputs before it
     /// have arrived (or at the stop).
     pending: BTreeMap<(u64, usize), (&'static str, Msg, Vec<u8>)>,
+    /// A group's log: each ship's map fix with its plant state, no 3D scene.
+    group: bool,
     pub written: u64,
     /// How many node outputs the run makes (fewer when it ends early).
     pub expected: u64,
@@ -107,17 +111,26 @@ impl Recording {
         continues: Option<Continues>,
     ) -> anyhow::Result<Recording> {
         let s = start.scenario.clone();
-        let mut log = McapLog::create(mcap, metadata(start, continues.as_ref())?)?;
+        let meta = metadata(start, continues.as_ref())?;
+        let mut log = if s.is_group() {
+            let ships: Vec<&str> = s.ships.iter().map(|x| x.name()).collect();
+            McapLog::create_with(mcap, meta, &Topic::of_group(&ships))?
+        } else {
+            McapLog::create(mcap, meta)?
+        };
+        let nodes = unrep_msgs::flow::node_names(&s);
         if let Some(l) = live {
             log = log.with_live(l);
         }
         let first = continues.as_ref().map_or(0, |c| c.1);
         let before = first.checked_sub(1).map_or(0, |k| outputs_upto(&s, k));
         let mut seen = Seen::default();
-        for n in NODE_NAMES {
+        for n in &nodes {
             seen.start_at(n, first.div_ceil(period_of(&s, n)) * period_of(&s, n));
         }
         let mut r = Recording {
+            nodes,
+            group: s.is_group(),
             log,
             scene: Scene::new(&s),
             store: Store::default(),
@@ -171,12 +184,11 @@ impl Recording {
         if !self.seen.see(node, t.step, p) {
             return Ok(());
         }
-        let i = NODE_NAMES
-            .iter()
-            .position(|n| *n == node)
-            .expect("compute node");
+        let Some(i) = self.nodes.iter().position(|n| *n == node) else {
+            return Ok(());
+        };
         self.pending
-            .insert((t.step, i), (NODE_NAMES[i], msg, bytes.to_vec()));
+            .insert((t.step, i), (self.nodes[i], msg, bytes.to_vec()));
         self.write_ready(self.stop.is_some())
     }
 
@@ -186,7 +198,7 @@ impl Recording {
         let upto = if all {
             u64::MAX
         } else {
-            NODE_NAMES
+            self.nodes
                 .iter()
                 .map(|n| self.seen.next(n))
                 .min()
@@ -198,11 +210,19 @@ impl Recording {
             }
             let (node, msg, bytes) = entry.remove();
             let t = msg.time();
-            let topic = Topic::for_node(node).expect("compute node");
+            let topic = Topic::output_of(node).expect("compute node");
             self.log.write(topic, t.step, t.t_ns, &bytes)?;
             self.written += 1;
-            if let Msg::Plant(p) = msg {
-                self.ship(t.step, t.t_ns, &p)?;
+            match (msg, unrep_msgs::flow::ship_of(node)) {
+                (Msg::Plant(p), Some(ship)) if self.group => {
+                    let fix = unrep_recorder::group::ship_fix(&self.geo, ship, &p);
+                    let ship = unrep_recorder::intern(ship);
+                    self.log.write(Topic::Fix(ship), t.step, t.t_ns, &fix)?;
+                    self.last_t_ns = self.last_t_ns.max(t.t_ns);
+                    self.last_step = self.last_step.max(t.step);
+                }
+                (Msg::Plant(p), _) => self.ship(t.step, t.t_ns, &p)?,
+                _ => {}
             }
         }
         Ok(())
@@ -314,7 +334,7 @@ impl Recording {
             return vec![];
         }
         let mut asks = vec![];
-        for n in NODE_NAMES {
+        for n in self.nodes.iter().copied() {
             let upto = (self.done - 1).min(self.s.steps());
             let upto = match (idle, self.seen.latest(n)) {
                 (true, _) => upto,
@@ -332,7 +352,7 @@ impl Recording {
     /// Every node's last snapshot (at the end, or when stopped) is in too.
     pub fn finished(&self, now: Instant) -> bool {
         self.stop.as_ref().is_some_and(|(m, at)| {
-            (self.written >= self.expected && self.finals >= NODE_NAMES.len() as u64)
+            (self.written >= self.expected && self.finals >= self.nodes.len() as u64)
                 || now >= *at + Duration::from_secs(if m.ok { 3 } else { 1 })
         })
     }

@@ -63,10 +63,16 @@ fn run_metadata(
 /// process, every ship's every node output compared with the log's, byte
 /// for byte (one serializer wrote both).
 fn verify_group(path: &Path, buf: &[u8], s: &ResolvedScenario) -> anyhow::Result<Verdict> {
+    // The ships' node channels; fixes, snapshots and control events are not re-run.
+    let outputs: std::collections::BTreeSet<String> = s
+        .ships
+        .iter()
+        .flat_map(|x| NODE_NAMES.map(|n| unrep_recorder::group::topic(x.name(), n)))
+        .collect();
     let mut logged: BTreeMap<(String, u64), Vec<u8>> = BTreeMap::new();
     for m in mcap::MessageStream::new(buf)? {
         let m = m?;
-        if !m.channel.topic.ends_with("/fix") {
+        if outputs.contains(&m.channel.topic) {
             logged.insert(
                 (m.channel.topic.clone(), u64::from(m.sequence)),
                 m.data.to_vec(),

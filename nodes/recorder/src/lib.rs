@@ -30,6 +30,7 @@ pub mod group;
 pub mod live;
 pub mod scene;
 
+pub use unrep_msgs::flow::intern;
 pub use unrep_msgs::geo::M_PER_FT;
 /// Simulated time between flushes [ns].
 pub const FLUSH_EVERY_NS: u64 = 2_000_000_000;
@@ -59,6 +60,11 @@ pub enum Topic {
     /// A compute node's state snapshots (`unrep.NodeSnapshot`), every
     /// `[checkpoint] every_s`, at the end and when the run is stopped.
     Snapshot(&'static str),
+    /// A group's node output (`<ship>.<kind>`) on its ship's channel
+    /// (`/<ship>/plant/state`, ...: docs/group.md).
+    Node(&'static str),
+    /// A group's ship's map fix (`/<ship>/fix`).
+    Fix(&'static str),
 }
 
 impl Topic {
@@ -103,7 +109,44 @@ impl Topic {
             Topic::Snapshot("disturbance") => "/snapshot/disturbance",
             Topic::Snapshot("sensor") => "/snapshot/sensor",
             Topic::Snapshot("controller") => "/snapshot/controller",
-            Topic::Snapshot(_) => "/snapshot/other",
+            Topic::Snapshot(n) => match unrep_msgs::flow::ship_of(n) {
+                Some(ship) => intern(&format!(
+                    "/{ship}/snapshot/{}",
+                    unrep_msgs::flow::kind_of(n)
+                )),
+                None => "/snapshot/other",
+            },
+            Topic::Node(n) => {
+                let (ship, kind) = (
+                    unrep_msgs::flow::ship_of(n).unwrap_or_default(),
+                    unrep_msgs::flow::kind_of(n),
+                );
+                let t = Topic::for_node(kind).map_or("/other", Topic::name);
+                intern(&format!("/{ship}{t}"))
+            }
+            Topic::Fix(ship) => intern(&format!("/{ship}/fix")),
+        }
+    }
+
+    /// The channels of a group's log: the control events, and per ship
+    /// its four node channels, its map fix and its nodes' snapshots.
+    pub fn of_group(ships: &[&str]) -> Vec<Topic> {
+        let mut v = vec![Topic::Control];
+        for ship in ships {
+            let nodes = unrep_msgs::NODE_NAMES.map(|k| unrep_msgs::flow::group_node(ship, k));
+            v.extend(nodes.map(Topic::Node));
+            v.push(Topic::Fix(intern(ship)));
+            v.extend(nodes.map(Topic::Snapshot));
+        }
+        v
+    }
+
+    /// The channel `node`'s outputs go on: the two-ship run's, or a group
+    /// node's own.
+    pub fn output_of(node: &'static str) -> Option<Topic> {
+        match unrep_msgs::flow::ship_of(node) {
+            Some(_) => Some(Topic::Node(node)),
+            None => Topic::for_node(node),
         }
     }
     /// The node whose output this topic carries, if any.
@@ -121,6 +164,9 @@ impl Topic {
     }
     /// The snapshot channel of a compute node.
     pub fn snapshot_of(node: &str) -> Option<Topic> {
+        if unrep_msgs::flow::ship_of(node).is_some() {
+            return Some(Topic::Snapshot(intern(node)));
+        }
         Topic::ALL
             .into_iter()
             .find(|t| matches!(t, Topic::Snapshot(n) if *n == node))
@@ -135,9 +181,11 @@ impl Topic {
             Topic::Disturbance => ("unrep.Disturbance", of::<Disturbance>()),
             Topic::Measurement => ("unrep.Measurement", of::<Measurement>()),
             Topic::Command => ("unrep.Command", of::<Command>()),
-            Topic::ReceiverFix | Topic::SupplyFix => {
+            Topic::ReceiverFix | Topic::SupplyFix | Topic::Fix(_) => {
                 ("foxglove.LocationFix", LOCATION_FIX_SCHEMA.to_string())
             }
+            Topic::Node(n) => Topic::for_node(unrep_msgs::flow::kind_of(n))
+                .map_or(("unrep.Other", "{}".to_string()), Topic::schema),
             Topic::Control => ("unrep.Control", CONTROL_SCHEMA.to_string()),
             Topic::Transforms => (
                 "foxglove.FrameTransform",
@@ -266,13 +314,30 @@ pub struct McapLog {
 impl McapLog {
     /// Creates `path` and writes the metadata record.
     pub fn create(path: &Path, metadata: BTreeMap<String, String>) -> anyhow::Result<McapLog> {
+        McapLog::create_with(path, metadata, &Topic::ALL)
+    }
+
+    /// Creates `path` with the channels `topics` (a group's: [`Topic::of_group`]).
+    pub fn create_with(
+        path: &Path,
+        metadata: BTreeMap<String, String>,
+        topics: &[Topic],
+    ) -> anyhow::Result<McapLog> {
         let mut w = open_writer(path, metadata)?;
         let mut channels = BTreeMap::new();
-        for t in Topic::ALL {
+        let mut schemas = BTreeMap::new();
+        for t in topics {
             let (name, schema) = t.schema();
-            let sid = w.add_schema(name, "jsonschema", schema.as_bytes())?;
+            let sid = match schemas.get(name) {
+                Some(id) => *id,
+                None => {
+                    let id = w.add_schema(name, "jsonschema", schema.as_bytes())?;
+                    schemas.insert(name, id);
+                    id
+                }
+            };
             let cid = w.add_channel(sid, t.name(), "json", &BTreeMap::new())?;
-            channels.insert(t, cid);
+            channels.insert(*t, cid);
         }
         Ok(McapLog {
             w,

@@ -968,6 +968,11 @@ impl GroupStats {
         self.collision.is_some()
     }
 
+    /// The collision the run ended at, if two hulls touched.
+    pub fn collision(&self) -> Option<GroupCollision> {
+        self.collision.clone()
+    }
+
     /// The record of a run of `steps` steps whose state hash is `state_hash`.
     pub fn finish(self, steps: u64, state_hash: String) -> GroupRecord {
         let s = &self.s;

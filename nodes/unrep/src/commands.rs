@@ -254,6 +254,30 @@ fn check_live(addr: &str, inproc: bool) -> Result<(), Failure> {
         .map_err(|e| bad(format!("--live = {addr}: cannot listen there: {e}")))
 }
 
+/// The launcher's options from `unrep run`'s flags.
+pub fn launcher_options(
+    a: &RunArgs,
+    s: &ResolvedScenario,
+    fmus: Vec<(String, std::path::PathBuf)>,
+    resume: Option<Arc<Continuation>>,
+) -> crate::launcher::Options {
+    let external = s.scenario.controller == "external";
+    crate::launcher::Options {
+        zenoh: a.net.zenoh.clone(),
+        connect: a.net.connect.clone(),
+        run_id: a.ctl.run_id.clone(),
+        step_timeout: Duration::from_secs_f64(a.ctl.step_timeout_s),
+        join_timeout: Duration::from_secs(if external { 120 } else { 30 }),
+        manual: a.manual.clone(),
+        realtime: a.ctl.realtime,
+        live: a.live.clone(),
+        resume,
+        no_restart: a.ctl.no_restart,
+        local: unrep_bus::Local::Tcp,
+        fmus,
+    }
+}
+
 /// The zenoh run of `unrep run`; on failure the staged directory is kept
 /// (run.mcap, valid to the failure, and the node logs explain it).
 fn run_zenoh(
@@ -267,22 +291,8 @@ fn run_zenoh(
         step: c.resume.step,
         t_s: s.clock().at(c.resume.step).t_s(),
     });
-    let external = s.scenario.controller == "external";
     let fmus = fmu_nodes(&a)?;
-    let opts = crate::launcher::Options {
-        zenoh: a.net.zenoh,
-        connect: a.net.connect,
-        run_id: a.ctl.run_id,
-        step_timeout: Duration::from_secs_f64(a.ctl.step_timeout_s),
-        join_timeout: Duration::from_secs(if external { 120 } else { 30 }),
-        manual: a.manual,
-        realtime: a.ctl.realtime,
-        live: a.live,
-        resume,
-        no_restart: a.ctl.no_restart,
-        local: unrep_bus::Local::Tcp,
-        fmus,
-    };
+    let opts = launcher_options(&a, s, fmus, resume);
     if let Some(addr) = &opts.live {
         eprintln!("live: open ws://{addr} in Foxglove (Open connection -> Foxglove WebSocket)");
     }
@@ -318,7 +328,7 @@ fn run(mut a: RunArgs) -> Done {
     let s = run_scenario(&mut a)?;
     if s.is_group() {
         let s = s.with_controller(&s.scenario.controller.clone());
-        return crate::group::run(&s, &a.out, a.inproc, a.ctl.json);
+        return crate::group::run(&s, &a);
     }
     execute(a, &s, None)
 }
@@ -440,9 +450,9 @@ fn node(a: NodeArgs) -> Done {
         unrep_orchestra::nmea_host::run(&a.run_id, &cfg, a.stats.as_ref())?;
         return Ok(());
     }
-    if !crate::node_host::COMPUTE.contains(&a.name.as_str()) {
+    if !crate::node_host::COMPUTE.contains(&unrep_msgs::flow::kind_of(&a.name)) {
         return Err(bad(format!(
-            "unknown node `{}` (known: plant, disturbance, sensor, controller, recorder, nmea)",
+            "unknown node `{}` (known: plant, disturbance, sensor, controller, recorder, nmea; a group's <ship>.<plant|disturbance|sensor|controller>)",
             a.name
         )));
     }

@@ -20,26 +20,35 @@ const COLOURS: [plotters::style::RGBColor; 6] = [
     plotters::style::RGBColor(255, 127, 14),
 ];
 
-/// The flags of `unrep run` that a group, run in process, cannot take:
-/// bad input, named, rather than ignored.
+/// The flags of `unrep run` that a group cannot take: bad input, named,
+/// rather than ignored.
 pub fn check_flags(a: &crate::cli::RunArgs) -> Result<(), Failure> {
     let refused = [
-        ("--manual", !a.manual.is_empty()),
         ("--nmea", a.nmea.is_some()),
         ("--live", a.live.is_some()),
         ("--node", !a.fmu_nodes.is_empty()),
         ("--realtime", a.ctl.realtime.is_some()),
-        ("--run-id", a.ctl.run_id.is_some()),
     ];
     if let Some((flag, _)) = refused.iter().find(|(_, given)| *given) {
         return Err(bad(format!(
-            "{flag}: a replenishment group runs in process in this release, without zenoh processes (docs/group.md)"
+            "{flag}: a replenishment group does not take {flag} in this release (docs/group.md)"
         )));
+    }
+    if a.inproc {
+        let zenoh_only = [
+            ("--manual", !a.manual.is_empty()),
+            ("--run-id", a.ctl.run_id.is_some()),
+        ];
+        if let Some((flag, _)) = zenoh_only.iter().find(|(_, given)| *given) {
+            return Err(bad(format!(
+                "{flag} is for a run over zenoh: run without --inproc"
+            )));
+        }
     }
     if let Some(c) = a.controller.as_deref() {
         if !unrep_msgs::group::GROUP_CONTROLLERS.contains(&c) {
             return Err(bad(format!(
-                "--controller {c}: a ship of a group runs one of {} in process",
+                "--controller {c}: a ship of a group runs one of {}",
                 unrep_msgs::group::GROUP_CONTROLLERS.join(", ")
             )));
         }
@@ -47,18 +56,85 @@ pub fn check_flags(a: &crate::cli::RunArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Runs the group `s` (in process: `inproc` must be set) into `out`.
-pub fn run(s: &ResolvedScenario, out: &Path, inproc: bool, json: bool) -> Done {
-    if !inproc {
-        return Err(bad(
-            "a replenishment group runs in process in this release: add --inproc (docs/group.md says what its zenoh node sets still lack)",
-        ));
+/// A group run over zenoh: the group's record and the processes that made it.
+#[derive(serde::Serialize)]
+struct ZenohGroup<'a> {
+    #[serde(flatten)]
+    record: &'a GroupRecord,
+    mode: &'static str,
+    run_id: &'a str,
+    processes: &'a [unrep_orchestra::launcher::Process],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    launcher: Option<&'a unrep_orchestra::launcher::Process>,
+    restarts: &'a [unrep_orchestra::launcher::machine::Restart],
+    rejected: u64,
+    lockstep_wall_s: f64,
+}
+
+/// Runs the group `s` into `a.out`: in process (`--inproc`), or every
+/// ship's four nodes as their own processes over zenoh, with the recorder.
+pub fn run(s: &ResolvedScenario, a: &crate::cli::RunArgs) -> Done {
+    let out = &a.out;
+    let nodes = unrep_msgs::flow::node_names(s);
+    for m in &a.manual {
+        if !nodes.contains(&m.as_str()) && m != unrep_msgs::control::RECORDER {
+            return Err(bad(format!(
+                "--manual: the group has no node `{m}` (its nodes are <ship>.<plant|disturbance|sensor|controller>, and recorder)"
+            )));
+        }
     }
     let staged =
         Staged::new(out).with_context(|| format!("creating output directory {}", out.display()))?;
+    let (rec, summary) = if a.inproc {
+        let rec = run_inproc(s, staged.path())?;
+        let summary = serde_json::to_string_pretty(&rec).expect("plain data");
+        (rec, summary)
+    } else {
+        let opts = crate::commands::launcher_options(a, s, vec![], None);
+        let log = staged.path().join("logs").join("launcher.log");
+        unrep_orchestra::logging::init_launcher(Some(&log))
+            .with_context(|| format!("creating {}", log.display()))?;
+        let r = match unrep_orchestra::launcher::run(s, staged.path(), &opts) {
+            Ok(r) => r,
+            Err(e) => {
+                let _ = staged.commit();
+                return Err(Failure::from(anyhow::Error::from(e)));
+            }
+        };
+        let rec = r.group.clone().expect("a group's run has a group record");
+        let summary = serde_json::to_string_pretty(&ZenohGroup {
+            record: &rec,
+            mode: "zenoh",
+            run_id: &r.run_id,
+            processes: &r.processes,
+            launcher: r.launcher.as_ref(),
+            restarts: &r.restarts,
+            rejected: r.rejected,
+            lockstep_wall_s: r.lockstep_wall_s,
+        })
+        .expect("plain data");
+        (rec, summary)
+    };
+    std::fs::write(staged.path().join("summary.json"), format!("{summary}\n"))
+        .context("writing summary.json")?;
+    plot(&rec, s, staged.path())?;
+    staged.commit().context("moving results into place")?;
+    if a.ctl.json {
+        println!("{summary}");
+    } else {
+        print!("{}", short(&rec, out));
+    }
+    match &rec.collision {
+        Some(c) => Err(Failure::from(anyhow::anyhow!("{c}"))),
+        None => Ok(()),
+    }
+}
+
+/// The group in this process, its log written as the steps go.
+fn run_inproc(s: &ResolvedScenario, dir: &Path) -> anyhow::Result<GroupRecord> {
     let names: Vec<String> = s.ships.iter().map(|x| x.name().to_string()).collect();
     let mut log = unrep_recorder::group::GroupLog::create(
-        &staged.path().join("run.mcap"),
+        &dir.join("run.mcap"),
         &names,
         unrep_msgs::geo::Geo::of(s),
         metadata(s)?,
@@ -68,26 +144,12 @@ pub fn run(s: &ResolvedScenario, out: &Path, inproc: bool, json: bool) -> Done {
         if failed.is_none() {
             failed = log.write_step(k, out).err();
         }
-    })
-    .map_err(anyhow::Error::from)?;
+    })?;
     if let Some(e) = failed {
-        return Err(e.context("writing run.mcap").into());
+        return Err(e.context("writing run.mcap"));
     }
     log.finish().context("finishing run.mcap")?;
-    let summary = serde_json::to_string_pretty(&rec).expect("plain data");
-    std::fs::write(staged.path().join("summary.json"), format!("{summary}\n"))
-        .context("writing summary.json")?;
-    plot(&rec, s, staged.path())?;
-    staged.commit().context("moving results into place")?;
-    if json {
-        println!("{summary}");
-    } else {
-        print!("{}", short(&rec, out));
-    }
-    match &rec.collision {
-        Some(c) => Err(Failure::from(anyhow::anyhow!("{c}"))),
-        None => Ok(()),
-    }
+    Ok(rec)
 }
 
 /// The log's metadata: what a run log carries (scenario, its text, the

@@ -811,12 +811,10 @@ impl Machine {
 
     /// Every step is complete (or the hulls touched): the run succeeded.
     fn finish(&mut self, now: Instant, act: &mut Vec<Action>) {
-        let c = &self.completion;
-        let reason = match &c.collision {
-            Some(col) => col.to_string(),
-            None => "run complete".into(),
+        let (reason, last_step) = match self.completion.ended() {
+            Some((what, step)) => (what, Some(step)),
+            None => ("run complete".into(), None),
         };
-        let last_step = c.collision.map(|col| col.step);
         self.stop(now, true, reason, last_step, act);
     }
 

@@ -21,7 +21,7 @@ use tokio::sync::mpsc;
 use tracing_indicatif::span_ext::IndicatifSpanExt;
 use unrep_bus::{Conn, Event, Keys, COORDINATOR as LAUNCHER};
 use unrep_msgs::control::{Start, Stop, RECORDER};
-use unrep_msgs::{ResolvedScenario, NODE_NAMES};
+use unrep_msgs::ResolvedScenario;
 use unrep_sim::RunRecord;
 
 /// Options of a zenoh run.
@@ -90,7 +90,10 @@ pub struct Process {
 
 /// A completed zenoh run.
 pub struct ZenohRun {
+    /// The run's figures (a group's: those of its worst receiver).
     pub record: RunRecord,
+    /// A group's figures, ship by ship and pair by pair (docs/group.md).
+    pub group: Option<unrep_sim::group::GroupRecord>,
     pub processes: Vec<Process>,
     /// The launcher itself, with its CPU time and peak memory.
     pub launcher: Option<Process>,
@@ -223,7 +226,10 @@ fn exit_input(e: Exit) -> Input {
 
 impl Ctx<'_> {
     fn members(&self) -> Vec<String> {
-        let mut m: Vec<String> = NODE_NAMES.iter().map(|s| s.to_string()).collect();
+        let mut m: Vec<String> = unrep_msgs::flow::node_names(self.s)
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
         m.push(RECORDER.to_string());
         if self.s.scenario.nmea.is_some() {
             m.push(crate::nmea_host::NMEA.to_string());
@@ -417,15 +423,32 @@ impl Ctx<'_> {
         let c = m.completion;
         let rejected = c.rejected();
         let state_hash = c.state_hash();
-        let steps = c.tracker.rows() as u64;
-        let (metrics, rows) = c.tracker.finish(c.collision);
+        let (record, group) = match c.group {
+            Some(g) => {
+                let rec = g.stats.finish(c.next, state_hash.clone());
+                let record = RunRecord {
+                    metrics: rec.worst_receiver(),
+                    state_hash,
+                    steps: c.next,
+                    rows: vec![],
+                };
+                (record, Some(rec))
+            }
+            None => {
+                let steps = c.tracker.rows() as u64;
+                let (metrics, rows) = c.tracker.finish(c.collision);
+                let record = RunRecord {
+                    metrics,
+                    state_hash,
+                    steps,
+                    rows,
+                };
+                (record, None)
+            }
+        };
         Ok(ZenohRun {
-            record: RunRecord {
-                metrics,
-                state_hash,
-                steps,
-                rows,
-            },
+            record,
+            group,
             processes,
             launcher,
             run_id: self.run_id.to_string(),

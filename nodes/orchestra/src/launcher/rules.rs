@@ -8,10 +8,22 @@ use crate::store::{Reject, Store};
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 use unrep_bus::ProcState;
-use unrep_msgs::flow::{current_step, period_of, Msg};
+use unrep_msgs::flow::{current_step, node_names, period_of, Msg};
 use unrep_msgs::{Clock, ResolvedScenario, StateHash, StepOutputs, NODE_NAMES};
+use unrep_sim::group::{GroupCollision, GroupStats};
 use unrep_sim::summary::Tracker;
 use unrep_sim::{Collision, Observer};
+
+/// A group's steps as they complete (docs/group.md): every ship's outputs
+/// assembled in the group's order, into the figures an in-process group
+/// run makes.
+pub struct GroupWatch {
+    /// Per ship: its four nodes, in [`NODE_NAMES`] order.
+    pub ships: Vec<[&'static str; 4]>,
+    pub stats: GroupStats,
+    /// The hulls of two ships touched at a completed step: the run ends there.
+    pub collision: Option<GroupCollision>,
+}
 
 /// Steps of a run assembled from the nodes' outputs as they arrive: a step
 /// is complete when every node's output current at it is held. Completed
@@ -19,7 +31,11 @@ use unrep_sim::{Collision, Observer};
 pub struct Completion {
     store: Store,
     clock: Clock,
+    /// The compute nodes, in hash order.
+    nodes: Vec<&'static str>,
     periods: BTreeMap<&'static str, u64>,
+    /// A group's run: its ships' steps (None: the two-ship run).
+    pub group: Option<GroupWatch>,
     /// The next step to complete.
     pub next: u64,
     /// The run's last step.
@@ -37,17 +53,27 @@ pub struct Completion {
 impl Completion {
     pub fn new(s: &ResolvedScenario) -> Completion {
         let last = s.steps();
+        let nodes = node_names(s);
+        let group = s.is_group().then(|| GroupWatch {
+            ships: (0..s.ships.len())
+                .map(|i| unrep_sim::group::member_nodes(s, i))
+                .collect(),
+            stats: GroupStats::new(s),
+            collision: None,
+        });
         Completion {
             store: Store::default(),
             clock: s.clock(),
-            periods: NODE_NAMES.iter().map(|n| (*n, period_of(s, n))).collect(),
+            periods: nodes.iter().map(|n| (*n, period_of(s, n))).collect(),
+            latest: nodes.iter().map(|n| (*n, None)).collect(),
+            nodes,
+            group,
             next: 0,
             last,
             hash: StateHash::new(),
             observer: Observer::new(s),
             tracker: Tracker::new(s),
             collision: None,
-            latest: NODE_NAMES.iter().map(|n| (*n, None)).collect(),
         }
     }
 
@@ -57,7 +83,16 @@ impl Completion {
 
     /// Every step is complete, or the run ended at a collision.
     pub fn done(&self) -> bool {
-        self.next > self.last || self.collision.is_some()
+        self.next > self.last || self.ended().is_some()
+    }
+
+    /// The collision the run ended at: what happened, and its step.
+    pub fn ended(&self) -> Option<(String, u64)> {
+        if let Some(c) = &self.collision {
+            return Some((c.to_string(), c.step));
+        }
+        let c = self.group.as_ref()?.collision.as_ref()?;
+        Some((c.to_string(), c.step))
     }
 
     /// Validates and keeps an output of `node`.
@@ -111,34 +146,59 @@ impl Completion {
     /// returns how many.
     pub fn advance(&mut self) -> u64 {
         let before = self.next;
-        while self.next <= self.last && self.collision.is_none() {
-            let mut out = StepOutputs::default();
+        while self.next <= self.last && self.ended().is_none() {
             let k = self.next;
             let periods = &self.periods;
-            if self
-                .store
-                .assemble(&mut out, k, &NODE_NAMES, |n| periods[n])
-                .is_none()
-            {
-                break;
+            if let Some(g) = &mut self.group {
+                // Every ship's outputs, in the group's order, hashed as in process.
+                let mut outs = Vec::with_capacity(g.ships.len());
+                for nodes in &g.ships {
+                    let mut out = StepOutputs::default();
+                    if self
+                        .store
+                        .assemble(&mut out, k, nodes, |n| periods[n])
+                        .is_none()
+                    {
+                        break;
+                    }
+                    outs.push(out);
+                }
+                if outs.len() < g.ships.len() {
+                    break;
+                }
+                for out in &outs {
+                    self.hash.feed_step(out);
+                }
+                if g.stats.push(k, &outs) {
+                    g.collision = g.stats.collision();
+                }
+            } else {
+                let mut out = StepOutputs::default();
+                if self
+                    .store
+                    .assemble(&mut out, k, &NODE_NAMES, |n| periods[n])
+                    .is_none()
+                {
+                    break;
+                }
+                self.hash.feed_step(&out);
+                let row = self.observer.row(&out);
+                self.tracker.push(row);
+                self.collision = self.observer.collision(&row);
             }
-            self.hash.feed_step(&out);
-            let row = self.observer.row(&out);
-            self.tracker.push(row);
             if k > 0 {
-                for n in NODE_NAMES {
+                for n in &self.nodes {
                     self.store.prune(n, current_step(k - 1, periods[n]));
                 }
             }
             self.next += 1;
-            self.collision = self.observer.collision(&row);
         }
         self.next - before
     }
 
     /// The outputs the next step still lacks, as (node, step).
     pub fn missing(&self) -> Vec<(&'static str, u64)> {
-        NODE_NAMES
+        self.nodes
             .iter()
             .map(|n| (*n, current_step(self.next, self.period(n))))
             .filter(|(n, st)| self.store.get(n, *st).is_none())
@@ -160,7 +220,7 @@ impl Completion {
 
     /// The node (or nodes) a stalled run waits for, and the step they owe.
     pub fn stalled(&self) -> (Vec<&'static str>, u64) {
-        stalled(&self.latest, |n| self.period(n))
+        stalled(&self.nodes, &self.latest, |n| self.period(n))
     }
 
     pub fn state_hash(&self) -> String {
@@ -172,12 +232,13 @@ impl Completion {
 /// a node that delivered step `l` owes `l + period`, one that delivered
 /// nothing owes step 0. Ties name every node that owes that step.
 pub fn stalled(
+    nodes: &[&'static str],
     latest: &BTreeMap<&'static str, Option<u64>>,
     period: impl Fn(&str) -> u64,
 ) -> (Vec<&'static str>, u64) {
     let owed = |n: &str, l: Option<u64>| l.map_or(0, |x| x + period(n));
     let min = latest.iter().map(|(n, l)| owed(n, *l)).min().unwrap_or(0);
-    let nodes = NODE_NAMES
+    let nodes = nodes
         .iter()
         .copied()
         .filter(|n| latest.get(n).is_some_and(|l| owed(n, *l) == min))
@@ -404,13 +465,16 @@ mod tests {
         latest.insert("sensor", Some(8));
         let period = |n: &str| if n == "sensor" { 2 } else { 1 };
         assert_eq!(
-            stalled(&latest, period),
+            stalled(&NODE_NAMES, &latest, period),
             (vec!["plant", "disturbance", "sensor", "controller"], 10)
         );
         latest.insert("controller", Some(7));
-        assert_eq!(stalled(&latest, period), (vec!["controller"], 8));
+        assert_eq!(
+            stalled(&NODE_NAMES, &latest, period),
+            (vec!["controller"], 8)
+        );
         latest.insert("plant", None);
-        assert_eq!(stalled(&latest, period), (vec!["plant"], 0));
+        assert_eq!(stalled(&NODE_NAMES, &latest, period), (vec!["plant"], 0));
     }
 
     #[test]
