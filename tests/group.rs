@@ -418,3 +418,104 @@ fn run_flags_reach_every_ship_or_are_refused_by_name() {
         );
     }
 }
+
+/// SIGKILL to node `victim` of run `run_id`, 1.5 s after its process
+/// appears (the run takes about 6 s of wall on 2 cores, debug build).
+fn kill_9_in_the_run(child: &mut std::process::Child, run_id: &str, victim: &str) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    let pid = loop {
+        if let Some(pid) = common::node_pid(run_id, victim) {
+            break pid;
+        }
+        assert!(child.try_wait().unwrap().is_none(), "the run ended first");
+        assert!(
+            std::time::Instant::now() < deadline,
+            "{victim} never started"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    };
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let st = std::process::Command::new("kill")
+        .args(["-9", &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+}
+
+/// Issue 24's zenoh acceptance: every ship's four nodes their own
+/// processes (16, and the recorder), the in-process group's state hash
+/// (computed here by `--inproc`), a log `unrep verify` finds identical,
+/// and kill -9 of one ship's plant survived with the same hash.
+#[test]
+fn a_group_over_zenoh_gives_the_in_process_hash_and_survives_kill_9_of_a_plant() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = edited(dir.path(), |t| {
+        t.replace("duration_s = 900.0", "duration_s = 120.0")
+            .replace("at_s = 600.0", "at_s = 60.0")
+    });
+    let inproc = dir.path().join("inproc");
+    let o = run(&p, &inproc, true);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let want = common::summary_hash(&inproc);
+    // A node name the group does not have is bad input, named.
+    let o = common::unrep(&[
+        "run",
+        p.to_str().unwrap(),
+        "--manual",
+        "plant",
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
+    assert!(common::stderr(&o).contains("no node `plant`"));
+
+    let out = dir.path().join("zenoh");
+    let run_id = format!("group-kill-{}", std::process::id());
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_unrep"))
+        .args(["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args(["--run-id", &run_id])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let victim = "starboard.plant";
+    kill_9_in_the_run(&mut child, &run_id, victim);
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["state_hash"].as_str().unwrap(), want);
+    assert_eq!(v["mode"], "zenoh");
+    let restarts = v["restarts"].as_array().unwrap();
+    assert_eq!(restarts.len(), 1, "{v}");
+    assert_eq!(restarts[0]["node"], victim);
+    assert_eq!(restarts[0]["status"], "signal: 9 (SIGKILL)");
+    // Every ship's four nodes and the recorder, each its own process.
+    let procs = v["processes"].as_array().unwrap();
+    let mut nodes: Vec<&str> = procs.iter().map(|x| x["node"].as_str().unwrap()).collect();
+    nodes.sort_unstable();
+    let mut expected: Vec<String> = ["oiler", "starboard", "port", "lifeguard"]
+        .iter()
+        .flat_map(|s| ["plant", "disturbance", "sensor", "controller"].map(|k| format!("{s}.{k}")))
+        .chain(["recorder".to_string()])
+        .collect();
+    expected.sort_unstable();
+    assert_eq!(nodes, expected);
+    let pids: std::collections::BTreeSet<u64> =
+        procs.iter().map(|x| x["pid"].as_u64().unwrap()).collect();
+    assert_eq!(pids.len(), 17, "17 distinct processes: {pids:?}");
+    // The figures are the in-process run's, ship by ship.
+    let inproc_v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(inproc.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["ships"], inproc_v["ships"]);
+    assert_eq!(v["pairs"], inproc_v["pairs"]);
+    // 4 ships x 4 nodes x 2401 steps, each once.
+    let o = common::unrep(&["verify", out.join("run.mcap").to_str().unwrap()]);
+    assert!(
+        common::stdout(&o).starts_with("identical (38416 messages over 2401 steps)"),
+        "{}{}",
+        common::stdout(&o),
+        common::stderr(&o)
+    );
+    assert!(common::processes_of(&run_id).is_empty(), "no process left");
+}

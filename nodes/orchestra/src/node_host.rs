@@ -33,13 +33,16 @@ use zenoh::Wait;
 /// How long a node waits for the launcher's start.
 pub const JOIN_TIMEOUT: Duration = Duration::from_secs(60);
 
+/// How a node makes its input from its upstreams' messages (in their order).
+pub type ReadInputs<I> = Box<dyn Fn(&[Msg]) -> I + Send>;
+
 /// A compute node's step logic: which inputs it holds, whether step k can
 /// be computed, and the output of step k. No transport, no clock.
 pub struct NodeCore<N: Node> {
     pub name: String,
     node: N,
     /// The node's input from its upstreams' messages, in `ups` order.
-    input: Box<dyn Fn(&[Msg]) -> N::Input + Send>,
+    input: ReadInputs<N::Input>,
     ups: Vec<&'static str>,
     /// The upstreams' periods, in `ups` order.
     periods: Vec<u64>,
@@ -118,7 +121,7 @@ where
         name: &str,
         s: &ResolvedScenario,
         node: N,
-        input: Box<dyn Fn(&[Msg]) -> N::Input + Send>,
+        input: ReadInputs<N::Input>,
         initial: Vec<Msg>,
         paced: bool,
     ) -> Self {
