@@ -106,19 +106,6 @@ fn unrep_group_runs_in_process_and_writes_its_summary_and_plots() {
         "{text}"
     );
     check_log(&out.join("run.mcap"), &names);
-    // Over zenoh a group is not there yet: said, exit 2, nothing written.
-    let o = run(
-        &common::scenario("unrep-group"),
-        &dir.path().join("z"),
-        false,
-    );
-    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
-    assert!(
-        common::stderr(&o).contains("--inproc"),
-        "{}",
-        common::stderr(&o)
-    );
-    assert!(!dir.path().join("z").exists());
 }
 
 /// A bad table: what it is, the replacements that make it from

@@ -86,6 +86,7 @@ fn metadata(
         ("resolved_scenario".to_string(), serde_json::to_string(s)?),
     ])
     .into_iter()
+    .chain(unrep_recorder::group::ship_metadata(s))
     .chain(continues.iter().flat_map(|(parent, step)| {
         [
             ("parent_log".to_string(), parent.clone()),

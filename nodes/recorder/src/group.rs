@@ -19,8 +19,9 @@ pub fn fix_topic(ship: &str) -> String {
     Topic::Fix(crate::intern(ship)).name().to_string()
 }
 
-/// An open group log: the channels of [`Topic::of_group`], written by the
-/// in-process group (the zenoh recorder writes the same channels).
+/// An open group log of the in-process group: the ships' channels of
+/// [`Topic::of_group`] (the zenoh recorder writes the same, with the
+/// control events and snapshots beside them).
 pub struct GroupLog {
     log: McapLog,
     ships: Vec<&'static str>,
@@ -36,7 +37,12 @@ impl GroupLog {
         metadata: BTreeMap<String, String>,
     ) -> anyhow::Result<GroupLog> {
         let ships: Vec<&'static str> = ships.iter().map(|s| crate::intern(s)).collect();
-        let log = McapLog::create_with(path, metadata, &Topic::of_group(&ships))?;
+        // No control events or snapshots in process: only the ships' channels.
+        let topics: Vec<Topic> = Topic::of_group(&ships)
+            .into_iter()
+            .filter(|t| matches!(t, Topic::Node(_) | Topic::Fix(_)))
+            .collect();
+        let log = McapLog::create_with(path, metadata, &topics)?;
         Ok(GroupLog { log, ships, geo })
     }
 
@@ -71,4 +77,24 @@ pub fn ship_fix(geo: &unrep_msgs::geo::Geo, ship: &str, p: &unrep_msgs::ShipStat
         p.y_east_ft,
         p.heading_rad,
     )
+}
+
+/// The metadata entries of a group's log beyond a run log's: each ship's
+/// hull file and its text, so the log says what ran.
+pub fn ship_metadata(s: &unrep_msgs::ResolvedScenario) -> Vec<(String, String)> {
+    s.ships
+        .iter()
+        .flat_map(|ship| {
+            [
+                (
+                    format!("ship.{}.hull_file", ship.name()),
+                    ship.hull_file.display().to_string(),
+                ),
+                (
+                    format!("ship.{}.hull_text", ship.name()),
+                    ship.hull_text.clone(),
+                ),
+            ]
+        })
+        .collect()
 }

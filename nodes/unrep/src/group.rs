@@ -170,16 +170,7 @@ fn metadata(s: &ResolvedScenario) -> anyhow::Result<std::collections::BTreeMap<S
         ),
         ("resolved_scenario".to_string(), serde_json::to_string(s)?),
     ]);
-    for ship in &s.ships {
-        m.insert(
-            format!("ship.{}.hull_file", ship.name()),
-            ship.hull_file.display().to_string(),
-        );
-        m.insert(
-            format!("ship.{}.hull_text", ship.name()),
-            ship.hull_text.clone(),
-        );
-    }
+    m.extend(unrep_recorder::group::ship_metadata(s));
     Ok(m)
 }
 
