@@ -506,3 +506,72 @@ fn a_group_over_zenoh_gives_the_in_process_hash_and_survives_kill_9_of_a_plant()
     );
     assert!(common::processes_of(&run_id).is_empty(), "no process left");
 }
+
+/// `unrep resume` of a group's log: Ctrl-C (SIGINT to the run's process
+/// group) a few seconds into a group run over zenoh, then the resumed run
+/// ends with the uninterrupted in-process hash, and `unrep verify` finds
+/// both logs identical (the stopped one up to where it ends).
+#[test]
+fn ctrl_c_of_a_group_then_resume_gives_the_uninterrupted_hash() {
+    use std::os::unix::process::CommandExt;
+    let dir = tempfile::tempdir().unwrap();
+    let p = edited(dir.path(), |t| {
+        t.replace("duration_s = 900.0", "duration_s = 240.0")
+            .replace("at_s = 600.0", "at_s = 120.0")
+    });
+    let inproc = dir.path().join("inproc");
+    assert!(run(&p, &inproc, true).status.success());
+    let want = common::summary_hash(&inproc);
+    let out = dir.path().join("stopped");
+    let run_id = format!("group-int-{}", std::process::id());
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_unrep"))
+        .args(["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args(["--run-id", &run_id])
+        .process_group(0)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // About a fifth of the log.
+    common::wait_for_log(&mut child, &out, 2_000_000);
+    let st = std::process::Command::new("kill")
+        .args(["-INT", "--", &format!("-{}", child.id())])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", common::stderr(&o));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let stopped = v["stopped"]["step"].as_u64().unwrap();
+    assert!((200..4800).contains(&stopped), "{v}");
+    let log = out.join("run.mcap");
+    let o = common::unrep(&["verify", log.to_str().unwrap()]);
+    assert!(
+        common::stdout(&o).contains("the run stopped early"),
+        "{}{}",
+        common::stdout(&o),
+        common::stderr(&o)
+    );
+    let resumed = dir.path().join("resumed");
+    let o = common::unrep(&[
+        "resume",
+        log.to_str().unwrap(),
+        "--out",
+        resumed.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(resumed.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(r["state_hash"].as_str().unwrap(), want);
+    let at = r["resumed_from"]["step"].as_u64().unwrap();
+    // From the checkpoint (every 10 s: 200 steps) at or before the stop.
+    assert!(at.is_multiple_of(200) && at <= stopped + 200, "{at} {stopped}");
+    let o = common::unrep(&["verify", resumed.join("run.mcap").to_str().unwrap()]);
+    assert!(
+        common::stdout(&o).starts_with("identical (76816 messages over 4801 steps)"),
+        "{}{}",
+        common::stdout(&o),
+        common::stderr(&o)
+    );
+}

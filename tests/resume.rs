@@ -7,7 +7,7 @@
 mod common;
 use common::processes_of;
 use std::os::unix::process::CommandExt;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -37,28 +37,6 @@ fn start_full(out: &Path, profile: &str, run_id: &str) -> Child {
 }
 
 /// The staged run.mcap in `out` once it has grown past `bytes`.
-fn wait_for_log(run: &mut Child, out: &Path, bytes: u64) -> PathBuf {
-    let deadline = Instant::now() + Duration::from_secs(300);
-    loop {
-        assert!(Instant::now() < deadline, "the run did not get going");
-        if let Some(st) = run.try_wait().unwrap() {
-            let mut err = String::new();
-            use std::io::Read;
-            run.stderr.take().unwrap().read_to_string(&mut err).unwrap();
-            panic!("the run ended early ({st}): {err}");
-        }
-        for e in std::fs::read_dir(out).into_iter().flatten().flatten() {
-            let log = e.path().join("run.mcap");
-            if e.file_name().to_string_lossy().starts_with(".staging")
-                && std::fs::metadata(&log).is_ok_and(|m| m.len() > bytes)
-            {
-                return log;
-            }
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
 fn kill(signal: &str, target: &str) {
     let st = Command::new("kill")
         .args([&format!("-{signal}"), "--", target])
@@ -116,7 +94,7 @@ fn ctrl_c_then_resume(profile: &str) {
     let run_id = format!("resume-int-{profile}");
     let mut run = start_full(&out, profile, &run_id);
     // About a third of the run (11 MB in all).
-    wait_for_log(&mut run, &out, 4_000_000);
+    common::wait_for_log(&mut run, &out, 4_000_000);
     kill("INT", &format!("-{}", run.id()));
     let o = run.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(130), "{}", common::stderr(&o));
@@ -158,7 +136,7 @@ fn launcher_killed_then_resume(profile: &str) {
     let out = dir.path().join("run");
     let run_id = format!("resume-kill-{profile}");
     let mut run = start_full(&out, profile, &run_id);
-    let log = wait_for_log(&mut run, &out, 4_000_000);
+    let log = common::wait_for_log(&mut run, &out, 4_000_000);
     kill("KILL", &run.id().to_string());
     let _ = run.wait();
     // The nodes see their launcher's process gone and end on their own.

@@ -250,3 +250,30 @@ pub fn alter_rudder(
     }
     w.finish().unwrap();
 }
+
+/// Waits until the staged run.mcap of the run writing into `out` holds
+/// more than `bytes`; its path. Panics if the run ends first.
+pub fn wait_for_log(run: &mut std::process::Child, out: &std::path::Path, bytes: u64) -> PathBuf {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(300);
+    loop {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the run did not get going"
+        );
+        if let Some(st) = run.try_wait().unwrap() {
+            let mut err = String::new();
+            use std::io::Read;
+            run.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+            panic!("the run ended early ({st}): {err}");
+        }
+        for e in std::fs::read_dir(out).into_iter().flatten().flatten() {
+            let log = e.path().join("run.mcap");
+            if e.file_name().to_string_lossy().starts_with(".staging")
+                && std::fs::metadata(&log).is_ok_and(|m| m.len() > bytes)
+            {
+                return log;
+            }
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}

@@ -34,6 +34,19 @@ pub fn read_log(path: &Path) -> anyhow::Result<Log> {
     read_chain(path, 0)
 }
 
+/// [`read_log`] for what reads a two-ship log only (`replay`, `run
+/// --from`): a group's log is refused, saying so.
+pub fn read_two_ship_log(path: &Path) -> anyhow::Result<Log> {
+    let log = read_log(path)?;
+    if log.scenario.is_group() {
+        bail!(
+            "{}: the log of a replenishment group: `unrep verify`, `unrep resume` and `unrep play` read it in this release, not this command (docs/group.md)",
+            path.display()
+        );
+    }
+    Ok(log)
+}
+
 /// A run log's `unrep.run` metadata and the scenario it ran.
 fn run_metadata(
     buf: &[u8],
@@ -62,44 +75,52 @@ fn run_metadata(
 /// `unrep verify` of a group's log (docs/group.md): the group re-run in
 /// process, every ship's every node output compared with the log's, byte
 /// for byte (one serializer wrote both).
-fn verify_group(path: &Path, buf: &[u8], s: &ResolvedScenario) -> anyhow::Result<Verdict> {
-    // The ships' node channels; fixes, snapshots and control events are not re-run.
-    let outputs: std::collections::BTreeSet<String> = s
-        .ships
-        .iter()
-        .flat_map(|x| NODE_NAMES.map(|n| unrep_recorder::group::topic(x.name(), n)))
+fn verify_group(path: &Path) -> anyhow::Result<Verdict> {
+    // With its chain: a resumed group's log holds its steps from the resume on.
+    let log = read_log(path)?;
+    let s = &log.scenario;
+    let logged: BTreeMap<(String, u64), Vec<u8>> = log
+        .outputs
+        .into_iter()
+        .map(|((n, k), (_, b))| ((n, k), b))
         .collect();
-    let mut logged: BTreeMap<(String, u64), Vec<u8>> = BTreeMap::new();
-    for m in mcap::MessageStream::new(buf)? {
-        let m = m?;
-        if outputs.contains(&m.channel.topic) {
-            logged.insert(
-                (m.channel.topic.clone(), u64::from(m.sequence)),
-                m.data.to_vec(),
-            );
-        }
-    }
     let names: Vec<String> = s.ships.iter().map(|x| x.name().to_string()).collect();
+    // Each node's last logged step: a stopped run's nodes end at different steps.
+    let mut latest: BTreeMap<&str, u64> = BTreeMap::new();
+    for (n, k) in logged.keys() {
+        latest.insert(n, *k);
+    }
     let mut seen = 0usize;
     let mut diverged = None;
-    let mut steps = 0;
+    let mut steps = s.steps() + 1;
+    let mut ended = false;
     unrep_sim::group::run_group_observed(s, |k, out| {
-        if diverged.is_some() {
+        if diverged.is_some() || ended {
             return;
         }
-        steps = k + 1;
+        // Counted once the whole step is compared (a log ending within it counts none of it).
+        let mut this_step = 0;
         for (ship, o) in names.iter().zip(out) {
-            for node in NODE_NAMES {
-                let topic = unrep_recorder::group::topic(ship, node);
-                let mine = Msg::of(node, o).expect("compute node");
-                let bytes = mine.encode();
-                match logged.get(&(topic.clone(), k)) {
-                    Some(b) if *b == bytes => seen += 1,
+            for node in NODE_NAMES
+                .iter()
+                .filter(|n| k.is_multiple_of(period_of(s, n)))
+            {
+                let name = unrep_msgs::flow::group_node(ship, node).to_string();
+                let bytes = Msg::of(node, o).expect("compute node").encode();
+                let ends = latest.get(name.as_str()).is_none_or(|l| *l < k);
+                match logged.get(&(name, k)) {
+                    Some(b) if *b == bytes => this_step += 1,
+                    // The log ends within step k (a stopped run): what is in it before is compared.
+                    None if ends => {
+                        steps = k;
+                        ended = true;
+                        return;
+                    }
                     other => {
                         diverged = Some(Divergence {
                             step: k,
                             t_s: s.clock().at(k).t_s(),
-                            topic,
+                            topic: unrep_recorder::group::topic(ship, node),
                             field: "(message)".into(),
                             logged: other.map_or("(none)".into(), |b| {
                                 String::from_utf8_lossy(b).into_owned()
@@ -111,18 +132,20 @@ fn verify_group(path: &Path, buf: &[u8], s: &ResolvedScenario) -> anyhow::Result
                 }
             }
         }
+        seen += this_step;
     })
     .map_err(|e| anyhow!("{}: the re-run failed: {e}", path.display()))?;
     if let Some(d) = diverged {
         return Ok(Verdict::Diverged(d));
     }
-    if seen != logged.len() {
+    let in_log = logged.keys().filter(|(_, k)| *k < steps).count();
+    if seen != in_log {
         return Ok(Verdict::Diverged(Divergence {
             step: s.steps(),
             t_s: s.clock().at(s.steps()).t_s(),
             topic: "(log)".into(),
             field: "(message)".into(),
-            logged: format!("{} messages more than the run makes", logged.len() - seen),
+            logged: format!("{} messages more than the run makes", in_log - seen),
             rerun: String::new(),
         }));
     }
@@ -139,12 +162,6 @@ fn read_chain(path: &Path, depth: usize) -> anyhow::Result<Log> {
     }
     let buf = read_mcap(path)?;
     let (meta, scenario) = run_metadata(&buf, path)?;
-    if scenario.is_group() {
-        bail!(
-            "{}: the log of a replenishment group: `unrep verify` and `unrep play` read it in this release, nothing else does yet (docs/group.md)",
-            path.display()
-        );
-    }
     let parent_step = meta
         .get("parent_step")
         .map(|x| x.parse::<u64>())
@@ -173,12 +190,10 @@ fn read_chain(path: &Path, depth: usize) -> anyhow::Result<Log> {
             chain: vec![(path.to_path_buf(), 0)],
         },
     };
+    let topics = unrep_recorder::Topic::of_run(&log.scenario);
     for m in mcap::MessageStream::new(&buf)? {
         let m = m?;
-        let Some(t) = unrep_recorder::Topic::ALL
-            .into_iter()
-            .find(|t| t.name() == m.channel.topic)
-        else {
+        let Some(t) = topics.iter().copied().find(|t| t.name() == m.channel.topic) else {
             continue;
         };
         if let unrep_recorder::Topic::Snapshot(node) = t {
@@ -289,7 +304,7 @@ pub fn verify(path: &Path) -> anyhow::Result<Verdict> {
     let buf = read_mcap(path)?;
     let (_, scenario) = run_metadata(&buf, path)?;
     if scenario.is_group() {
-        return verify_group(path, &buf, &scenario);
+        return verify_group(path);
     }
     let log = read_log(path)?;
     let s = &log.scenario;
@@ -623,7 +638,7 @@ pub fn replay(
     dir: &Path,
     step_timeout: Duration,
 ) -> anyhow::Result<ReplayReport> {
-    let log = read_log(log_path)?;
+    let log = read_two_ship_log(log_path)?;
     let logged_controller = log.scenario.scenario.controller.clone();
     let mut s = log.scenario.clone();
     if !NODE_NAMES.contains(&live) {

@@ -15,8 +15,8 @@ use anyhow::bail;
 use std::collections::BTreeMap;
 use std::path::Path;
 use unrep_msgs::control::Resume;
-use unrep_msgs::flow::{current_step, period_of};
-use unrep_msgs::{ResolvedScenario, NODE_NAMES};
+use unrep_msgs::flow::{current_step, node_names, period_of};
+use unrep_msgs::ResolvedScenario;
 
 /// A run continued from a log: what the nodes restore, and the parent's
 /// outputs of every step before (which the launcher completes first, so
@@ -37,7 +37,7 @@ impl Continuation {
 
 /// Whether the log holds every output of every node before step `c`.
 fn outputs_before(log: &Log, s: &ResolvedScenario, c: u64) -> bool {
-    NODE_NAMES.iter().all(|n| {
+    node_names(s).iter().all(|n| {
         let p = period_of(s, n);
         let want = c.div_ceil(p);
         let have = log
@@ -58,7 +58,7 @@ pub fn resume_point(log: &Log, at: u64) -> Option<u64> {
     by_step
         .range(1..=at)
         .rev()
-        .filter(|(_, n)| **n == NODE_NAMES.len())
+        .filter(|(_, n)| **n == node_names(&log.scenario).len())
         .map(|(k, _)| *k)
         .find(|k| outputs_before(log, &log.scenario, *k))
 }
@@ -69,9 +69,8 @@ pub fn resume_point(log: &Log, at: u64) -> Option<u64> {
 pub fn continuation(log: &Log, path: &Path, at: u64) -> anyhow::Result<Continuation> {
     let last = log.scenario.steps();
     let Some(c) = resume_point(log, at.min(last + 1)) else {
-        let nodes: Vec<&str> = NODE_NAMES
-            .iter()
-            .copied()
+        let nodes: Vec<&str> = node_names(&log.scenario)
+            .into_iter()
             .filter(|n| !log.snapshots.keys().any(|(m, _)| m == n))
             .collect();
         if !nodes.is_empty() {
@@ -97,7 +96,7 @@ pub fn continuation(log: &Log, path: &Path, at: u64) -> anyhow::Result<Continuat
 
 /// Every node's state at step `c`, a [`resume_point`] of `log`.
 pub fn snapshots_at(log: &Log, c: u64) -> BTreeMap<String, serde_json::Value> {
-    NODE_NAMES
+    node_names(&log.scenario)
         .iter()
         .map(|n| {
             (
@@ -113,7 +112,7 @@ pub fn snapshots_at(log: &Log, c: u64) -> BTreeMap<String, serde_json::Value> {
 pub fn continuation_at(log: &Log, path: &Path, c: u64) -> Continuation {
     let s = &log.scenario;
     let snapshots = snapshots_at(log, c);
-    let held = NODE_NAMES
+    let held = node_names(s)
         .iter()
         .map(|n| {
             let k = current_step(c - 1, period_of(s, n));

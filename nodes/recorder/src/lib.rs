@@ -156,7 +156,18 @@ impl Topic {
             Topic::Disturbance => Some("disturbance"),
             Topic::Measurement => Some("sensor"),
             Topic::Command => Some("controller"),
+            Topic::Node(n) => Some(n),
             _ => None,
+        }
+    }
+
+    /// The channels of a log of `s`: a two-ship run's, or its group's.
+    pub fn of_run(s: &unrep_msgs::ResolvedScenario) -> Vec<Topic> {
+        if s.is_group() {
+            let ships: Vec<&str> = s.ships.iter().map(|x| x.name()).collect();
+            Topic::of_group(&ships)
+        } else {
+            Topic::ALL.to_vec()
         }
     }
     pub fn for_node(node: &str) -> Option<Topic> {

@@ -361,6 +361,9 @@ fn resume(r: ResumeArgs) -> Done {
         live: None,
         nmea: None,
     };
+    if s.is_group() {
+        return crate::group::run_continuing(&s, &a, Some(Arc::new(c)));
+    }
     check_run_flags(&a)?;
     execute(a, &s, Some(Arc::new(c)))
 }

@@ -18,7 +18,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use unrep_msgs::flow::{period_of, Msg};
 use unrep_msgs::{ResolvedScenario, StepOutputs, NODE_NAMES};
-use unrep_orchestra::replay::{add_diffs, compare, field_diffs, read_log, Diffs, FieldDiff, Log};
+use unrep_orchestra::replay::{add_diffs, compare, field_diffs, Diffs, FieldDiff, Log};
 use unrep_sim::summary::metrics;
 use unrep_sim::{InProcess, Metrics, Observer, RunRecord};
 
@@ -243,7 +243,7 @@ fn print_report(r: &ForkReport, out: &Path) {
 
 /// Runs the fork and writes summary.json, fork.json and the plots into `a.out`.
 pub fn run(a: &RunArgs, from: &Path) -> Result<(), Failure> {
-    let log = read_log(from).map_err(bad)?;
+    let log = unrep_orchestra::replay::read_two_ship_log(from).map_err(bad)?;
     let s = &log.scenario;
     let at_s = a.at.expect("clap: --at with --from");
     if !(at_s.is_finite() && (0.0..=s.scenario.duration_s).contains(&at_s)) {

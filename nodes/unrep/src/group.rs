@@ -69,11 +69,26 @@ struct ZenohGroup<'a> {
     restarts: &'a [unrep_orchestra::launcher::machine::Restart],
     rejected: u64,
     lockstep_wall_s: f64,
+    /// A signal stopped the run here: its figures are up to this step.
+    stopped: Option<&'a unrep_orchestra::launcher::machine::Interrupted>,
+    /// A resumed run: the log and step it continued from.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    resumed_from: Option<crate::report::ResumedFrom>,
 }
 
 /// Runs the group `s` into `a.out`: in process (`--inproc`), or every
 /// ship's four nodes as their own processes over zenoh, with the recorder.
 pub fn run(s: &ResolvedScenario, a: &crate::cli::RunArgs) -> Done {
+    run_continuing(s, a, None)
+}
+
+/// [`run`], over zenoh continuing a logged run from its snapshots when
+/// `resume` is given (`unrep resume` of a group's log).
+pub fn run_continuing(
+    s: &ResolvedScenario,
+    a: &crate::cli::RunArgs,
+    resume: Option<std::sync::Arc<unrep_orchestra::resume::Continuation>>,
+) -> Done {
     let out = &a.out;
     let nodes = unrep_msgs::flow::node_names(s);
     for m in &a.manual {
@@ -85,12 +100,18 @@ pub fn run(s: &ResolvedScenario, a: &crate::cli::RunArgs) -> Done {
     }
     let staged =
         Staged::new(out).with_context(|| format!("creating output directory {}", out.display()))?;
+    let resumed_from = resume.as_ref().map(|c| crate::report::ResumedFrom {
+        log: c.resume.parent.clone(),
+        step: c.resume.step,
+        t_s: s.clock().at(c.resume.step).t_s(),
+    });
+    let mut stopped = None;
     let (rec, summary) = if a.inproc {
         let rec = run_inproc(s, staged.path())?;
         let summary = serde_json::to_string_pretty(&rec).expect("plain data");
         (rec, summary)
     } else {
-        let opts = crate::commands::launcher_options(a, s, vec![], None);
+        let opts = crate::commands::launcher_options(a, s, vec![], resume);
         let log = staged.path().join("logs").join("launcher.log");
         unrep_orchestra::logging::init_launcher(Some(&log))
             .with_context(|| format!("creating {}", log.display()))?;
@@ -111,8 +132,11 @@ pub fn run(s: &ResolvedScenario, a: &crate::cli::RunArgs) -> Done {
             restarts: &r.restarts,
             rejected: r.rejected,
             lockstep_wall_s: r.lockstep_wall_s,
+            stopped: r.stopped.as_ref(),
+            resumed_from,
         })
         .expect("plain data");
+        stopped = r.stopped;
         (rec, summary)
     };
     std::fs::write(staged.path().join("summary.json"), format!("{summary}\n"))
@@ -123,6 +147,19 @@ pub fn run(s: &ResolvedScenario, a: &crate::cli::RunArgs) -> Done {
         println!("{summary}");
     } else {
         print!("{}", short(&rec, out));
+    }
+    if let Some(i) = stopped {
+        // The shell's exit code for the signal, as for a two-ship run.
+        return Err(Failure {
+            code: i.exit_code(),
+            err: anyhow::anyhow!(
+                "interrupted ({}) at t = {:.2} s (step {}); results up to there in {}",
+                i.signal,
+                i.t_s,
+                i.step,
+                out.display()
+            ),
+        });
     }
     match &rec.collision {
         Some(c) => Err(Failure::from(anyhow::anyhow!("{c}"))),
