@@ -566,7 +566,10 @@ fn ctrl_c_of_a_group_then_resume_gives_the_uninterrupted_hash() {
     assert_eq!(r["state_hash"].as_str().unwrap(), want);
     let at = r["resumed_from"]["step"].as_u64().unwrap();
     // From the checkpoint (every 10 s: 200 steps) at or before the stop.
-    assert!(at.is_multiple_of(200) && at <= stopped + 200, "{at} {stopped}");
+    assert!(
+        at.is_multiple_of(200) && at <= stopped + 200,
+        "{at} {stopped}"
+    );
     let o = common::unrep(&["verify", resumed.join("run.mcap").to_str().unwrap()]);
     assert!(
         common::stdout(&o).starts_with("identical (76816 messages over 4801 steps)"),
@@ -574,4 +577,41 @@ fn ctrl_c_of_a_group_then_resume_gives_the_uninterrupted_hash() {
         common::stdout(&o),
         common::stderr(&o)
     );
+}
+
+/// Any ship's nodes can be started by hand (on another host, or in the
+/// loop): `starboard.controller` and `port.plant` join a group run over
+/// the shipped launcher/peer configs, `port.plant` leaving some outputs
+/// unpublished (fault injection) that every ship's disturbance, which
+/// reads every plant through `out/$*.plant`, and the port sensor fetch
+/// again by name. The in-process hash.
+#[test]
+fn a_groups_nodes_started_by_hand_join_it_and_lost_plant_outputs_are_fetched_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = edited(dir.path(), |t| {
+        t.replace("duration_s = 900.0", "duration_s = 60.0")
+            .replace("at_s = 600.0", "at_s = 30.0")
+    });
+    let inproc = dir.path().join("inproc");
+    assert!(run(&p, &inproc, true).status.success());
+    let (_, node_err, out) = common::run_with_hand_started(
+        dir.path(),
+        &p,
+        "group-by-hand",
+        &[
+            ("starboard.controller", &[]),
+            ("port.plant", &["--drop-steps", "0,7,600"]),
+        ],
+    );
+    assert_eq!(common::summary_hash(&out), common::summary_hash(&inproc));
+    assert_eq!(node_err.matches("not published").count(), 3, "{node_err}");
+    // Each of the other ships' disturbances asked port.plant again.
+    for ship in ["oiler", "starboard", "lifeguard"] {
+        let log =
+            std::fs::read_to_string(out.join(format!("logs/{ship}.disturbance.log"))).unwrap();
+        assert!(
+            log.contains("out/port.plant step 7 arrived on asking again"),
+            "{ship}: {log}"
+        );
+    }
 }

@@ -332,64 +332,15 @@ fn client_mode_through_a_router_gives_the_same_run() {
     );
 }
 
-/// Runs unrep-noise with `nodes` started by hand (each with its extra
-/// arguments) on the shipped launcher/peer configs; returns the launcher's
-/// stderr, the hand-started nodes' stderr and the output directory.
-fn run_with_hand_started(
-    dir: &Path,
-    run_id: &str,
-    nodes: &[(&str, &[&str])],
-) -> (String, String, std::path::PathBuf) {
-    let port = unrep::bus::free_port().unwrap();
-    let launcher = dir.join("launcher.json5");
-    let peer = dir.join("peer.json5");
-    for (src, dst) in [("launcher.json5", &launcher), ("peer.json5", &peer)] {
-        let text = std::fs::read_to_string(common::root().join("config/zenoh").join(src))
-            .unwrap()
-            .replace("tcp/127.0.0.1:7447", &format!("tcp/127.0.0.1:{port}"));
-        std::fs::write(dst, text).unwrap();
-    }
-    let out = dir.join("m");
-    let manual: Vec<&str> = nodes.iter().map(|(n, _)| *n).collect();
-    let run = Command::new(env!("CARGO_BIN_EXE_unrep"))
-        .arg("run")
-        .arg(common::scenario("unrep-noise"))
-        .arg("--out")
-        .arg(&out)
-        .args(["--run-id", run_id, "--manual", &manual.join(","), "--zenoh"])
-        .arg(&launcher)
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_secs(1));
-    let hand: Vec<_> = nodes
-        .iter()
-        .map(|(n, extra)| {
-            Command::new(env!("CARGO_BIN_EXE_unrep"))
-                .args(["node", n, "--run-id", run_id, "--zenoh"])
-                .arg(&peer)
-                .args(*extra)
-                .stderr(std::process::Stdio::piped())
-                .spawn()
-                .unwrap()
-        })
-        .collect();
-    let o = run.wait_with_output().unwrap();
-    let mut node_err = String::new();
-    for h in hand {
-        let no = h.wait_with_output().unwrap();
-        node_err += &String::from_utf8_lossy(&no.stderr);
-        assert!(no.status.success(), "{node_err}");
-    }
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(o.status.success(), "{err}");
-    (err, node_err, out)
-}
-
 #[test]
 fn a_node_started_by_hand_joins_the_run() {
     let dir = tempfile::tempdir().unwrap();
-    let (_, _, out) = run_with_hand_started(dir.path(), "by-hand", &[("controller", &[])]);
+    let (_, _, out) = common::run_with_hand_started(
+        dir.path(),
+        &common::scenario("unrep-noise"),
+        "by-hand",
+        &[("controller", &[])],
+    );
     assert_eq!(
         common::summary_hash(&out),
         inproc_hash("unrep-noise", Profile::Thesis1996, None)
@@ -402,8 +353,9 @@ fn a_node_started_by_hand_joins_the_run() {
 #[test]
 fn outputs_lost_on_the_way_are_asked_for_again() {
     let dir = tempfile::tempdir().unwrap();
-    let (err, node_err, out) = run_with_hand_started(
+    let (err, node_err, out) = common::run_with_hand_started(
         dir.path(),
+        &common::scenario("unrep-noise"),
         "lossy",
         &[
             ("plant", &["--drop-steps", "0,7,3000"]),

@@ -277,3 +277,58 @@ pub fn wait_for_log(run: &mut std::process::Child, out: &std::path::Path, bytes:
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
 }
+
+/// Runs `scenario` with `nodes` started by hand (each with its extra
+/// arguments) on the shipped launcher/peer configs; returns the launcher's
+/// stderr, the hand-started nodes' stderr and the output directory.
+pub fn run_with_hand_started(
+    dir: &std::path::Path,
+    scenario: &std::path::Path,
+    run_id: &str,
+    nodes: &[(&str, &[&str])],
+) -> (String, String, std::path::PathBuf) {
+    let port = unrep::bus::free_port().unwrap();
+    let launcher = dir.join("launcher.json5");
+    let peer = dir.join("peer.json5");
+    for (src, dst) in [("launcher.json5", &launcher), ("peer.json5", &peer)] {
+        let text = std::fs::read_to_string(root().join("config/zenoh").join(src))
+            .unwrap()
+            .replace("tcp/127.0.0.1:7447", &format!("tcp/127.0.0.1:{port}"));
+        std::fs::write(dst, text).unwrap();
+    }
+    let out = dir.join("m");
+    let manual: Vec<&str> = nodes.iter().map(|(n, _)| *n).collect();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_unrep"))
+        .arg("run")
+        .arg(scenario)
+        .arg("--out")
+        .arg(&out)
+        .args(["--run-id", run_id, "--manual", &manual.join(","), "--zenoh"])
+        .arg(&launcher)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    let hand: Vec<_> = nodes
+        .iter()
+        .map(|(n, extra)| {
+            std::process::Command::new(env!("CARGO_BIN_EXE_unrep"))
+                .args(["node", n, "--run-id", run_id, "--zenoh"])
+                .arg(&peer)
+                .args(*extra)
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    let o = run.wait_with_output().unwrap();
+    let mut node_err = String::new();
+    for h in hand {
+        let no = h.wait_with_output().unwrap();
+        node_err += &String::from_utf8_lossy(&no.stderr);
+        assert!(no.status.success(), "{node_err}");
+    }
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{err}");
+    (err, node_err, out)
+}

@@ -215,7 +215,8 @@ fn check_run_flags(a: &RunArgs) -> Result<(), Failure> {
         }
     }
     for m in &a.manual {
-        if !crate::node_host::COMPUTE.contains(&m.as_str())
+        // A group's `<ship>.<kind>` is checked against its ships with the scenario.
+        if !crate::node_host::COMPUTE.contains(&unrep_msgs::flow::kind_of(m))
             && m != unrep_msgs::control::RECORDER
             && m != unrep_orchestra::nmea_host::NMEA
         {
@@ -370,6 +371,15 @@ fn resume(r: ResumeArgs) -> Done {
 
 /// Runs `s` (continuing `resume`) and writes its results into `a.out`.
 fn execute(a: RunArgs, s: &ResolvedScenario, resume: Option<Arc<Continuation>>) -> Done {
+    if let Some(m) = a
+        .manual
+        .iter()
+        .find(|m| unrep_msgs::flow::ship_of(m).is_some())
+    {
+        return Err(bad(format!(
+            "--manual: `{m}` is a group's node, and this scenario has no [[ship]] tables"
+        )));
+    }
     if !a.inproc {
         let cfg = zenoh_config(
             &a.net,
