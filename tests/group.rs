@@ -505,6 +505,32 @@ fn a_group_over_zenoh_gives_the_in_process_hash_and_survives_kill_9_of_a_plant()
         common::stderr(&o)
     );
     assert!(common::processes_of(&run_id).is_empty(), "no process left");
+    check_group_layout(&out.join("run.mcap"));
+}
+
+/// docs/foxglove/unrep-group-layout.json names only channels the zenoh
+/// group's log has messages on (read by Python's mcap), and the log holds
+/// every ship's snapshots beside its outputs.
+fn check_group_layout(log: &std::path::Path) {
+    let r = common::mcap_report(log);
+    let layout: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(common::root().join("docs/foxglove/unrep-group-layout.json")).unwrap(),
+    )
+    .expect("the layout is valid JSON");
+    let mut named = std::collections::BTreeSet::new();
+    common::collect_topics(&layout["configById"], &mut named);
+    assert!(named.len() >= 12, "{named:?}");
+    for t in &named {
+        assert!(
+            r["counts"][t].as_u64().is_some_and(|n| n > 0),
+            "the layout names {t}, which run.mcap has no message on: {r}"
+        );
+    }
+    for ship in ["oiler", "starboard", "port", "lifeguard"] {
+        let n = r["counts"][format!("/{ship}/snapshot/plant")].as_u64();
+        // Every 10 s of 120 s, and the end.
+        assert!(n.is_some_and(|n| n >= 12), "{ship}: {r}");
+    }
 }
 
 /// `unrep resume` of a group's log: Ctrl-C (SIGINT to the run's process

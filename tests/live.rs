@@ -326,7 +326,7 @@ fn scene_and_transforms_validate_against_foxglove_schemas_and_the_layout_names_r
     let layout: Value = serde_json::from_slice(&std::fs::read(&layout_path).unwrap())
         .expect("the layout is valid JSON");
     let mut named = BTreeSet::new();
-    collect_topics(&layout["configById"], &mut named);
+    common::collect_topics(&layout["configById"], &mut named);
     assert!(named.len() >= 6, "{named:?}");
     for t in &named {
         assert!(
@@ -341,27 +341,6 @@ fn scene_and_transforms_validate_against_foxglove_schemas_and_the_layout_names_r
             ids.iter().any(|i| i.starts_with(kind)),
             "no {kind} panel: {ids:?}"
         );
-    }
-}
-
-/// Every topic a layout's panels name: message paths (`/plant/state.u`),
-/// topic keys and topic fields.
-fn collect_topics(v: &Value, out: &mut BTreeSet<String>) {
-    match v {
-        Value::String(s) if s.starts_with('/') => {
-            let topic = s.split(['.', '{', '[']).next().unwrap();
-            out.insert(topic.to_string());
-        }
-        Value::Array(a) => a.iter().for_each(|x| collect_topics(x, out)),
-        Value::Object(o) => {
-            for (k, x) in o {
-                if k.starts_with('/') {
-                    out.insert(k.clone());
-                }
-                collect_topics(x, out);
-            }
-        }
-        _ => {}
     }
 }
 

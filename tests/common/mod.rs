@@ -332,3 +332,24 @@ pub fn run_with_hand_started(
     assert!(o.status.success(), "{err}");
     (err, node_err, out)
 }
+
+/// Every topic a layout's panels name: message paths (`/plant/state.u`),
+/// topic keys and topic fields.
+pub fn collect_topics(v: &serde_json::Value, out: &mut std::collections::BTreeSet<String>) {
+    match v {
+        serde_json::Value::String(s) if s.starts_with('/') => {
+            let topic = s.split(['.', '{', '[']).next().unwrap();
+            out.insert(topic.to_string());
+        }
+        serde_json::Value::Array(a) => a.iter().for_each(|x| collect_topics(x, out)),
+        serde_json::Value::Object(o) => {
+            for (k, x) in o {
+                if k.starts_with('/') {
+                    out.insert(k.clone());
+                }
+                collect_topics(x, out);
+            }
+        }
+        _ => {}
+    }
+}

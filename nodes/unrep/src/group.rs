@@ -272,7 +272,11 @@ pub fn short(r: &GroupRecord, out: &Path) -> String {
             p.a, p.b, p.min_clearance_ft, p.at_s
         );
     }
-    let _ = writeln!(s, "results in {}", out.display());
+    let _ = writeln!(
+        s,
+        "results in {} (run.mcap: import docs/foxglove/unrep-group-layout.json in Foxglove)",
+        out.display()
+    );
     s
 }
 
