@@ -610,13 +610,18 @@ fn ctrl_c_of_a_group_then_resume_gives_the_uninterrupted_hash() {
 /// the shipped launcher/peer configs, `port.plant` leaving some outputs
 /// unpublished (fault injection) that every ship's disturbance, which
 /// reads every plant through `out/$*.plant`, and the port sensor fetch
-/// again by name. The in-process hash.
+/// again by name. The sensors run every 2nd step and the controllers
+/// every 4th, their outputs held between. The in-process hash.
 #[test]
 fn a_groups_nodes_started_by_hand_join_it_and_lost_plant_outputs_are_fetched_again() {
     let dir = tempfile::tempdir().unwrap();
     let p = edited(dir.path(), |t| {
         t.replace("duration_s = 900.0", "duration_s = 60.0")
             .replace("at_s = 600.0", "at_s = 30.0")
+            .replace(
+                "[checkpoint]",
+                "[periods]\nsensor = 2\ncontroller = 4\n\n[checkpoint]",
+            )
     });
     let inproc = dir.path().join("inproc");
     assert!(run(&p, &inproc, true).status.success());
