@@ -126,11 +126,21 @@ fn check_log(dir: &Path, message: &str) {
         "the log holds the run up to the failure ({last_s} s)"
     );
     // The recorder finishes a chunk every FLUSH_EVERY_NS (2 s) of simulated
-    // time: a killed one loses at most that, and the step before the boundary.
+    // time: a killed one loses at most that of what it had written, and the
+    // step before the boundary. A killed recorder is also behind the
+    // launcher, whose time the message gives, by what it had not yet
+    // written (its batches, its compression: seconds of simulated time in
+    // the debug build on a loaded machine, 5.1 s seen); any other node's
+    // failure leaves it to finish the log.
     let flush_s = unrep_recorder::FLUSH_EVERY_NS as f64 * 1e-9;
+    let behind_s = if message.contains("node `recorder`") {
+        8.0
+    } else {
+        0.0
+    };
     assert!(
-        last_s >= t - flush_s - 0.06,
-        "log reaches {last_s} s, failure at {t} s"
+        last_s >= t - flush_s - behind_s - 0.06,
+        "log reaches {last_s} s, failure at {t} s: {message}"
     );
 }
 

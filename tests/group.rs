@@ -122,6 +122,11 @@ const LIFEGUARD: &str = "name = \"lifeguard\"\nrole = \"lifeguard\"\ncontroller 
 
 const BAD: &[Case] = &[
     (
+        "the NMEA bridge speaking for the control ship",
+        &[("[venturi]", "[nmea]\nship = \"oiler\"\n\n[venturi]")],
+        &["nmea.ship", "oiler", "receiver or lifeguard"],
+    ),
+    (
         "two control ships",
         &[(LIFEGUARD, "name = \"lifeguard\"\nrole = \"control\"")],
         &["ship[3].role", "`lifeguard`", "ship[0]", "`oiler`"],
@@ -645,4 +650,93 @@ fn a_groups_nodes_started_by_hand_join_it_and_lost_plant_outputs_are_fetched_aga
             "{ship}: {log}"
         );
     }
+}
+
+/// The NMEA bridge in a group (`--nmea`): it speaks for the first receiver
+/// (starboard) and every other ship is an AIS target from its own plant
+/// states. Read back from run.mcap's `/nmea/out` by pyais and Python's
+/// mcap: each target's MMSI (the oiler `supply_mmsi`, ship i `+ i + 1`)
+/// and name, and every position report where that ship's map fix of the
+/// same step is, to AIS's resolution (1/10000 minute).
+#[test]
+fn in_a_group_every_other_ship_is_an_ais_target_where_its_fix_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = edited(dir.path(), |t| {
+        t.replace("duration_s = 900.0", "duration_s = 60.0")
+            .replace("at_s = 600.0", "at_s = 30.0")
+    });
+    let out = dir.path().join("out");
+    let port = unrep::bus::free_port().unwrap();
+    let o = common::unrep(&[
+        "run",
+        p.to_str().unwrap(),
+        "--nmea",
+        &format!("127.0.0.1:{port}"),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let py = common::python_with(&["mcap", "pyais==3.3.1"]);
+    let script = r#"
+import json, sys
+from mcap.reader import make_reader
+from pyais import decode
+fixes, vdm, own = {}, [], []
+with open(sys.argv[1], "rb") as f:
+    for _, ch, m in make_reader(f).iter_messages():
+        if ch.topic.endswith("/fix"):
+            d = json.loads(m.data)
+            fixes[(ch.topic.split("/")[1], m.log_time)] = (d["latitude"], d["longitude"])
+        elif ch.topic == "/nmea/out":
+            t = json.loads(m.data)["text"]
+            if t.startswith("!AIVDM"):
+                vdm.append((m.log_time, t))
+positions, names, worst = {}, {}, 0.0
+parts = []
+for t, line in vdm:
+    if line.split(",")[1] == "2":
+        parts.append(line)
+        if len(parts) < 2:
+            continue
+        msg, parts = decode(*parts), []
+    else:
+        msg = decode(line)
+    if msg.msg_type == 5:
+        names[msg.mmsi] = msg.shipname.strip()
+        continue
+    positions.setdefault(msg.mmsi, []).append((t, msg.lat, msg.lon))
+print(json.dumps({"names": {str(k): v for k, v in names.items()},
+                  "reports": {str(k): [[t, la, lo] for t, la, lo in v] for k, v in positions.items()},
+                  "fixes": {f"{s}@{t}": v for (s, t), v in fixes.items()}}))
+"#;
+    let r = std::process::Command::new(py)
+        .args(["-c", script, out.join("run.mcap").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", common::stderr(&r));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let base = 369_970_187u64;
+    // [[ship]] order: oiler (control), starboard (own ship), port, lifeguard.
+    for (mmsi, name) in [(base, "OILER"), (base + 3, "PORT"), (base + 4, "LIFEGUARD")] {
+        assert_eq!(v["names"][mmsi.to_string()], name, "{}", v["names"]);
+        let reports = v["reports"][mmsi.to_string()].as_array().unwrap();
+        // At 14 kn one every 10 s: 0, 10, ..., 50 s (the bridge's traffic of
+        // the run's last half second may miss the log: it stops with the run).
+        assert!((6..=7).contains(&reports.len()), "{name}: {reports:?}");
+        for rep in reports {
+            let t = rep[0].as_u64().unwrap();
+            let fix = &v["fixes"][format!("{}@{t}", name.to_lowercase())];
+            let d_lat = (rep[1].as_f64().unwrap() - fix[0].as_f64().unwrap()).abs();
+            let d_lon = (rep[2].as_f64().unwrap() - fix[1].as_f64().unwrap()).abs();
+            // 1/10000 minute is 1.7e-6 deg.
+            assert!(
+                d_lat < 2e-6 && d_lon < 2e-6,
+                "{name} at {t} ns: {d_lat} {d_lon}"
+            );
+        }
+    }
+    assert!(
+        v["reports"].get((base + 2).to_string()).is_none(),
+        "the own ship is no target"
+    );
 }

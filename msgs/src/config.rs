@@ -972,6 +972,12 @@ pub struct Nmea {
     /// `simulator` (quality 8, mode S: honest, but some devices refuse it).
     pub gnss_quality: String,
     /// The supply ship's AIS identity (its name and dimensions come from its hull file).
+    /// A group (docs/group.md): the ship whose sensors the bridge speaks for
+    /// (default: the first receiver); every other ship is an AIS target, the
+    /// control ship with `supply_mmsi`, ship i (in `[[ship]]` order) with
+    /// `supply_mmsi + i + 1`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ship: Option<String>,
     pub supply_mmsi: u32,
     pub supply_call_sign: String,
     pub supply_imo: u32,
@@ -1016,6 +1022,7 @@ impl Default for Nmea {
             talker_wind: "WI".into(),
             rates_hz: Default::default(),
             gnss_quality: "gps".into(),
+            ship: None,
             supply_mmsi: 369_970_187,
             supply_call_sign: "NHJK".into(),
             supply_imo: 0,
@@ -1622,10 +1629,36 @@ impl Scenario {
         self.validate_nmea_identity_and_helm(c, n)
     }
 
+    /// A group's bridge: the ship it speaks for, and room for every ship's MMSI.
+    fn validate_nmea_group(&self, c: &Checker, n: &Nmea) -> Result<(), ConfigError> {
+        if !self.ships.is_empty() && n.supply_mmsi as usize + self.ships.len() > 999_999_999 {
+            return Err(c.fail(
+                "nmea.supply_mmsi",
+                n.supply_mmsi,
+                "a group's ships take supply_mmsi + 1, + 2, ...: they must have 9 digits too",
+            ));
+        }
+        if let Some(ship) = &n.ship {
+            let ok = self
+                .ships
+                .iter()
+                .any(|s| s.name == *ship && s.role != crate::group::Role::Control);
+            if !ok {
+                return Err(c.fail(
+                    "nmea.ship",
+                    format!("\"{ship}\""),
+                    "must name a receiver or lifeguard of the group's [[ship]] tables",
+                ));
+            }
+        }
+        Ok(())
+    }
+
     fn validate_nmea_identity_and_helm(&self, c: &Checker, n: &Nmea) -> Result<(), ConfigError> {
         if !(100_000_000..=999_999_999).contains(&n.supply_mmsi) {
             return Err(c.fail("nmea.supply_mmsi", n.supply_mmsi, "must have 9 digits"));
         }
+        self.validate_nmea_group(c, n)?;
         if n.supply_imo > 999_999_999 {
             return Err(c.fail(
                 "nmea.supply_imo",

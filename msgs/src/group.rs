@@ -694,6 +694,16 @@ impl ResolvedScenario {
         r
     }
 
+    /// A group's ship the NMEA bridge speaks for: `[nmea] ship`, or the
+    /// first receiver.
+    pub fn nmea_ship(&self) -> Option<usize> {
+        let n = self.scenario.nmea.as_ref()?;
+        self.ships.iter().position(|s| match &n.ship {
+            Some(name) => s.name() == name,
+            None => s.role() == Role::Receiver,
+        })
+    }
+
     /// The replenishment course at `t_s` [rad] (the group plan; the base
     /// course of a two-ship scenario).
     pub fn course_rad(&self, t_s: f64) -> f64 {

@@ -114,10 +114,111 @@ pub struct Bridge {
     static_seq: u8,
     silent_reported: bool,
     pub stats: Stats,
+    /// A group's other ships (docs/group.md), AIS targets from their own
+    /// plant states; empty in a two-ship run, whose supply ship is one
+    /// from its track.
+    targets: Vec<Target>,
+}
+
+/// A ship of a group as an AIS target.
+struct Target {
+    ship: String,
+    ais_static: Static,
+    static_seq: u8,
 }
 
 impl Bridge {
+    /// The bridge of a group's ship `[nmea] ship` (docs/group.md): its own
+    /// sentences from its view of the group, every other ship an AIS target.
+    fn for_group(s: &ResolvedScenario) -> Bridge {
+        let own = s
+            .nmea_ship()
+            .expect("validated: a group with [nmea] has its ship");
+        let mut b = Bridge::new(&s.ship_view(own));
+        let control = s.control_index();
+        let n = &b.n;
+        b.targets = s
+            .ships
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != own)
+            .map(|(j, ship)| {
+                let h = unrep_msgs::config::SupplyHull::from(&ship.hull).principal;
+                let half = |ft: f64| (ft * M_PER_FT / 2.0).round();
+                let is_control = j == control;
+                Target {
+                    ship: ship.name().to_string(),
+                    ais_static: Static {
+                        mmsi: if is_control {
+                            n.supply_mmsi
+                        } else {
+                            n.supply_mmsi + j as u32 + 1
+                        },
+                        imo: if is_control { n.supply_imo } else { 0 },
+                        call_sign: if is_control {
+                            n.supply_call_sign.clone()
+                        } else {
+                            String::new()
+                        },
+                        name: ais_name(ship.name()),
+                        ship_type: n.supply_ship_type,
+                        to_bow_m: half(h.length_ft) as u16,
+                        to_stern_m: half(h.length_ft) as u16,
+                        to_port_m: half(h.beam_ft) as u8,
+                        to_starboard_m: half(h.beam_ft) as u8,
+                        epfd: 1,
+                        eta: None,
+                        draught_m: h.draft_ft * M_PER_FT,
+                        destination: n.supply_destination.clone(),
+                    },
+                    static_seq: 0,
+                }
+            })
+            .collect();
+        b
+    }
+
+    /// The AIS reports of the group's ship `ship` due at its plant state
+    /// `st`: a position report (type 1) at M.1371's interval for the
+    /// replenishment speed, its static data (type 5) at the start and every
+    /// 6 minutes. Nothing for a ship that is not a target.
+    pub fn on_target(&mut self, ship: &str, st: &ShipState) -> Vec<String> {
+        let k = st.time.step;
+        let o = self.own_ship(st);
+        let (every, static_every) = (self.ais_every_steps, self.static_every_steps);
+        let Some(t) = self.targets.iter_mut().find(|t| t.ship == ship) else {
+            return vec![];
+        };
+        let mut out = vec![];
+        if k.is_multiple_of(every) {
+            out.push(ais::position_report(
+                &Position {
+                    mmsi: t.ais_static.mmsi,
+                    status: 3, // restricted manoeuvrability: replenishment under way (COLREG 3(g))
+                    rot_deg_min: Some(o.rot_deg_min),
+                    sog_kn: Some(o.sog_kn),
+                    high_accuracy: true,
+                    lat_lon_deg: Some((o.lat_deg, o.lon_deg)),
+                    cog_deg: Some(o.cog_deg.rem_euclid(360.0)),
+                    heading_deg: Some(o.heading_deg.rem_euclid(360.0).round() as u16 % 360),
+                    second: Some(chrono::Timelike::second(&o.utc) as u8),
+                },
+                "AI",
+            ));
+        }
+        if k.is_multiple_of(static_every) {
+            let seq = t.static_seq;
+            t.static_seq = (seq + 1) % 10;
+            out.extend(ais::static_report(&t.ais_static, "AI", seq, 'A'));
+        }
+        *self.stats.sent.entry("VDM".into()).or_default() += out.len() as u64;
+        out
+    }
+
     pub fn new(s: &ResolvedScenario) -> Bridge {
+        if s.is_group() {
+            return Bridge::for_group(s);
+        }
         let n = s.scenario.nmea.clone().unwrap_or_default();
         let clock = s.clock();
         let steps_of = |period_s: f64| clock.steps_in(period_s).max(1);
@@ -159,6 +260,7 @@ impl Bridge {
             helm: None,
             silent_reported: false,
             stats: Stats::default(),
+            targets: vec![],
             n,
             s: s.clone(),
         }
@@ -227,11 +329,13 @@ impl Bridge {
             *self.stats.sent.entry(kind.into()).or_default() += 1;
             out.push(line);
         }
-        if k.is_multiple_of(self.ais_every_steps) {
+        // A group's AIS targets report from their own states (on_target).
+        let group = !self.targets.is_empty();
+        if !group && k.is_multiple_of(self.ais_every_steps) {
             out.push(self.supply_position(st));
             *self.stats.sent.entry("VDM".into()).or_default() += 1;
         }
-        if k.is_multiple_of(self.static_every_steps) {
+        if !group && k.is_multiple_of(self.static_every_steps) {
             let seq = self.static_seq;
             self.static_seq = (seq + 1) % 10;
             out.extend(ais::static_report(&self.ais_static, "AI", seq, 'A'));

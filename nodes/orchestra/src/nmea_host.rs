@@ -445,7 +445,13 @@ fn write_stats(path: &Path, v: &serde_json::Value) {
 /// Runs the bridge of `run_id` to the end of the run; `stats`: the file its
 /// counts go to (summary.json's `nmea`), rewritten every second.
 pub fn run(run_id: &str, cfg: &serde_json::Value, stats: Option<&PathBuf>) -> anyhow::Result<()> {
-    let conn = Conn::open(NMEA, run_id, cfg, Some(&["plant", "controller"]))?;
+    // A group's ships (`<ship>.plant`) are known with the scenario only: every ship's plant and controller.
+    let conn = Conn::open(
+        NMEA,
+        run_id,
+        cfg,
+        Some(&["plant", "controller", "$*.plant", "$*.controller"]),
+    )?;
     let mut members = Members::default();
     let mut early = Vec::new();
     let Some(start) = wait_start(&conn, &mut members, &mut early)? else {
@@ -464,7 +470,9 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, stats: Option<&PathBuf>) -> an
         .declare_publisher(conn.keys.nmea_held())
         .wait()
         .map_err(|e| anyhow!("declaring nmea/held: {e}"))?;
+    let own = s.nmea_ship().map(|i| s.ships[i].name().to_string());
     let mut b = Bridging {
+        own,
         bridge: Bridge::new(&s),
         io,
         rx,
@@ -521,6 +529,9 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, stats: Option<&PathBuf>) -> an
 /// The bridge with its sockets, its traffic on the way to the recorder and
 /// the latest simulated time it has seen.
 struct Bridging<'a> {
+    /// A group: the ship the bridge speaks for (its `<ship>.plant` and
+    /// `<ship>.controller`); every other ship's plant is an AIS target.
+    own: Option<String>,
     bridge: Bridge,
     io: Io,
     rx: Receiver<In>,
@@ -533,7 +544,25 @@ struct Bridging<'a> {
 impl Bridging<'_> {
     /// An output of the run: the plant's makes the sentences due at its step.
     fn feed(&mut self, node: &str, bytes: &[u8]) {
-        match node {
+        let ship = unrep_msgs::flow::ship_of(node);
+        let kind = unrep_msgs::flow::kind_of(node);
+        if ship.is_some() && ship != self.own.as_deref() {
+            if kind == "plant" {
+                if let Ok(st) = serde_json::from_slice::<ShipState>(bytes) {
+                    let lines = self.bridge.on_target(ship.unwrap_or_default(), &st);
+                    for l in &lines {
+                        self.traffic
+                            .push("out", st.time.t_ns, l.as_bytes(), None, None);
+                    }
+                    self.io.broadcast(&lines);
+                }
+            }
+            return;
+        }
+        if ship.is_none() && self.own.is_some() {
+            return;
+        }
+        match kind {
             "plant" => {
                 if let Ok(st) = serde_json::from_slice::<ShipState>(bytes) {
                     self.t_ns = self.t_ns.max(st.time.t_ns);

@@ -114,8 +114,7 @@ impl Recording {
         let s = start.scenario.clone();
         let meta = metadata(start, continues.as_ref())?;
         let mut log = if s.is_group() {
-            let ships: Vec<&str> = s.ships.iter().map(|x| x.name()).collect();
-            McapLog::create_with(mcap, meta, &Topic::of_group(&ships))?
+            McapLog::create_with(mcap, meta, &Topic::of_run(&s))?
         } else {
             McapLog::create(mcap, meta)?
         };

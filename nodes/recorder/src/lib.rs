@@ -165,7 +165,11 @@ impl Topic {
     pub fn of_run(s: &unrep_msgs::ResolvedScenario) -> Vec<Topic> {
         if s.is_group() {
             let ships: Vec<&str> = s.ships.iter().map(|x| x.name()).collect();
-            Topic::of_group(&ships)
+            let mut v = Topic::of_group(&ships);
+            if s.scenario.nmea.is_some() {
+                v.extend([Topic::NmeaOut, Topic::NmeaIn, Topic::NmeaEvents]);
+            }
+            v
         } else {
             Topic::ALL.to_vec()
         }

@@ -24,7 +24,6 @@ const COLOURS: [plotters::style::RGBColor; 6] = [
 /// rather than ignored.
 pub fn check_flags(a: &crate::cli::RunArgs) -> Result<(), Failure> {
     let refused = [
-        ("--nmea", a.nmea.is_some()),
         ("--live", a.live.is_some()),
         ("--node", !a.fmu_nodes.is_empty()),
         ("--realtime", a.ctl.realtime.is_some()),
@@ -38,6 +37,7 @@ pub fn check_flags(a: &crate::cli::RunArgs) -> Result<(), Failure> {
         let zenoh_only = [
             ("--manual", !a.manual.is_empty()),
             ("--run-id", a.ctl.run_id.is_some()),
+            ("--nmea", a.nmea.is_some()),
         ];
         if let Some((flag, _)) = zenoh_only.iter().find(|(_, given)| *given) {
             return Err(bad(format!(
@@ -97,6 +97,11 @@ pub fn run_continuing(
                 "--manual: the group has no node `{m}` (its nodes are <ship>.<plant|disturbance|sensor|controller>, and recorder)"
             )));
         }
+    }
+    if a.inproc && s.scenario.nmea.is_some() {
+        return Err(bad(
+            "[nmea]: the NMEA bridge is a process of the run over zenoh: run without --inproc",
+        ));
     }
     let staged =
         Staged::new(out).with_context(|| format!("creating output directory {}", out.display()))?;
