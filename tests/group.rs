@@ -739,4 +739,14 @@ print(json.dumps({"names": {str(k): v for k, v in names.items()},
         v["reports"].get((base + 2).to_string()).is_none(),
         "the own ship is no target"
     );
+    // The bridge's own count in summary.json: at least the lines the log has
+    // (18 or more position reports, 3 static reports of 2 fragments).
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let vdm = summary["nmea"]["sent"]["VDM"].as_u64();
+    assert!(
+        vdm.is_some_and(|n| (24..=27).contains(&n)),
+        "{}",
+        summary["nmea"]
+    );
 }

@@ -74,6 +74,9 @@ struct ZenohGroup<'a> {
     /// A resumed run: the log and step it continued from.
     #[serde(skip_serializing_if = "Option::is_none")]
     resumed_from: Option<crate::report::ResumedFrom>,
+    /// The NMEA bridge's counts (docs/hil.md), when it ran.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    nmea: Option<serde_json::Value>,
 }
 
 /// Runs the group `s` into `a.out`: in process (`--inproc`), or every
@@ -139,6 +142,11 @@ pub fn run_continuing(
             lockstep_wall_s: r.lockstep_wall_s,
             stopped: r.stopped.as_ref(),
             resumed_from,
+            nmea: s
+                .scenario
+                .nmea
+                .as_ref()
+                .and_then(|_| crate::results::nmea_stats(staged.path())),
         })
         .expect("plain data");
         stopped = r.stopped;

@@ -49,6 +49,15 @@ pub fn write_results(
     write_run(staged, s, &Ran::in_process(rec), wall_s)
 }
 
+/// The NMEA bridge's counts its process left in the run's directory `dir`
+/// (docs/hil.md), if it ran.
+pub fn nmea_stats<T: serde::de::DeserializeOwned>(dir: &std::path::Path) -> Option<T> {
+    let stats = dir.join(unrep_orchestra::nmea_host::STATS_FILE);
+    std::fs::read(stats)
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+}
+
 /// summary.json and the plots of `ran` into `staged`.
 pub fn write_run(
     staged: &Staged,
@@ -57,11 +66,8 @@ pub fn write_run(
     wall_s: f64,
 ) -> anyhow::Result<Summary> {
     let mut summary = summary(s, ran, wall_s);
-    let stats = staged.path().join(unrep_orchestra::nmea_host::STATS_FILE);
     if s.scenario.nmea.is_some() && ran.processes.is_some() {
-        summary.nmea = std::fs::read(&stats)
-            .ok()
-            .and_then(|b| serde_json::from_slice(&b).ok());
+        summary.nmea = nmea_stats(staged.path());
     }
     write_json(&staged.path().join("summary.json"), &summary)?;
     let rec = &ran.rec;
