@@ -652,32 +652,9 @@ fn a_groups_nodes_started_by_hand_join_it_and_lost_plant_outputs_are_fetched_aga
     }
 }
 
-/// The NMEA bridge in a group (`--nmea`): it speaks for the first receiver
-/// (starboard) and every other ship is an AIS target from its own plant
-/// states. Read back from run.mcap's `/nmea/out` by pyais and Python's
-/// mcap: each target's MMSI (the oiler `supply_mmsi`, ship i `+ i + 1`)
-/// and name, and every position report where that ship's map fix of the
-/// same step is, to AIS's resolution (1/10000 minute).
-#[test]
-fn in_a_group_every_other_ship_is_an_ais_target_where_its_fix_is() {
-    let dir = tempfile::tempdir().unwrap();
-    let p = edited(dir.path(), |t| {
-        t.replace("duration_s = 900.0", "duration_s = 60.0")
-            .replace("at_s = 600.0", "at_s = 30.0")
-    });
-    let out = dir.path().join("out");
-    let port = unrep::bus::free_port().unwrap();
-    let o = common::unrep(&[
-        "run",
-        p.to_str().unwrap(),
-        "--nmea",
-        &format!("127.0.0.1:{port}"),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
-    let py = common::python_with(&["mcap", "pyais==3.3.1"]);
-    let script = r#"
+/// Reads a group log with pyais and Python's mcap: every ship's fixes, the
+/// AIS position reports by MMSI with their log time, the static names.
+const AIS_SCRIPT: &str = r#"
 import json, sys
 from mcap.reader import make_reader
 from pyais import decode
@@ -709,8 +686,34 @@ print(json.dumps({"names": {str(k): v for k, v in names.items()},
                   "reports": {str(k): [[t, la, lo] for t, la, lo in v] for k, v in positions.items()},
                   "fixes": {f"{s}@{t}": v for (s, t), v in fixes.items()}}))
 "#;
+
+/// The NMEA bridge in a group (`--nmea`): it speaks for the first receiver
+/// (starboard) and every other ship is an AIS target from its own plant
+/// states. Read back from run.mcap's `/nmea/out` by pyais and Python's
+/// mcap: each target's MMSI (the oiler `supply_mmsi`, ship i `+ i + 1`)
+/// and name, and every position report where that ship's map fix of the
+/// same step is, to AIS's resolution (1/10000 minute).
+#[test]
+fn in_a_group_every_other_ship_is_an_ais_target_where_its_fix_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = edited(dir.path(), |t| {
+        t.replace("duration_s = 900.0", "duration_s = 60.0")
+            .replace("at_s = 600.0", "at_s = 30.0")
+    });
+    let out = dir.path().join("out");
+    let port = unrep::bus::free_port().unwrap();
+    let o = common::unrep(&[
+        "run",
+        p.to_str().unwrap(),
+        "--nmea",
+        &format!("127.0.0.1:{port}"),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let py = common::python_with(&["mcap", "pyais==3.3.1"]);
     let r = std::process::Command::new(py)
-        .args(["-c", script, out.join("run.mcap").to_str().unwrap()])
+        .args(["-c", AIS_SCRIPT, out.join("run.mcap").to_str().unwrap()])
         .output()
         .unwrap();
     assert!(r.status.success(), "{}", common::stderr(&r));

@@ -255,6 +255,21 @@ fn check_live(addr: &str, inproc: bool) -> Result<(), Failure> {
         .map_err(|e| bad(format!("--live = {addr}: cannot listen there: {e}")))
 }
 
+/// A run a signal stopped: its results up to the step reached are written;
+/// the exit code is the shell's for the signal (130 SIGINT, 143 SIGTERM).
+pub fn interrupted(i: &unrep_orchestra::launcher::machine::Interrupted, out: &Path) -> Failure {
+    Failure {
+        code: i.exit_code(),
+        err: anyhow::anyhow!(
+            "interrupted ({}) at t = {:.2} s (step {}); results up to there in {}",
+            i.signal,
+            i.t_s,
+            i.step,
+            out.display()
+        ),
+    }
+}
+
 /// The launcher's options from `unrep run`'s flags.
 pub fn launcher_options(
     a: &RunArgs,
@@ -408,18 +423,7 @@ fn execute(a: RunArgs, s: &ResolvedScenario, resume: Option<Arc<Continuation>>) 
         print!("{}", crate::report::short(&summary, &out, live.as_deref()));
     }
     if let Some(i) = &ran.stopped {
-        // Interrupted: the results up to the step reached are written; the
-        // exit code is the shell's for the signal (130 SIGINT, 143 SIGTERM).
-        return Err(Failure {
-            code: i.exit_code(),
-            err: anyhow::anyhow!(
-                "interrupted ({}) at t = {:.2} s (step {}); results up to there in {}",
-                i.signal,
-                i.t_s,
-                i.step,
-                out.display()
-            ),
-        });
+        return Err(interrupted(i, &out));
     }
     match &rec.metrics.collision {
         // The run ended on contact: a failed run, with its summary and plots.

@@ -8,6 +8,7 @@ use std::path::Path;
 use unrep_analysis::plots::{self, Chart, Series};
 use unrep_msgs::group::Role;
 use unrep_msgs::ResolvedScenario;
+use unrep_orchestra::launcher::machine::Interrupted;
 use unrep_sim::group::GroupRecord;
 
 /// Colours of the ships in the plots, in `[[ship]]` order.
@@ -108,49 +109,12 @@ pub fn run_continuing(
     }
     let staged =
         Staged::new(out).with_context(|| format!("creating output directory {}", out.display()))?;
-    let resumed_from = resume.as_ref().map(|c| crate::report::ResumedFrom {
-        log: c.resume.parent.clone(),
-        step: c.resume.step,
-        t_s: s.clock().at(c.resume.step).t_s(),
-    });
-    let mut stopped = None;
-    let (rec, summary) = if a.inproc {
+    let (rec, summary, stopped, staged) = if a.inproc {
         let rec = run_inproc(s, staged.path())?;
         let summary = serde_json::to_string_pretty(&rec).expect("plain data");
-        (rec, summary)
+        (rec, summary, None, staged)
     } else {
-        let opts = crate::commands::launcher_options(a, s, vec![], resume);
-        let log = staged.path().join("logs").join("launcher.log");
-        unrep_orchestra::logging::init_launcher(Some(&log))
-            .with_context(|| format!("creating {}", log.display()))?;
-        let r = match unrep_orchestra::launcher::run(s, staged.path(), &opts) {
-            Ok(r) => r,
-            Err(e) => {
-                let _ = staged.commit();
-                return Err(Failure::from(anyhow::Error::from(e)));
-            }
-        };
-        let rec = r.group.clone().expect("a group's run has a group record");
-        let summary = serde_json::to_string_pretty(&ZenohGroup {
-            record: &rec,
-            mode: "zenoh",
-            run_id: &r.run_id,
-            processes: &r.processes,
-            launcher: r.launcher.as_ref(),
-            restarts: &r.restarts,
-            rejected: r.rejected,
-            lockstep_wall_s: r.lockstep_wall_s,
-            stopped: r.stopped.as_ref(),
-            resumed_from,
-            nmea: s
-                .scenario
-                .nmea
-                .as_ref()
-                .and_then(|_| crate::results::nmea_stats(staged.path())),
-        })
-        .expect("plain data");
-        stopped = r.stopped;
-        (rec, summary)
+        over_zenoh(s, a, resume, staged)?
     };
     std::fs::write(staged.path().join("summary.json"), format!("{summary}\n"))
         .context("writing summary.json")?;
@@ -162,22 +126,58 @@ pub fn run_continuing(
         print!("{}", short(&rec, out));
     }
     if let Some(i) = stopped {
-        // The shell's exit code for the signal, as for a two-ship run.
-        return Err(Failure {
-            code: i.exit_code(),
-            err: anyhow::anyhow!(
-                "interrupted ({}) at t = {:.2} s (step {}); results up to there in {}",
-                i.signal,
-                i.t_s,
-                i.step,
-                out.display()
-            ),
-        });
+        return Err(crate::commands::interrupted(&i, out));
     }
     match &rec.collision {
         Some(c) => Err(Failure::from(anyhow::anyhow!("{c}"))),
         None => Ok(()),
     }
+}
+
+/// The group's run over zenoh into `staged`: its record, summary.json's
+/// text, the signal that stopped it (if one did).
+fn over_zenoh(
+    s: &ResolvedScenario,
+    a: &crate::cli::RunArgs,
+    resume: Option<std::sync::Arc<unrep_orchestra::resume::Continuation>>,
+    staged: Staged,
+) -> Result<(GroupRecord, String, Option<Interrupted>, Staged), Failure> {
+    let resumed_from = resume.as_ref().map(|c| crate::report::ResumedFrom {
+        log: c.resume.parent.clone(),
+        step: c.resume.step,
+        t_s: s.clock().at(c.resume.step).t_s(),
+    });
+    let opts = crate::commands::launcher_options(a, s, vec![], resume);
+    let log = staged.path().join("logs").join("launcher.log");
+    unrep_orchestra::logging::init_launcher(Some(&log))
+        .with_context(|| format!("creating {}", log.display()))?;
+    let r = match unrep_orchestra::launcher::run(s, staged.path(), &opts) {
+        Ok(r) => r,
+        Err(e) => {
+            let _ = staged.commit();
+            return Err(Failure::from(anyhow::Error::from(e)));
+        }
+    };
+    let rec = r.group.clone().expect("a group's run has a group record");
+    let summary = serde_json::to_string_pretty(&ZenohGroup {
+        record: &rec,
+        mode: "zenoh",
+        run_id: &r.run_id,
+        processes: &r.processes,
+        launcher: r.launcher.as_ref(),
+        restarts: &r.restarts,
+        rejected: r.rejected,
+        lockstep_wall_s: r.lockstep_wall_s,
+        stopped: r.stopped.as_ref(),
+        resumed_from,
+        nmea: s
+            .scenario
+            .nmea
+            .as_ref()
+            .and_then(|_| crate::results::nmea_stats(staged.path())),
+    })
+    .expect("plain data");
+    Ok((rec, summary, r.stopped, staged))
 }
 
 /// The group in this process, its log written as the steps go.
