@@ -314,14 +314,15 @@ fn the_readmes_distributed_run_with_the_router_and_two_nodes_in_containers_survi
     let connect = format!("tcp/{router_ip}:7447");
     // The plant's container comes back by podman's restart policy, which
     // on a loaded machine (a CI runner building beside it) has taken more
-    // than the scenario's 10 s of partition grace: 30 s here. The grace is
+    // than the scenario's 10 s of partition grace, and once (a fresh
+    // clone's .ci/run, 2026-12-18) more than 30 s: 60 s here. The grace is
     // no part of the state hash.
-    let scenario = dir.path().join("unrep-full-grace30.toml");
+    let scenario = dir.path().join("unrep-full-grace60.toml");
     let text = common::scenario_text("unrep-full");
     assert!(text.contains("partition_grace_s = 10.0"));
     std::fs::write(
         &scenario,
-        text.replace("partition_grace_s = 10.0", "partition_grace_s = 30.0"),
+        text.replace("partition_grace_s = 10.0", "partition_grace_s = 60.0"),
     )
     .unwrap();
     let launcher = sb
@@ -366,7 +367,21 @@ fn the_readmes_distributed_run_with_the_router_and_two_nodes_in_containers_survi
     assert!(sh(&format!("kill -9 {pid}")).status.success());
     let status = launcher.0.wait().unwrap();
     let log = std::fs::read_to_string(out.join("logs/launcher.log")).unwrap_or_default();
-    assert!(status.success(), "{log}");
+    if !status.success() {
+        // What podman did with the killed container, for the failure's message.
+        let state = podman(&[
+            "inspect",
+            "-f",
+            "{{.State.Status}} restarts={{.RestartCount}} exit={{.State.ExitCode}}",
+            "plant",
+        ]);
+        let logs = sb.run("podman", &["logs", "--tail", "20", "plant"]);
+        panic!(
+            "{log}\nplant container: {state}\n{}{}",
+            common::stdout(&logs),
+            common::stderr(&logs)
+        );
+    }
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let restarts = v["restarts"]
