@@ -120,6 +120,27 @@ pub struct Bridge {
     targets: Vec<Target>,
 }
 
+/// The supply ship's AIS static data (`[nmea]`'s identity), for a hull
+/// of particulars `h` named `name`.
+fn supply_static(n: &Nmea, h: &unrep_msgs::config::SupplyPrincipal, name: String) -> Static {
+    let half = |ft: f64| (ft * M_PER_FT / 2.0).round();
+    Static {
+        mmsi: n.supply_mmsi,
+        imo: n.supply_imo,
+        call_sign: n.supply_call_sign.clone(),
+        name,
+        ship_type: n.supply_ship_type,
+        to_bow_m: half(h.length_ft) as u16,
+        to_stern_m: half(h.length_ft) as u16,
+        to_port_m: half(h.beam_ft) as u8,
+        to_starboard_m: half(h.beam_ft) as u8,
+        epfd: 1,
+        eta: None,
+        draught_m: h.draft_ft * M_PER_FT,
+        destination: n.supply_destination.clone(),
+    }
+}
+
 /// A ship of a group as an AIS target.
 struct Target {
     ship: String,
@@ -144,33 +165,15 @@ impl Bridge {
             .filter(|(j, _)| *j != own)
             .map(|(j, ship)| {
                 let h = unrep_msgs::config::SupplyHull::from(&ship.hull).principal;
-                let half = |ft: f64| (ft * M_PER_FT / 2.0).round();
-                let is_control = j == control;
+                let mut st = supply_static(n, &h, ais_name(ship.name()));
+                if j != control {
+                    st.mmsi = n.supply_mmsi + j as u32 + 1;
+                    st.imo = 0;
+                    st.call_sign = String::new();
+                }
                 Target {
                     ship: ship.name().to_string(),
-                    ais_static: Static {
-                        mmsi: if is_control {
-                            n.supply_mmsi
-                        } else {
-                            n.supply_mmsi + j as u32 + 1
-                        },
-                        imo: if is_control { n.supply_imo } else { 0 },
-                        call_sign: if is_control {
-                            n.supply_call_sign.clone()
-                        } else {
-                            String::new()
-                        },
-                        name: ais_name(ship.name()),
-                        ship_type: n.supply_ship_type,
-                        to_bow_m: half(h.length_ft) as u16,
-                        to_stern_m: half(h.length_ft) as u16,
-                        to_port_m: half(h.beam_ft) as u8,
-                        to_starboard_m: half(h.beam_ft) as u8,
-                        epfd: 1,
-                        eta: None,
-                        draught_m: h.draft_ft * M_PER_FT,
-                        destination: n.supply_destination.clone(),
-                    },
+                    ais_static: st,
                     static_seq: 0,
                 }
             })
@@ -229,25 +232,9 @@ impl Bridge {
                 (*k, if hz > 0.0 { steps_of(1.0 / hz) } else { 0 })
             })
             .collect();
-        let h = &s.supply_hull.principal;
-        let half = |ft: f64| (ft * M_PER_FT / 2.0).round();
         let name = ais_name(&s.supply_hull.name);
         Bridge {
-            ais_static: Static {
-                mmsi: n.supply_mmsi,
-                imo: n.supply_imo,
-                call_sign: n.supply_call_sign.clone(),
-                name,
-                ship_type: n.supply_ship_type,
-                to_bow_m: half(h.length_ft) as u16,
-                to_stern_m: half(h.length_ft) as u16,
-                to_port_m: half(h.beam_ft) as u8,
-                to_starboard_m: half(h.beam_ft) as u8,
-                epfd: 1,
-                eta: None,
-                draught_m: h.draft_ft * M_PER_FT,
-                destination: n.supply_destination.clone(),
-            },
+            ais_static: supply_static(&n, &s.supply_hull.principal, name),
             ais_every_steps: steps_of(ais::reporting_interval_s(s.scenario.supply.speed_kn)),
             static_every_steps: steps_of(ais::STATIC_INTERVAL_S),
             static_seq: 0,

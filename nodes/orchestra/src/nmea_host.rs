@@ -470,20 +470,7 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, stats: Option<&PathBuf>) -> an
         .declare_publisher(conn.keys.nmea_held())
         .wait()
         .map_err(|e| anyhow!("declaring nmea/held: {e}"))?;
-    let own = s.nmea_ship().map(|i| s.ships[i].name().to_string());
-    let mut b = Bridging {
-        own,
-        bridge: Bridge::new(&s),
-        io,
-        rx,
-        held_port,
-        traffic: Traffic {
-            batch: vec![],
-            last: Instant::now(),
-        },
-        t_ns: 0,
-        events_logged: 0,
-    };
+    let mut b = Bridging::new(&s, io, rx, held_port);
     for (node, bytes) in early {
         b.feed(&node, &bytes);
     }
@@ -541,7 +528,28 @@ struct Bridging<'a> {
     events_logged: usize,
 }
 
-impl Bridging<'_> {
+impl<'a> Bridging<'a> {
+    fn new(
+        s: &unrep_msgs::ResolvedScenario,
+        io: Io,
+        rx: Receiver<In>,
+        held_port: zenoh::pubsub::Publisher<'a>,
+    ) -> Bridging<'a> {
+        Bridging {
+            own: s.nmea_ship().map(|i| s.ships[i].name().to_string()),
+            bridge: Bridge::new(s),
+            io,
+            rx,
+            held_port,
+            traffic: Traffic {
+                batch: vec![],
+                last: Instant::now(),
+            },
+            t_ns: 0,
+            events_logged: 0,
+        }
+    }
+
     /// An output of the run: the plant's makes the sentences due at its step.
     fn feed(&mut self, node: &str, bytes: &[u8]) {
         let ship = unrep_msgs::flow::ship_of(node);
