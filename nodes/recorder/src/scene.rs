@@ -13,7 +13,7 @@
 
 use crate::M_PER_FT;
 use serde::Serialize;
-use serde_json::{json, Value};
+use serde_json::json;
 use unrep_msgs::{geometry, ResolvedScenario, ShipState};
 use unrep_plant::hullform::HullForm;
 
@@ -123,61 +123,205 @@ fn outline_m(form: &HullForm) -> Vec<(f64, f64)> {
     pts
 }
 
-fn stamp(t_ns: i64) -> Value {
-    json!(Stamp::of(t_ns))
+/// A centimetre (drawing, not data: shorter JSON).
+fn cm(v: f64) -> f64 {
+    (v * 100.0).round() / 100.0
 }
 
-fn quat_z(yaw_rad: f64) -> Value {
-    json!(Quat::z(yaw_rad))
+// The scene's `foxglove.SceneUpdate` as typed structs, not `json!` values:
+// the recorder builds one with every 2 Hz separation line, and a tree of
+// maps per point cost it a tenth of its CPU (docs/performance.md). Fields
+// are in alphabetical order, the order serde_json gives a `Value`'s keys,
+// so the log's bytes are what they were.
+
+/// A point of the scene [m], to the centimetre.
+#[derive(Serialize, Clone, Copy)]
+struct Point {
+    x: f64,
+    y: f64,
+    z: f64,
 }
 
-/// A point of the scene, to the centimetre (drawing, not data: shorter JSON).
-fn point(x: f64, y: f64, z: f64) -> Value {
-    let cm = |v: f64| (v * 100.0).round() / 100.0;
-    json!({"x": cm(x), "y": cm(y), "z": cm(z)})
+fn point(x: f64, y: f64, z: f64) -> Point {
+    Point {
+        x: cm(x),
+        y: cm(y),
+        z: cm(z),
+    }
 }
 
-fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
-    json!({"r": r, "g": g, "b": b, "a": a})
+#[derive(Serialize, Clone, Copy)]
+struct Color {
+    a: f64,
+    b: f64,
+    g: f64,
+    r: f64,
 }
 
-fn identity_pose() -> Value {
-    json!({"position": point(0.0, 0.0, 0.0), "orientation": quat_z(0.0)})
+fn color(r: f64, g: f64, b: f64, a: f64) -> Color {
+    Color { a, b, g, r }
+}
+
+/// No rotation, with its keys in alphabetical order.
+#[derive(Serialize)]
+struct Unrotated {
+    w: f64,
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+/// An unrotated pose at `position`.
+#[derive(Serialize)]
+struct Pose {
+    orientation: Unrotated,
+    position: Point,
+}
+
+fn pose_at(position: Point) -> Pose {
+    Pose {
+        orientation: Unrotated {
+            w: 1.0,
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        },
+        position,
+    }
+}
+
+/// Foxglove's `time` with its keys in alphabetical order.
+#[derive(Serialize)]
+struct SortedStamp {
+    nsec: u64,
+    sec: u64,
+}
+
+impl SortedStamp {
+    fn of(t_ns: i64) -> SortedStamp {
+        let s = Stamp::of(t_ns);
+        SortedStamp {
+            nsec: s.nsec,
+            sec: s.sec,
+        }
+    }
 }
 
 /// A `foxglove.LinePrimitive`: 0 line strip, 2 line list.
-fn line(kind: u8, pts: &[(f64, f64)], thickness_m: f64, c: Value) -> Value {
-    let points: Vec<Value> = pts.iter().map(|&(x, y)| point(x, y, 0.0)).collect();
-    json!({
-        "type": kind, "pose": identity_pose(), "thickness": thickness_m,
-        "scale_invariant": false, "points": points, "color": c,
-        "colors": [], "indices": [],
-    })
+#[derive(Serialize)]
+struct Line {
+    color: Color,
+    colors: [(); 0],
+    indices: [(); 0],
+    points: Vec<Point>,
+    pose: Pose,
+    scale_invariant: bool,
+    thickness: f64,
+    #[serde(rename = "type")]
+    kind: u8,
 }
 
-fn text(x: f64, y: f64, z: f64, s: &str, c: Value) -> Value {
-    json!({
-        "pose": {"position": point(x, y, z), "orientation": quat_z(0.0)},
-        "billboard": true, "font_size": 14.0, "scale_invariant": true,
-        "color": c, "text": s,
-    })
+fn line(kind: u8, pts: &[(f64, f64)], thickness_m: f64, c: Color) -> Line {
+    Line {
+        color: c,
+        colors: [],
+        indices: [],
+        points: pts.iter().map(|&(x, y)| point(x, y, 0.0)).collect(),
+        pose: pose_at(point(0.0, 0.0, 0.0)),
+        scale_invariant: false,
+        thickness: thickness_m,
+        kind,
+    }
+}
+
+/// A `foxglove.TextPrimitive`, a billboard.
+#[derive(Serialize)]
+struct Text {
+    billboard: bool,
+    color: Color,
+    font_size: f64,
+    pose: Pose,
+    scale_invariant: bool,
+    text: String,
+}
+
+fn text(x: f64, y: f64, z: f64, s: &str, c: Color) -> Text {
+    Text {
+        billboard: true,
+        color: c,
+        font_size: 14.0,
+        pose: pose_at(point(x, y, z)),
+        scale_invariant: true,
+        text: s.to_string(),
+    }
+}
+
+/// A `foxglove.CubePrimitive`.
+#[derive(Serialize)]
+struct Cube {
+    color: Color,
+    pose: Pose,
+    size: Point,
 }
 
 /// A `foxglove.SceneEntity` with the given primitives.
+#[derive(Serialize)]
+struct Entity {
+    arrows: [(); 0],
+    cubes: Vec<Cube>,
+    cylinders: [(); 0],
+    frame_id: &'static str,
+    frame_locked: bool,
+    id: &'static str,
+    lifetime: SortedStamp,
+    lines: Vec<Line>,
+    metadata: [(); 0],
+    models: [(); 0],
+    spheres: [(); 0],
+    texts: Vec<Text>,
+    timestamp: SortedStamp,
+    triangles: [(); 0],
+}
+
 fn entity(
     t_ns: i64,
-    frame: &str,
-    id: &str,
-    lines: Vec<Value>,
-    cubes: Vec<Value>,
-    texts: Vec<Value>,
-) -> Value {
-    json!({
-        "timestamp": stamp(t_ns), "frame_id": frame, "id": id,
-        "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": true, "metadata": [],
-        "arrows": [], "cubes": cubes, "spheres": [], "cylinders": [],
-        "lines": lines, "triangles": [], "texts": texts, "models": [],
+    frame: &'static str,
+    id: &'static str,
+    lines: Vec<Line>,
+    cubes: Vec<Cube>,
+    texts: Vec<Text>,
+) -> Entity {
+    Entity {
+        arrows: [],
+        cubes,
+        cylinders: [],
+        frame_id: frame,
+        frame_locked: true,
+        id,
+        lifetime: SortedStamp::of(0),
+        lines,
+        metadata: [],
+        models: [],
+        spheres: [],
+        texts,
+        timestamp: SortedStamp::of(t_ns),
+        triangles: [],
+    }
+}
+
+/// A `foxglove.SceneUpdate` that deletes nothing.
+#[derive(Serialize)]
+struct SceneUpdate {
+    deletions: [(); 0],
+    entities: Vec<Entity>,
+}
+
+fn update(entities: Vec<Entity>) -> Vec<u8> {
+    serde_json::to_vec(&SceneUpdate {
+        deletions: [],
+        entities,
     })
+    .expect("json")
 }
 
 impl Scene {
@@ -255,17 +399,18 @@ impl Scene {
             self.station_long_ft * M_PER_FT,
             -self.station_lat_ft * M_PER_FT,
         );
-        let station_cube = json!({
-            "pose": {"position": point(sx, sy, 0.0), "orientation": quat_z(0.0)},
-            "size": point(4.0, 4.0, 0.5), "color": green,
-        });
+        let station_cube = Cube {
+            color: green,
+            pose: pose_at(point(sx, sy, 0.0)),
+            size: point(4.0, 4.0, 0.5),
+        };
         let label = format!("station {:.0} ft", self.station_lat_ft);
         let entities = vec![
             entity(
                 t_ns,
                 SUPPLY,
                 "supply-hull",
-                vec![line(0, &self.supply_outline_m, 0.6, grey.clone())],
+                vec![line(0, &self.supply_outline_m, 0.6, grey)],
                 vec![],
                 vec![text(0.0, 0.0, 8.0, "supply", grey)],
             ),
@@ -273,7 +418,7 @@ impl Scene {
                 t_ns,
                 RECEIVER,
                 "receiver-hull",
-                vec![line(0, &self.receiver_outline_m, 0.6, blue.clone())],
+                vec![line(0, &self.receiver_outline_m, 0.6, blue)],
                 vec![],
                 vec![text(0.0, 0.0, 8.0, "receiver", blue)],
             ),
@@ -286,7 +431,7 @@ impl Scene {
                 vec![text(sx, sy, 3.0, &label, green)],
             ),
         ];
-        Some(serde_json::to_vec(&json!({"deletions": [], "entities": entities})).expect("json"))
+        Some(update(entities))
     }
 
     /// The station and the band of the scenario's `[criteria]` around it
@@ -316,11 +461,11 @@ impl Scene {
             t_ns,
             SUPPLY,
             "separation",
-            vec![line(2, &pts, 0.3, orange.clone())],
+            vec![line(2, &pts, 0.3, orange)],
             vec![],
             vec![text(x, 0.5 * y, 4.0, &label, orange)],
         );
-        Some(serde_json::to_vec(&json!({"deletions": [], "entities": [e]})).expect("json"))
+        Some(update(vec![e]))
     }
 }
 
