@@ -658,7 +658,7 @@ const AIS_SCRIPT: &str = r#"
 import json, sys
 from mcap.reader import make_reader
 from pyais import decode
-fixes, vdm, own = {}, [], []
+fixes, vdm, own, kinds = {}, [], [], {}
 with open(sys.argv[1], "rb") as f:
     for _, ch, m in make_reader(f).iter_messages():
         if ch.topic.endswith("/fix"):
@@ -666,6 +666,7 @@ with open(sys.argv[1], "rb") as f:
             fixes[(ch.topic.split("/")[1], m.log_time)] = (d["latitude"], d["longitude"])
         elif ch.topic == "/nmea/out":
             t = json.loads(m.data)["text"]
+            kinds[t[3:6]] = kinds.get(t[3:6], 0) + 1
             if t.startswith("!AIVDM"):
                 vdm.append((m.log_time, t))
 positions, names, worst = {}, {}, 0.0
@@ -684,7 +685,8 @@ for t, line in vdm:
     positions.setdefault(msg.mmsi, []).append((t, msg.lat, msg.lon))
 print(json.dumps({"names": {str(k): v for k, v in names.items()},
                   "reports": {str(k): [[t, la, lo] for t, la, lo in v] for k, v in positions.items()},
-                  "fixes": {f"{s}@{t}": v for (s, t), v in fixes.items()}}))
+                  "fixes": {f"{s}@{t}": v for (s, t), v in fixes.items()},
+                  "kinds": kinds}))
 "#;
 
 /// The NMEA bridge in a group (`--nmea`): it speaks for the first receiver
@@ -723,9 +725,8 @@ fn in_a_group_every_other_ship_is_an_ais_target_where_its_fix_is() {
     for (mmsi, name) in [(base, "OILER"), (base + 3, "PORT"), (base + 4, "LIFEGUARD")] {
         assert_eq!(v["names"][mmsi.to_string()], name, "{}", v["names"]);
         let reports = v["reports"][mmsi.to_string()].as_array().unwrap();
-        // At 14 kn one every 10 s: 0, 10, ..., 50 s (the bridge's traffic of
-        // the run's last half second may miss the log: it stops with the run).
-        assert!((6..=7).contains(&reports.len()), "{name}: {reports:?}");
+        // At 14 kn one every 10 s: 0, 10, ..., 60 s.
+        assert_eq!(reports.len(), 7, "{name}: {reports:?}");
         for rep in reports {
             let t = rep[0].as_u64().unwrap();
             let fix = &v["fixes"][format!("{}@{t}", name.to_lowercase())];
@@ -742,14 +743,15 @@ fn in_a_group_every_other_ship_is_an_ais_target_where_its_fix_is() {
         v["reports"].get((base + 2).to_string()).is_none(),
         "the own ship is no target"
     );
-    // The bridge's own count in summary.json: at least the lines the log has
-    // (18 or more position reports, 3 static reports of 2 fragments).
+    // The bridge's own counts in summary.json are the lines the log has,
+    // kind by kind, to the run's last step: 21 position reports and 3
+    // static reports of 2 fragments; the own ship's HDT at 10 Hz, 0 to 60 s.
     let summary: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
-    let vdm = summary["nmea"]["sent"]["VDM"].as_u64();
-    assert!(
-        vdm.is_some_and(|n| (24..=27).contains(&n)),
-        "{}",
-        summary["nmea"]
-    );
+    let sent = summary["nmea"]["sent"].as_object().unwrap();
+    assert_eq!(sent["VDM"], 27, "{}", summary["nmea"]);
+    assert_eq!(sent["HDT"], 601, "{}", summary["nmea"]);
+    for (kind, n) in sent {
+        assert_eq!(&v["kinds"][kind], n, "{kind}: the log has {}", v["kinds"]);
+    }
 }

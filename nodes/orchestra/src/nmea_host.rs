@@ -417,6 +417,18 @@ impl Traffic {
             tracing::warn!("the NMEA traffic could not go to the recorder: {e}");
         }
     }
+    /// The last of the traffic, then an empty batch: the recorder's sign
+    /// that nothing follows (it finishes the log after it).
+    fn end(&mut self, conn: &Conn) {
+        self.flush(conn, true);
+        if let Err(e) = conn
+            .session
+            .put(conn.keys.nmea_log(), b"[]".to_vec())
+            .wait()
+        {
+            tracing::warn!("the end of the NMEA traffic could not go to the recorder: {e}");
+        }
+    }
 }
 
 /// The bridge's counts, with the I/O threads', as summary.json shows them.
@@ -505,8 +517,14 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, stats: Option<&PathBuf>) -> an
             _ => {}
         }
     }
+    // What came before the stop is still queued: the last steps' states.
+    while let Some(ev) = conn.next(Instant::now()) {
+        if let Event::Out { node, bytes } = ev {
+            b.feed(&node, &bytes);
+        }
+    }
     b.tick(&conn);
-    b.traffic.flush(&conn, true);
+    b.traffic.end(&conn);
     if let Some(path) = stats {
         write_stats(path, &stats_json(&b.bridge, &b.io.counters));
     }

@@ -57,6 +57,10 @@ pub struct Recording {
     pub snapshots: u64,
     finals: u64,
     geo: unrep_msgs::geo::Geo,
+    /// The run has an NMEA bridge whose last traffic has not come yet: it
+    /// ends its traffic with an empty batch after the stop
+    /// (docs/protocol.md, "NMEA"), and the log waits for it.
+    pub nmea_pending: bool,
 }
 
 /// Where a log continues another: the parent log and the first step of
@@ -146,6 +150,7 @@ impl Recording {
             snapshots: 0,
             finals: 0,
             geo: unrep_msgs::geo::Geo::of(&s),
+            nmea_pending: start.members.iter().any(|m| m == crate::nmea_host::NMEA),
             s,
         };
         let detail = format!(
@@ -256,6 +261,10 @@ impl Recording {
             tracing::warn!("ignored a malformed batch on nmea/log");
             return Ok(());
         };
+        if records.is_empty() {
+            // The bridge's last word: nothing follows.
+            self.nmea_pending = false;
+        }
         let dt = self.s.clock().dt_ns;
         for r in records {
             let json = serde_json::to_vec(&r)?;
@@ -352,7 +361,9 @@ impl Recording {
     /// Every node's last snapshot (at the end, or when stopped) is in too.
     pub fn finished(&self, now: Instant) -> bool {
         self.stop.as_ref().is_some_and(|(m, at)| {
-            (self.written >= self.expected && self.finals >= self.nodes.len() as u64)
+            (self.written >= self.expected
+                && self.finals >= self.nodes.len() as u64
+                && !self.nmea_pending)
                 || now >= *at + Duration::from_secs(if m.ok { 3 } else { 1 })
         })
     }
@@ -603,6 +614,14 @@ fn follow(
             Some(Event::Alive { key, up }) => {
                 if let Some(n) = members.apply(&conn.keys, &key, up) {
                     rec.control(if up { "join" } else { "leave" }, &n, "")?;
+                    if n == crate::nmea_host::NMEA {
+                        // A bridge gone says nothing more (its last batch
+                        // is on the queue before its leave); one back will.
+                        for b in nmea.try_iter() {
+                            rec.nmea(&b)?;
+                        }
+                        rec.nmea_pending = up;
+                    }
                     if n == LAUNCHER && !up && members.state(LAUNCHER) == ProcState::Gone {
                         return Ok(());
                     }

@@ -48,7 +48,12 @@ impl Store {
             {
                 return Err(Reject::BadTime);
             }
-            let m = self.by_node.entry(node.to_string()).or_default();
+            // Looked up before it is made: a String per output was a
+            // tenth of this function on every process's per-step path.
+            if !self.by_node.contains_key(node) {
+                self.by_node.insert(node.to_string(), BTreeMap::new());
+            }
+            let m = self.by_node.get_mut(node).expect("made above");
             if let Some(held) = m.get(&t.step) {
                 return Err(if *held == msg {
                     Reject::Again
@@ -73,8 +78,15 @@ impl Store {
     }
     /// Forgets `node`'s outputs before `step`.
     pub fn prune(&mut self, node: &str, step: u64) {
+        // In place: `split_off` builds a new tree on every call, and this
+        // runs for every output in every process.
         if let Some(m) = self.by_node.get_mut(node) {
-            *m = m.split_off(&step);
+            while let Some(e) = m.first_entry() {
+                if *e.key() >= step {
+                    break;
+                }
+                e.remove();
+            }
         }
     }
     /// Fills `out` with the outputs of `nodes` current at step `k` (their
@@ -119,8 +131,19 @@ pub struct Seen {
 impl Seen {
     /// Notes `step` of `node` (period `period`); false if it was seen already.
     pub fn see(&mut self, node: &str, step: u64, period: u64) -> bool {
-        let (next, ahead) = self.by_node.entry(node.to_string()).or_default();
-        if step < *next || !ahead.insert(step) {
+        if !self.by_node.contains_key(node) {
+            self.by_node.insert(node.to_string(), Default::default());
+        }
+        let (next, ahead) = self.by_node.get_mut(node).expect("made above");
+        if step < *next {
+            return false;
+        }
+        // In order (nearly always) nothing is held above the watermark.
+        if step == *next && ahead.is_empty() {
+            *next += period;
+            return true;
+        }
+        if !ahead.insert(step) {
             return false;
         }
         while ahead.remove(next) {
