@@ -406,6 +406,20 @@ fn gpsd_reads_the_run_as_the_log_has_it_and_the_supply_ship_as_an_ais_target() {
         s["nmea"]
     );
     assert_eq!(s["nmea"]["sent"]["RMC"], 31);
+    // Every own-ship sentence the bridge counts is in the log, to the run's
+    // last step (a paced run's last ~100 ms of traffic once missed it; AIS
+    // also goes to each new client, which the log holds once).
+    let mut logged = std::collections::BTreeMap::<String, u64>::new();
+    for (_, r) in topic(&mcap, "/nmea/out") {
+        *logged
+            .entry(r["text"].as_str().unwrap()[3..6].to_string())
+            .or_default() += 1;
+    }
+    for (kind, n) in s["nmea"]["sent"].as_object().unwrap() {
+        if kind != "VDM" {
+            assert_eq!(logged.get(kind), n.as_u64().as_ref(), "{kind}: {logged:?}");
+        }
+    }
 }
 
 /// Runs tests/nmea/fuzz.py against the bridge at `addr` with `args`.
