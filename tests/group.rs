@@ -516,6 +516,44 @@ fn a_group_over_zenoh_gives_the_in_process_hash_and_survives_kill_9_of_a_plant()
 /// docs/foxglove/unrep-group-layout.json names only channels the zenoh
 /// group's log has messages on (read by Python's mcap), and the log holds
 /// every ship's snapshots beside its outputs.
+/// `--realtime 5` paces a group over zenoh: 30 s of simulated time take
+/// at least 6 s of wall (and at most 3 times that), summary.json reports
+/// the pacing as a two-ship run does, and the state hash is the
+/// in-process one: pacing changes when steps happen, not what they compute.
+#[test]
+fn a_paced_group_keeps_wall_time_and_the_in_process_hash() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = edited(dir.path(), |t| {
+        t.replace("duration_s = 900.0", "duration_s = 30.0")
+            .replace("at_s = 600.0", "at_s = 10.0")
+    });
+    let (inproc, out) = (dir.path().join("inproc"), dir.path().join("paced"));
+    let r = run(&p, &inproc, true);
+    assert!(r.status.success(), "{}", common::stderr(&r));
+    let t0 = std::time::Instant::now();
+    let r = common::unrep(&[
+        "run",
+        p.to_str().unwrap(),
+        "--realtime",
+        "5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let wall_s = t0.elapsed().as_secs_f64();
+    assert!(r.status.success(), "{}", common::stderr(&r));
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["realtime"], 5.0, "{s}");
+    let lockstep_s = s["lockstep_wall_s"].as_f64().unwrap();
+    assert!(lockstep_s >= 6.0 * 0.99, "paced 30 s / 5 in {lockstep_s} s");
+    assert!(wall_s <= 18.0, "the paced run took {wall_s} s of wall");
+    assert!(
+        s["overruns"].is_u64() && s["max_lateness_ms"].is_f64(),
+        "{s}"
+    );
+    assert_eq!(common::summary_hash(&out), common::summary_hash(&inproc));
+}
+
 fn check_group_layout(log: &std::path::Path) {
     let r = common::mcap_report(log);
     let layout: serde_json::Value = serde_json::from_slice(

@@ -27,7 +27,6 @@ pub fn check_flags(a: &crate::cli::RunArgs) -> Result<(), Failure> {
     let refused = [
         ("--live", a.live.is_some()),
         ("--node", !a.fmu_nodes.is_empty()),
-        ("--realtime", a.ctl.realtime.is_some()),
     ];
     if let Some((flag, _)) = refused.iter().find(|(_, given)| *given) {
         return Err(bad(format!(
@@ -70,6 +69,14 @@ struct ZenohGroup<'a> {
     restarts: &'a [unrep_orchestra::launcher::machine::Restart],
     rejected: u64,
     lockstep_wall_s: f64,
+    /// Real-time runs: the pacing factor, the steps that finished after
+    /// their wall-clock deadline, and the worst lateness (as a two-ship run).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    realtime: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    overruns: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    max_lateness_ms: Option<f64>,
     /// A signal stopped the run here: its figures are up to this step.
     stopped: Option<&'a unrep_orchestra::launcher::machine::Interrupted>,
     /// A resumed run: the log and step it continued from.
@@ -168,6 +175,9 @@ fn over_zenoh(
         restarts: &r.restarts,
         rejected: r.rejected,
         lockstep_wall_s: r.lockstep_wall_s,
+        realtime: opts.realtime,
+        overruns: r.overruns,
+        max_lateness_ms: r.max_lateness_ms,
         stopped: r.stopped.as_ref(),
         resumed_from,
         nmea: s
