@@ -189,10 +189,6 @@ fn the_documented_libcosim_example_plots_the_lateral_separation() {
     );
 }
 
-fn summary(out: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
-}
-
 /// The conning officer exported as an FMU and imported as the controller
 /// of a zenoh run gives the native run's state hash.
 #[test]
@@ -318,7 +314,7 @@ fn a_pythonfmu_controller_reaches_station_and_a_raising_one_fails_the_run() {
     let out = dir.path().join("good");
     let o = run("HeadingSpeed.fmu", &out);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    let s = summary(&out);
+    let s = common::summary(&out);
     assert!(
         s["time_to_station_s"].as_f64().is_some(),
         "never on station: {s}"

@@ -14,6 +14,20 @@ fn edited(dir: &std::path::Path, edit: impl Fn(String) -> String) -> std::path::
     p
 }
 
+/// unrep-group's text `duration_s` long, its course change at `at_s`.
+fn shortened(text: String, duration_s: f64, at_s: f64) -> String {
+    text.replace(
+        "duration_s = 900.0",
+        &format!("duration_s = {duration_s:.1}"),
+    )
+    .replace("at_s = 600.0", &format!("at_s = {at_s:.1}"))
+}
+
+/// unrep-group in `dir`, `duration_s` long, its course change at `at_s`.
+fn cut(dir: &std::path::Path, duration_s: f64, at_s: f64) -> std::path::PathBuf {
+    edited(dir, |t| shortened(t, duration_s, at_s))
+}
+
 fn run(p: &std::path::Path, out: &std::path::Path, inproc: bool) -> std::process::Output {
     let (p, o) = (p.to_str().unwrap(), out.to_str().unwrap());
     let mut args = vec!["run", p, "--out", o];
@@ -83,8 +97,7 @@ fn unrep_group_runs_in_process_and_writes_its_summary_and_plots() {
     let out = dir.path().join("out");
     let o = run(&common::scenario("unrep-group"), &out, true);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    let j: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let j = common::summary(&out);
     let names: Vec<&str> = j["ships"]
         .as_array()
         .unwrap()
@@ -255,10 +268,7 @@ fn a_campaign_runs_a_group_and_reports_its_worst_receiver_and_every_ship() {
 #[test]
 fn verify_finds_a_group_log_identical_and_an_altered_one_different() {
     let dir = tempfile::tempdir().unwrap();
-    let p = edited(dir.path(), |t| {
-        t.replace("duration_s = 900.0", "duration_s = 60.0")
-            .replace("at_s = 600.0", "at_s = 30.0")
-    });
+    let p = cut(dir.path(), 60.0, 30.0);
     let out = dir.path().join("out");
     let o = run(&p, &out, true);
     assert!(o.status.success(), "{}", common::stderr(&o));
@@ -361,10 +371,7 @@ fn a_sweep_varies_the_receivers_hull_of_a_group_and_its_base_variant_is_the_plai
 #[test]
 fn run_flags_reach_every_ship_or_are_refused_by_name() {
     let dir = tempfile::tempdir().unwrap();
-    let p = edited(dir.path(), |t| {
-        t.replace("duration_s = 900.0", "duration_s = 30.0")
-            .replace("at_s = 600.0", "at_s = 10.0")
-    });
+    let p = cut(dir.path(), 30.0, 10.0);
     let out = dir.path().join("out");
     let (p, o) = (p.to_str().unwrap(), out.to_str().unwrap());
     let r = common::unrep(&[
@@ -441,10 +448,7 @@ fn kill_9_in_the_run(child: &mut std::process::Child, run_id: &str, victim: &str
 #[test]
 fn a_group_over_zenoh_gives_the_in_process_hash_and_survives_kill_9_of_a_plant() {
     let dir = tempfile::tempdir().unwrap();
-    let p = edited(dir.path(), |t| {
-        t.replace("duration_s = 900.0", "duration_s = 120.0")
-            .replace("at_s = 600.0", "at_s = 60.0")
-    });
+    let p = cut(dir.path(), 120.0, 60.0);
     let inproc = dir.path().join("inproc");
     let o = run(&p, &inproc, true);
     assert!(o.status.success(), "{}", common::stderr(&o));
@@ -474,8 +478,7 @@ fn a_group_over_zenoh_gives_the_in_process_hash_and_survives_kill_9_of_a_plant()
     kill_9_in_the_run(&mut child, &run_id, victim);
     let o = child.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", common::stderr(&o));
-    let v: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let v = common::summary(&out);
     assert_eq!(v["state_hash"].as_str().unwrap(), want);
     assert_eq!(v["mode"], "zenoh");
     let restarts = v["restarts"].as_array().unwrap();
@@ -497,8 +500,7 @@ fn a_group_over_zenoh_gives_the_in_process_hash_and_survives_kill_9_of_a_plant()
         procs.iter().map(|x| x["pid"].as_u64().unwrap()).collect();
     assert_eq!(pids.len(), 17, "17 distinct processes: {pids:?}");
     // The figures are the in-process run's, ship by ship.
-    let inproc_v: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(inproc.join("summary.json")).unwrap()).unwrap();
+    let inproc_v = common::summary(&inproc);
     assert_eq!(v["ships"], inproc_v["ships"]);
     assert_eq!(v["pairs"], inproc_v["pairs"]);
     // 4 ships x 4 nodes x 2401 steps, each once.
@@ -513,9 +515,6 @@ fn a_group_over_zenoh_gives_the_in_process_hash_and_survives_kill_9_of_a_plant()
     check_group_layout(&out.join("run.mcap"));
 }
 
-/// docs/foxglove/unrep-group-layout.json names only channels the zenoh
-/// group's log has messages on (read by Python's mcap), and the log holds
-/// every ship's snapshots beside its outputs.
 /// `--realtime 5` paces a group over zenoh: 30 s of simulated time take
 /// at least 6 s of wall (and at most 3 times that), summary.json reports
 /// the pacing as a two-ship run does, and the state hash is the
@@ -523,10 +522,7 @@ fn a_group_over_zenoh_gives_the_in_process_hash_and_survives_kill_9_of_a_plant()
 #[test]
 fn a_paced_group_keeps_wall_time_and_the_in_process_hash() {
     let dir = tempfile::tempdir().unwrap();
-    let p = edited(dir.path(), |t| {
-        t.replace("duration_s = 900.0", "duration_s = 30.0")
-            .replace("at_s = 600.0", "at_s = 10.0")
-    });
+    let p = cut(dir.path(), 30.0, 10.0);
     let (inproc, out) = (dir.path().join("inproc"), dir.path().join("paced"));
     let r = run(&p, &inproc, true);
     assert!(r.status.success(), "{}", common::stderr(&r));
@@ -541,8 +537,7 @@ fn a_paced_group_keeps_wall_time_and_the_in_process_hash() {
     ]);
     let wall_s = t0.elapsed().as_secs_f64();
     assert!(r.status.success(), "{}", common::stderr(&r));
-    let s: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let s = common::summary(&out);
     assert_eq!(s["realtime"], 5.0, "{s}");
     let lockstep_s = s["lockstep_wall_s"].as_f64().unwrap();
     assert!(lockstep_s >= 6.0 * 0.99, "paced 30 s / 5 in {lockstep_s} s");
@@ -554,6 +549,9 @@ fn a_paced_group_keeps_wall_time_and_the_in_process_hash() {
     assert_eq!(common::summary_hash(&out), common::summary_hash(&inproc));
 }
 
+/// docs/foxglove/unrep-group-layout.json names only channels the zenoh
+/// group's log has messages on (read by Python's mcap), and the log holds
+/// every ship's snapshots beside its outputs.
 fn check_group_layout(log: &std::path::Path) {
     let r = common::mcap_report(log);
     let layout: serde_json::Value = serde_json::from_slice(
@@ -584,10 +582,7 @@ fn check_group_layout(log: &std::path::Path) {
 fn ctrl_c_of_a_group_then_resume_gives_the_uninterrupted_hash() {
     use std::os::unix::process::CommandExt;
     let dir = tempfile::tempdir().unwrap();
-    let p = edited(dir.path(), |t| {
-        t.replace("duration_s = 900.0", "duration_s = 240.0")
-            .replace("at_s = 600.0", "at_s = 120.0")
-    });
+    let p = cut(dir.path(), 240.0, 120.0);
     let inproc = dir.path().join("inproc");
     assert!(run(&p, &inproc, true).status.success());
     let want = common::summary_hash(&inproc);
@@ -610,8 +605,7 @@ fn ctrl_c_of_a_group_then_resume_gives_the_uninterrupted_hash() {
     assert!(st.success());
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(130), "{}", common::stderr(&o));
-    let v: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let v = common::summary(&out);
     let stopped = v["stopped"]["step"].as_u64().unwrap();
     assert!((200..4800).contains(&stopped), "{v}");
     let log = out.join("run.mcap");
@@ -630,8 +624,7 @@ fn ctrl_c_of_a_group_then_resume_gives_the_uninterrupted_hash() {
         resumed.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", common::stderr(&o));
-    let r: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(resumed.join("summary.json")).unwrap()).unwrap();
+    let r = common::summary(&resumed);
     assert_eq!(r["state_hash"].as_str().unwrap(), want);
     let at = r["resumed_from"]["step"].as_u64().unwrap();
     // From the checkpoint (every 10 s: 200 steps) at or before the stop.
@@ -659,12 +652,10 @@ fn ctrl_c_of_a_group_then_resume_gives_the_uninterrupted_hash() {
 fn a_groups_nodes_started_by_hand_join_it_and_lost_plant_outputs_are_fetched_again() {
     let dir = tempfile::tempdir().unwrap();
     let p = edited(dir.path(), |t| {
-        t.replace("duration_s = 900.0", "duration_s = 60.0")
-            .replace("at_s = 600.0", "at_s = 30.0")
-            .replace(
-                "[checkpoint]",
-                "[periods]\nsensor = 2\ncontroller = 4\n\n[checkpoint]",
-            )
+        shortened(t, 60.0, 30.0).replace(
+            "[checkpoint]",
+            "[periods]\nsensor = 2\ncontroller = 4\n\n[checkpoint]",
+        )
     });
     let inproc = dir.path().join("inproc");
     assert!(run(&p, &inproc, true).status.success());
@@ -696,7 +687,7 @@ const AIS_SCRIPT: &str = r#"
 import json, sys
 from mcap.reader import make_reader
 from pyais import decode
-fixes, vdm, own, kinds = {}, [], [], {}
+fixes, vdm, kinds = {}, [], {}
 with open(sys.argv[1], "rb") as f:
     for _, ch, m in make_reader(f).iter_messages():
         if ch.topic.endswith("/fix"):
@@ -707,7 +698,7 @@ with open(sys.argv[1], "rb") as f:
             kinds[t[3:6]] = kinds.get(t[3:6], 0) + 1
             if t.startswith("!AIVDM"):
                 vdm.append((m.log_time, t))
-positions, names, worst = {}, {}, 0.0
+positions, names = {}, {}
 parts = []
 for t, line in vdm:
     if line.split(",")[1] == "2":
@@ -736,10 +727,7 @@ print(json.dumps({"names": {str(k): v for k, v in names.items()},
 #[test]
 fn in_a_group_every_other_ship_is_an_ais_target_where_its_fix_is() {
     let dir = tempfile::tempdir().unwrap();
-    let p = edited(dir.path(), |t| {
-        t.replace("duration_s = 900.0", "duration_s = 60.0")
-            .replace("at_s = 600.0", "at_s = 30.0")
-    });
+    let p = cut(dir.path(), 60.0, 30.0);
     let out = dir.path().join("out");
     let port = unrep::bus::free_port().unwrap();
     let o = common::unrep(&[
@@ -784,8 +772,7 @@ fn in_a_group_every_other_ship_is_an_ais_target_where_its_fix_is() {
     // The bridge's own counts in summary.json are the lines the log has,
     // kind by kind, to the run's last step: 21 position reports and 3
     // static reports of 2 fragments; the own ship's HDT at 10 Hz, 0 to 60 s.
-    let summary: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let summary = common::summary(&out);
     let sent = summary["nmea"]["sent"].as_object().unwrap();
     assert_eq!(sent["VDM"], 27, "{}", summary["nmea"]);
     assert_eq!(sent["HDT"], 601, "{}", summary["nmea"]);

@@ -243,10 +243,6 @@ fn spawn_run(scenario: &Path, out: &Path, args: &[&str]) -> std::process::Child 
         .unwrap()
 }
 
-fn summary(out: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
-}
-
 /// Speed over ground of a logged plant state (no current in these scenarios) [kn].
 fn sog_kn(p: &Value) -> f64 {
     let f = |k: &str| p[k].as_f64().unwrap();
@@ -399,7 +395,7 @@ fn gpsd_reads_the_run_as_the_log_has_it_and_the_supply_ship_as_an_ais_target() {
         ais1 >= 2 && ais5 >= 1,
         "AIS: {ais1} position reports, {ais5} static"
     );
-    let s = summary(&out);
+    let s = common::summary(&out);
     assert!(
         s["nmea"]["clients_connected"].as_u64().unwrap() >= 1,
         "{}",
@@ -482,7 +478,7 @@ fn bad_input_and_a_flood_change_nothing_and_are_counted_by_kind() {
         reference,
         "the bridge changed the run"
     );
-    let s = summary(&out);
+    let s = common::summary(&out);
     let n = &s["nmea"];
     let r = &n["rejected"];
     // What fuzz.py sends, by kind: every malformation, and valid commands.
@@ -576,7 +572,7 @@ fn a_controller_that_speaks_only_nmea_takes_station_and_a_second_client_cannot_s
     assert!(o.status.success(), "{}", common::stderr(&o));
     let c = output_json(ctrl, "nmea_controller.py");
     let sent = output_json(intruder, "fuzz.py");
-    let s = summary(&out);
+    let s = common::summary(&out);
     assert!(
         s["time_to_station_s"].as_f64().is_some(),
         "never on station: {}",
@@ -944,7 +940,7 @@ fn signal_k_steers_the_ship_onto_the_bearing_of_its_destination() {
         .map(|(t, h)| format!("{:.0}s:{h}", *t as f64 * 1e-9))
         .collect();
     assert!(d.abs() <= 2.0, "120 s after the first APB the ship heads {h:.2}, Signal K {want}; heading {trace:?}; APB {apbs:?}");
-    let s = summary(&out);
+    let s = common::summary(&out);
     assert!(
         s["nmea"]["applied"]["APB"].as_u64().unwrap() > 10,
         "{}",

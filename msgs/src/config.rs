@@ -971,13 +971,13 @@ pub struct Nmea {
     /// `gps` (fix quality 1, mode A: what real receivers send) or
     /// `simulator` (quality 8, mode S: honest, but some devices refuse it).
     pub gnss_quality: String,
-    /// The supply ship's AIS identity (its name and dimensions come from its hull file).
     /// A group (docs/group.md): the ship whose sensors the bridge speaks for
     /// (default: the first receiver); every other ship is an AIS target, the
     /// control ship with `supply_mmsi`, ship i (in `[[ship]]` order) with
     /// `supply_mmsi + i + 1`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ship: Option<String>,
+    /// The supply ship's AIS identity (its name and dimensions come from its hull file).
     pub supply_mmsi: u32,
     pub supply_call_sign: String,
     pub supply_imo: u32,

@@ -106,9 +106,12 @@ impl Drop for KillOnDrop {
 
 /// The `state_hash` of the summary.json in `out`.
 pub fn summary_hash(out: &std::path::Path) -> String {
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    v["state_hash"].as_str().unwrap().to_string()
+    summary(out)["state_hash"].as_str().unwrap().to_string()
+}
+
+/// The summary.json a run wrote into `out`.
+pub fn summary(out: &std::path::Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap()
 }
 
 /// The pid of node `node` of run `run_id` (`unrep node NODE ... --run-id RUN_ID`), from /proc.

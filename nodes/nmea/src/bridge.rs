@@ -108,10 +108,10 @@ pub struct Bridge {
     held: Held,
     /// The client holding the helm.
     helm: Option<Client>,
-    ais_static: Static,
+    /// The two-ship run's supply ship as an AIS target (from its track).
+    supply: Target,
     ais_every_steps: u64,
     static_every_steps: u64,
-    static_seq: u8,
     silent_reported: bool,
     pub stats: Stats,
     /// A group's other ships (docs/group.md), AIS targets from their own
@@ -141,11 +141,55 @@ fn supply_static(n: &Nmea, h: &unrep_msgs::config::SupplyPrincipal, name: String
     }
 }
 
-/// A ship of a group as an AIS target.
+/// A ship as an AIS target: its static data and their sequence number.
 struct Target {
     ship: String,
     ais_static: Static,
     static_seq: u8,
+}
+
+impl Target {
+    fn new(ship: &str, ais_static: Static) -> Target {
+        Target {
+            ship: ship.to_string(),
+            ais_static,
+            static_seq: 0,
+        }
+    }
+
+    /// Its static data (type 5, two fragments), the sequence number moved on.
+    fn static_report(&mut self) -> [String; 2] {
+        let seq = self.static_seq;
+        self.static_seq = (seq + 1) % 10;
+        ais::static_report(&self.ais_static, "AI", seq, 'A')
+    }
+
+    /// A position report (type 1) of a ship under way replenishing: at
+    /// `lat_lon_deg`, `sog_kn` over ground on `cog_deg`, heading
+    /// `heading_deg`, turning at `rot_deg_min`, at `utc`.
+    fn position_report(
+        &self,
+        lat_lon_deg: (f64, f64),
+        (sog_kn, cog_deg): (f64, f64),
+        heading_deg: f64,
+        rot_deg_min: f64,
+        utc: &chrono::DateTime<chrono::Utc>,
+    ) -> String {
+        ais::position_report(
+            &Position {
+                mmsi: self.ais_static.mmsi,
+                status: 3, // restricted manoeuvrability: replenishment under way (COLREG 3(g))
+                rot_deg_min: Some(rot_deg_min),
+                sog_kn: Some(sog_kn),
+                high_accuracy: true,
+                lat_lon_deg: Some(lat_lon_deg),
+                cog_deg: Some(cog_deg),
+                heading_deg: Some(heading_deg.rem_euclid(360.0).round() as u16 % 360),
+                second: Some(chrono::Timelike::second(utc) as u8),
+            },
+            "AI",
+        )
+    }
 }
 
 impl Bridge {
@@ -171,11 +215,7 @@ impl Bridge {
                     st.imo = 0;
                     st.call_sign = String::new();
                 }
-                Target {
-                    ship: ship.name().to_string(),
-                    ais_static: st,
-                    static_seq: 0,
-                }
+                Target::new(ship.name(), st)
             })
             .collect();
         b
@@ -194,25 +234,16 @@ impl Bridge {
         };
         let mut out = vec![];
         if k.is_multiple_of(every) {
-            out.push(ais::position_report(
-                &Position {
-                    mmsi: t.ais_static.mmsi,
-                    status: 3, // restricted manoeuvrability: replenishment under way (COLREG 3(g))
-                    rot_deg_min: Some(o.rot_deg_min),
-                    sog_kn: Some(o.sog_kn),
-                    high_accuracy: true,
-                    lat_lon_deg: Some((o.lat_deg, o.lon_deg)),
-                    cog_deg: Some(o.cog_deg.rem_euclid(360.0)),
-                    heading_deg: Some(o.heading_deg.rem_euclid(360.0).round() as u16 % 360),
-                    second: Some(chrono::Timelike::second(&o.utc) as u8),
-                },
-                "AI",
+            out.push(t.position_report(
+                (o.lat_deg, o.lon_deg),
+                (o.sog_kn, o.cog_deg.rem_euclid(360.0)),
+                o.heading_deg,
+                o.rot_deg_min,
+                &o.utc,
             ));
         }
         if k.is_multiple_of(static_every) {
-            let seq = t.static_seq;
-            t.static_seq = (seq + 1) % 10;
-            out.extend(ais::static_report(&t.ais_static, "AI", seq, 'A'));
+            out.extend(t.static_report());
         }
         *self.stats.sent.entry("VDM".into()).or_default() += out.len() as u64;
         out
@@ -234,10 +265,12 @@ impl Bridge {
             .collect();
         let name = ais_name(&s.supply_hull.name);
         Bridge {
-            ais_static: supply_static(&n, &s.supply_hull.principal, name),
+            supply: Target::new(
+                &s.supply_hull.name,
+                supply_static(&n, &s.supply_hull.principal, name),
+            ),
             ais_every_steps: steps_of(ais::reporting_interval_s(s.scenario.supply.speed_kn)),
             static_every_steps: steps_of(ais::STATIC_INTERVAL_S),
-            static_seq: 0,
             geo: Geo::of(s),
             talkers: Talkers::of(&n),
             schedule,
@@ -323,9 +356,7 @@ impl Bridge {
             *self.stats.sent.entry("VDM".into()).or_default() += 1;
         }
         if !group && k.is_multiple_of(self.static_every_steps) {
-            let seq = self.static_seq;
-            self.static_seq = (seq + 1) % 10;
-            out.extend(ais::static_report(&self.ais_static, "AI", seq, 'A'));
+            out.extend(self.supply.static_report());
             *self.stats.sent.entry("VDM".into()).or_default() += 2;
         }
         if self.steering
@@ -375,20 +406,12 @@ impl Bridge {
         let t_s = st.time.t_s();
         let (n, e) = geometry::supply_position_ft(&self.s, t_s);
         let sup = &self.s.scenario.supply;
-        let utc = self.geo.utc(st.time.t_ns);
-        ais::position_report(
-            &Position {
-                mmsi: self.n.supply_mmsi,
-                status: 3, // restricted manoeuvrability: replenishment under way (COLREG 3(g))
-                rot_deg_min: Some(0.0),
-                sog_kn: Some(sup.speed_kn),
-                high_accuracy: true,
-                lat_lon_deg: Some(self.geo.lat_lon_deg(n, e)),
-                cog_deg: Some(sup.course_deg),
-                heading_deg: Some(sup.course_deg.rem_euclid(360.0).round() as u16 % 360),
-                second: Some(chrono::Timelike::second(&utc) as u8),
-            },
-            "AI",
+        self.supply.position_report(
+            self.geo.lat_lon_deg(n, e),
+            (sup.speed_kn, sup.course_deg),
+            sup.course_deg,
+            0.0,
+            &self.geo.utc(st.time.t_ns),
         )
     }
 

@@ -572,10 +572,10 @@ impl<'a> Bridging<'a> {
     fn feed(&mut self, node: &str, bytes: &[u8]) {
         let ship = unrep_msgs::flow::ship_of(node);
         let kind = unrep_msgs::flow::kind_of(node);
-        if ship.is_some() && ship != self.own.as_deref() {
+        if let Some(target) = ship.filter(|s| Some(*s) != self.own.as_deref()) {
             if kind == "plant" {
                 if let Ok(st) = serde_json::from_slice::<ShipState>(bytes) {
-                    let lines = self.bridge.on_target(ship.unwrap_or_default(), &st);
+                    let lines = self.bridge.on_target(target, &st);
                     for l in &lines {
                         self.traffic
                             .push("out", st.time.t_ns, l.as_bytes(), None, None);
