@@ -1,0 +1,113 @@
+//! Absolute state hashes and figures of the shipped scenarios, pinned
+//! before the two-ship run became a group of two (issue 29).
+//!
+//! Every other check of the workspace compares two paths (zenoh against
+//! in process, a group of one receiver against the two-ship run); a change
+//! that moved both the same way would pass them all. These values were
+//! taken from the build before the change (commit b1a446b, `unrep run
+//! config/scenarios/unrep-<name>.toml --inproc --json --profile P`) and
+//! must not move unless docs/model.md records why.
+
+use std::path::PathBuf;
+use unrep_msgs::Profile;
+
+fn scenario(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../config/scenarios/{name}.toml"))
+}
+
+/// (scenario, profile, state hash, time to station [s], RMS lateral error
+/// [ft], closest hull clearance [ft]) of the two-ship runs.
+const TWO_SHIP: [(&str, Profile, &str, f64, f64, f64); 6] = [
+    (
+        "unrep-calm",
+        Profile::Thesis1996,
+        "1db342182c11fecb727988dba91a0f981f4d350afc5aa0b81f394011ed71af42",
+        397.95000000000005,
+        0.7312053136281748,
+        52.342324583491326,
+    ),
+    (
+        "unrep-noise",
+        Profile::Thesis1996,
+        "c9f9c679c4623be4ecc2f433b3a4e3a96572aa857c019d3b68db9812be3a1785",
+        397.95000000000005,
+        0.48181410999517765,
+        51.99279065387886,
+    ),
+    (
+        "unrep-full",
+        Profile::Thesis1996,
+        "b0c3fd656699676cdbd7638a066a5d8fed5f045ea9af6a078ec7e5d620c68d4e",
+        397.95000000000005,
+        0.5578179449805033,
+        52.33654364826116,
+    ),
+    (
+        "unrep-calm",
+        Profile::Corrected,
+        "12258fb82ea52b374626ba5858fbd84bba0e644eb4288be5b40a53f7a8e65d0e",
+        509.00000000000006,
+        0.00789706500524369,
+        53.73971354680398,
+    ),
+    (
+        "unrep-noise",
+        Profile::Corrected,
+        "c91e7607a44131ef2ea8a6edcf9f2090c93860587057f69c7c11b7532d46e437",
+        509.20000000000005,
+        0.3392745351044325,
+        53.24876697760828,
+    ),
+    (
+        "unrep-full",
+        Profile::Corrected,
+        "063818490b3502676fbc30dfb5a893b80d249104bf13a5a044f556f1892ddd64",
+        494.00000000000006,
+        1.166201606887105,
+        49.042462455383806,
+    ),
+];
+
+#[test]
+fn the_two_ship_runs_keep_their_pinned_hashes_and_figures() {
+    for (name, profile, hash, tts, rms, clearance) in TWO_SHIP {
+        let s = unrep_sim::load_scenario(&scenario(name), Some(profile), None).unwrap();
+        let r = unrep_sim::run_inproc(&s).unwrap();
+        let what = format!("{name} {profile}");
+        assert_eq!(r.state_hash, hash, "{what}: state hash");
+        assert_eq!(r.steps, 18001, "{what}: steps");
+        let m = &r.metrics;
+        assert_eq!(m.time_to_station_s, Some(tts), "{what}: time to station");
+        assert_eq!(m.rms_lat_err_ft, rms, "{what}: RMS lateral error");
+        assert_eq!(m.min_clearance_ft, clearance, "{what}: closest clearance");
+    }
+}
+
+#[test]
+fn the_shipped_group_keeps_its_pinned_hash_and_figures() {
+    let s = unrep_sim::load_scenario(&scenario("unrep-group"), None, None).unwrap();
+    let r = unrep_sim::group::run_group(&s).unwrap();
+    assert_eq!(
+        r.state_hash,
+        "07c0c64d3892cf486b0d522e52a8ec3682f493787247be2d8aa8fac5b4d21763"
+    );
+    assert_eq!(r.steps, 18001);
+    let ship = |n: &str| r.ships.iter().find(|x| x.name == n).unwrap();
+    let station = |n: &str| ship(n).station.clone().unwrap();
+    assert_eq!(ship("oiler").max_heading_err_deg, Some(0.9993876931558205));
+    assert_eq!(station("starboard").time_to_station_s, Some(730.6));
+    assert_eq!(station("starboard").rms_lat_err_ft, 3.725118093142606);
+    assert_eq!(station("port").time_to_station_s, Some(671.45));
+    assert_eq!(station("port").rms_lat_err_ft, 3.416109316660772);
+    assert_eq!(ship("lifeguard").max_range_err_yd, Some(4.9656558810506795));
+    let pair = |a: &str, b: &str| {
+        r.pairs
+            .iter()
+            .find(|p| p.a == a && p.b == b)
+            .unwrap()
+            .min_clearance_ft
+    };
+    assert_eq!(pair("oiler", "starboard"), 44.6967819657491);
+    assert_eq!(pair("oiler", "port"), 43.6580124121005);
+    assert_eq!(pair("starboard", "port"), 184.79063068333178);
+}
