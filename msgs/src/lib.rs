@@ -16,7 +16,7 @@ pub mod control;
 pub mod flow;
 pub mod geo;
 pub mod geometry;
-pub mod group;
+
 pub mod messages;
 pub mod rng;
 pub mod time;

@@ -304,7 +304,7 @@ impl Files {
             // hull of its own has the scenario's (varied) hull.
             for (ship, spec) in r.ships.iter_mut().zip(&r.scenario.ships) {
                 ship.spec = spec.clone();
-                if spec.role != unrep_msgs::group::Role::Control && spec.hull.is_none() {
+                if spec.role != unrep_msgs::config::Role::Control && spec.hull.is_none() {
                     ship.hull = r.hull.clone();
                     ship.hull_text = r.hull_text.clone();
                 }

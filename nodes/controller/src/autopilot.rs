@@ -14,8 +14,8 @@
 
 use crate::guidance::{Helm, Weather};
 use crate::{default_helm, TorqueSchedule};
+use unrep_msgs::config::GroupPlan;
 use unrep_msgs::config::FPS_PER_KN;
-use unrep_msgs::group::GroupPlan;
 use unrep_msgs::{Command, Measurement, Node, NodeError, Phase, ResolvedScenario, SimTime};
 
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
@@ -159,7 +159,7 @@ pub struct Breakaway {
 
 impl Breakaway {
     /// The breakaway of the receiver whose view is `s`.
-    pub fn new(s: &ResolvedScenario, b: &unrep_msgs::group::Breakaway) -> Breakaway {
+    pub fn new(s: &ResolvedScenario, b: &unrep_msgs::config::Breakaway) -> Breakaway {
         let sc = &s.scenario;
         let g = default_helm(sc.profile);
         let d = unrep_plant::derive(&s.hull, sc.profile);

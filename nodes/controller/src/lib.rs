@@ -113,7 +113,7 @@ impl Controller {
             "lqg" => lqg::Lqg::new(s)
                 .map(|c| Controller::Lqg(Box::new(c)))
                 .map_err(|e| format!("the LQG design failed: {e}")),
-            unrep_msgs::group::AUTOPILOT => Ok(Controller::Autopilot(autopilot::Autopilot::new(s))),
+            unrep_msgs::config::AUTOPILOT => Ok(Controller::Autopilot(autopilot::Autopilot::new(s))),
             other => Err(format!(
                 "controller `{other}` runs as its own process: use `unrep run` (zenoh) and start it by hand"
             )),

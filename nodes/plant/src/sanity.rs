@@ -112,10 +112,10 @@ pub fn check_group(s: &ResolvedScenario) -> Result<(), ConfigError> {
                 p.zip(q)
                     .map(|(p, q)| clearance.clearance_ft(p.0 - q.0, p.1 - q.1, 0.0))
             };
-            let start = |x: &unrep_msgs::group::ShipSpec| {
+            let start = |x: &unrep_msgs::config::ShipSpec| {
                 x.start.as_ref().map(|v| (v.sep_long_ft, v.sep_lat_ft))
             };
-            let station = |x: &unrep_msgs::group::ShipSpec| {
+            let station = |x: &unrep_msgs::config::ShipSpec| {
                 x.station.as_ref().map(|v| (v.sep_long_ft, v.sep_lat_ft))
             };
             for (what, c) in [

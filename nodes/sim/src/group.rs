@@ -21,9 +21,9 @@ use unrep_controller::autopilot::Breakaway;
 use unrep_controller::Controller;
 use unrep_disturbance::interaction::Interaction;
 use unrep_disturbance::DisturbanceNode;
+use unrep_msgs::config::Role;
 use unrep_msgs::config::SupplyHull;
 use unrep_msgs::flow::{group_node, Msg};
-use unrep_msgs::group::Role;
 use unrep_msgs::{
     geometry, initial_messages, Clock, Command, Disturbance, Measurement, Node, NodeError, Profile,
     ResolvedScenario, ShipState, SimTime, Snapshot, SnapshotError, StateHash, StepOutputs,
@@ -319,7 +319,7 @@ pub struct GroupController {
     ship: String,
     view: ResolvedScenario,
     controller: Controller,
-    plan: Option<unrep_msgs::group::Breakaway>,
+    plan: Option<unrep_msgs::config::Breakaway>,
     breakaway: Option<Breakaway>,
 }
 

@@ -305,7 +305,7 @@ fn unrep_group_meets_its_figures() {
     assert_eq!(rec.ships.len(), 4);
     for sh in &rec.ships {
         match sh.role {
-            unrep_msgs::group::Role::Receiver => {
+            unrep_msgs::config::Role::Receiver => {
                 let m = sh.station.as_ref().unwrap();
                 assert!(
                     m.rms_lat_err_ft <= 5.0,
@@ -321,10 +321,10 @@ fn unrep_group_meets_its_figures() {
                 );
                 assert!(m.time_to_station_s.is_some(), "{} ends on station", sh.name);
             }
-            unrep_msgs::group::Role::Lifeguard => {
+            unrep_msgs::config::Role::Lifeguard => {
                 assert!(sh.max_range_err_yd.unwrap() <= 50.0, "{sh:?}");
             }
-            unrep_msgs::group::Role::Control => {
+            unrep_msgs::config::Role::Control => {
                 assert!(sh.max_heading_err_steady_deg.unwrap() <= 1.0, "{sh:?}");
                 assert!(sh.max_heading_err_deg.unwrap() <= 1.5, "{sh:?}");
             }

@@ -6,7 +6,7 @@ use crate::output::Staged;
 use anyhow::Context;
 use std::path::Path;
 use unrep_analysis::plots::{self, Chart, Series};
-use unrep_msgs::group::Role;
+use unrep_msgs::config::Role;
 use unrep_msgs::ResolvedScenario;
 use unrep_orchestra::launcher::machine::Interrupted;
 use unrep_sim::group::GroupRecord;
@@ -46,10 +46,10 @@ pub fn check_flags(a: &crate::cli::RunArgs) -> Result<(), Failure> {
         }
     }
     if let Some(c) = a.controller.as_deref() {
-        if !unrep_msgs::group::GROUP_CONTROLLERS.contains(&c) {
+        if !unrep_msgs::config::GROUP_CONTROLLERS.contains(&c) {
             return Err(bad(format!(
                 "--controller {c}: a ship of a group runs one of {}",
-                unrep_msgs::group::GROUP_CONTROLLERS.join(", ")
+                unrep_msgs::config::GROUP_CONTROLLERS.join(", ")
             )));
         }
     }
