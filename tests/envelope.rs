@@ -81,8 +81,8 @@ fn the_corrected_ship_holds_station_across_the_acceptance_matrix() {
     for controller in ["conning-officer", "station-keeper"] {
         for (name, edit) in &cases {
             let mut s = full();
-            s.scenario.controller = controller.into();
             edit(&mut s);
+            let s = s.remade().unwrap().with_controller(controller);
             let m = metrics(&s);
             let st = s.scenario.station.sep_lat_ft;
             let min = m.min_lat_sep_alongside_ft.unwrap_or(f64::NAN);
@@ -114,8 +114,7 @@ fn the_corrected_ship_holds_station_across_the_acceptance_matrix() {
 fn light_airs_are_all_but_calm_for_every_controller() {
     for controller in ["conning-officer", "station-keeper", "lqg"] {
         let at = |kn: f64| {
-            let mut s = full();
-            s.scenario.controller = controller.into();
+            let mut s = full().with_controller(controller);
             s.scenario.wind.speed_kn = kn;
             s.scenario.wind.from_deg = 0.0;
             unrep::run_inproc(&s).unwrap().metrics

@@ -36,7 +36,7 @@ fn inproc_plant(scenario: &str) -> Vec<serde_json::Value> {
     let s = load_scenario(&common::scenario(scenario), None, None).unwrap();
     let mut r = unrep_sim::InProcess::new(&s).unwrap();
     (0..=s.steps())
-        .map(|_| serde_json::to_value(r.step().unwrap().plant).unwrap())
+        .map(|_| serde_json::to_value(r.step().unwrap()[1].plant).unwrap())
         .collect()
 }
 
@@ -113,7 +113,7 @@ fn libcosim_runs_unrep_full_from_the_osp_structure_as_the_inproc_run() {
         .unwrap();
         let mut r = unrep_sim::InProcess::new(&s).unwrap();
         let want: Vec<serde_json::Value> = (0..=s.steps())
-            .map(|_| serde_json::to_value(r.step().unwrap().plant).unwrap())
+            .map(|_| serde_json::to_value(r.step().unwrap()[1].plant).unwrap())
             .collect();
         let steps = want.len() - 1;
         let o = Command::new(&py)
@@ -180,7 +180,7 @@ fn the_documented_libcosim_example_plots_the_lateral_separation() {
     let mut r = unrep_sim::InProcess::new(&s).unwrap();
     let mut last = 0.0;
     for _ in 0..s.steps() {
-        last = r.step().unwrap().sensor.sep_lat_ft;
+        last = r.step().unwrap()[1].sensor.sep_lat_ft;
     }
     let out = common::stdout(&o);
     assert!(

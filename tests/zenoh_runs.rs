@@ -144,7 +144,7 @@ fn the_log_reads_back_in_rust_and_python_and_rebuilds_the_trajectory() {
     // The trajectory rebuilt from the log equals the in-process run's, bit for bit.
     let mut r = unrep::runner::InProcess::new(&resolved).unwrap();
     let mut expect = vec![];
-    r.run(steps, |o| expect.push(o.plant)).unwrap();
+    r.run(steps, |o| expect.push(o[1].plant)).unwrap();
     let logged: Vec<(u64, unrep_msgs::ShipState)> = topic(&buf, "/plant/state");
     assert_eq!(logged.len(), expect.len());
     for ((log_time, got), want) in logged.iter().zip(&expect) {

@@ -8,16 +8,6 @@
 
 use crate::{Command, Disturbance, Measurement, ResolvedScenario, ShipState, SimTime, StepOutputs};
 
-/// The nodes whose outputs a node of the two-ship run reads.
-pub fn upstream(node: &str) -> &'static [&'static str] {
-    match node {
-        "plant" => &["controller", "disturbance"],
-        "disturbance" | "sensor" => &["plant"],
-        "controller" => &["sensor"],
-        _ => &[],
-    }
-}
-
 /// The step of the output of a producer with period `p` that is current at
 /// step `k`: the last multiple of `p` not after `k`.
 pub fn current_step(k: u64, p: u64) -> u64 {
@@ -45,16 +35,19 @@ pub fn outputs_upto(s: &ResolvedScenario, last: u64) -> u64 {
         .sum()
 }
 
-// ------------------------------------------------------------ a group's node set
+// ------------------------------------------------------------ the ships' nodes
 
 /// `name` as a `&'static str`, the same one for every call with equal text:
-/// the node names of a group, which the runners and errors pass around as
+/// the node names of a run, which the runners and errors pass around as
 /// [`crate::NODE_NAMES`]' are passed. Memory is bounded by the distinct
-/// names a process meets (a few per ship).
+/// names a process meets (four per ship).
 pub fn intern(name: &str) -> &'static str {
     use std::collections::HashSet;
     use std::sync::{Mutex, OnceLock};
     static NAMES: OnceLock<Mutex<HashSet<&'static str>>> = OnceLock::new();
+    if let Some(n) = crate::NODE_NAMES.iter().find(|n| **n == name) {
+        return n;
+    }
     let mut set = NAMES
         .get_or_init(Default::default)
         .lock()
@@ -67,57 +60,78 @@ pub fn intern(name: &str) -> &'static str {
     n
 }
 
-/// The node of kind `kind` (plant, disturbance, sensor, controller) of
-/// ship `ship` of a group: `<ship>.<kind>` (docs/group.md, "Over zenoh").
-pub fn group_node(ship: &str, kind: &str) -> &'static str {
-    intern(&format!("{ship}.{kind}"))
+/// The node of kind `kind` (plant, disturbance, sensor, controller) of the
+/// ship whose key is `key` (docs/protocol.md, "Channel schema"):
+/// `<key>.<kind>`, or `<kind>` for the empty key (the receiving ship of
+/// the two-ship form).
+pub fn node_name(key: &str, kind: &str) -> &'static str {
+    if key.is_empty() {
+        intern(kind)
+    } else {
+        intern(&format!("{key}.{kind}"))
+    }
 }
 
-/// The kind of a node: `plant` for `plant` and for a group's `oiler.plant`.
+/// The node of kind `kind` of ship `i` of `s`.
+pub fn node_of(s: &ResolvedScenario, i: usize, kind: &str) -> &'static str {
+    node_name(&s.ships[i].key, kind)
+}
+
+/// The kind of a node: `plant` for `plant` and for `oiler.plant`.
 pub fn kind_of(node: &str) -> &str {
     node.rsplit_once('.').map_or(node, |(_, k)| k)
 }
 
-/// The ship of a group's node (`oiler` for `oiler.plant`); None for the
-/// two-ship run's nodes.
-pub fn ship_of(node: &str) -> Option<&str> {
-    node.rsplit_once('.').map(|(s, _)| s)
+/// The key of the ship a node belongs to: `oiler` for `oiler.plant`, empty
+/// for `plant`.
+pub fn key_of(node: &str) -> &str {
+    node.rsplit_once('.').map_or("", |(k, _)| k)
 }
 
-/// The compute nodes of a run, in hash and data-flow order: the four of
-/// the two-ship run, or for a group every ship's four, ship by ship.
+/// The ship of `s` that node `node` belongs to, if it is one of its nodes.
+pub fn ship_of_node(s: &ResolvedScenario, node: &str) -> Option<usize> {
+    let key = key_of(node);
+    crate::NODE_NAMES.contains(&kind_of(node)).then_some(())?;
+    s.ships.iter().position(|x| x.has_nodes() && x.key == key)
+}
+
+/// Ship `i`'s four nodes, in [`crate::NODE_NAMES`] order.
+pub fn ship_nodes(s: &ResolvedScenario, i: usize) -> [&'static str; 4] {
+    crate::NODE_NAMES.map(|k| node_of(s, i, k))
+}
+
+/// The compute nodes of a run, in hash and data-flow order: every ship's
+/// four, ship by ship (a ship held on its track has none).
 pub fn node_names(s: &ResolvedScenario) -> Vec<&'static str> {
-    if !s.is_group() {
-        return crate::NODE_NAMES.to_vec();
-    }
-    s.ships
-        .iter()
-        .flat_map(|ship| crate::NODE_NAMES.map(|k| group_node(ship.name(), k)))
+    (0..s.ships.len())
+        .filter(|&i| s.ships[i].has_nodes())
+        .flat_map(|i| ship_nodes(s, i))
         .collect()
 }
 
 /// The nodes whose outputs `node` reads in a run of `s`, in the order its
-/// input is made of. In a group (docs/group.md): a plant reads its ship's
+/// input is made of (docs/protocol.md): a plant reads its ship's
 /// controller and disturbance; a disturbance every ship's plant (its own
-/// and, for the interaction, the others'), in the group's order; a sensor
-/// its ship's plant and the control ship's; a controller its ship's sensor.
+/// and, for the interaction, the others'), in the ships' order; a sensor
+/// its ship's plant and the control ship's; a controller its ship's
+/// sensor. A ship held on its track has no plant: who reads it computes
+/// its track.
 pub fn upstream_in(s: &ResolvedScenario, node: &str) -> Vec<&'static str> {
-    let Some(ship) = ship_of(node).filter(|_| s.is_group()) else {
-        return upstream(node).to_vec();
+    let Some(i) = ship_of_node(s, node) else {
+        return vec![];
     };
-    let own = |k: &str| group_node(ship, k);
+    let own = |k: &str| node_of(s, i, k);
     match kind_of(node) {
         "plant" => vec![own("controller"), own("disturbance")],
-        "disturbance" => s
-            .ships
-            .iter()
-            .map(|x| group_node(x.name(), "plant"))
+        "disturbance" => (0..s.ships.len())
+            .filter(|&j| s.ships[j].has_nodes())
+            .map(|j| node_of(s, j, "plant"))
             .collect(),
         "sensor" => {
-            let control = group_node(s.ships[s.control_index()].name(), "plant");
+            let c = s.control_index();
             let mut v = vec![own("plant")];
-            if control != v[0] {
-                v.push(control);
+            if c != i && s.ships[c].has_nodes() {
+                v.push(node_of(s, c, "plant"));
             }
             v
         }
@@ -127,17 +141,15 @@ pub fn upstream_in(s: &ResolvedScenario, node: &str) -> Vec<&'static str> {
 }
 
 /// The key patterns (under `out/`) a node subscribes to before it knows
-/// its run's scenario: its upstreams' names, or for a group's node the
-/// pattern that covers every ship its kind may read (zenoh's `$*` matches
-/// within a chunk: `$*.plant` is every ship's plant).
+/// its run's scenario: its own ship's upstreams by name, and for a
+/// disturbance or sensor every ship's plant: `plant` and `$*.plant`
+/// (zenoh's `$*` matches within a chunk; it does not match the bare name).
 pub fn subscriptions(node: &str) -> Vec<String> {
-    let Some(ship) = ship_of(node) else {
-        return upstream(node).iter().map(|u| u.to_string()).collect();
-    };
+    let own = |k: &str| node_name(key_of(node), k).to_string();
     match kind_of(node) {
-        "plant" => vec![format!("{ship}.controller"), format!("{ship}.disturbance")],
-        "disturbance" | "sensor" => vec!["$*.plant".to_string()],
-        "controller" => vec![format!("{ship}.sensor")],
+        "plant" => vec![own("controller"), own("disturbance")],
+        "disturbance" | "sensor" => vec!["plant".to_string(), "$*.plant".to_string()],
+        "controller" => vec![own("sensor")],
         _ => vec![],
     }
 }
@@ -174,6 +186,15 @@ impl Msg {
     }
     pub fn time(&self) -> SimTime {
         self.fields().time()
+    }
+    /// The kind of node that makes it (`plant`, ...).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Msg::Plant(_) => "plant",
+            Msg::Disturbance(_) => "disturbance",
+            Msg::Sensor(_) => "sensor",
+            Msg::Controller(_) => "controller",
+        }
     }
     /// The JSON it travels as (what [`Msg::decode`] reads back, bit for bit).
     pub fn encode(&self) -> Vec<u8> {
@@ -219,12 +240,17 @@ mod tests {
     }
 
     #[test]
-    fn every_node_reads_only_nodes_that_exist() {
-        for n in crate::NODE_NAMES {
-            for u in upstream(n) {
-                assert!(crate::NODE_NAMES.contains(u), "{n} reads {u}");
-            }
-        }
-        assert!(upstream("recorder").is_empty());
+    fn a_ship_s_nodes_are_named_by_its_key() {
+        assert_eq!(node_name("", "plant"), "plant");
+        assert_eq!(node_name("oiler", "plant"), "oiler.plant");
+        assert_eq!(key_of("oiler.plant"), "oiler");
+        assert_eq!(key_of("plant"), "");
+        assert_eq!(kind_of("oiler.sensor"), "sensor");
+        assert_eq!(subscriptions("disturbance"), ["plant", "$*.plant"]);
+        assert_eq!(
+            subscriptions("port.plant"),
+            ["port.controller", "port.disturbance"]
+        );
+        assert_eq!(subscriptions("controller"), ["sensor"]);
     }
 }

@@ -7,9 +7,48 @@ use crate::time::SimTime;
 
 /// Earth-fixed position of the supply ship at `t_s` [ft] (north, east).
 pub fn supply_position_ft(s: &ResolvedScenario, t_s: f64) -> (f64, f64) {
-    let c = s.scenario.supply.course_deg.to_radians();
-    let d = s.scenario.supply.speed_kn * FPS_PER_KN * t_s;
-    (d * c.cos(), d * c.sin())
+    Track::of(s).position_ft(t_s)
+}
+
+/// A ship held on its track (the thesis's supply ship, Ch. III A): from
+/// the origin at t = 0, on the base course at the base speed over ground.
+/// It has no nodes: every node that reads it computes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Track {
+    course_rad: f64,
+    /// Speed over ground [ft/s].
+    speed_fps: f64,
+    /// Speed through the water along the course [ft/s].
+    through_water_fps: f64,
+}
+
+impl Track {
+    pub fn of(s: &ResolvedScenario) -> Track {
+        Track {
+            course_rad: s.scenario.supply.course_deg.to_radians(),
+            speed_fps: s.scenario.supply.speed_kn * FPS_PER_KN,
+            through_water_fps: supply_speed_through_water_fps(s),
+        }
+    }
+
+    /// Earth-fixed position at `t_s` [ft] (north, east).
+    pub fn position_ft(&self, t_s: f64) -> (f64, f64) {
+        let (c, d) = (self.course_rad, self.speed_fps * t_s);
+        (d * c.cos(), d * c.sin())
+    }
+
+    /// The ship's state at `time`, as a plant would report it.
+    pub fn state(&self, time: SimTime) -> ShipState {
+        let (n, e) = self.position_ft(time.t_s());
+        ShipState {
+            time,
+            x_north_ft: n,
+            y_east_ft: e,
+            heading_rad: self.course_rad,
+            surge_fps: self.through_water_fps,
+            ..Default::default()
+        }
+    }
 }
 
 /// Separation of a point from the supply ship, in the supply ship's base-course

@@ -8,12 +8,13 @@
 //! The modules, each using only those above it: [`check`] (errors, TOML,
 //! value checks), [`profile`], [`hull`], [`environment`], [`controllers`],
 //! [`run`], [`nmea`], [`ships`], [`scenario`], [`validate_ships`],
-//! [`validate`], [`resolved`] (loading, and each ship's view).
+//! [`validate`], [`resolved`] (the ships, each ship's view), [`load`].
 
 pub mod check;
 pub mod controllers;
 pub mod environment;
 pub mod hull;
+pub mod load;
 pub mod nmea;
 pub mod profile;
 pub mod resolved;
@@ -27,6 +28,7 @@ pub use check::{parse_toml, ConfigError};
 pub use controllers::*;
 pub use environment::*;
 pub use hull::*;
+pub use load::*;
 pub use nmea::*;
 pub use profile::*;
 pub use resolved::*;

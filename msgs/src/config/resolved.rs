@@ -1,34 +1,102 @@
-//! A scenario with its hulls, after every check: what every node is built
-//! from, and each ship's view of it.
+//! A scenario with its hulls, after every check: its ships, what every node
+//! is built from (each ship's view), and the names of the ships' nodes.
 
-use super::check::{parse_toml, read, ConfigError};
 use super::hull::*;
 use super::profile::{Profile, FPS_PER_KN};
 use super::scenario::Scenario;
 use super::ships::*;
-use super::validate_ships::fail;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-/// A scenario with its hull, after every check: what every node is built from.
+/// A scenario with its hulls, after every check: what every node is built
+/// from. [`super::load::load_scenario`] makes one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ResolvedScenario {
     pub scenario: Scenario,
     pub scenario_file: PathBuf,
+    /// The scenario's `hull` (every receiver's and lifeguard's without one
+    /// of its own); in a ship's view, that ship's.
     pub hull: Hull,
     pub hull_file: PathBuf,
     /// The hull file's text, recorded verbatim in logs.
     pub hull_text: String,
     /// The scenario file's text, recorded verbatim in logs.
     pub scenario_text: String,
+    /// The supply ship's outline (`supply.hull`, or the built-in T-AO-187);
+    /// in a ship's view, the control ship's.
     pub supply_hull: SupplyHull,
     /// The supply hull's file, or [`DEFAULT_SUPPLY_HULL_NAME`].
     pub supply_hull_file: PathBuf,
     /// The supply hull file's text, recorded verbatim in logs.
     pub supply_hull_text: String,
-    /// The ships of a group, hulls read (empty: the two-ship case).
+    /// Every ship of the run, hulls read: at least two, exactly one of them
+    /// the control ship. Empty only in a ship's view ([`Self::ship_view`])
+    /// and in a log written before every run was a list of ships, which
+    /// [`ResolvedScenario::from_log`] expands.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub ships: Vec<ResolvedShip>,
+    /// How the file writes its ships: what errors name, and the names of
+    /// the nodes (docs/protocol.md, "Channel schema").
+    #[serde(default)]
+    pub form: Form,
+}
+
+/// How a scenario file writes its ships.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Form {
+    /// `[supply]`, `[receiver]`, `[station]`: the supply ship (the control
+    /// ship, named `supply`) and one receiving ship (named `receiver`).
+    #[default]
+    TwoShip,
+    /// `[[ship]]` tables.
+    Group,
+}
+
+/// The names of the ships of the two-ship form.
+pub const SUPPLY: &str = "supply";
+pub const RECEIVER: &str = "receiver";
+
+/// A ship of a run with its hull read.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResolvedShip {
+    pub spec: ShipSpec,
+    /// Its hull, when its file is a full hull: every ship with nodes has
+    /// one; a ship held on its track may have an outline only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hull: Option<Hull>,
+    /// Its outline: what the interaction and the clearance need.
+    pub outline: SupplyHull,
+    pub hull_file: PathBuf,
+    pub hull_text: String,
+    /// Held on its track (the thesis's guide, Ch. III A): a track that the
+    /// nodes reading it compute, with no nodes of its own.
+    pub kinematic: bool,
+    /// Its controller.
+    pub controller: String,
+    /// The prefix of its nodes' names and channels (docs/protocol.md,
+    /// "Channel schema"): its name, or empty for the receiving ship of the
+    /// two-ship form, whose nodes are `plant`, ..., `controller`.
+    pub key: String,
+}
+
+impl ResolvedShip {
+    pub fn name(&self) -> &str {
+        &self.spec.name
+    }
+    pub fn role(&self) -> Role {
+        self.spec.role
+    }
+    /// The hull of a ship with nodes (checked at load: it has a full one).
+    pub fn plant_hull(&self) -> &Hull {
+        self.hull
+            .as_ref()
+            .expect("a ship with nodes has a full hull (checked at load)")
+    }
+    /// Whether it has nodes (a plant, its disturbance, sensor and controller).
+    pub fn has_nodes(&self) -> bool {
+        !self.kinematic
+    }
 }
 
 impl ResolvedScenario {
@@ -50,92 +118,10 @@ impl ResolvedScenario {
             .steps_in(self.scenario.checkpoint.every_s)
             .max(1)
     }
-}
 
-pub fn load_scenario(
-    path: &Path,
-    profile: Option<Profile>,
-    seed: Option<u64>,
-) -> Result<ResolvedScenario, ConfigError> {
-    let scenario_text = read(path)?;
-    let mut scenario: Scenario = parse_toml(&scenario_text, path)?;
-    if let Some(p) = profile {
-        scenario.profile = p;
-    }
-    if let Some(s) = seed {
-        scenario.seed = s;
-    }
-    scenario.validate(path)?;
-    let hull_file = path
-        .parent()
-        .unwrap_or_else(|| Path::new("."))
-        .join(&scenario.hull);
-    let (hull, hull_text) = load_hull(&hull_file)?;
-    let (supply_hull, supply_hull_file, supply_hull_text) = match &scenario.supply.hull {
-        Some(f) => {
-            let file = path.parent().unwrap_or_else(|| Path::new(".")).join(f);
-            let (h, t) = load_supply_hull(&file)?;
-            (h, file, t)
-        }
-        None => {
-            let file = PathBuf::from(DEFAULT_SUPPLY_HULL_NAME);
-            (
-                parse_supply_hull(DEFAULT_SUPPLY_HULL, &file)?,
-                file,
-                DEFAULT_SUPPLY_HULL.to_string(),
-            )
-        }
-    };
-    let ships = resolve_ships(
-        &scenario,
-        path,
-        (&hull, &hull_file, &hull_text),
-        scenario
-            .supply
-            .hull
-            .is_some()
-            .then_some(supply_hull_file.as_path()),
-    )?;
-    Ok(ResolvedScenario {
-        ships,
-        scenario,
-        scenario_file: path.to_path_buf(),
-        hull,
-        hull_file,
-        hull_text,
-        scenario_text,
-        supply_hull,
-        supply_hull_file,
-        supply_hull_text,
-    })
-}
-
-/// A ship of a group with its hull read.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ResolvedShip {
-    pub spec: ShipSpec,
-    pub hull: Hull,
-    pub hull_file: PathBuf,
-    pub hull_text: String,
-    /// Whether this (control) ship is held on its track.
-    pub kinematic: bool,
-    /// Its controller.
-    pub controller: String,
-}
-
-impl ResolvedShip {
-    pub fn name(&self) -> &str {
-        &self.spec.name
-    }
-    pub fn role(&self) -> Role {
-        self.spec.role
-    }
-}
-
-impl ResolvedScenario {
-    /// Whether this is a group scenario (`[[ship]]` tables).
+    /// Whether the file writes `[[ship]]` tables.
     pub fn is_group(&self) -> bool {
-        !self.ships.is_empty()
+        self.form == Form::Group
     }
 
     /// The index of the control ship.
@@ -146,21 +132,29 @@ impl ResolvedScenario {
             .expect("validated: one control ship")
     }
 
-    /// Ship `i`'s view of the group: the two-ship scenario in which it is
+    /// The ship named `name`.
+    pub fn ship_named(&self, name: &str) -> Option<usize> {
+        self.ships.iter().position(|s| s.name() == name)
+    }
+
+    /// Ship `i`'s view of the run: the two-ship scenario in which it is
     /// the receiving ship (its hull, start, station, controller) and the
     /// control ship the supply ship. The control ship's own view starts
-    /// at the origin at the replenishment speed. Its `[[ship]]` list is
-    /// empty; the group plan stays (the course every station turns with).
+    /// at the origin at the replenishment speed. Its ship list is empty;
+    /// the group plan stays (the course every station turns with). A ship
+    /// of the two-ship form has the scenario itself as its view.
     pub fn ship_view(&self, i: usize) -> ResolvedScenario {
         let ship = &self.ships[i];
         let control = &self.ships[self.control_index()];
         let mut v = self.clone();
         v.ships = vec![];
         v.scenario.ships = vec![];
-        v.hull = ship.hull.clone();
-        v.hull_file = ship.hull_file.clone();
-        v.hull_text = ship.hull_text.clone();
-        v.supply_hull = SupplyHull::from(&control.hull);
+        if let Some(h) = &ship.hull {
+            v.hull = h.clone();
+            v.hull_file = ship.hull_file.clone();
+            v.hull_text = ship.hull_text.clone();
+        }
+        v.supply_hull = control.outline.clone();
         v.supply_hull_file = control.hull_file.clone();
         v.supply_hull_text = control.hull_text.clone();
         let sc = &mut v.scenario;
@@ -182,15 +176,31 @@ impl ResolvedScenario {
         v
     }
 
-    /// The group with `controller` for every receiver and lifeguard whose
+    /// The run with `controller` for every receiver and lifeguard whose
     /// table names none (as loading it with that `controller` would give).
     pub fn with_controller(&self, controller: &str) -> ResolvedScenario {
         let mut r = self.clone();
         r.scenario.controller = controller.to_string();
         for ship in &mut r.ships {
-            if ship.spec.role != Role::Control && ship.spec.controller.is_none() {
+            let named = ship.spec.controller.is_some() && r.form == Form::Group;
+            if ship.spec.role != Role::Control && !named {
                 ship.controller = controller.to_string();
+                if r.form == Form::TwoShip {
+                    ship.spec.controller = Some(controller.to_string());
+                }
             }
+        }
+        r
+    }
+
+    /// The run with `controller` for ship `i` alone (in the two-ship form
+    /// the scenario's `controller` is its receiving ship's).
+    pub fn with_ship_controller(&self, i: usize, controller: &str) -> ResolvedScenario {
+        let mut r = self.clone();
+        r.ships[i].controller = controller.to_string();
+        r.ships[i].spec.controller = Some(controller.to_string());
+        if r.form == Form::TwoShip && r.ships[i].role() == Role::Receiver {
+            r.scenario.controller = controller.to_string();
         }
         r
     }
@@ -220,64 +230,4 @@ impl ResolvedScenario {
             .speed_kn(self.scenario.supply.speed_kn, t_s)
             * FPS_PER_KN
     }
-}
-
-/// Reads every ship's hull (relative to `scenario_file`).
-pub fn resolve_ships(
-    sc: &Scenario,
-    scenario_file: &Path,
-    hull: (&Hull, &Path, &str),
-    supply_file: Option<&Path>,
-) -> Result<Vec<ResolvedShip>, ConfigError> {
-    let dir = scenario_file.parent().unwrap_or_else(|| Path::new("."));
-    let mut out = vec![];
-    for s in &sc.ships {
-        let file = match (&s.hull, s.role, supply_file) {
-            (Some(f), _, _) => Some(dir.join(f)),
-            (None, Role::Control, Some(f)) => Some(f.to_path_buf()),
-            (None, Role::Control, None) => None,
-            (None, _, _) => Some(hull.1.to_path_buf()),
-        };
-        let (h, file, text) = match file {
-            Some(f) if f == hull.1 => (hull.0.clone(), f, hull.2.to_string()),
-            Some(f) => {
-                let (h, t) = load_hull(&f)?;
-                (h, f, t)
-            }
-            None => {
-                let f = PathBuf::from(DEFAULT_SUPPLY_HULL_NAME);
-                let h: Hull = parse_hull(DEFAULT_SUPPLY_HULL, &f)?;
-                (h, f, DEFAULT_SUPPLY_HULL.to_string())
-            }
-        };
-        let controller = match s.role {
-            Role::Control => AUTOPILOT.to_string(),
-            _ => s
-                .controller
-                .clone()
-                .unwrap_or_else(|| sc.controller.clone()),
-        };
-        if s.role != Role::Control && !GROUP_CONTROLLERS.contains(&controller.as_str()) {
-            let i = out.len();
-            return Err(fail(
-                scenario_file,
-                format!("ship[{i}].controller"),
-                format!("{controller:?} (the scenario's)"),
-                &format!(
-                    "a ship of a group runs one of {} in process",
-                    GROUP_CONTROLLERS.join(", ")
-                ),
-            ));
-        }
-        out.push(ResolvedShip {
-            kinematic: s.role == Role::Control
-                && s.kinematic.unwrap_or(sc.profile == Profile::Thesis1996),
-            controller,
-            spec: s.clone(),
-            hull: h,
-            hull_file: file,
-            hull_text: text,
-        });
-    }
-    Ok(out)
 }

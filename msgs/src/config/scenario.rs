@@ -103,6 +103,11 @@ pub struct Supply {
     /// The supply ship's hull file, relative to the scenario file (default:
     /// the built-in T-AO-187 oiler, config/hulls/t-ao-187.toml).
     pub hull: Option<PathBuf>,
+    /// Held on its track (the thesis's guide, Ch. III A) instead of steered
+    /// by its autopilot. Default: on its track in thesis-1996, steered in
+    /// corrected (docs/model.md, decision 21).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kinematic: Option<bool>,
 }
 impl Default for Supply {
     fn default() -> Self {
@@ -110,6 +115,7 @@ impl Default for Supply {
             course_deg: 0.0,
             speed_kn: 14.0,
             hull: None,
+            kinematic: None,
         }
     }
 }

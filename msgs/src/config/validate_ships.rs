@@ -24,15 +24,16 @@ pub fn fail(
 pub fn validate(sc: &Scenario, file: &Path) -> Result<(), ConfigError> {
     let ships = &sc.ships;
     if ships.is_empty() {
-        if !sc.group.is_default() {
+        // The two-ship form: its supply ship and its plan.
+        if sc.profile == Profile::Thesis1996 && sc.supply.kinematic == Some(false) {
             return Err(fail(
                 file,
-                "group".into(),
-                "(a table)",
-                "a [group] plan needs [[ship]] tables",
+                "supply.kinematic".into(),
+                false,
+                "thesis-1996 has the thesis's kinematic guide (Ch. III A): a steered supply ship needs the corrected profile",
             ));
         }
-        return Ok(());
+        return validate_plan(sc, file);
     }
     let controls: Vec<usize> = (0..ships.len())
         .filter(|&i| ships[i].role == Role::Control)
@@ -350,9 +351,14 @@ fn validate_plan(sc: &Scenario, file: &Path) -> Result<(), ConfigError> {
     if let Some(b) = &g.breakaway {
         validate_breakaway(sc, file, b)?;
     }
-    let kinematic = sc.ships.iter().any(|s| {
-        s.role == Role::Control && s.kinematic.unwrap_or(sc.profile == Profile::Thesis1996)
-    });
+    let thesis = sc.profile == Profile::Thesis1996;
+    let kinematic = if sc.ships.is_empty() {
+        sc.supply.kinematic.unwrap_or(thesis)
+    } else {
+        sc.ships
+            .iter()
+            .any(|s| s.role == Role::Control && s.kinematic.unwrap_or(thesis))
+    };
     if kinematic && !(g.course_change.is_empty() && g.speed_change.is_empty()) {
         return Err(fail(
             file,
@@ -375,11 +381,14 @@ fn validate_breakaway(sc: &Scenario, file: &Path, b: &Breakaway) -> Result<(), C
         ));
     }
     for (i, n) in b.ships.iter().enumerate() {
-        if !sc
-            .ships
-            .iter()
-            .any(|s| s.name == *n && s.role == Role::Receiver)
-        {
+        let receiver = if sc.ships.is_empty() {
+            n == crate::config::RECEIVER
+        } else {
+            sc.ships
+                .iter()
+                .any(|s| s.name == *n && s.role == Role::Receiver)
+        };
+        if !receiver {
             return Err(fail(
                 file,
                 format!("group.breakaway.ships[{i}]"),

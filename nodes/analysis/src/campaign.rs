@@ -17,12 +17,12 @@ pub struct CampaignRun {
     pub min_lat_sep_alongside_ft: Option<f64>,
     pub max_rudder_deg: f64,
     pub rms_rudder_rate_deg_s: f64,
-    /// A group scenario (docs/group.md): the figures above are its worst
-    /// receiver's (the latest time to station, the largest RMS errors and
-    /// rudder, the closest approach alongside); each ship's are here.
+    /// The figures above are the run's worst receiver's (the latest time
+    /// to station, the largest RMS errors and rudder, the closest approach
+    /// alongside: a two-ship run's receiver's); each ship's are here.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub ships: Vec<CampaignShip>,
-    /// A group scenario: the closest clearance between any two hulls [ft].
+    /// The closest clearance between any two hulls [ft].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_pair_clearance_ft: Option<f64>,
 }
@@ -54,13 +54,13 @@ pub struct CampaignShip {
     pub min_lat_sep_alongside_ft: Option<f64>,
 }
 
-/// A group's run with `controller` for every receiver and lifeguard whose
-/// table names none, and `seed`: its campaign figures.
-fn group_run(s: &ResolvedScenario, controller: &str, seed: u64) -> anyhow::Result<CampaignRun> {
+/// The run of `s` with `controller` for every receiver and lifeguard
+/// whose table names none, and `seed`: its campaign figures.
+fn one_run(s: &ResolvedScenario, controller: &str, seed: u64) -> anyhow::Result<CampaignRun> {
     let mut r = s.with_controller(controller);
     r.scenario.seed = seed;
-    let rec = unrep_sim::group::run_group(&r)?;
-    let m = rec.worst_receiver();
+    let rec = unrep_sim::run_inproc(&r)?;
+    let m = rec.metrics.clone();
     Ok(CampaignRun {
         ships: rec
             .ships
@@ -126,16 +126,7 @@ pub fn run_items(
         .par_iter()
         .map(|&i| {
             let (c, seed) = &pairs[i];
-            if s.is_group() {
-                return group_run(s, c, *seed);
-            }
-            let mut r = s.with_controller(c);
-            r.scenario.seed = *seed;
-            Ok(CampaignRun::of(
-                c,
-                *seed,
-                &unrep_sim::run_inproc(&r)?.metrics,
-            ))
+            one_run(s, c, *seed)
         })
         .collect()
 }

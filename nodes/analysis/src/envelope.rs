@@ -22,7 +22,7 @@ use serde::Serialize;
 use std::path::Path;
 use unrep_msgs::config::SeaState;
 use unrep_msgs::ResolvedScenario;
-use unrep_sim::summary::{verdict, Verdict};
+use unrep_sim::summary::Verdict;
 
 /// How the envelope is searched.
 #[derive(Debug, Clone, Serialize)]
@@ -59,6 +59,27 @@ pub struct Run {
     pub time_in_band_s: Option<f64>,
     pub rms_lat_err_ft: f64,
     pub min_lat_sep_alongside_ft: Option<f64>,
+    /// The receiver the run is judged by: the first that fails the
+    /// criteria, else the one with the largest RMS lateral error (a
+    /// two-ship run's receiver).
+    pub worst_receiver: String,
+}
+
+/// The receiver a run is judged by (see [`Run::worst_receiver`]).
+pub fn worst_receiver(rec: &unrep_sim::RunRecord) -> String {
+    let receivers = || rec.ships.iter().filter(|x| x.criteria.is_some());
+    receivers()
+        .find(|x| x.criteria.as_ref().is_some_and(|v| !v.passed))
+        .or_else(|| {
+            receivers().max_by(|a, b| {
+                let rms = |x: &unrep_sim::ShipReport| {
+                    x.station.as_ref().map_or(f64::NAN, |m| m.rms_lat_err_ft)
+                };
+                rms(a).total_cmp(&rms(b))
+            })
+        })
+        .map(|x| x.name.clone())
+        .unwrap_or_default()
 }
 
 /// One wind speed of the search: its runs, one per seed.
@@ -141,8 +162,9 @@ fn trial(
         let mut v = variant(s, relative_deg, wind_kn);
         v.scenario.seed = seed;
         let rec = unrep_sim::run_inproc(&v)?;
-        let Verdict { passed, limiting } = verdict(&rec.metrics, &v);
+        let Verdict { passed, limiting } = rec.verdict();
         runs.push(Run {
+            worst_receiver: worst_receiver(&rec),
             seed,
             passed,
             limiting,

@@ -1,22 +1,79 @@
-//! The figures of a run: relative trajectory, lateral and longitudinal
-//! separation, rudder and speed against time. A collision is marked with a
-//! cross on the trajectory and a vertical line at its time on the others.
+//! The figures of a run, every ship but the control ship on each: the
+//! trajectory relative to the control ship, lateral and longitudinal
+//! separation, rudder and speed against time. A collision is marked with
+//! a cross on the trajectory and a vertical line at its time on the others.
+//! A two-ship run's receiving ship is drawn as it always was: measured in
+//! grey, true in blue, orders in orange.
 
 use crate::plots::{draw, Chart, Series, BLUE_, GREY_, ORANGE_, RED_};
+use plotters::style::RGBColor;
 use std::path::Path;
 use unrep_msgs::ResolvedScenario;
-use unrep_sim::{Collision, Row};
+use unrep_sim::{Collision, Row, RunRecord};
+
+/// The colour of the n-th ship drawn (the first as a two-ship run's receiver).
+const COLOURS: [RGBColor; 4] = [
+    BLUE_,
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+];
 
 /// The points `f` makes of every row.
 fn pts(rows: &[Row], f: impl Fn(&Row) -> (f64, f64)) -> Vec<(f64, f64)> {
     rows.iter().map(f).collect()
 }
 
-/// A vertical line at the collision's time over the range of `f`.
-fn marker<'a>(rows: &[Row], c: Option<&Collision>, f: impl Fn(&Row) -> f64) -> Vec<Series<'a>> {
-    let (lo, hi) = rows
+/// A ship drawn: its label (empty for a run of one receiver), its rows,
+/// its colour, its station (longitudinal, lateral) [ft].
+struct Drawn<'a> {
+    label: String,
+    rows: &'a [Row],
+    color: RGBColor,
+    station: (f64, f64),
+}
+
+impl Drawn<'_> {
+    /// `what` named after the ship when there are several.
+    fn name(&self, what: &str) -> String {
+        if self.label.is_empty() {
+            what.to_string()
+        } else {
+            format!("{} {what}", self.label)
+        }
+    }
+}
+
+/// Every ship with rows, in the run's order.
+fn drawn<'a>(s: &ResolvedScenario, rec: &'a RunRecord) -> Vec<Drawn<'a>> {
+    let with_rows: Vec<usize> = (0..rec.rows.len())
+        .filter(|&i| !rec.rows[i].is_empty())
+        .collect();
+    let several = with_rows.len() > 1;
+    with_rows
         .iter()
-        .map(f)
+        .enumerate()
+        .map(|(n, &i)| {
+            let st = s.ships[i].spec.station.as_ref();
+            Drawn {
+                label: if several {
+                    s.ships[i].name().to_string()
+                } else {
+                    String::new()
+                },
+                rows: &rec.rows[i],
+                color: COLOURS[n % COLOURS.len()],
+                station: st.map_or((0.0, 0.0), |x| (x.sep_long_ft, x.sep_lat_ft)),
+            }
+        })
+        .collect()
+}
+
+/// A vertical line at the collision's time over the range of `f`.
+fn marker<'a>(ships: &[Drawn], c: Option<&Collision>, f: impl Fn(&Row) -> f64) -> Vec<Series<'a>> {
+    let (lo, hi) = ships
+        .iter()
+        .flat_map(|d| d.rows.iter().map(&f))
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         });
@@ -51,10 +108,10 @@ fn time_chart(
 fn trajectory(
     dir: &Path,
     s: &ResolvedScenario,
-    rows: &[Row],
+    ships: &[Drawn],
+    labels: &[String],
     collision: Option<&Collision>,
 ) -> anyhow::Result<()> {
-    let st = &s.scenario.station;
     let cross = |x: f64, y: f64, r: f64| {
         vec![
             (x - r, y - r),
@@ -64,27 +121,29 @@ fn trajectory(
             (x + r, y - r),
         ]
     };
-    let half = 0.5 * s.supply_hull.principal.length_ft;
-    let mut series = vec![
-        Series {
-            label: "receiving ship (true)",
-            points: pts(rows, |r| (r.sep_lat_ft, r.sep_long_ft)),
-            color: BLUE_,
-        },
-        Series {
+    let control = &s.ships[s.control_index()];
+    let half = 0.5 * control.outline.principal.length_ft;
+    let mut series = vec![];
+    for (d, l) in ships.iter().zip(labels) {
+        series.push(Series {
+            label: l,
+            points: pts(d.rows, |r| (r.sep_lat_ft, r.sep_long_ft)),
+            color: d.color,
+        });
+    }
+    for d in ships {
+        let (long, lat) = d.station;
+        series.push(Series {
             label: "station",
-            points: vec![
-                (st.sep_lat_ft, st.sep_long_ft - 5.0),
-                (st.sep_lat_ft, st.sep_long_ft + 5.0),
-            ],
+            points: vec![(lat, long - 5.0), (lat, long + 5.0)],
             color: RED_,
-        },
-        Series {
-            label: "supply ship",
-            points: vec![(0.0, -half), (0.0, half)],
-            color: GREY_,
-        },
-    ];
+        });
+    }
+    series.push(Series {
+        label: "supply ship",
+        points: vec![(0.0, -half), (0.0, half)],
+        color: GREY_,
+    });
     series.extend(collision.map(|c| Series {
         label: "collision",
         points: cross(c.sep_lat_ft, c.sep_long_ft, 40.0),
@@ -102,72 +161,108 @@ fn trajectory(
     draw(&dir.join("trajectory.png"), &chart, 800, 900)
 }
 
+/// Each ship's ordered and actual values against time.
+fn orders<'a>(
+    ships: &[Drawn],
+    ordered: &'a [String],
+    labels: &'a [String],
+    o: fn(&Row) -> f64,
+    a: fn(&Row) -> f64,
+) -> Vec<Series<'a>> {
+    let mut v = vec![];
+    for (i, d) in ships.iter().enumerate() {
+        v.push(Series {
+            label: &ordered[i],
+            points: pts(d.rows, |r| (r.t_s, o(r))),
+            color: ORANGE_,
+        });
+        v.push(Series {
+            label: &labels[i],
+            points: pts(d.rows, |r| (r.t_s, a(r))),
+            color: d.color,
+        });
+    }
+    v
+}
+
 /// Draws every figure of a run into `dir`.
-pub fn plot_run(
-    dir: &Path,
-    s: &ResolvedScenario,
-    rows: &[Row],
-    collision: Option<&Collision>,
-) -> anyhow::Result<()> {
-    trajectory(dir, s, rows, collision)?;
+pub fn plot_run(dir: &Path, s: &ResolvedScenario, rec: &RunRecord) -> anyhow::Result<()> {
+    let ships = drawn(s, rec);
+    let collision = rec.collision.as_ref();
+    let names = |what: &str| ships.iter().map(|d| d.name(what)).collect::<Vec<_>>();
+    let (truth, measured) = (
+        names(if ships.len() > 1 { "" } else { "true" }),
+        names("measured"),
+    );
+    let truth: Vec<String> = truth.iter().map(|t| t.trim().to_string()).collect();
+    let (ordered, rudder, surge) = (names("ordered"), names("rudder"), names("surge speed"));
+    trajectory(
+        dir,
+        s,
+        &ships,
+        &names(if ships.len() > 1 {
+            ""
+        } else {
+            "receiving ship (true)"
+        })
+        .iter()
+        .map(|t| t.trim().to_string())
+        .collect::<Vec<_>>(),
+        collision,
+    )?;
     let title = |what: &str| format!("{} ({}): {what}", s.scenario.name, s.profile());
-    let st = &s.scenario.station;
     let measured_and_true = |m: fn(&Row) -> f64, t: fn(&Row) -> f64| {
-        let mut v = vec![
-            Series {
-                label: "measured",
-                points: pts(rows, |r| (r.t_s, m(r))),
+        let mut v = vec![];
+        for (i, d) in ships.iter().enumerate() {
+            v.push(Series {
+                label: &measured[i],
+                points: pts(d.rows, |r| (r.t_s, m(r))),
                 color: GREY_,
-            },
-            Series {
-                label: "true",
-                points: pts(rows, |r| (r.t_s, t(r))),
-                color: BLUE_,
-            },
-        ];
-        v.extend(marker(rows, collision, t));
+            });
+            v.push(Series {
+                label: &truth[i],
+                points: pts(d.rows, |r| (r.t_s, t(r))),
+                color: d.color,
+            });
+        }
+        v.extend(marker(&ships, collision, t));
         v
     };
-    let ordered = |label, o: fn(&Row) -> f64, a: fn(&Row) -> f64| {
-        vec![
-            Series {
-                label: "ordered",
-                points: pts(rows, |r| (r.t_s, o(r))),
-                color: ORANGE_,
-            },
-            Series {
-                label,
-                points: pts(rows, |r| (r.t_s, a(r))),
-                color: BLUE_,
-            },
-        ]
+    let stations = |f: fn(&(f64, f64)) -> f64| -> Vec<(f64, &'static str)> {
+        ships.iter().map(|d| (f(&d.station), "station")).collect()
     };
     time_chart(
         &dir.join("lateral.png"),
         &title("lateral separation"),
         "lateral separation [ft]",
         measured_and_true(|r| r.meas_lat_ft, |r| r.sep_lat_ft),
-        vec![(st.sep_lat_ft, "station")],
+        stations(|x| x.1),
     )?;
     time_chart(
         &dir.join("longitudinal.png"),
         &title("longitudinal separation"),
         "longitudinal separation [ft]",
         measured_and_true(|r| r.meas_long_ft, |r| r.sep_long_ft),
-        vec![(st.sep_long_ft, "station")],
+        stations(|x| x.0),
     )?;
     time_chart(
         &dir.join("rudder.png"),
         &title("rudder angle"),
         "rudder angle, port + [deg]",
-        ordered("rudder", |r| r.rudder_cmd_deg, |r| r.rudder_deg),
+        orders(
+            &ships,
+            &ordered,
+            &rudder,
+            |r| r.rudder_cmd_deg,
+            |r| r.rudder_deg,
+        ),
         vec![],
     )?;
     time_chart(
         &dir.join("speed.png"),
         &title("speed"),
         "speed [kn]",
-        ordered("surge speed", |r| r.speed_cmd_kn, |r| r.speed_kn),
+        orders(&ships, &ordered, &surge, |r| r.speed_cmd_kn, |r| r.speed_kn),
         vec![(s.scenario.supply.speed_kn, "supply ship")],
     )
 }

@@ -294,26 +294,12 @@ impl Files {
         scenario
             .validate(&base.scenario_file)
             .map_err(|e| e.to_string())?;
-        let mut r = base.clone();
-        r.hull_text = toml::to_string(&hull).map_err(|e| e.to_string())?;
-        r.scenario_text = toml::to_string(&scenario).map_err(|e| e.to_string())?;
-        r.hull = hull;
-        r.scenario = scenario;
-        if r.is_group() {
-            // The group's ships as varied: a receiver or lifeguard without a
-            // hull of its own has the scenario's (varied) hull.
-            for (ship, spec) in r.ships.iter_mut().zip(&r.scenario.ships) {
-                ship.spec = spec.clone();
-                if spec.role != unrep_msgs::config::Role::Control && spec.hull.is_none() {
-                    ship.hull = r.hull.clone();
-                    ship.hull_text = r.hull_text.clone();
-                }
-            }
-            let r = r.with_controller(&r.scenario.controller.clone());
-            unrep_plant::sanity::check_group(&r).map_err(|e| e.to_string())?;
-            return Ok(r);
-        }
-        unrep_plant::sanity::check(&r).map_err(|e| e.to_string())?;
+        let hull_text = toml::to_string(&hull).map_err(|e| e.to_string())?;
+        let mut r = base
+            .varied(scenario, hull, hull_text)
+            .map_err(|e| e.to_string())?;
+        r.scenario_text = toml::to_string(&r.scenario).map_err(|e| e.to_string())?;
+        unrep_plant::sanity::check_ships(&r).map_err(|e| e.to_string())?;
         Ok(r)
     }
 }
@@ -522,11 +508,7 @@ pub fn run_jobs(
                 Some((c, seed)) => {
                     let mut r = v.with_controller(c);
                     r.scenario.seed = *seed;
-                    Done::Run(if r.is_group() {
-                        unrep_sim::group::run_group(&r)?.worst_receiver()
-                    } else {
-                        unrep_sim::run_inproc(&r)?.metrics
-                    })
+                    Done::Run(unrep_sim::run_inproc(&r)?.metrics)
                 }
             };
             tick();

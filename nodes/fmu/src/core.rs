@@ -7,12 +7,17 @@
 //! Variables: first the node's outputs, the fields of its message as
 //! msgs names them (`x_north_ft`, ...; a Command's `phase` is 0 for the
 //! approach, 1 for station keeping), then its inputs, the fields of the
-//! upstream messages it reads, prefixed with the upstream node's name
-//! (`command.rudder_cmd_deg` for the plant reads `controller`'s Command:
-//! named `controller.rudder_cmd_deg`).
+//! upstream messages it reads ([`unrep_msgs::flow::upstream_in`]), prefixed
+//! with the upstream node's name (the plant reads `controller`'s Command:
+//! `controller.rudder_cmd_deg`; a disturbance of a run whose supply ship is
+//! steered reads `supply.plant.x_north_ft` too).
 
-use unrep_msgs::flow::{upstream, Msg};
-use unrep_msgs::{initial_messages, Node, NodeError, ResolvedScenario, Snapshot, StepOutputs};
+use unrep_msgs::flow::{kind_of, period_of, ship_of_node, upstream_in, Msg};
+use unrep_msgs::{
+    Command, Measurement, Node, NodeError, ResolvedScenario, ShipState, Snapshot, StepOutputs,
+};
+use unrep_plant::PlantInput;
+use unrep_sim::ships::*;
 
 /// Causality of a variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -28,42 +33,56 @@ pub struct Variable {
     pub causality: Causality,
     /// The node whose message the field belongs to.
     pub node: &'static str,
+    /// An input's upstream: its place in [`upstream_in`]'s order (0 for an output).
+    pub up: usize,
     pub field: &'static str,
     /// The start value (inputs: the run's initial messages).
     pub start: f64,
 }
 
-/// The field names of a node's message, in the contract's order.
-pub fn fields_of(node: &str, out: &StepOutputs) -> Vec<(&'static str, f64)> {
+/// The node kinds an FMU can be (the compute nodes).
+pub const NODES: [&str; 4] = unrep_msgs::NODE_NAMES;
+
+/// The fields of a message, in the contract's order.
+pub fn fields_of(m: &Msg) -> Vec<(&'static str, f64)> {
     let mut v = vec![];
-    if let Some(m) = Msg::of(node, out) {
-        m.fields().for_each_f64(&mut |n, x| v.push((n, x)));
-    }
+    m.fields().for_each_f64(&mut |n, x| v.push((n, x)));
     v
 }
 
-/// The node names an FMU can be (the compute nodes).
-pub const NODES: [&str; 4] = ["plant", "disturbance", "sensor", "controller"];
+/// The message of kind `kind` of a ship whose every message is the default:
+/// the fields a message of that kind has.
+pub fn probe(kind: &str) -> Option<Msg> {
+    Msg::of(kind, &StepOutputs::default())
+}
+
+/// The message node `node` of `s` makes (or reads, as an upstream) before
+/// step 0: its ship's initial message of its kind.
+fn initial_of(node: &str, s: &ResolvedScenario) -> Msg {
+    let i = ship_of_node(s, node).expect("a node of the run");
+    Msg::of(kind_of(node), &member_initial(s, i)).expect("a compute node")
+}
 
 /// The variables of `node`'s FMU for scenario `s`: outputs, then inputs.
 pub fn variables(node: &'static str, s: &ResolvedScenario) -> Vec<Variable> {
-    let init = initial_messages(s);
-    let mut v: Vec<Variable> = fields_of(node, &init)
+    let mut v: Vec<Variable> = fields_of(&initial_of(node, s))
         .into_iter()
         .map(|(field, start)| Variable {
             name: field.to_string(),
             causality: Causality::Output,
             node,
+            up: 0,
             field,
             start,
         })
         .collect();
-    for &up in upstream(node) {
-        for (field, start) in fields_of(up, &init) {
+    for (j, up) in upstream_in(s, node).into_iter().enumerate() {
+        for (field, start) in fields_of(&initial_of(up, s)) {
             v.push(Variable {
                 name: format!("{up}.{field}"),
                 causality: Causality::Input,
                 node: up,
+                up: j,
                 field,
                 start,
             });
@@ -72,16 +91,10 @@ pub fn variables(node: &'static str, s: &ResolvedScenario) -> Vec<Variable> {
     v
 }
 
-/// Sets `field` of `node`'s message in `out` to `x`.
-pub fn set_field(out: &mut StepOutputs, node: &str, field: &str, x: f64) {
-    let mut json = match node {
-        "plant" => serde_json::to_value(out.plant),
-        "disturbance" => serde_json::to_value(out.disturbance),
-        "sensor" => serde_json::to_value(out.sensor),
-        "controller" => serde_json::to_value(out.controller),
-        _ => return,
-    }
-    .expect("plain data");
+/// Sets `field` of `m` to `x`.
+pub fn set_field(m: &mut Msg, field: &str, x: f64) {
+    let mut json: serde_json::Value =
+        serde_json::from_slice(&m.encode()).expect("a message is JSON");
     json[field] = if field == "phase" {
         serde_json::json!(if x >= 0.5 {
             "station-keeping"
@@ -92,77 +105,100 @@ pub fn set_field(out: &mut StepOutputs, node: &str, field: &str, x: f64) {
         serde_json::json!(x)
     };
     let bytes = serde_json::to_vec(&json).expect("plain data");
-    if let Some(Ok(m)) = Msg::decode(node, &bytes) {
-        m.place(out);
+    if let Some(Ok(n)) = Msg::decode(m.kind(), &bytes) {
+        *m = n;
     }
 }
 
-/// Sets the time of `node`'s message in `out`.
-pub fn set_time(out: &mut StepOutputs, node: &str, t: unrep_msgs::SimTime) {
-    match node {
-        "plant" => out.plant.time = t,
-        "disturbance" => out.disturbance.time = t,
-        "sensor" => out.sensor.time = t,
-        "controller" => out.controller.time = t,
-        _ => {}
+/// Sets the time of `m`.
+pub fn set_time(m: &mut Msg, t: unrep_msgs::SimTime) {
+    match m {
+        Msg::Plant(p) => p.time = t,
+        Msg::Disturbance(d) => d.time = t,
+        Msg::Sensor(s) => s.time = t,
+        Msg::Controller(c) => c.time = t,
     }
 }
 
 /// The node inside an FMU (one per instance, built once: the size of the
-/// variants does not matter).
-#[derive(Debug)]
+/// variants does not matter), with its input as it last made it.
 #[allow(clippy::large_enum_variant)]
 pub enum AnyNode {
-    Plant(unrep_plant::Plant),
-    Disturbance(unrep_disturbance::DisturbanceNode),
-    Sensor(unrep_sensor::Sensor),
-    Controller(Box<unrep_controller::Controller>),
+    Plant(ShipPlant, PlantInput),
+    Disturbance(ShipDisturbance, Vec<ShipState>),
+    Sensor(ShipSensor, (ShipState, ShipState)),
+    Controller(Box<ShipController>, Measurement),
+}
+
+impl std::fmt::Debug for AnyNode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            AnyNode::Plant(..) => "plant",
+            AnyNode::Disturbance(..) => "disturbance",
+            AnyNode::Sensor(..) => "sensor",
+            AnyNode::Controller(..) => "controller",
+        })
+    }
 }
 
 impl AnyNode {
     pub fn new(node: &str, s: &ResolvedScenario) -> Result<AnyNode, String> {
-        Ok(match node {
-            "plant" => AnyNode::Plant(unrep_plant::Plant::new(s)),
-            "disturbance" => AnyNode::Disturbance(unrep_disturbance::DisturbanceNode::new(s)),
-            "sensor" => AnyNode::Sensor(unrep_sensor::Sensor::new(s)),
-            "controller" => AnyNode::Controller(Box::new(unrep_controller::Controller::new(s)?)),
-            other => return Err(format!("no node `{other}` (known: {})", NODES.join(", "))),
+        let i = ship_of_node(s, node).ok_or_else(|| {
+            format!(
+                "no node `{node}` in the run (its nodes: {})",
+                unrep_msgs::flow::node_names(s).join(", ")
+            )
+        })?;
+        let e = |e: NodeError| e.to_string();
+        Ok(match kind_of(node) {
+            "plant" => AnyNode::Plant(ShipPlant::new(s, i).map_err(e)?, PlantInput::default()),
+            "disturbance" => AnyNode::Disturbance(ShipDisturbance::new(s, i).map_err(e)?, vec![]),
+            "sensor" => AnyNode::Sensor(ShipSensor::new(s, i).map_err(e)?, Default::default()),
+            _ => AnyNode::Controller(
+                Box::new(ShipController::new(s, i).map_err(e)?),
+                Measurement::default(),
+            ),
         })
     }
 
-    /// Steps the node at `t` with the upstream outputs `prev`; its output
-    /// goes into `out`.
-    pub fn step(
-        &mut self,
-        t: unrep_msgs::SimTime,
-        prev: &StepOutputs,
-        out: &mut StepOutputs,
-    ) -> Result<(), NodeError> {
-        use unrep_sim::runner::*;
-        match self {
-            AnyNode::Plant(n) => out.plant = n.step(t, &plant_input(prev))?,
-            AnyNode::Disturbance(n) => out.disturbance = n.step(t, &disturbance_input(prev))?,
-            AnyNode::Sensor(n) => out.sensor = n.step(t, &sensor_input(prev))?,
-            AnyNode::Controller(n) => out.controller = n.step(t, &controller_input(prev))?,
-        }
-        Ok(())
+    /// Steps the node at `t` with its upstreams' messages `msgs`: its output.
+    pub fn step(&mut self, t: unrep_msgs::SimTime, msgs: &[Msg]) -> Result<Msg, NodeError> {
+        Ok(match self {
+            AnyNode::Plant(n, i) => {
+                n.input(msgs, i);
+                Msg::Plant(n.step(t, i)?)
+            }
+            AnyNode::Disturbance(n, i) => {
+                n.input(msgs, i);
+                Msg::Disturbance(n.step(t, i)?)
+            }
+            AnyNode::Sensor(n, i) => {
+                n.input(msgs, i);
+                Msg::Sensor(n.step(t, i)?)
+            }
+            AnyNode::Controller(n, i) => {
+                n.input(msgs, i);
+                let c: Command = n.step(t, i)?;
+                Msg::Controller(c)
+            }
+        })
     }
 
     pub fn save(&self) -> serde_json::Value {
         match self {
-            AnyNode::Plant(n) => n.save(),
-            AnyNode::Disturbance(n) => n.save(),
-            AnyNode::Sensor(n) => n.save(),
-            AnyNode::Controller(n) => n.save(),
+            AnyNode::Plant(n, _) => n.save(),
+            AnyNode::Disturbance(n, _) => n.save(),
+            AnyNode::Sensor(n, _) => n.save(),
+            AnyNode::Controller(n, _) => n.save(),
         }
     }
 
     pub fn restore(&mut self, v: &serde_json::Value) -> Result<(), String> {
         match self {
-            AnyNode::Plant(n) => n.restore(v),
-            AnyNode::Disturbance(n) => n.restore(v),
-            AnyNode::Sensor(n) => n.restore(v),
-            AnyNode::Controller(n) => n.restore(v),
+            AnyNode::Plant(n, _) => n.restore(v),
+            AnyNode::Disturbance(n, _) => n.restore(v),
+            AnyNode::Sensor(n, _) => n.restore(v),
+            AnyNode::Controller(n, _) => n.restore(v),
         }
         .map_err(|e| e.to_string())
     }
@@ -174,41 +210,65 @@ pub struct Core {
     pub node: &'static str,
     pub vars: Vec<Variable>,
     inner: AnyNode,
-    /// Upstream messages as the inputs set them.
-    pub inputs: StepOutputs,
+    /// Its upstreams ([`upstream_in`]) and their periods.
+    ups: Vec<(&'static str, u64)>,
+    /// Upstream messages as the inputs set them, in [`upstream_in`] order.
+    pub inputs: Vec<Msg>,
     /// This node's output (before step 0: its initial message).
-    pub outputs: StepOutputs,
+    pub output: Msg,
     pub scenario: ResolvedScenario,
     /// The next base step to compute.
     pub next_step: u64,
     pub period: u64,
 }
 
+/// The messages as an FMU state keeps them.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Held {
+    kind: String,
+    json: serde_json::Value,
+}
+
+fn held(m: &Msg) -> Held {
+    Held {
+        kind: m.kind().to_string(),
+        json: serde_json::from_slice(&m.encode()).expect("JSON"),
+    }
+}
+
+fn unheld(h: &Held) -> Result<Msg, String> {
+    let bytes = serde_json::to_vec(&h.json).map_err(|e| e.to_string())?;
+    Msg::decode(&h.kind, &bytes)
+        .ok_or_else(|| format!("no node kind `{}`", h.kind))?
+        .map_err(|e| e.to_string())
+}
+
 /// What [`Core::state`] saves: everything that changes as the FMU runs.
 pub fn state_of(c: &Core) -> serde_json::Value {
     serde_json::json!({
         "node": c.inner.save(),
-        "inputs": c.inputs,
-        "outputs": c.outputs,
+        "inputs": c.inputs.iter().map(held).collect::<Vec<_>>(),
+        "output": held(&c.output),
         "next_step": c.next_step,
     })
 }
 
 impl Core {
     pub fn new(node: &str, s: ResolvedScenario) -> Result<Core, String> {
-        let node = NODES
-            .iter()
-            .copied()
-            .find(|n| *n == node)
-            .ok_or_else(|| format!("no node `{node}` (known: {})", NODES.join(", ")))?;
-        let init = initial_messages(&s);
+        let inner = AnyNode::new(node, &s)?;
+        let node = unrep_msgs::flow::intern(node);
+        let ups: Vec<(&'static str, u64)> = upstream_in(&s, node)
+            .into_iter()
+            .map(|u| (u, period_of(&s, u)))
+            .collect();
         Ok(Core {
             node,
             vars: variables(node, &s),
-            inner: AnyNode::new(node, &s)?,
-            inputs: init,
-            outputs: init,
-            period: unrep_msgs::flow::period_of(&s, node),
+            inputs: ups.iter().map(|(u, _)| initial_of(u, &s)).collect(),
+            output: initial_of(node, &s),
+            ups,
+            inner,
+            period: period_of(&s, node),
             next_step: 0,
             scenario: s,
         })
@@ -222,10 +282,10 @@ impl Core {
     pub fn get(&self, vr: usize) -> Option<f64> {
         let v = self.vars.get(vr)?;
         let src = match v.causality {
-            Causality::Output => &self.outputs,
-            Causality::Input => &self.inputs,
+            Causality::Output => &self.output,
+            Causality::Input => self.inputs.get(v.up)?,
         };
-        fields_of(v.node, src)
+        fields_of(src)
             .into_iter()
             .find(|(f, _)| *f == v.field)
             .map(|(_, x)| x)
@@ -240,8 +300,8 @@ impl Core {
         if v.causality != Causality::Input {
             return Err(format!("`{}` is an output", v.name));
         }
-        let (node, field) = (v.node, v.field);
-        set_field(&mut self.inputs, node, field, x);
+        let (up, field) = (v.up, v.field);
+        set_field(&mut self.inputs[up], field, x);
         Ok(())
     }
 
@@ -254,16 +314,11 @@ impl Core {
         // upstream node of period p last ran at a multiple of p): the
         // values the master set, with those outputs' times.
         if k > 0 {
-            for &up in upstream(self.node) {
-                let at = clock.at(unrep_msgs::flow::current_step(
-                    k - 1,
-                    unrep_msgs::flow::period_of(&self.scenario, up),
-                ));
-                set_time(&mut self.inputs, up, at);
+            for (m, (_, p)) in self.inputs.iter_mut().zip(&self.ups) {
+                set_time(m, clock.at(unrep_msgs::flow::current_step(k - 1, *p)));
             }
         }
-        let prev = self.inputs;
-        self.inner.step(t, &prev, &mut self.outputs)?;
+        self.output = self.inner.step(t, &self.inputs)?;
         self.next_step = k + self.period;
         Ok(())
     }
@@ -275,8 +330,12 @@ impl Core {
 
     pub fn restore(&mut self, v: &serde_json::Value) -> Result<(), String> {
         self.inner.restore(&v["node"])?;
-        self.inputs = serde_json::from_value(v["inputs"].clone()).map_err(|e| e.to_string())?;
-        self.outputs = serde_json::from_value(v["outputs"].clone()).map_err(|e| e.to_string())?;
+        let inputs: Vec<Held> =
+            serde_json::from_value(v["inputs"].clone()).map_err(|e| e.to_string())?;
+        self.inputs = inputs.iter().map(unheld).collect::<Result<_, _>>()?;
+        let output: Held =
+            serde_json::from_value(v["output"].clone()).map_err(|e| e.to_string())?;
+        self.output = unheld(&output)?;
         self.next_step = v["next_step"].as_u64().ok_or("no next_step")?;
         Ok(())
     }
@@ -292,12 +351,13 @@ mod tests {
         unrep_sim::load_scenario(&p, None, None).unwrap()
     }
 
-    /// Four cores stepped by a Jacobi master give the in-process run's
-    /// messages bit for bit.
+    /// A core per node stepped by a Jacobi master gives the in-process
+    /// run's messages bit for bit.
     #[test]
-    fn four_cores_under_a_jacobi_master_are_the_inproc_run() {
+    fn cores_under_a_jacobi_master_are_the_inproc_run() {
         let s = scenario();
-        let mut cores: Vec<Core> = NODES
+        let nodes = unrep_msgs::flow::node_names(&s);
+        let mut cores: Vec<Core> = nodes
             .iter()
             .map(|n| Core::new(n, s.clone()).unwrap())
             .collect();
@@ -306,46 +366,29 @@ mod tests {
             for c in cores.iter_mut() {
                 c.advance().unwrap();
             }
-            let want = *r.step().unwrap();
+            let want = r.step().unwrap().to_vec();
             // Transfer: every output to every input that reads it.
-            let outs: Vec<(usize, Vec<f64>)> = cores
-                .iter()
-                .enumerate()
-                .map(|(i, c)| {
-                    (
-                        i,
-                        (0..c.vars.len())
-                            .filter(|&v| c.vars[v].causality == Causality::Output)
-                            .map(|v| c.get(v).unwrap())
-                            .collect(),
-                    )
-                })
-                .collect();
-            for (i, vals) in &outs {
-                let name = cores[*i].node;
-                let fields: Vec<&'static str> = cores[*i]
-                    .vars
-                    .iter()
-                    .filter(|v| v.causality == Causality::Output)
-                    .map(|v| v.field)
-                    .collect();
-                for c in cores.iter_mut() {
-                    for vr in 0..c.vars.len() {
-                        let v = &c.vars[vr];
-                        if v.causality == Causality::Input && v.node == name {
-                            let j = fields.iter().position(|f| *f == v.field).unwrap();
-                            c.set(vr, vals[j]).unwrap();
-                        }
+            let outs: Vec<(&'static str, Msg)> = cores.iter().map(|c| (c.node, c.output)).collect();
+            for c in cores.iter_mut() {
+                for vr in 0..c.vars.len() {
+                    let v = &c.vars[vr];
+                    if v.causality != Causality::Input {
+                        continue;
                     }
+                    let (_, m) = outs.iter().find(|(n, _)| *n == v.node).unwrap();
+                    let x = fields_of(m)
+                        .into_iter()
+                        .find(|(f, _)| *f == v.field)
+                        .unwrap()
+                        .1;
+                    c.set(vr, x).unwrap();
                 }
             }
-            let got = StepOutputs {
-                plant: cores[0].outputs.plant,
-                disturbance: cores[1].outputs.disturbance,
-                sensor: cores[2].outputs.sensor,
-                controller: cores[3].outputs.controller,
-            };
-            assert_eq!(got, want, "step {k}");
+            for c in &cores {
+                let i = ship_of_node(&s, c.node).unwrap();
+                let w = Msg::of(kind_of(c.node), &want[i]).unwrap();
+                assert_eq!(c.output, w, "{} at step {k}", c.node);
+            }
         }
     }
 }

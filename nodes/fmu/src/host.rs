@@ -3,19 +3,20 @@
 //! role, over zenoh like any node process.
 //!
 //! Variables are matched to the message fields by name: an FMU input named
-//! `<upstream>.<field>` or `<field>` reads that field of the message the
-//! role reads (a controller: `sensor.sep_lat_ft` or `sep_lat_ft`); an output
-//! named `<field>` or `<role>.<field>` writes that field of the role's
-//! message (`rudder_cmd_deg`); fields no output writes keep their default
-//! (0). The FMU's fixed step must be the node's period. At step 0 the FMU
+//! `<upstream>.<field>` or `<field>` reads that field of a message the node
+//! reads (a controller: `sensor.sep_lat_ft` or `sep_lat_ft`; a bare name is
+//! its own ship's message where two ships' messages have the field, e.g. a
+//! disturbance's `x_north_ft`); an output named `<field>`, `<kind>.<field>`
+//! or `<node>.<field>` writes that field of the node's message
+//! (`rudder_cmd_deg`); fields no output writes keep their default (0). The FMU's fixed step must be the node's period. At step 0 the FMU
 //! is initialised with the step's inputs and its initial outputs are the
 //! node's first message; every later step is one fmi2DoStep.
 
-use crate::core::{fields_of, set_field};
+use crate::core::{fields_of, probe, set_field};
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
-use unrep_msgs::flow::{upstream, Msg};
-use unrep_msgs::{NodeError, ResolvedScenario, SimTime, StepOutputs};
+use unrep_msgs::flow::{key_of, kind_of, upstream_in, Msg};
+use unrep_msgs::{NodeError, ResolvedScenario, SimTime};
 
 type Status = i32;
 
@@ -109,7 +110,10 @@ fn open_fmu_library(so: &Path) -> Result<libloading::Library, String> {
 #[derive(Debug, Clone)]
 struct Mapped {
     vr: u32,
+    /// The node whose message the field is of, and (an input) its place
+    /// among the node's upstreams.
     node: &'static str,
+    up: usize,
     field: &'static str,
 }
 
@@ -184,9 +188,10 @@ type SetGetReal = unsafe extern "C" fn(*mut c_void, *const u32, usize, *mut f64)
 type DoStep = unsafe extern "C" fn(*mut c_void, f64, f64, i32) -> Status;
 type Free = unsafe extern "C" fn(*mut c_void);
 
-/// An FMU loaded and instantiated as the node `role`.
+/// An FMU loaded and instantiated as the node `role` (`plant`, `oiler.plant`).
 pub struct FmuNode {
     role: &'static str,
+    kind: &'static str,
     path: PathBuf,
     _dir: tempfile::TempDir,
     lib: libloading::Library,
@@ -279,6 +284,13 @@ fn unpack(role: &'static str, path: &Path, s: &ResolvedScenario) -> Result<Unpac
     let xml = std::fs::read_to_string(&md_file)
         .map_err(|e| format!("{}: no modelDescription.xml: {e}", path.display()))?;
     let d = describe(&xml, path)?;
+    if unrep_msgs::flow::ship_of_node(s, role).is_none() {
+        return Err(format!(
+            "the run has no node `{role}` for {} (its nodes: {})",
+            path.display(),
+            unrep_msgs::flow::node_names(s).join(", ")
+        ));
+    }
     let step_s = s.clock().dt_s() * unrep_msgs::flow::period_of(s, role) as f64;
     if let Some(h) = d.step_size_s {
         if (h - step_s).abs() > 1e-9 * step_s {
@@ -289,7 +301,7 @@ fn unpack(role: &'static str, path: &Path, s: &ResolvedScenario) -> Result<Unpac
         }
     }
     let names = names_file(path)?;
-    let (inputs, outputs) = map_variables(role, &d, &names);
+    let (inputs, outputs) = map_variables(role, &upstream_in(s, role), &d, &names);
     if let Some(bad) = names
         .keys()
         .find(|k| !d.variables.iter().any(|(n, _, _)| n == *k))
@@ -316,7 +328,7 @@ fn unpack(role: &'static str, path: &Path, s: &ResolvedScenario) -> Result<Unpac
 }
 
 impl FmuNode {
-    /// Unpacks and instantiates `path` as node `role` of scenario `s`.
+    /// Unpacks and instantiates `path` as node `role` (`plant`, `oiler.plant`) of scenario `s`.
     pub fn load(role: &'static str, path: &Path, s: &ResolvedScenario) -> Result<FmuNode, String> {
         let Unpacked {
             dir,
@@ -357,6 +369,7 @@ impl FmuNode {
         };
         let node = FmuNode {
             role,
+            kind: unrep_msgs::flow::intern(kind_of(role)),
             path: path.to_path_buf(),
             _dir: dir,
             lib,
@@ -424,12 +437,14 @@ impl FmuNode {
         }
     }
 
-    fn set_inputs(&self, prev: &StepOutputs) -> Result<(), String> {
+    fn set_inputs(&self, msgs: &[Msg]) -> Result<(), String> {
         let vals: Vec<f64> = self
             .inputs
             .iter()
             .map(|m| {
-                fields_of(m.node, prev)
+                msgs.get(m.up)
+                    .map(fields_of)
+                    .unwrap_or_default()
                     .into_iter()
                     .find(|(f, _)| *f == m.field)
                     .map_or(0.0, |(_, x)| x)
@@ -460,19 +475,19 @@ impl FmuNode {
                 "fmi2GetReal",
             )?;
         }
-        let mut out = StepOutputs::default();
+        let mut out = probe(self.kind).ok_or_else(|| "no such node kind".to_string())?;
         for (m, x) in self.outputs.iter().zip(vals) {
-            set_field(&mut out, m.node, m.field, x);
+            set_field(&mut out, m.field, x);
         }
-        crate::core::set_time(&mut out, self.role, t);
-        Msg::of(self.role, &out).ok_or_else(|| "no such role".to_string())
+        crate::core::set_time(&mut out, t);
+        Ok(out)
     }
 
-    /// Step `t` of the node with the upstream outputs `prev`: its message.
-    pub fn step_msg(&mut self, t: SimTime, prev: &StepOutputs) -> Result<Msg, NodeError> {
-        let role = self.role;
-        let fail = |e: String| NodeError::new(role, t, e);
-        self.set_inputs(prev).map_err(fail)?;
+    /// Step `t` of the node with its upstreams' messages `msgs`: its message.
+    pub fn step_msg(&mut self, t: SimTime, msgs: &[Msg]) -> Result<Msg, NodeError> {
+        let kind = self.kind;
+        let fail = |e: String| NodeError::new(kind, t, e);
+        self.set_inputs(msgs).map_err(fail)?;
         let t_s = t.t_s();
         // SAFETY: FMI 2.0 signatures.
         unsafe {
@@ -645,41 +660,55 @@ pub fn names_file(fmu: &Path) -> Result<std::collections::BTreeMap<String, Strin
     Ok(n.names)
 }
 
+/// The FMU's inputs and outputs that are fields of the messages node `role`
+/// reads (`ups`, its upstreams) and makes.
 fn map_variables(
     role: &'static str,
+    ups: &[&'static str],
     d: &Description,
     names: &std::collections::BTreeMap<String, String>,
 ) -> (Vec<Mapped>, Vec<Mapped>) {
-    let probe = StepOutputs::default();
-    let find = |node: &'static str, name: &str| -> Option<&'static str> {
-        let name = names.get(name).map_or(name, |s| s.as_str());
-        let bare = name.strip_prefix(&format!("{node}.")).unwrap_or(name);
-        fields_of(node, &probe)
+    let field_of = |node: &str, name: &str| -> Option<&'static str> {
+        probe(kind_of(node))
+            .map(|m| fields_of(&m))
+            .unwrap_or_default()
             .into_iter()
             .map(|(f, _)| f)
-            .find(|f| *f == bare)
+            .find(|f| *f == name)
     };
+    // Its own ship's upstreams first: a bare name is theirs.
+    let mut order: Vec<usize> = (0..ups.len()).collect();
+    order.sort_by_key(|&j| key_of(ups[j]) != key_of(role));
     let mut inputs = vec![];
     let mut outputs = vec![];
     for (name, vr, causality) in &d.variables {
+        let name = names.get(name).map_or(name.as_str(), |s| s.as_str());
         match causality.as_str() {
             "input" => {
-                if let Some((node, field)) = upstream(role)
-                    .iter()
-                    .find_map(|&up| find(up, name).map(|f| (up, f)))
-                {
+                let found = order.iter().find_map(|&j| {
+                    let up = ups[j];
+                    let bare = name.strip_prefix(&format!("{up}.")).unwrap_or(name);
+                    field_of(up, bare).map(|f| (j, up, f))
+                });
+                if let Some((up, node, field)) = found {
                     inputs.push(Mapped {
                         vr: *vr,
                         node,
+                        up,
                         field,
                     });
                 }
             }
             "output" => {
-                if let Some(field) = find(role, name) {
+                let bare = [format!("{role}."), format!("{}.", kind_of(role))]
+                    .iter()
+                    .find_map(|p| name.strip_prefix(p.as_str()))
+                    .unwrap_or(name);
+                if let Some(field) = field_of(role, bare) {
                     outputs.push(Mapped {
                         vr: *vr,
                         node: role,
+                        up: 0,
                         field,
                     });
                 }
@@ -690,28 +719,32 @@ fn map_variables(
     (inputs, outputs)
 }
 
-/// The node types an FMU can stand in for, one per role (the node host
-/// drives any `Node + Snapshot`).
+/// The node types an FMU can stand in for, one per kind (the node host
+/// drives any [`unrep_sim::ships::ShipNode`]): their input is the
+/// upstreams' messages as they came.
 macro_rules! role {
-    ($ty:ident, $name:literal, $input:ty, $output:ty, $variant:ident, |$prev:ident, $i:ident| $place:expr) => {
-        #[doc = concat!("An FMU as the ", $name, " node.")]
+    ($ty:ident, $name:literal, $output:ty, $variant:ident) => {
+        #[doc = concat!("An FMU as a ship's ", $name, " node.")]
         #[derive(Debug)]
         pub struct $ty(pub FmuNode);
 
         impl $ty {
-            pub fn load(path: &Path, s: &ResolvedScenario) -> Result<$ty, String> {
-                FmuNode::load($name, path, s).map($ty)
+            /// The FMU at `path` as node `node` (a `", $name, "`) of `s`.
+            pub fn load(
+                node: &'static str,
+                path: &Path,
+                s: &ResolvedScenario,
+            ) -> Result<$ty, String> {
+                FmuNode::load(node, path, s).map($ty)
             }
         }
 
         impl unrep_msgs::Node for $ty {
             const NAME: &'static str = $name;
-            type Input = $input;
+            type Input = Vec<Msg>;
             type Output = $output;
-            fn step(&mut self, t: SimTime, $i: &$input) -> Result<$output, NodeError> {
-                let mut $prev = StepOutputs::default();
-                $place;
-                match self.0.step_msg(t, &$prev)? {
+            fn step(&mut self, t: SimTime, msgs: &Vec<Msg>) -> Result<$output, NodeError> {
+                match self.0.step_msg(t, msgs)? {
                     Msg::$variant(m) => Ok(m),
                     _ => Err(NodeError::new(
                         $name,
@@ -719,6 +752,13 @@ macro_rules! role {
                         "the FMU gave another node's message",
                     )),
                 }
+            }
+        }
+
+        impl unrep_sim::ships::ShipNode for $ty {
+            fn input(&self, msgs: &[Msg], input: &mut Vec<Msg>) {
+                input.clear();
+                input.extend_from_slice(msgs);
             }
         }
 
@@ -740,41 +780,15 @@ macro_rules! role {
     };
 }
 
-role!(
-    FmuPlant,
-    "plant",
-    unrep_plant::PlantInput,
-    unrep_msgs::ShipState,
-    Plant,
-    |prev, i| {
-        prev.controller = i.command;
-        prev.disturbance = i.disturbance;
-    }
-);
+role!(FmuPlant, "plant", unrep_msgs::ShipState, Plant);
 role!(
     FmuDisturbance,
     "disturbance",
-    unrep_msgs::ShipState,
     unrep_msgs::Disturbance,
-    Disturbance,
-    |prev, i| prev.plant = *i
+    Disturbance
 );
-role!(
-    FmuSensor,
-    "sensor",
-    unrep_msgs::ShipState,
-    unrep_msgs::Measurement,
-    Sensor,
-    |prev, i| prev.plant = *i
-);
-role!(
-    FmuController,
-    "controller",
-    unrep_msgs::Measurement,
-    unrep_msgs::Command,
-    Controller,
-    |prev, i| prev.sensor = *i
-);
+role!(FmuSensor, "sensor", unrep_msgs::Measurement, Sensor);
+role!(FmuController, "controller", unrep_msgs::Command, Controller);
 
 #[cfg(test)]
 mod tests {
@@ -834,7 +848,7 @@ mod tests {
         ]
         .into_iter()
         .collect();
-        let (inputs, outputs) = map_variables("controller", &d, &names);
+        let (inputs, outputs) = map_variables("controller", &["sensor"], &d, &names);
         let pairs = |m: &[Mapped]| {
             m.iter()
                 .map(|v| (v.vr, v.node, v.field))

@@ -111,11 +111,19 @@ pub fn uri_path(uri: &str) -> Option<std::path::PathBuf> {
 }
 
 /// What `unrep fmu export` writes into resources/fmu.json.
-#[derive(serde::Deserialize)]
 struct Resources {
     node: String,
     guid: String,
     scenario: unrep_msgs::ResolvedScenario,
+}
+
+/// resources/fmu.json as written (its scenario read as a log's is, so an
+/// FMU exported before every run was a list of ships loads too).
+#[derive(serde::Deserialize)]
+struct Written {
+    node: String,
+    guid: String,
+    scenario: serde_json::Value,
 }
 
 unsafe fn str_of<'a>(p: *const c_char) -> &'a str {
@@ -135,8 +143,13 @@ fn load(resource_uri: &str, guid: &str) -> Result<Resources, String> {
         .ok_or_else(|| format!("fmuResourceLocation `{resource_uri}` is not a file: URI"))?;
     let file = dir.join("fmu.json");
     let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
-    let r: Resources =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?;
+    let bad = |e: serde_json::Error| format!("{}: {e}", file.display());
+    let w: Written = serde_json::from_str(&text).map_err(bad)?;
+    let r = Resources {
+        node: w.node,
+        guid: w.guid,
+        scenario: unrep_msgs::ResolvedScenario::from_log(&w.scenario.to_string()).map_err(bad)?,
+    };
     if r.guid != guid {
         return Err(format!(
             "GUID {guid} given, but {} holds {}",

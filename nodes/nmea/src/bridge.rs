@@ -108,15 +108,13 @@ pub struct Bridge {
     held: Held,
     /// The client holding the helm.
     helm: Option<Client>,
-    /// The two-ship run's supply ship as an AIS target (from its track).
-    supply: Target,
     ais_every_steps: u64,
     static_every_steps: u64,
     silent_reported: bool,
     pub stats: Stats,
-    /// A group's other ships (docs/group.md), AIS targets from their own
-    /// plant states; empty in a two-ship run, whose supply ship is one
-    /// from its track.
+    /// Every other ship of the run as an AIS target: from its plant's
+    /// states ([`Bridge::on_target`]), or from its track with the own
+    /// ship's states for a ship held on one.
     targets: Vec<Target>,
 }
 
@@ -143,17 +141,21 @@ fn supply_static(n: &Nmea, h: &unrep_msgs::config::SupplyPrincipal, name: String
 
 /// A ship as an AIS target: its static data and their sequence number.
 struct Target {
-    ship: String,
+    /// Its index in the run's ships.
+    ship: usize,
     ais_static: Static,
     static_seq: u8,
+    /// Held on its track: it reports with the own ship's states.
+    on_track: bool,
 }
 
 impl Target {
-    fn new(ship: &str, ais_static: Static) -> Target {
+    fn new(ship: usize, ais_static: Static, on_track: bool) -> Target {
         Target {
-            ship: ship.to_string(),
+            ship,
             ais_static,
             static_seq: 0,
+            on_track,
         }
     }
 
@@ -193,43 +195,78 @@ impl Target {
 }
 
 impl Bridge {
-    /// The bridge of a group's ship `[nmea] ship` (docs/group.md): its own
-    /// sentences from its view of the group, every other ship an AIS target.
-    fn for_group(s: &ResolvedScenario) -> Bridge {
+    /// The bridge of the run's ship `[nmea] ship` (the two-ship form's
+    /// receiving ship, or a group's first receiver by default): its own
+    /// sentences from its view of the run, every other ship an AIS target.
+    /// The control ship has `[nmea]`'s identity (`supply_mmsi`, call sign,
+    /// IMO number, destination); ship i of a group `supply_mmsi + i + 1`,
+    /// named after the ship (the two-ship form's supply ship after its hull).
+    pub fn new(s: &ResolvedScenario) -> Bridge {
         let own = s
             .nmea_ship()
-            .expect("validated: a group with [nmea] has its ship");
-        let mut b = Bridge::new(&s.ship_view(own));
+            .expect("validated: a run with [nmea] has a ship it speaks for");
+        let view = s.ship_view(own);
+        let n = s.scenario.nmea.clone().unwrap_or_default();
+        let clock = s.clock();
+        let steps_of = |period_s: f64| clock.steps_in(period_s).max(1);
+        let schedule = NMEA_SENTENCES
+            .iter()
+            .map(|(k, default)| {
+                let hz = n.rates_hz.get(*k).copied().unwrap_or(*default);
+                (*k, if hz > 0.0 { steps_of(1.0 / hz) } else { 0 })
+            })
+            .collect();
         let control = s.control_index();
-        let n = &b.n;
-        b.targets = s
+        let targets = s
             .ships
             .iter()
             .enumerate()
             .filter(|(j, _)| *j != own)
             .map(|(j, ship)| {
-                let h = unrep_msgs::config::SupplyHull::from(&ship.hull).principal;
-                let mut st = supply_static(n, &h, ais_name(ship.name()));
+                let name = match s.form {
+                    unrep_msgs::config::Form::TwoShip => ais_name(&ship.outline.name),
+                    unrep_msgs::config::Form::Group => ais_name(ship.name()),
+                };
+                let mut st = supply_static(&n, &ship.outline.principal, name);
                 if j != control {
                     st.mmsi = n.supply_mmsi + j as u32 + 1;
                     st.imo = 0;
                     st.call_sign = String::new();
                 }
-                Target::new(ship.name(), st)
+                Target::new(j, st, ship.kinematic)
             })
             .collect();
-        b
+        Bridge {
+            ais_every_steps: steps_of(ais::reporting_interval_s(s.scenario.supply.speed_kn)),
+            static_every_steps: steps_of(ais::STATIC_INTERVAL_S),
+            geo: Geo::of(s),
+            talkers: Talkers::of(&n),
+            schedule,
+            steering: view.scenario.controller == "nmea",
+            command: None,
+            held: Held::default(),
+            helm: None,
+            silent_reported: false,
+            stats: Stats::default(),
+            targets,
+            n,
+            s: view,
+        }
     }
 
-    /// The AIS reports of the group's ship `ship` due at its plant state
-    /// `st`: a position report (type 1) at M.1371's interval for the
-    /// replenishment speed, its static data (type 5) at the start and every
-    /// 6 minutes. Nothing for a ship that is not a target.
-    pub fn on_target(&mut self, ship: &str, st: &ShipState) -> Vec<String> {
+    /// The AIS reports of ship `ship` due at its plant state `st`: a
+    /// position report (type 1) at M.1371's interval for the replenishment
+    /// speed, its static data (type 5) at the start and every 6 minutes.
+    /// Nothing for a ship that is not a target of this bridge.
+    pub fn on_target(&mut self, ship: usize, st: &ShipState) -> Vec<String> {
         let k = st.time.step;
         let o = self.own_ship(st);
         let (every, static_every) = (self.ais_every_steps, self.static_every_steps);
-        let Some(t) = self.targets.iter_mut().find(|t| t.ship == ship) else {
+        let Some(t) = self
+            .targets
+            .iter_mut()
+            .find(|t| t.ship == ship && !t.on_track)
+        else {
             return vec![];
         };
         let mut out = vec![];
@@ -249,41 +286,23 @@ impl Bridge {
         out
     }
 
-    pub fn new(s: &ResolvedScenario) -> Bridge {
-        if s.is_group() {
-            return Bridge::for_group(s);
+    /// The AIS reports due at the own ship's step of a target on its track.
+    fn track_reports(&mut self, st: &ShipState) -> Vec<String> {
+        let k = st.time.step;
+        let mut out = vec![];
+        for i in 0..self.targets.len() {
+            if !self.targets[i].on_track {
+                continue;
+            }
+            if k.is_multiple_of(self.ais_every_steps) {
+                out.push(self.track_position(i, st));
+            }
+            if k.is_multiple_of(self.static_every_steps) {
+                out.extend(self.targets[i].static_report());
+            }
         }
-        let n = s.scenario.nmea.clone().unwrap_or_default();
-        let clock = s.clock();
-        let steps_of = |period_s: f64| clock.steps_in(period_s).max(1);
-        let schedule = NMEA_SENTENCES
-            .iter()
-            .map(|(k, default)| {
-                let hz = n.rates_hz.get(*k).copied().unwrap_or(*default);
-                (*k, if hz > 0.0 { steps_of(1.0 / hz) } else { 0 })
-            })
-            .collect();
-        let name = ais_name(&s.supply_hull.name);
-        Bridge {
-            supply: Target::new(
-                &s.supply_hull.name,
-                supply_static(&n, &s.supply_hull.principal, name),
-            ),
-            ais_every_steps: steps_of(ais::reporting_interval_s(s.scenario.supply.speed_kn)),
-            static_every_steps: steps_of(ais::STATIC_INTERVAL_S),
-            geo: Geo::of(s),
-            talkers: Talkers::of(&n),
-            schedule,
-            steering: s.scenario.controller == "nmea",
-            command: None,
-            held: Held::default(),
-            helm: None,
-            silent_reported: false,
-            stats: Stats::default(),
-            targets: vec![],
-            n,
-            s: s.clone(),
-        }
+        *self.stats.sent.entry("VDM".into()).or_default() += out.len() as u64;
+        out
     }
 
     /// The orders in force.
@@ -349,16 +368,7 @@ impl Bridge {
             *self.stats.sent.entry(kind.into()).or_default() += 1;
             out.push(line);
         }
-        // A group's AIS targets report from their own states (on_target).
-        let group = !self.targets.is_empty();
-        if !group && k.is_multiple_of(self.ais_every_steps) {
-            out.push(self.supply_position(st));
-            *self.stats.sent.entry("VDM".into()).or_default() += 1;
-        }
-        if !group && k.is_multiple_of(self.static_every_steps) {
-            out.extend(self.supply.static_report());
-            *self.stats.sent.entry("VDM".into()).or_default() += 2;
-        }
+        out.extend(self.track_reports(st));
         if self.steering
             && !self.silent_reported
             && silent(
@@ -401,12 +411,12 @@ impl Bridge {
         }
     }
 
-    /// The supply ship's position report at the plant's time.
-    fn supply_position(&self, st: &ShipState) -> String {
+    /// Target `i`'s position report on its track at the own ship's time.
+    fn track_position(&self, i: usize, st: &ShipState) -> String {
         let t_s = st.time.t_s();
         let (n, e) = geometry::supply_position_ft(&self.s, t_s);
         let sup = &self.s.scenario.supply;
-        self.supply.position_report(
+        self.targets[i].position_report(
             self.geo.lat_lon_deg(n, e),
             (sup.speed_kn, sup.course_deg),
             sup.course_deg,
@@ -526,8 +536,7 @@ mod tests {
         let mut s =
             unrep_msgs::config::load_scenario(&dir.join("unrep-calm.toml"), None, None).unwrap();
         s.scenario.nmea = Some(Nmea::default());
-        s.scenario.controller = controller.into();
-        s
+        s.with_controller(controller)
     }
 
     fn client(port: u16) -> Client {

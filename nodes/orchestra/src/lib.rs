@@ -4,8 +4,9 @@
 //!   (joining, running, holding for a partition, stopping, finished,
 //!   failed) and the tokio driver around it spawns the processes and moves
 //!   events and actions;
-//! - [`node_host`]: a compute node as a process ([`node_host::NodeCore`]
-//!   steps it, the host loop moves its inputs and outputs);
+//! - [`node_host`]: a compute node as a process ([`node_core::NodeCore`]
+//!   steps it, the host loop moves its inputs and outputs); [`join`]: how
+//!   every process joins its run;
 //! - [`recorder_host`]: the recorder as a process ([`recorder_host::Recording`]
 //!   decides what goes into the log);
 //! - [`nmea_host`]: the NMEA 0183 / AIS bridge as a process (devices in and out);
@@ -20,9 +21,11 @@
 //! (`unrep-sim`) and the node models; nothing below depends on it.
 
 pub mod children;
+pub mod join;
 pub mod launcher;
 pub mod logging;
 pub mod nmea_host;
+pub mod node_core;
 pub mod node_host;
 pub mod recorder_host;
 pub mod replay;

@@ -15,7 +15,7 @@
 //! A client that floods is cut to [`FLOOD_LINES_PER_S`] lines a second, the
 //! rest counted and dropped unread.
 
-use crate::node_host::{wait_members, wait_start};
+use crate::join::{wait_members, wait_start};
 use anyhow::{anyhow, Context};
 use std::collections::VecDeque;
 use std::io::{Read, Write};
@@ -534,9 +534,10 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, stats: Option<&PathBuf>) -> an
 /// The bridge with its sockets, its traffic on the way to the recorder and
 /// the latest simulated time it has seen.
 struct Bridging<'a> {
-    /// A group: the ship the bridge speaks for (its `<ship>.plant` and
-    /// `<ship>.controller`); every other ship's plant is an AIS target.
-    own: Option<String>,
+    s: unrep_msgs::ResolvedScenario,
+    /// The ship the bridge speaks for (its plant and controller); every
+    /// other ship's plant is an AIS target.
+    own: Option<usize>,
     bridge: Bridge,
     io: Io,
     rx: Receiver<In>,
@@ -554,7 +555,8 @@ impl<'a> Bridging<'a> {
         held_port: zenoh::pubsub::Publisher<'a>,
     ) -> Bridging<'a> {
         Bridging {
-            own: s.nmea_ship().map(|i| s.ships[i].name().to_string()),
+            s: s.clone(),
+            own: s.nmea_ship(),
             bridge: Bridge::new(s),
             io,
             rx,
@@ -570,9 +572,12 @@ impl<'a> Bridging<'a> {
 
     /// An output of the run: the plant's makes the sentences due at its step.
     fn feed(&mut self, node: &str, bytes: &[u8]) {
-        let ship = unrep_msgs::flow::ship_of(node);
+        let Some(ship) = unrep_msgs::flow::ship_of_node(&self.s, node) else {
+            return;
+        };
         let kind = unrep_msgs::flow::kind_of(node);
-        if let Some(target) = ship.filter(|s| Some(*s) != self.own.as_deref()) {
+        if Some(ship) != self.own {
+            let target = ship;
             if kind == "plant" {
                 if let Ok(st) = serde_json::from_slice::<ShipState>(bytes) {
                     let lines = self.bridge.on_target(target, &st);
@@ -583,9 +588,6 @@ impl<'a> Bridging<'a> {
                     self.io.broadcast(&lines);
                 }
             }
-            return;
-        }
-        if ship.is_none() && self.own.is_some() {
             return;
         }
         match kind {

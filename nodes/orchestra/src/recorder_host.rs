@@ -7,7 +7,7 @@
 //! transport (its tests feed it scripted outputs); the loop in [`run`]
 //! feeds it zenoh's events.
 
-use crate::node_host::{wait_members, wait_start};
+use crate::join::{wait_members, wait_start};
 use crate::store::{log_reject, Seen, Store};
 use anyhow::Context;
 use std::collections::BTreeMap;
@@ -15,22 +15,21 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 use unrep_bus::{Conn, Event, Members, ProcState, COORDINATOR as LAUNCHER, REFETCH_AFTER, SILENCE};
 use unrep_msgs::control::{Failed, NodeSnapshot, Start, Stop, RECORDER, SNAP_CHECKPOINT};
-use unrep_msgs::flow::{outputs_upto, period_of, Msg};
-use unrep_msgs::ShipState;
-use unrep_msgs::{geometry, ResolvedScenario, NODE_NAMES};
+use unrep_msgs::flow::{node_names, outputs_upto, period_of, ship_of_node, Msg};
+use unrep_msgs::ResolvedScenario;
 use unrep_recorder::live::Live;
-use unrep_recorder::scene::Scene;
-use unrep_recorder::{location_fix_json, McapLog, Topic};
+use unrep_recorder::{McapLog, RunLog, Topic};
 use zenoh::Wait;
 
-/// A run's log as it is written: every node output once, both ships' map
-/// fixes with every plant state, and the control events.
+/// A run's log as it is written: every node output once (with every
+/// ship's map fix and the 3D scene, [`RunLog`]), and the control events.
 pub struct Recording {
     s: ResolvedScenario,
-    /// The compute nodes, in hash order ([`unrep_msgs::flow::node_names`]).
+    /// The compute nodes, in hash order ([`unrep_msgs::flow::node_names`]),
+    /// and the ship of each.
     nodes: Vec<&'static str>,
-    log: McapLog,
-    scene: Scene,
+    ship_of: Vec<usize>,
+    log: RunLog,
     store: Store,
     /// Every output taken, so one that arrives twice (asked for again) is written once.
     seen: Seen,
@@ -38,9 +37,7 @@ pub struct Recording {
     /// written in step order although the nodes' batches arrive one node
     /// at a time. A step is written once every node's outputs before it
     /// have arrived (or at the stop).
-    pending: BTreeMap<(u64, usize), (&'static str, Msg, Vec<u8>)>,
-    /// A group's log: each ship's map fix with its plant state, no 3D scene.
-    group: bool,
+    pending: BTreeMap<(u64, usize), (Msg, Vec<u8>)>,
     pub written: u64,
     /// How many node outputs the run makes (fewer when it ends early).
     pub expected: u64,
@@ -56,7 +53,8 @@ pub struct Recording {
     /// Snapshots written, and those after the last step or the stop.
     pub snapshots: u64,
     finals: u64,
-    geo: unrep_msgs::geo::Geo,
+    /// The key of the ship the NMEA bridge speaks for: its channels'.
+    nmea_key: &'static str,
     /// The run has an NMEA bridge whose last traffic has not come yet: it
     /// ends its traffic with an empty batch after the stop
     /// (docs/protocol.md, "NMEA"), and the log waits for it.
@@ -72,32 +70,15 @@ fn metadata(
     start: &Start,
     continues: Option<&Continues>,
 ) -> anyhow::Result<BTreeMap<String, String>> {
-    let s = &start.scenario;
-    Ok(BTreeMap::from([
-        ("run_id".to_string(), start.run_id.clone()),
-        ("scenario".to_string(), serde_json::to_string(&s.scenario)?),
-        (
-            "scenario_file".to_string(),
-            s.scenario_file.display().to_string(),
-        ),
-        ("scenario_text".to_string(), s.scenario_text.clone()),
-        ("profile".to_string(), s.profile().to_string()),
-        ("seed".to_string(), s.seed().to_string()),
-        ("hull_file".to_string(), s.hull_file.display().to_string()),
-        ("hull_text".to_string(), s.hull_text.clone()),
-        ("program_version".to_string(), start.program_version.clone()),
-        ("msgs_version".to_string(), start.msgs_version.to_string()),
-        ("resolved_scenario".to_string(), serde_json::to_string(s)?),
-    ])
-    .into_iter()
-    .chain(unrep_recorder::group::ship_metadata(s))
-    .chain(continues.iter().flat_map(|(parent, step)| {
-        [
-            ("parent_log".to_string(), parent.clone()),
-            ("parent_step".to_string(), step.to_string()),
-        ]
-    }))
-    .collect())
+    unrep_recorder::run_metadata(
+        &start.scenario,
+        &unrep_recorder::runlog::Writer {
+            run_id: Some(&start.run_id),
+            program_version: &start.program_version,
+            msgs_version: start.msgs_version,
+            continues: continues.cloned(),
+        },
+    )
 }
 
 impl Recording {
@@ -117,14 +98,10 @@ impl Recording {
     ) -> anyhow::Result<Recording> {
         let s = start.scenario.clone();
         let meta = metadata(start, continues.as_ref())?;
-        let mut log = if s.is_group() {
-            McapLog::create_with(mcap, meta, &Topic::of_run(&s))?
-        } else {
-            McapLog::create(mcap, meta)?
-        };
-        let nodes = unrep_msgs::flow::node_names(&s);
+        let mut log = RunLog::create(mcap, &s, meta)?;
+        let nodes = node_names(&s);
         if let Some(l) = live {
-            log = log.with_live(l);
+            log = log.with_live(l)?;
         }
         let first = continues.as_ref().map_or(0, |c| c.1);
         let before = first.checked_sub(1).map_or(0, |k| outputs_upto(&s, k));
@@ -133,10 +110,12 @@ impl Recording {
             seen.start_at(n, first.div_ceil(period_of(&s, n)) * period_of(&s, n));
         }
         let mut r = Recording {
+            ship_of: nodes
+                .iter()
+                .map(|n| ship_of_node(&s, n).expect("a ship's node"))
+                .collect(),
             nodes,
-            group: s.is_group(),
             log,
-            scene: Scene::new(&s),
             store: Store::default(),
             seen,
             pending: BTreeMap::new(),
@@ -149,7 +128,10 @@ impl Recording {
             stop: None,
             snapshots: 0,
             finals: 0,
-            geo: unrep_msgs::geo::Geo::of(&s),
+            nmea_key: unrep_recorder::topic::nmea_keys(&s)
+                .first()
+                .copied()
+                .unwrap_or(""),
             nmea_pending: start.members.iter().any(|m| m == crate::nmea_host::NMEA),
             s,
         };
@@ -192,8 +174,7 @@ impl Recording {
         let Some(i) = self.nodes.iter().position(|n| *n == node) else {
             return Ok(());
         };
-        self.pending
-            .insert((t.step, i), (self.nodes[i], msg, bytes.to_vec()));
+        self.pending.insert((t.step, i), (msg, bytes.to_vec()));
         self.write_ready(self.stop.is_some())
     }
 
@@ -213,22 +194,13 @@ impl Recording {
             if entry.key().0 >= upto {
                 break;
             }
-            let (node, msg, bytes) = entry.remove();
+            let ship = self.ship_of[entry.key().1];
+            let (msg, bytes) = entry.remove();
             let t = msg.time();
-            let topic = Topic::output_of(node).expect("compute node");
-            self.log.write(topic, t.step, t.t_ns, &bytes)?;
+            self.log.output(ship, &msg, &bytes)?;
             self.written += 1;
-            match (msg, unrep_msgs::flow::ship_of(node)) {
-                (Msg::Plant(p), Some(ship)) if self.group => {
-                    let fix = unrep_recorder::group::ship_fix(&self.geo, ship, &p);
-                    let ship = unrep_recorder::intern(ship);
-                    self.log.write(Topic::Fix(ship), t.step, t.t_ns, &fix)?;
-                    self.last_t_ns = self.last_t_ns.max(t.t_ns);
-                    self.last_step = self.last_step.max(t.step);
-                }
-                (Msg::Plant(p), _) => self.ship(t.step, t.t_ns, &p)?,
-                _ => {}
-            }
+            self.last_t_ns = self.last_t_ns.max(t.t_ns);
+            self.last_step = self.last_step.max(t.step);
         }
         Ok(())
     }
@@ -268,46 +240,13 @@ impl Recording {
         let dt = self.s.clock().dt_ns;
         for r in records {
             let json = serde_json::to_vec(&r)?;
-            self.log
-                .write(r.topic(), (r.t_ns / dt).max(0) as u64, r.t_ns, &json)?;
+            self.log.write(
+                r.topic(self.nmea_key),
+                (r.t_ns / dt).max(0) as u64,
+                r.t_ns,
+                &json,
+            )?;
         }
-        Ok(())
-    }
-
-    /// What goes with every plant state: both ships' map fixes, the 3D
-    /// scene's transforms and, at their rates, its scene updates.
-    fn ship(&mut self, step: u64, t_ns: i64, p: &ShipState) -> anyhow::Result<()> {
-        let s = &self.s;
-        let t_s = p.time.t_s();
-        let fix = location_fix_json(
-            &self.geo,
-            t_ns,
-            "receiver",
-            p.x_north_ft,
-            p.y_east_ft,
-            p.heading_rad,
-        );
-        self.log.write(Topic::ReceiverFix, step, t_ns, &fix)?;
-        let (sn, se) = geometry::supply_position_ft(s, t_s);
-        let course = s.scenario.supply.course_deg.to_radians();
-        let fix = location_fix_json(&self.geo, t_ns, "supply", sn, se, course);
-        self.log.write(Topic::SupplyFix, step, t_ns, &fix)?;
-        let (supply, receiver) = self.scene.poses(s, t_s, p);
-        if self.scene.tf_due(t_ns) {
-            for tf in self.scene.transforms_json(t_ns, supply, receiver) {
-                self.log.write(Topic::Transforms, step, t_ns, &tf)?;
-            }
-        }
-        if let Some(j) = self.scene.ships_json(t_ns) {
-            self.log.write(Topic::SceneShips, step, t_ns, &j)?;
-            let st = self.scene.station_json();
-            self.log.write(Topic::Station, step, t_ns, &st)?;
-        }
-        if let Some(j) = self.scene.separation_json(t_ns, receiver) {
-            self.log.write(Topic::SceneSeparation, step, t_ns, &j)?;
-        }
-        self.last_t_ns = self.last_t_ns.max(t_ns);
-        self.last_step = self.last_step.max(step);
         Ok(())
     }
 
@@ -392,7 +331,7 @@ fn control_json(event: &str, node: &str, detail: &str, step: u64) -> Vec<u8> {
 pub fn first_unrecorded(path: &Path) -> anyhow::Result<u64> {
     let log = crate::replay::read_log(path)?;
     let s = &log.scenario;
-    Ok(NODE_NAMES
+    Ok(node_names(s)
         .iter()
         .map(|n| {
             let p = period_of(s, n);
@@ -464,13 +403,21 @@ pub fn merge_parts(dir: &Path) -> anyhow::Result<usize> {
         metadata.remove("parent_log");
         metadata.remove("parent_step");
     }
+    // Every channel any part has.
+    let mut topics = std::collections::BTreeSet::new();
+    for (buf, _, _) in &used {
+        for m in mcap::MessageStream::new(buf)? {
+            topics.extend(Topic::parse(&m?.channel.topic));
+        }
+    }
+    let topics: Vec<Topic> = topics.into_iter().collect();
     let tmp = dir.join("run.merged.mcap");
-    let mut log = McapLog::create(&tmp, metadata)?;
+    let mut log = McapLog::create(&tmp, metadata, &topics)?;
     let mut snaps = std::collections::BTreeSet::new();
     for ((buf, _, _), end) in used.iter().zip(&ends) {
         for m in mcap::MessageStream::new(buf)? {
             let m = m?;
-            let Some(t) = Topic::ALL.into_iter().find(|t| t.name() == m.channel.topic) else {
+            let Some(t) = Topic::parse(&m.channel.topic) else {
                 continue;
             };
             let step = u64::from(m.sequence);
@@ -503,9 +450,7 @@ pub fn run(
     live: Option<&str>,
     continues: Option<&Path>,
 ) -> anyhow::Result<()> {
-    let live = live
-        .map(|addr| Live::start(addr, &McapLog::live_channels()))
-        .transpose()?;
+    let live = live.map(|addr| Live::start(addr, &[])).transpose()?;
     if let Some(l) = &live {
         tracing::info!("live view on {}", l.url());
     }
@@ -636,7 +581,7 @@ fn follow(
 mod tests {
     use super::*;
     use crate::testing::bytes;
-    use unrep_msgs::StepOutputs;
+    use unrep_msgs::{StepOutputs, NODE_NAMES};
 
     fn start() -> Start {
         let mut s = crate::testing::scenario("unrep-calm", 2.0);
@@ -662,10 +607,10 @@ mod tests {
             meta.insert("parent_log".into(), "prev.mcap".into());
             meta.insert("parent_step".into(), k.to_string());
         }
-        let mut log = McapLog::create(path, meta).unwrap();
+        let mut log = McapLog::create(path, meta, &[Topic::Node("plant")]).unwrap();
         for k in steps {
             let t_ns = k as i64 * 50_000_000;
-            log.write(Topic::PlantState, k, t_ns, b"{}").unwrap();
+            log.write(Topic::Node("plant"), k, t_ns, b"{}").unwrap();
         }
         log.finish().unwrap();
     }
@@ -714,7 +659,7 @@ mod tests {
         // 41 steps at 20 Hz; the sensor at every other step: 3 x 41 + 21 outputs.
         assert_eq!(rec.expected, 3 * 41 + 21);
         let mut r = unrep_sim::InProcess::new(s).unwrap();
-        let steps: Vec<StepOutputs> = (0..=s.steps()).map(|_| *r.step().unwrap()).collect();
+        let steps: Vec<StepOutputs> = (0..=s.steps()).map(|_| r.step().unwrap()[1]).collect();
         for (k, out) in steps.iter().enumerate() {
             for n in NODE_NAMES {
                 let lost = n == "disturbance" && (k == 7 || k == 8);

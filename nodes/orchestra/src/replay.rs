@@ -11,9 +11,8 @@ use std::process::Stdio;
 use std::time::{Duration, Instant};
 use unrep_bus::{Conn, Event, Members, COORDINATOR as LAUNCHER};
 use unrep_msgs::control::{Failed, NodeSnapshot, Start, Stop, RECORDER};
-use unrep_msgs::flow::{current_step, period_of, Msg};
-use unrep_msgs::{ResolvedScenario, StepOutputs, NODE_NAMES};
-use unrep_sim::InProcess;
+use unrep_msgs::flow::{current_step, kind_of, node_names, period_of, ship_of_node, Msg};
+use unrep_msgs::{ResolvedScenario, StepOutputs};
 use zenoh::Wait;
 
 /// A run log read back: its scenario, every node output by (node, step)
@@ -32,19 +31,6 @@ pub struct Log {
 /// killed recorder or launcher, is read as `unrep recover` would repair it).
 pub fn read_log(path: &Path) -> anyhow::Result<Log> {
     read_chain(path, 0)
-}
-
-/// [`read_log`] for what reads a two-ship log only (`replay`, `run
-/// --from`): a group's log is refused, saying so.
-pub fn read_two_ship_log(path: &Path) -> anyhow::Result<Log> {
-    let log = read_log(path)?;
-    if log.scenario.is_group() {
-        bail!(
-            "{}: the log of a replenishment group: `unrep verify`, `unrep resume` and `unrep play` read it in this release, not this command (docs/group.md)",
-            path.display()
-        );
-    }
-    Ok(log)
 }
 
 /// A run log's `unrep.run` metadata and the scenario it ran.
@@ -68,92 +54,9 @@ fn run_metadata(
     let text = meta
         .get("resolved_scenario")
         .with_context(|| format!("{}: metadata lacks resolved_scenario", path.display()))?;
-    let scenario = serde_json::from_str::<ResolvedScenario>(text)?;
+    let scenario = ResolvedScenario::from_log(text)
+        .with_context(|| format!("{}: its resolved_scenario", path.display()))?;
     Ok((meta, scenario))
-}
-
-/// `unrep verify` of a group's log (docs/group.md): the group re-run in
-/// process, every ship's every node output compared with the log's, byte
-/// for byte (one serializer wrote both).
-fn verify_group(path: &Path) -> anyhow::Result<Verdict> {
-    // With its chain: a resumed group's log holds its steps from the resume on.
-    let log = read_log(path)?;
-    let s = &log.scenario;
-    let logged: BTreeMap<(String, u64), Vec<u8>> = log
-        .outputs
-        .into_iter()
-        .map(|((n, k), (_, b))| ((n, k), b))
-        .collect();
-    let names: Vec<String> = s.ships.iter().map(|x| x.name().to_string()).collect();
-    // Each node's last logged step: a stopped run's nodes end at different steps.
-    let mut latest: BTreeMap<&str, u64> = BTreeMap::new();
-    for (n, k) in logged.keys() {
-        latest.insert(n, *k);
-    }
-    let mut seen = 0usize;
-    let mut diverged = None;
-    let mut steps = s.steps() + 1;
-    let mut ended = false;
-    unrep_sim::group::run_group_observed(s, |k, out| {
-        if diverged.is_some() || ended {
-            return;
-        }
-        // Counted once the whole step is compared (a log ending within it counts none of it).
-        let mut this_step = 0;
-        for (ship, o) in names.iter().zip(out) {
-            for node in NODE_NAMES
-                .iter()
-                .filter(|n| k.is_multiple_of(period_of(s, n)))
-            {
-                let name = unrep_msgs::flow::group_node(ship, node).to_string();
-                let bytes = Msg::of(node, o).expect("compute node").encode();
-                let ends = latest.get(name.as_str()).is_none_or(|l| *l < k);
-                match logged.get(&(name, k)) {
-                    Some(b) if *b == bytes => this_step += 1,
-                    // The log ends within step k (a stopped run): what is in it before is compared.
-                    None if ends => {
-                        steps = k;
-                        ended = true;
-                        return;
-                    }
-                    other => {
-                        diverged = Some(Divergence {
-                            step: k,
-                            t_s: s.clock().at(k).t_s(),
-                            topic: unrep_recorder::group::topic(ship, node),
-                            field: "(message)".into(),
-                            logged: other.map_or("(none)".into(), |b| {
-                                String::from_utf8_lossy(b).into_owned()
-                            }),
-                            rerun: String::from_utf8_lossy(&bytes).into_owned(),
-                        });
-                        return;
-                    }
-                }
-            }
-        }
-        seen += this_step;
-    })
-    .map_err(|e| anyhow!("{}: the re-run failed: {e}", path.display()))?;
-    if let Some(d) = diverged {
-        return Ok(Verdict::Diverged(d));
-    }
-    let in_log = logged.keys().filter(|(_, k)| *k < steps).count();
-    if seen != in_log {
-        return Ok(Verdict::Diverged(Divergence {
-            step: s.steps(),
-            t_s: s.clock().at(s.steps()).t_s(),
-            topic: "(log)".into(),
-            field: "(message)".into(),
-            logged: format!("{} messages more than the run makes", in_log - seen),
-            rerun: String::new(),
-        }));
-    }
-    Ok(Verdict::Identical {
-        messages: seen,
-        steps,
-        of: s.steps() + 1,
-    })
 }
 
 fn read_chain(path: &Path, depth: usize) -> anyhow::Result<Log> {
@@ -215,15 +118,24 @@ fn read_chain(path: &Path, depth: usize) -> anyhow::Result<Log> {
 }
 
 impl Log {
-    /// Every node's output current at step `k` (held outputs of slower
-    /// nodes included), if the log has them.
-    pub fn step(&self, k: u64) -> Option<StepOutputs> {
-        let mut out = StepOutputs::default();
-        for n in NODE_NAMES {
-            let st = current_step(k, period_of(&self.scenario, n));
-            self.outputs.get(&(n.to_string(), st))?.0.place(&mut out);
+    /// Every ship's outputs current at step `k` (held outputs of slower
+    /// nodes included), in the run's order, if the log has them; a ship on
+    /// its track with its state as its plant's.
+    pub fn step(&self, k: u64) -> Option<Vec<StepOutputs>> {
+        let s = &self.scenario;
+        let mut outs = vec![StepOutputs::default(); s.ships.len()];
+        for n in node_names(s) {
+            let st = current_step(k, period_of(s, n));
+            let i = ship_of_node(s, n).expect("a ship's node");
+            self.outputs
+                .get(&(n.to_string(), st))?
+                .0
+                .place(&mut outs[i]);
         }
-        Some(out)
+        if let Some(t) = unrep_sim::ships::control_track(s) {
+            outs[s.control_index()].plant = t.state(s.clock().at(k));
+        }
+        Some(outs)
     }
 }
 
@@ -274,7 +186,7 @@ pub enum Verdict {
 /// Where `mine` (the re-run's output of `node` at step `k`) first differs
 /// from the log, if anywhere.
 pub fn compare(log: &Log, node: &str, k: u64, mine: &Msg) -> Option<Divergence> {
-    let topic = unrep_recorder::Topic::for_node(node)?.name().to_string();
+    let topic = unrep_recorder::Topic::output_of(node)?.name().to_string();
     let div = |field: &str, logged: String, rerun: String| Divergence {
         step: k,
         t_s: log.scenario.clock().at(k).t_s(),
@@ -297,49 +209,67 @@ pub fn compare(log: &Log, node: &str, k: u64, mine: &Msg) -> Option<Divergence> 
         .map(|((name, a), (_, b))| div(name, format!("{a:?}"), format!("{b:?}")))
 }
 
-/// Re-runs the log's scenario in process and compares every message, bit
-/// for bit. A log that ends early (the run was stopped, or ended at a
-/// collision) is compared up to its last complete step.
+/// Re-runs the log's scenario in process and compares every message of
+/// every ship, bit for bit. A log that ends early (the run was stopped, or
+/// ended at a collision) is compared up to where each node's output ends;
+/// a log that continues another is read with its chain.
 pub fn verify(path: &Path) -> anyhow::Result<Verdict> {
-    let buf = read_mcap(path)?;
-    let (_, scenario) = run_metadata(&buf, path)?;
-    if scenario.is_group() {
-        return verify_group(path);
-    }
     let log = read_log(path)?;
     let s = &log.scenario;
-    let mut r = InProcess::new(s).map_err(|e| anyhow!("cannot re-run: {e}"))?;
-    let latest = log.outputs.keys().map(|(_, k)| *k).max().unwrap_or(0);
-    let mut seen = 0;
-    let mut steps = s.steps() + 1;
-    'steps: for k in 0..=s.steps() {
-        let out = *r.step().map_err(|e| anyhow!("re-run failed: {e}"))?;
-        for node in NODE_NAMES {
+    let nodes: Vec<(&'static str, usize)> = node_names(s)
+        .into_iter()
+        .map(|n| (n, ship_of_node(s, n).expect("a ship's node")))
+        .collect();
+    // Each node's last logged step: a stopped run's nodes end at different steps.
+    let mut latest: BTreeMap<&str, u64> = BTreeMap::new();
+    for (n, k) in log.outputs.keys() {
+        latest.insert(n, *k);
+    }
+    let (mut seen, mut steps, mut ended) = (0usize, s.steps() + 1, false);
+    let mut diverged = None;
+    unrep_sim::run_observed(s, |k, out| {
+        if diverged.is_some() || ended {
+            return;
+        }
+        // Counted once the whole step is compared (a log ending within it counts none of it).
+        let mut this_step = 0;
+        for &(node, ship) in &nodes {
             if !k.is_multiple_of(period_of(s, node)) {
                 continue;
             }
-            let mine = Msg::of(node, &out).expect("compute node");
-            if let Some(d) = compare(&log, node, k, &mine) {
-                let ends = d.field == "(message)" && k >= latest;
-                if !ends {
-                    return Ok(Verdict::Diverged(d));
+            let mine = Msg::of(kind_of(node), &out[ship]).expect("compute node");
+            match compare(&log, node, k, &mine) {
+                None => this_step += 1,
+                // The log ends within step k (a stopped run): what is in it before is compared.
+                Some(d) if d.field == "(message)" && latest.get(node).is_none_or(|l| *l < k) => {
+                    steps = k;
+                    ended = true;
+                    return;
                 }
-                // The log ends within step k: what is in it before is compared.
-                steps = k;
-                break 'steps;
+                Some(d) => {
+                    diverged = Some(d);
+                    return;
+                }
             }
-            seen += 1;
         }
+        seen += this_step;
+    })
+    .map_err(|e| anyhow!("{}: the re-run failed: {e}", path.display()))?;
+    if let Some(d) = diverged {
+        return Ok(Verdict::Diverged(d));
     }
-    let logged = log.outputs.keys().filter(|(_, k)| *k < steps).count();
-    if seen != logged {
-        let extra = logged - seen;
+    let in_log = log.outputs.keys().filter(|(_, k)| *k < steps).count();
+    if seen != in_log {
         return Ok(Verdict::Diverged(Divergence {
-            step: s.steps(),
-            t_s: s.clock().at(s.steps()).t_s(),
+            step: steps.saturating_sub(1),
+            t_s: s.clock().at(steps.saturating_sub(1)).t_s(),
             topic: "(log)".into(),
             field: "(message)".into(),
-            logged: format!("{extra} messages more than the run makes"),
+            logged: format!(
+                "{} messages of the steps up to {} that the run does not make",
+                in_log.abs_diff(seen),
+                steps.saturating_sub(1)
+            ),
             rerun: String::new(),
         }));
     }
@@ -431,14 +361,14 @@ impl<'a> Stage<'a> {
         // The replayed nodes join under their own names, so the live node sees a full run.
         let host = unrep_bus::host_name();
         let (mut tokens, mut histories, mut pubs) = (vec![], vec![], BTreeMap::new());
-        for n in NODE_NAMES.iter().filter(|n| **n != live) {
+        for n in node_names(&s).into_iter().filter(|n| *n != live) {
             let key = conn.keys.alive(n, std::process::id(), &host);
             tokens.push(unrep_bus::z(
                 conn.session.liveliness().declare_token(key).wait(),
             )?);
             histories.push(serve_history(&conn, n, log)?);
             pubs.insert(
-                *n,
+                n,
                 conn.lockstep_publisher(&conn.keys.out(n), Duration::ZERO)?,
             );
         }
@@ -479,7 +409,7 @@ impl<'a> Stage<'a> {
 
     /// Waits for every member, then starts the replay.
     fn start(&self, step_timeout: Duration) -> anyhow::Result<Members> {
-        let members: Vec<String> = NODE_NAMES
+        let members: Vec<String> = node_names(&self.s)
             .iter()
             .map(|n| n.to_string())
             .chain([RECORDER.to_string()])
@@ -638,17 +568,21 @@ pub fn replay(
     dir: &Path,
     step_timeout: Duration,
 ) -> anyhow::Result<ReplayReport> {
-    let log = read_two_ship_log(log_path)?;
-    let logged_controller = log.scenario.scenario.controller.clone();
+    let log = read_log(log_path)?;
     let mut s = log.scenario.clone();
-    if !NODE_NAMES.contains(&live) {
-        bail!("--live: unknown node `{live}` (plant, disturbance, sensor, controller)");
-    }
+    let Some(ship) = ship_of_node(&s, live) else {
+        bail!(
+            "--live: the log's run has no node `{live}` (its nodes: {})",
+            node_names(&s).join(", ")
+        );
+    };
+    let logged_controller = s.ships[ship].controller.clone();
+    let is_controller = kind_of(live) == "controller";
     if let Some(c) = controller {
-        if live != "controller" {
-            bail!("--live {live}={c}: only the controller has variants");
+        if !is_controller {
+            bail!("--live {live}={c}: only a controller has variants");
         }
-        s.scenario.controller = c.to_string();
+        s = s.with_ship_controller(ship, c);
     }
     let stage = Stage::new(&log, s.clone(), live, dir)?;
     let result = (|| -> anyhow::Result<ReplayReport> {
@@ -659,15 +593,13 @@ pub fn replay(
         Ok(ReplayReport {
             log: log_path.to_path_buf(),
             live_node: live.to_string(),
-            live_controller: (live == "controller").then(|| s.scenario.controller.clone()),
+            live_controller: is_controller.then(|| s.ships[ship].controller.clone()),
             logged_controller,
             steps: s.steps() + 1,
             compared_messages: compared,
             identical: fields.values().all(|f| f.first_diff_step.is_none()),
             fields,
-            note:
-                "open loop: the logged plant, disturbance and sensor do not react to the live node"
-                    .into(),
+            note: "open loop: the logged nodes do not react to the live node".into(),
         })
     })();
     stage.stop(&result);

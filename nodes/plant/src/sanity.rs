@@ -92,21 +92,25 @@ pub fn check(s: &ResolvedScenario) -> Result<(), ConfigError> {
     Ok(())
 }
 
-/// A group's ships (docs/group.md): each receiver and the lifeguard
-/// against the control ship as [`check`] has it (its view), and every two
-/// of them at their starts and stations. Errors name the ship's table.
-pub fn check_group(s: &ResolvedScenario) -> Result<(), ConfigError> {
+/// A run's ships: each receiver and the lifeguard against the control
+/// ship as [`check`] has it (its view), and every two of them at their
+/// starts and stations. Errors name the ship's table (`ship[i]`) in the
+/// `[[ship]]` form, the two-ship form's own fields in it.
+pub fn check_ships(s: &ResolvedScenario) -> Result<(), ConfigError> {
     let control = s.control_index();
     let others: Vec<usize> = (0..s.ships.len()).filter(|&i| i != control).collect();
     for &i in &others {
-        check(&s.ship_view(i)).map_err(|e| in_ship(e, i, &s.ships[i].spec.name))?;
+        check(&s.ship_view(i)).map_err(|e| match s.form {
+            unrep_msgs::config::Form::Group => in_ship(e, i, &s.ships[i].spec.name),
+            unrep_msgs::config::Form::TwoShip => e,
+        })?;
     }
     for (n, &a) in others.iter().enumerate() {
         for &b in &others[n + 1..] {
             let (sa, sb) = (&s.ships[a].spec, &s.ships[b].spec);
             let clearance = Clearance::new(
-                &HullForm::receiver(&s.ships[a].hull),
-                &HullForm::supply(&unrep_msgs::config::SupplyHull::from(&s.ships[b].hull)),
+                &HullForm::receiver(s.ships[a].plant_hull()),
+                &HullForm::supply(&s.ships[b].outline),
             );
             let at = |p: Option<(f64, f64)>, q: Option<(f64, f64)>| {
                 p.zip(q)

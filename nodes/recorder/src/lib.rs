@@ -5,8 +5,8 @@
 //! type (schemars). `log_time` and `publish_time` are the simulated time in
 //! ns; `sequence` is the step index. A metadata record `unrep.run` carries
 //! the resolved scenario, profile, seed, hull file and program version.
-//! Two `foxglove.LocationFix` channels put both ships on Foxglove's map,
-//! through the run's WGS-84 placement (`unrep_msgs::geo`, the scenario's
+//! A `foxglove.LocationFix` channel per ship puts every hull on Foxglove's
+//! map, through the run's WGS-84 placement (`unrep_msgs::geo`, the scenario's
 //! `[geo]` table), the same positions the NMEA bridge sends.
 //!
 //! The writer finishes a chunk and hands it to the OS every 2 simulated
@@ -24,203 +24,19 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
-use unrep_msgs::{Command, Disturbance, Measurement, ShipState};
 
-pub mod group;
 pub mod live;
+pub mod runlog;
 pub mod scene;
+pub mod topic;
+
+pub use runlog::{run_metadata, RunLog};
+pub use topic::{Topic, CHANNEL_SCHEMA};
 
 pub use unrep_msgs::flow::intern;
 pub use unrep_msgs::geo::M_PER_FT;
 /// Simulated time between flushes [ns].
 pub const FLUSH_EVERY_NS: u64 = 2_000_000_000;
-
-/// Channels of a run log.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Topic {
-    PlantState,
-    Disturbance,
-    Measurement,
-    Command,
-    ReceiverFix,
-    SupplyFix,
-    Control,
-    /// Both `foxglove.FrameTransform`s with every plant state.
-    Transforms,
-    /// Hull outlines and the station marker (`foxglove.SceneUpdate`).
-    SceneShips,
-    /// The separation lines (`foxglove.SceneUpdate`).
-    SceneSeparation,
-    /// The station and its band, with the hulls (`unrep.Station`).
-    Station,
-    /// The NMEA bridge's sentences to devices, from devices, and its events (`unrep.NmeaRecord`).
-    NmeaOut,
-    NmeaIn,
-    NmeaEvents,
-    /// A compute node's state snapshots (`unrep.NodeSnapshot`), every
-    /// `[checkpoint] every_s`, at the end and when the run is stopped.
-    Snapshot(&'static str),
-    /// A group's node output (`<ship>.<kind>`) on its ship's channel
-    /// (`/<ship>/plant/state`, ...: docs/group.md).
-    Node(&'static str),
-    /// A group's ship's map fix (`/<ship>/fix`).
-    Fix(&'static str),
-}
-
-impl Topic {
-    pub const ALL: [Topic; 18] = [
-        Topic::PlantState,
-        Topic::Disturbance,
-        Topic::Measurement,
-        Topic::Command,
-        Topic::ReceiverFix,
-        Topic::SupplyFix,
-        Topic::Control,
-        Topic::Transforms,
-        Topic::SceneShips,
-        Topic::SceneSeparation,
-        Topic::Station,
-        Topic::NmeaOut,
-        Topic::NmeaIn,
-        Topic::NmeaEvents,
-        Topic::Snapshot("plant"),
-        Topic::Snapshot("disturbance"),
-        Topic::Snapshot("sensor"),
-        Topic::Snapshot("controller"),
-    ];
-    /// MCAP topic name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Topic::PlantState => "/plant/state",
-            Topic::Disturbance => "/disturbance/forces",
-            Topic::Measurement => "/sensor/measurement",
-            Topic::Command => "/controller/command",
-            Topic::ReceiverFix => "/receiver/fix",
-            Topic::SupplyFix => "/supply/fix",
-            Topic::Control => "/lockstep/control",
-            Topic::Transforms => "/tf",
-            Topic::SceneShips => "/scene/ships",
-            Topic::SceneSeparation => "/scene/separation",
-            Topic::Station => "/station",
-            Topic::NmeaOut => "/nmea/out",
-            Topic::NmeaIn => "/nmea/in",
-            Topic::NmeaEvents => "/nmea/events",
-            Topic::Snapshot("plant") => "/snapshot/plant",
-            Topic::Snapshot("disturbance") => "/snapshot/disturbance",
-            Topic::Snapshot("sensor") => "/snapshot/sensor",
-            Topic::Snapshot("controller") => "/snapshot/controller",
-            Topic::Snapshot(n) => match unrep_msgs::flow::ship_of(n) {
-                Some(ship) => intern(&format!(
-                    "/{ship}/snapshot/{}",
-                    unrep_msgs::flow::kind_of(n)
-                )),
-                None => "/snapshot/other",
-            },
-            Topic::Node(n) => {
-                let (ship, kind) = (
-                    unrep_msgs::flow::ship_of(n).unwrap_or_default(),
-                    unrep_msgs::flow::kind_of(n),
-                );
-                let t = Topic::for_node(kind).map_or("/other", Topic::name);
-                intern(&format!("/{ship}{t}"))
-            }
-            Topic::Fix(ship) => intern(&format!("/{ship}/fix")),
-        }
-    }
-
-    /// The channels of a group's log: the control events, and per ship
-    /// its four node channels, its map fix and its nodes' snapshots.
-    pub fn of_group(ships: &[&str]) -> Vec<Topic> {
-        let mut v = vec![Topic::Control];
-        for ship in ships {
-            let nodes = unrep_msgs::NODE_NAMES.map(|k| unrep_msgs::flow::group_node(ship, k));
-            v.extend(nodes.map(Topic::Node));
-            v.push(Topic::Fix(intern(ship)));
-            v.extend(nodes.map(Topic::Snapshot));
-        }
-        v
-    }
-
-    /// The channel `node`'s outputs go on: the two-ship run's, or a group
-    /// node's own.
-    pub fn output_of(node: &'static str) -> Option<Topic> {
-        match unrep_msgs::flow::ship_of(node) {
-            Some(_) => Some(Topic::Node(node)),
-            None => Topic::for_node(node),
-        }
-    }
-    /// The node whose output this topic carries, if any.
-    pub fn node(self) -> Option<&'static str> {
-        match self {
-            Topic::PlantState => Some("plant"),
-            Topic::Disturbance => Some("disturbance"),
-            Topic::Measurement => Some("sensor"),
-            Topic::Command => Some("controller"),
-            Topic::Node(n) => Some(n),
-            _ => None,
-        }
-    }
-
-    /// The channels of a log of `s`: a two-ship run's, or its group's.
-    pub fn of_run(s: &unrep_msgs::ResolvedScenario) -> Vec<Topic> {
-        if s.is_group() {
-            let ships: Vec<&str> = s.ships.iter().map(|x| x.name()).collect();
-            let mut v = Topic::of_group(&ships);
-            if s.scenario.nmea.is_some() {
-                v.extend([Topic::NmeaOut, Topic::NmeaIn, Topic::NmeaEvents]);
-            }
-            v
-        } else {
-            Topic::ALL.to_vec()
-        }
-    }
-    pub fn for_node(node: &str) -> Option<Topic> {
-        Topic::ALL.into_iter().find(|t| t.node() == Some(node))
-    }
-    /// The snapshot channel of a compute node.
-    pub fn snapshot_of(node: &str) -> Option<Topic> {
-        if unrep_msgs::flow::ship_of(node).is_some() {
-            return Some(Topic::Snapshot(intern(node)));
-        }
-        Topic::ALL
-            .into_iter()
-            .find(|t| matches!(t, Topic::Snapshot(n) if *n == node))
-    }
-    /// Schema name and JSON schema of the topic's messages.
-    pub fn schema(self) -> (&'static str, String) {
-        fn of<T: schemars::JsonSchema>() -> String {
-            serde_json::to_string(&schemars::schema_for!(T)).expect("schema serialises")
-        }
-        match self {
-            Topic::PlantState => ("unrep.ShipState", of::<ShipState>()),
-            Topic::Disturbance => ("unrep.Disturbance", of::<Disturbance>()),
-            Topic::Measurement => ("unrep.Measurement", of::<Measurement>()),
-            Topic::Command => ("unrep.Command", of::<Command>()),
-            Topic::ReceiverFix | Topic::SupplyFix | Topic::Fix(_) => {
-                ("foxglove.LocationFix", LOCATION_FIX_SCHEMA.to_string())
-            }
-            Topic::Node(n) => Topic::for_node(unrep_msgs::flow::kind_of(n))
-                .map_or(("unrep.Other", "{}".to_string()), Topic::schema),
-            Topic::Control => ("unrep.Control", CONTROL_SCHEMA.to_string()),
-            Topic::Transforms => (
-                "foxglove.FrameTransform",
-                scene::FRAME_TRANSFORM_SCHEMA.to_string(),
-            ),
-            Topic::Station => ("unrep.Station", scene::STATION_SCHEMA.to_string()),
-            Topic::SceneShips | Topic::SceneSeparation => (
-                "foxglove.SceneUpdate",
-                scene::SCENE_UPDATE_SCHEMA.to_string(),
-            ),
-            Topic::NmeaOut | Topic::NmeaIn | Topic::NmeaEvents => {
-                ("unrep.NmeaRecord", of::<NmeaRecord>())
-            }
-            Topic::Snapshot(_) => (
-                "unrep.NodeSnapshot",
-                of::<unrep_msgs::control::NodeSnapshot>(),
-            ),
-        }
-    }
-}
 
 /// One sentence of the traffic, as the recorder logs it (`/nmea/out`,
 /// `/nmea/in`, `/nmea/events`).
@@ -243,12 +59,13 @@ pub struct NmeaRecord {
 }
 
 impl NmeaRecord {
-    /// The channel of the record's direction.
-    pub fn topic(&self) -> Topic {
+    /// The channel of the record's direction, for the bridge of the ship
+    /// with key `key`.
+    pub fn topic(&self, key: &'static str) -> Topic {
         match self.dir.as_str() {
-            "out" => Topic::NmeaOut,
-            "in" => Topic::NmeaIn,
-            _ => Topic::NmeaEvents,
+            "out" => Topic::NmeaOut(key),
+            "in" => Topic::NmeaIn(key),
+            _ => Topic::NmeaEvents(key),
         }
     }
 }
@@ -327,13 +144,9 @@ pub struct McapLog {
 }
 
 impl McapLog {
-    /// Creates `path` and writes the metadata record.
-    pub fn create(path: &Path, metadata: BTreeMap<String, String>) -> anyhow::Result<McapLog> {
-        McapLog::create_with(path, metadata, &Topic::ALL)
-    }
-
-    /// Creates `path` with the channels `topics` (a group's: [`Topic::of_group`]).
-    pub fn create_with(
+    /// Creates `path` with the channels `topics` ([`Topic::of_run`]) and
+    /// writes the metadata record.
+    pub fn create(
         path: &Path,
         metadata: BTreeMap<String, String>,
         topics: &[Topic],
@@ -363,25 +176,17 @@ impl McapLog {
         })
     }
 
-    /// Also sends every message written to a live Foxglove server.
-    pub fn with_live(mut self, live: live::Live) -> McapLog {
+    /// Also sends every message written to a live Foxglove server, which
+    /// serves the log's channels from now on.
+    pub fn with_live(mut self, mut live: live::Live) -> anyhow::Result<McapLog> {
+        let channels: Vec<live::ChannelSpec> = self
+            .channels
+            .keys()
+            .map(|t| live::ChannelSpec::of(*t))
+            .collect();
+        live.add_channels(&channels)?;
         self.live = Some(live);
-        self
-    }
-
-    /// The channels of a run log, as a live server serves them.
-    pub fn live_channels() -> Vec<live::ChannelSpec> {
-        Topic::ALL
-            .iter()
-            .map(|t| {
-                let (name, schema) = t.schema();
-                live::ChannelSpec {
-                    topic: t.name().to_string(),
-                    schema_name: name.to_string(),
-                    schema,
-                }
-            })
-            .collect()
+        Ok(self)
     }
 
     /// Writes one message; flushes every [`FLUSH_EVERY_NS`] of simulated time.
@@ -509,8 +314,12 @@ mod tests {
     fn a_killed_log_recovers_its_metadata_and_flushed_messages() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.mcap");
-        let mut log =
-            McapLog::create(&p, BTreeMap::from([("k".to_string(), "v".to_string())])).unwrap();
+        let mut log = McapLog::create(
+            &p,
+            BTreeMap::from([("k".to_string(), "v".to_string())]),
+            &[Topic::Control],
+        )
+        .unwrap();
         for k in 0..100u64 {
             log.write(
                 Topic::Control,

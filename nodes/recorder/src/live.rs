@@ -34,6 +34,18 @@ pub struct ChannelSpec {
     pub schema: String,
 }
 
+impl ChannelSpec {
+    /// A log's channel, as the log declares it.
+    pub fn of(t: crate::Topic) -> ChannelSpec {
+        let (name, schema) = t.schema();
+        ChannelSpec {
+            topic: t.name().to_string(),
+            schema_name: name.to_string(),
+            schema,
+        }
+    }
+}
+
 struct Sent {
     at: Instant,
     t_ns: u64,
@@ -53,7 +65,7 @@ impl ServerListener for Subscriptions {
 pub struct Live {
     server: WebSocketServerHandle,
     /// The server holds its context weakly: it lives as long as this.
-    _ctx: Arc<Context>,
+    ctx: Arc<Context>,
     index: BTreeMap<String, usize>,
     channels: Vec<(Arc<RawChannel>, Option<Sent>)>,
     /// The latest simulated time broadcast, and when.
@@ -87,9 +99,29 @@ impl Live {
             .context(&ctx)
             .start_blocking()
             .with_context(|| format!("starting the live server on {addr}"))?;
-        let (mut index, mut chans) = (BTreeMap::new(), Vec::new());
+        let addr = format!("{host}:{}", server.port());
+        let mut live = Live {
+            server,
+            ctx,
+            index: BTreeMap::new(),
+            channels: vec![],
+            time: None,
+            subscriptions,
+            addr,
+        };
+        live.add_channels(channels)?;
+        Ok(live)
+    }
+
+    /// Serves `channels` too (those it serves already are left as they are):
+    /// a recorder starts its server before it knows the run's ships.
+    pub fn add_channels(&mut self, channels: &[ChannelSpec]) -> anyhow::Result<()> {
         for c in channels {
-            let ch = ctx
+            if self.index.contains_key(&c.topic) {
+                continue;
+            }
+            let ch = self
+                .ctx
                 .channel_builder(c.topic.clone())
                 .message_encoding("json")
                 .schema(Schema::new(
@@ -99,19 +131,10 @@ impl Live {
                 ))
                 .build_raw()
                 .with_context(|| format!("live channel {}", c.topic))?;
-            index.insert(c.topic.clone(), chans.len());
-            chans.push((ch, None));
+            self.index.insert(c.topic.clone(), self.channels.len());
+            self.channels.push((ch, None));
         }
-        let addr = format!("{host}:{}", server.port());
-        Ok(Live {
-            server,
-            _ctx: ctx,
-            index,
-            channels: chans,
-            time: None,
-            subscriptions,
-            addr,
-        })
+        Ok(())
     }
 
     /// `HOST:PORT` it listens on (the real port when 0 was asked for).

@@ -1,7 +1,8 @@
 //! The 3D scene of a run, for Foxglove's 3D panel with no internet:
-//! `foxglove.FrameTransform`s world -> supply -> receiver with every plant
-//! state, and `foxglove.SceneUpdate`s with both hulls' waterline outlines,
-//! the station marker and the separation lines.
+//! `foxglove.FrameTransform`s world -> control ship -> every other ship
+//! (each frame named after its ship: `supply`, `receiver` in a two-ship
+//! run), and `foxglove.SceneUpdate`s with every hull's waterline outline,
+//! each station's marker and each ship's separation lines.
 //!
 //! Frames follow Foxglove (REP 103): `world` is east-north-up at the map's
 //! origin (the scenario's `[geo]` origin), a ship's frame is x forward, y to
@@ -14,7 +15,7 @@
 use crate::M_PER_FT;
 use serde::Serialize;
 use serde_json::json;
-use unrep_msgs::{geometry, ResolvedScenario, ShipState};
+use unrep_msgs::{ResolvedScenario, ShipState};
 use unrep_plant::hullform::HullForm;
 
 /// Simulated time between scene updates of the hulls and station [ns]
@@ -27,24 +28,45 @@ pub const SEPARATION_EVERY_NS: i64 = 500_000_000;
 /// a lockstep run's wall time on two cores (docs/performance.md).
 pub const TF_EVERY_NS: i64 = 100_000_000;
 
-/// Frame names.
+/// The world frame's name (a ship's frame is named after the ship).
 pub const WORLD: &str = "world";
-pub const SUPPLY: &str = "supply";
-pub const RECEIVER: &str = "receiver";
 
-/// What the scene draws, fixed for a run.
+/// A ship as the scene draws it.
+struct Drawn {
+    /// Its frame (its name), and its entities' ids: `<name>-hull`, and
+    /// `station`, `separation` after its key (bare for the empty key).
+    frame: &'static str,
+    key: &'static str,
+    hull_id: &'static str,
+    station_id: &'static str,
+    separation_id: &'static str,
+    outline_m: Vec<(f64, f64)>,
+    color: Color,
+    /// (longitudinal, lateral) [ft] from the control ship, for the ships
+    /// that have one.
+    station_ft: Option<(f64, f64)>,
+    /// Its station's label: `station 130 ft`, with the ship's name in a group.
+    station_label: String,
+}
+
+/// What the scene draws, fixed for a run, and when it draws it next.
 pub struct Scene {
-    receiver_outline_m: Vec<(f64, f64)>,
-    supply_outline_m: Vec<(f64, f64)>,
-    station_long_ft: f64,
-    station_lat_ft: f64,
+    ships: Vec<Drawn>,
+    control: usize,
     lat_band_ft: f64,
     long_band_ft: f64,
-    supply_course_rad: f64,
     next_ships_ns: i64,
     next_separation_ns: i64,
     next_tf_ns: i64,
 }
+
+/// The colours of the ships that are not the control ship, in order.
+const PALETTE: [(f64, f64, f64); 4] = [
+    (0.20, 0.55, 1.00),
+    (0.85, 0.25, 0.25),
+    (0.60, 0.35, 0.85),
+    (0.95, 0.75, 0.15),
+];
 
 /// A pose of a frame in its parent: translation (x, y) [m] and yaw about z [rad].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -324,38 +346,119 @@ fn update(entities: Vec<Entity>) -> Vec<u8> {
     .expect("json")
 }
 
+/// `<kind>` for the empty key, `<key>-<kind>` for another.
+fn keyed(key: &str, kind: &str) -> &'static str {
+    if key.is_empty() {
+        crate::intern(kind)
+    } else {
+        crate::intern(&format!("{key}-{kind}"))
+    }
+}
+
 impl Scene {
     pub fn new(s: &ResolvedScenario) -> Scene {
+        let control = s.control_index();
+        let mut others = 0;
+        let ships = s
+            .ships
+            .iter()
+            .enumerate()
+            .map(|(i, ship)| {
+                let (r, g, b) = if i == control {
+                    (0.65, 0.67, 0.70)
+                } else {
+                    others += 1;
+                    PALETTE[(others - 1) % PALETTE.len()]
+                };
+                let form = if i == control {
+                    HullForm::supply(&ship.outline)
+                } else {
+                    HullForm::receiver(ship.plant_hull())
+                };
+                let station = ship
+                    .spec
+                    .station
+                    .as_ref()
+                    .map(|st| (st.sep_long_ft, st.sep_lat_ft));
+                let name = crate::intern(ship.name());
+                let label = match (ship.key.is_empty(), station) {
+                    (_, None) => String::new(),
+                    (true, Some((_, lat))) => format!("station {lat:.0} ft"),
+                    (false, Some((_, lat))) => format!("{name} station {lat:.0} ft"),
+                };
+                Drawn {
+                    frame: name,
+                    key: crate::intern(&ship.key),
+                    hull_id: crate::intern(&format!("{name}-hull")),
+                    station_id: keyed(&ship.key, "station"),
+                    separation_id: keyed(&ship.key, "separation"),
+                    outline_m: outline_m(&form),
+                    color: color(r, g, b, 1.0),
+                    station_ft: station,
+                    station_label: label,
+                }
+            })
+            .collect();
         Scene {
-            receiver_outline_m: outline_m(&HullForm::receiver(&s.hull)),
-            supply_outline_m: outline_m(&HullForm::supply(&s.supply_hull)),
-            station_long_ft: s.scenario.station.sep_long_ft,
-            station_lat_ft: s.scenario.station.sep_lat_ft,
+            ships,
+            control,
             lat_band_ft: s.scenario.criteria.lat_band_ft,
             long_band_ft: s.scenario.criteria.long_band_ft,
-            supply_course_rad: s.scenario.supply.course_deg.to_radians(),
             next_ships_ns: 0,
             next_separation_ns: 0,
             next_tf_ns: 0,
         }
     }
 
-    /// The supply ship in `world` and the receiving ship in `supply` at
-    /// simulated time `t_s`, the receiver in state `st`.
-    pub fn poses(&self, s: &ResolvedScenario, t_s: f64, st: &ShipState) -> (Pose2, Pose2) {
-        let (sn, se) = geometry::supply_position_ft(s, t_s);
-        let supply = Pose2 {
-            x_m: se * M_PER_FT,
-            y_m: sn * M_PER_FT,
-            yaw_rad: std::f64::consts::FRAC_PI_2 - self.supply_course_rad,
-        };
-        let (long_ft, lat_ft) = geometry::separation_ft(s, t_s, st.x_north_ft, st.y_east_ft);
-        let receiver = Pose2 {
-            x_m: long_ft * M_PER_FT,
-            y_m: -lat_ft * M_PER_FT,
-            yaw_rad: -(st.heading_rad - self.supply_course_rad),
-        };
-        (supply, receiver)
+    /// Every ship's pose at these states (in the run's order): the control
+    /// ship's in `world` (east-north-up at the map's origin), every other
+    /// ship's in the control ship's frame.
+    pub fn poses(&self, states: &[ShipState]) -> Vec<Pose2> {
+        let c = &states[self.control];
+        states
+            .iter()
+            .enumerate()
+            .map(|(i, st)| {
+                if i == self.control {
+                    return Pose2 {
+                        x_m: c.y_east_ft * M_PER_FT,
+                        y_m: c.x_north_ft * M_PER_FT,
+                        yaw_rad: std::f64::consts::FRAC_PI_2 - c.heading_rad,
+                    };
+                }
+                let (dn, de) = (st.x_north_ft - c.x_north_ft, st.y_east_ft - c.y_east_ft);
+                let (sh, ch) = c.heading_rad.sin_cos();
+                let (long_ft, lat_ft) = (dn * ch + de * sh, -dn * sh + de * ch);
+                Pose2 {
+                    x_m: long_ft * M_PER_FT,
+                    y_m: -lat_ft * M_PER_FT,
+                    yaw_rad: -(st.heading_rad - c.heading_rad),
+                }
+            })
+            .collect()
+    }
+
+    /// Every message of the scene due at `t_ns`, with every ship's state
+    /// (in the run's order): the transforms (10 Hz), the hulls and the
+    /// stations (every 2 s), the separation lines (2 Hz).
+    pub fn at(&mut self, t_ns: i64, states: &[ShipState]) -> Vec<(crate::Topic, Vec<u8>)> {
+        let poses = self.poses(states);
+        let mut out = vec![];
+        if self.tf_due(t_ns) {
+            out.extend(
+                self.transforms_json(t_ns, &poses)
+                    .into_iter()
+                    .map(|j| (crate::Topic::Transforms, j)),
+            );
+        }
+        if let Some(j) = self.ships_json(t_ns) {
+            out.push((crate::Topic::SceneShips, j));
+            out.extend(self.stations_json());
+        }
+        if let Some(j) = self.separation_json(t_ns, &poses) {
+            out.push((crate::Topic::SceneSeparation, j));
+        }
+        out
     }
 
     /// Whether the transforms are due at `t_ns` (every [`TF_EVERY_NS`]).
@@ -367,8 +470,9 @@ impl Scene {
         true
     }
 
-    /// Both `foxglove.FrameTransform`s (world -> supply, supply -> receiver).
-    pub fn transforms_json(&self, t_ns: i64, supply: Pose2, receiver: Pose2) -> [Vec<u8>; 2] {
+    /// Every ship's `foxglove.FrameTransform`: world -> control ship, then
+    /// control ship -> each other ship, in the run's order.
+    pub fn transforms_json(&self, t_ns: i64, poses: &[Pose2]) -> Vec<Vec<u8>> {
         let tf = |parent: &'static str, child: &'static str, p: Pose2| {
             let m = FrameTransform {
                 timestamp: Stamp::of(t_ns),
@@ -383,89 +487,110 @@ impl Scene {
             };
             serde_json::to_vec(&m).expect("json")
         };
-        [tf(WORLD, SUPPLY, supply), tf(SUPPLY, RECEIVER, receiver)]
+        let c = self.ships[self.control].frame;
+        let mut v = vec![tf(WORLD, c, poses[self.control])];
+        for (i, d) in self.ships.iter().enumerate() {
+            if i != self.control {
+                v.push(tf(c, d.frame, poses[i]));
+            }
+        }
+        v
     }
 
-    /// The hulls and the station marker, if one is due at `t_ns`.
+    /// Every hull and station marker, if due at `t_ns`.
     pub fn ships_json(&mut self, t_ns: i64) -> Option<Vec<u8>> {
         if t_ns < self.next_ships_ns {
             return None;
         }
         self.next_ships_ns = (t_ns / SHIPS_EVERY_NS + 1) * SHIPS_EVERY_NS;
-        let grey = color(0.65, 0.67, 0.70, 1.0);
-        let blue = color(0.20, 0.55, 1.00, 1.0);
         let green = color(0.20, 0.85, 0.35, 0.6);
-        let (sx, sy) = (
-            self.station_long_ft * M_PER_FT,
-            -self.station_lat_ft * M_PER_FT,
-        );
-        let station_cube = Cube {
-            color: green,
-            pose: pose_at(point(sx, sy, 0.0)),
-            size: point(4.0, 4.0, 0.5),
-        };
-        let label = format!("station {:.0} ft", self.station_lat_ft);
-        let entities = vec![
-            entity(
+        let control = self.ships[self.control].frame;
+        let mut entities: Vec<Entity> = self
+            .ships
+            .iter()
+            .map(|d| {
+                entity(
+                    t_ns,
+                    d.frame,
+                    d.hull_id,
+                    vec![line(0, &d.outline_m, 0.6, d.color)],
+                    vec![],
+                    vec![text(0.0, 0.0, 8.0, d.frame, d.color)],
+                )
+            })
+            .collect();
+        for d in &self.ships {
+            let Some((long, lat)) = d.station_ft else {
+                continue;
+            };
+            let (sx, sy) = (long * M_PER_FT, -lat * M_PER_FT);
+            let cube = Cube {
+                color: green,
+                pose: pose_at(point(sx, sy, 0.0)),
+                size: point(4.0, 4.0, 0.5),
+            };
+            entities.push(entity(
                 t_ns,
-                SUPPLY,
-                "supply-hull",
-                vec![line(0, &self.supply_outline_m, 0.6, grey)],
+                control,
+                d.station_id,
                 vec![],
-                vec![text(0.0, 0.0, 8.0, "supply", grey)],
-            ),
-            entity(
-                t_ns,
-                RECEIVER,
-                "receiver-hull",
-                vec![line(0, &self.receiver_outline_m, 0.6, blue)],
-                vec![],
-                vec![text(0.0, 0.0, 8.0, "receiver", blue)],
-            ),
-            entity(
-                t_ns,
-                SUPPLY,
-                "station",
-                vec![],
-                vec![station_cube],
-                vec![text(sx, sy, 3.0, &label, green)],
-            ),
-        ];
+                vec![cube],
+                vec![text(sx, sy, 3.0, &d.station_label, green)],
+            ));
+        }
         Some(update(entities))
     }
 
-    /// The station and the band of the scenario's `[criteria]` around it
-    /// (`unrep.Station`), for plots next to the separations; sent with the hulls.
-    pub fn station_json(&self) -> Vec<u8> {
-        let (lat, long) = (self.station_lat_ft, self.station_long_ft);
+    /// Each station and the band of the scenario's `[criteria]` around it
+    /// (`unrep.Station`), on its ship's channel, for plots next to the
+    /// separations; sent with the hulls.
+    pub fn stations_json(&self) -> Vec<(crate::Topic, Vec<u8>)> {
         let (bl, bg) = (self.lat_band_ft, self.long_band_ft);
-        serde_json::to_vec(&json!({
-            "sep_lat_ft": lat, "lat_low_ft": lat - bl, "lat_high_ft": lat + bl,
-            "sep_long_ft": long, "long_low_ft": long - bg, "long_high_ft": long + bg,
-        }))
-        .expect("json")
+        self.ships
+            .iter()
+            .filter_map(|d| {
+                let (long, lat) = d.station_ft?;
+                let j = serde_json::to_vec(&json!({
+                    "sep_lat_ft": lat, "lat_low_ft": lat - bl, "lat_high_ft": lat + bl,
+                    "sep_long_ft": long, "long_low_ft": long - bg, "long_high_ft": long + bg,
+                }))
+                .expect("json");
+                Some((crate::Topic::Station(d.key), j))
+            })
+            .collect()
     }
 
-    /// The separation lines (longitudinal along the supply ship's course,
-    /// then lateral to the receiver's midships), if due at `t_ns`.
-    pub fn separation_json(&mut self, t_ns: i64, receiver: Pose2) -> Option<Vec<u8>> {
+    /// Each ship's separation lines from the control ship (longitudinal
+    /// along its heading, then lateral to the ship's midships), if due at
+    /// `t_ns`.
+    pub fn separation_json(&mut self, t_ns: i64, poses: &[Pose2]) -> Option<Vec<u8>> {
         if t_ns < self.next_separation_ns {
             return None;
         }
         self.next_separation_ns = (t_ns / SEPARATION_EVERY_NS + 1) * SEPARATION_EVERY_NS;
         let orange = color(1.0, 0.6, 0.1, 1.0);
-        let (x, y) = (receiver.x_m, receiver.y_m);
-        let pts = [(0.0, 0.0), (x, 0.0), (x, 0.0), (x, y)];
-        let label = format!("long {:.0} ft, lat {:.1} ft", x / M_PER_FT, -y / M_PER_FT);
-        let e = entity(
-            t_ns,
-            SUPPLY,
-            "separation",
-            vec![line(2, &pts, 0.3, orange)],
-            vec![],
-            vec![text(x, 0.5 * y, 4.0, &label, orange)],
-        );
-        Some(update(vec![e]))
+        let control = self.ships[self.control].frame;
+        let entities = self
+            .ships
+            .iter()
+            .zip(poses)
+            .enumerate()
+            .filter(|(i, _)| *i != self.control)
+            .map(|(_, (d, p))| {
+                let (x, y) = (p.x_m, p.y_m);
+                let pts = [(0.0, 0.0), (x, 0.0), (x, 0.0), (x, y)];
+                let label = format!("long {:.0} ft, lat {:.1} ft", x / M_PER_FT, -y / M_PER_FT);
+                entity(
+                    t_ns,
+                    control,
+                    d.separation_id,
+                    vec![line(2, &pts, 0.3, orange)],
+                    vec![],
+                    vec![text(x, 0.5 * y, 4.0, &label, orange)],
+                )
+            })
+            .collect();
+        Some(update(entities))
     }
 }
 
@@ -482,6 +607,7 @@ pub const FRAME_TRANSFORM_SCHEMA: &str = r#"{"title":"foxglove.FrameTransform","
 #[cfg(test)]
 mod tests {
     use super::*;
+    use unrep_msgs::geometry;
 
     fn scenario() -> ResolvedScenario {
         let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -503,7 +629,13 @@ mod tests {
         s.scenario.supply.course_deg = 60.0;
         let scene = Scene::new(&s);
         let t_s = 12.0;
-        let (sn, se) = geometry::supply_position_ft(&s, t_s);
+        let track = geometry::Track::of(&s);
+        let supply = track.state(unrep_msgs::SimTime {
+            step: 240,
+            t_ns: 12_000_000_000,
+        });
+        let (sn, se) = (supply.x_north_ft, supply.y_east_ft);
+        assert_eq!((sn, se), geometry::supply_position_ft(&s, t_s));
         let c = 60f64.to_radians();
         // Ahead and starboard unit vectors of the course, in (north, east).
         let (ahead, stbd) = ((c.cos(), c.sin()), (-c.sin(), c.cos()));
@@ -514,7 +646,8 @@ mod tests {
             heading_rad: 65f64.to_radians(),
             ..Default::default()
         };
-        let (sup, rec) = scene.poses(&s, t_s, &st);
+        let poses = scene.poses(&[supply, st]);
+        let (sup, rec) = (poses[0], poses[1]);
         // A point 100 ft forward of the receiver's midships, by hand in (north, east):
         let h = 65f64.to_radians();
         let bow_n = st.x_north_ft + 100.0 * h.cos();
@@ -540,19 +673,82 @@ mod tests {
     fn scene_updates_come_at_their_own_rates() {
         let s = scenario();
         let mut scene = Scene::new(&s);
-        let p = Pose2 {
-            x_m: 1.0,
-            y_m: -40.0,
-            yaw_rad: 0.0,
-        };
-        let ships = (0..=40)
-            .filter(|k| scene.ships_json(k * 50_000_000).is_some())
-            .count();
-        let seps = (0..=40)
-            .filter(|k| scene.separation_json(k * 50_000_000, p).is_some())
-            .count();
-        let tfs = (0..=40).filter(|k| scene.tf_due(k * 50_000_000)).count();
-        // 0 to 2 s at 20 Hz: hulls at 0 and 2 s; separation every 0.5 s; transforms at 10 Hz.
-        assert_eq!((ships, seps, tfs), (2, 5, 21));
+        let states = [ShipState::default(); 2];
+        let mut n = std::collections::BTreeMap::new();
+        for k in 0..=40 {
+            for (t, _) in scene.at(k * 50_000_000, &states) {
+                *n.entry(t.name()).or_insert(0) += 1;
+            }
+        }
+        // 0 to 2 s at 20 Hz: hulls and station at 0 and 2 s; separation
+        // every 0.5 s; transforms (two each) at 10 Hz.
+        assert_eq!(n["/scene/ships"], 2);
+        assert_eq!(n["/station"], 2);
+        assert_eq!(n["/scene/separation"], 5);
+        assert_eq!(n["/tf"], 2 * 21);
+    }
+
+    #[test]
+    fn a_group_draws_every_hull_and_station_in_the_control_ships_frame() {
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/scenarios/unrep-group.toml");
+        let s = unrep_msgs::config::load_scenario(&path, None, None).unwrap();
+        let mut scene = Scene::new(&s);
+        let states = [ShipState::default(); 4];
+        let msgs = scene.at(0, &states);
+        let tfs: Vec<serde_json::Value> = msgs
+            .iter()
+            .filter(|(t, _)| *t == crate::Topic::Transforms)
+            .map(|(_, j)| serde_json::from_slice(j).unwrap())
+            .collect();
+        let pairs: Vec<(String, String)> = tfs
+            .iter()
+            .map(|t| {
+                let f = |k: &str| t[k].as_str().unwrap().to_string();
+                (f("parent_frame_id"), f("child_frame_id"))
+            })
+            .collect();
+        let want = [
+            ("world", "oiler"),
+            ("oiler", "starboard"),
+            ("oiler", "port"),
+            ("oiler", "lifeguard"),
+        ]
+        .map(|(a, b)| (a.to_string(), b.to_string()));
+        assert_eq!(pairs, want);
+        let ships: serde_json::Value = serde_json::from_slice(
+            &msgs
+                .iter()
+                .find(|(t, _)| *t == crate::Topic::SceneShips)
+                .unwrap()
+                .1,
+        )
+        .unwrap();
+        let ids: Vec<&str> = ships["entities"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["id"].as_str().unwrap())
+            .collect();
+        assert_eq!(
+            ids,
+            [
+                "oiler-hull",
+                "starboard-hull",
+                "port-hull",
+                "lifeguard-hull",
+                "starboard-station",
+                "port-station",
+                "lifeguard-station"
+            ]
+        );
+        let stations: Vec<&str> = msgs
+            .iter()
+            .filter_map(|(t, _)| matches!(t, crate::Topic::Station(_)).then(|| t.name()))
+            .collect();
+        assert_eq!(
+            stations,
+            ["/starboard/station", "/port/station", "/lifeguard/station"]
+        );
     }
 }

@@ -10,14 +10,18 @@
 //! Every runner (this one, the zenoh launcher, replay) observes steps with
 //! the same [`Observer`], so a run's figures do not depend on its transport.
 
-pub mod group;
+pub mod observe;
+pub mod record;
 pub mod runner;
+pub mod ships;
 pub mod summary;
 
+pub use observe::{Observer, Stats};
+pub use record::{PairReport, RunRecord, ShipReport};
 pub use runner::InProcess;
-pub use summary::{Collision, Metrics, Observer, Row};
+pub use summary::{Collision, Metrics, Row};
 
-use unrep_msgs::{NodeError, ResolvedScenario};
+use unrep_msgs::{NodeError, ResolvedScenario, StepOutputs};
 
 /// Loads a scenario (every file, every field) and checks what only the
 /// hulls can tell (overlap at start and station, speeds the ship can make):
@@ -28,46 +32,30 @@ pub fn load_scenario(
     seed: Option<u64>,
 ) -> Result<ResolvedScenario, unrep_msgs::config::ConfigError> {
     let s = unrep_msgs::config::load_scenario(path, profile, seed)?;
-    if s.is_group() {
-        unrep_plant::sanity::check_group(&s)?;
-    } else {
-        unrep_plant::sanity::check(&s)?;
-    }
+    unrep_plant::sanity::check_ships(&s)?;
     Ok(s)
 }
 
-/// What a run produced, whatever ran it.
-pub struct RunRecord {
-    /// The rows for the plots: every step's up to [`summary::MAX_PLOT_ROWS`],
-    /// evenly thinned beyond, and the last.
-    pub rows: Vec<Row>,
-    pub metrics: Metrics,
-    pub state_hash: String,
-    pub steps: u64,
+/// Runs a scenario to its end in one process, or to the step where two
+/// hulls touch (`collision`).
+pub fn run_inproc(s: &ResolvedScenario) -> Result<RunRecord, NodeError> {
+    run_observed(s, |_, _| {})
 }
 
-/// Runs a scenario to its end in one process, or to the step where the
-/// hulls touch (`metrics.collision`).
-pub fn run_inproc(s: &ResolvedScenario) -> Result<RunRecord, NodeError> {
-    let steps = s.steps() + 1; // steps 0..=N: the state at t = 0 and at every base step to the end
-    let mut r = InProcess::new(s)?;
-    let observer = Observer::new(s);
-    let mut tracker = summary::Tracker::new(s);
-    let mut collision = None;
-    for _ in 0..steps {
-        let row = observer.row(r.step()?);
-        tracker.push(row);
-        if let Some(c) = observer.collision(&row) {
-            collision = Some(c);
+/// [`run_inproc`], handing each step's outputs (every ship's, in the run's
+/// order) to `observe`.
+pub fn run_observed(
+    s: &ResolvedScenario,
+    mut observe: impl FnMut(u64, &[StepOutputs]),
+) -> Result<RunRecord, NodeError> {
+    let mut run = InProcess::new(s)?;
+    let mut stats = Stats::new(s);
+    for k in 0..=s.steps() {
+        let out = run.step()?;
+        observe(k, out);
+        if stats.push(k, out) {
             break;
         }
     }
-    let n = tracker.rows() as u64;
-    let (metrics, rows) = tracker.finish(collision);
-    Ok(RunRecord {
-        metrics,
-        state_hash: r.state_hash(),
-        steps: n,
-        rows,
-    })
+    Ok(stats.finish(run.next_step(), run.state_hash()))
 }

@@ -1,61 +1,25 @@
-//! The in-process runner: every node in one process, stepped in lockstep
-//! with the data flow of docs/protocol.md.
+//! The in-process runner: every ship's nodes in one process, stepped in
+//! lockstep with the data flow of docs/protocol.md.
 //!
-//! Call sequence: [`InProcess::new`] builds every node from the scenario
-//! (simulation time 0, nothing stepped); [`InProcess::step`] advances one
-//! base step (simulated time moves from t_k to t_{k+1}); [`InProcess::run`]
-//! steps to the end, calling an observer after every step.
+//! Call sequence: [`InProcess::new`] builds every ship's nodes from the
+//! scenario (simulation time 0, nothing stepped); [`InProcess::step`]
+//! advances one base step (simulated time moves from t_k to t_{k+1}) and
+//! returns every ship's outputs of it; [`InProcess::run`] steps on, calling
+//! an observer after every step.
 //!
 //! Coupling is Jacobi: at step k every node reads its upstream nodes' latest
-//! outputs from step k-1 or earlier, so the four nodes of a step are
-//! independent of each other and can run in parallel (or in four processes).
-//! A node whose period is p steps runs at steps 0, p, 2p, ...; in between its
-//! last output is held.
+//! outputs from step k-1 or earlier, so the nodes of a step are independent
+//! of each other and can run in parallel (or as processes). A node whose
+//! period is p steps runs at steps 0, p, 2p, ...; in between its last
+//! output is held. Each node makes its input from its upstreams' messages
+//! with [`ShipNode::input`], as the same node does behind zenoh.
 
-use unrep_controller::Controller;
-use unrep_disturbance::DisturbanceNode;
-use unrep_msgs::{
-    initial_messages, Clock, Measurement, Node, NodeError, ResolvedScenario, ShipState, Snapshot,
-    StateHash, StepOutputs,
-};
-use unrep_plant::{Plant, PlantInput};
-use unrep_sensor::Sensor;
+use crate::ships::*;
+use unrep_msgs::flow::{kind_of, upstream_in, Msg};
+use unrep_msgs::geometry::Track;
+use unrep_msgs::{Clock, Node, NodeError, ResolvedScenario, StateHash, StepOutputs, NODE_NAMES};
 
-/// Plant input at step k from the outputs of step k-1 (docs/protocol.md).
-pub fn plant_input(prev: &StepOutputs) -> PlantInput {
-    PlantInput {
-        command: prev.controller,
-        disturbance: prev.disturbance,
-    }
-}
-/// Disturbance input at step k.
-pub fn disturbance_input(prev: &StepOutputs) -> ShipState {
-    prev.plant
-}
-/// Sensor input at step k.
-pub fn sensor_input(prev: &StepOutputs) -> ShipState {
-    prev.plant
-}
-/// Controller input at step k.
-pub fn controller_input(prev: &StepOutputs) -> Measurement {
-    prev.sensor
-}
-
-pub use unrep_msgs::flow::{current_step, upstream};
-
-/// Every node of a run, in one process.
-pub struct InProcess {
-    pub plant: Plant,
-    pub disturbance: DisturbanceNode,
-    pub sensor: Sensor,
-    pub controller: Controller,
-    periods: [u64; 4],
-    clock: Clock,
-    /// Outputs of the last completed step (or the initial messages before step 0).
-    last: StepOutputs,
-    next_step: u64,
-    hash: StateHash,
-}
+pub use unrep_msgs::flow::current_step;
 
 /// Advances a node of period `period` at `step`, or holds its last output.
 pub fn step_node<N: Node>(
@@ -73,87 +37,186 @@ pub fn step_node<N: Node>(
     }
 }
 
+/// Where a node's upstream message is in the outputs of a step: (ship,
+/// kind as an index into [`NODE_NAMES`]).
+type Source = (usize, usize);
+
+/// A node, where its inputs come from, and its reused input and messages.
+struct Slot<N: BuiltIn> {
+    node: N,
+    from: Vec<Source>,
+    msgs: Vec<Msg>,
+    input: N::Input,
+}
+
+impl<N: BuiltIn> Slot<N>
+where
+    N::Input: Default,
+{
+    fn new(s: &ResolvedScenario, i: usize, kind: &str) -> Result<Slot<N>, NodeError> {
+        let me = unrep_msgs::flow::node_of(s, i, kind);
+        let from = upstream_in(s, me)
+            .iter()
+            .map(|u| {
+                let ship = unrep_msgs::flow::ship_of_node(s, u).expect("a ship's node");
+                let k = NODE_NAMES
+                    .iter()
+                    .position(|n| *n == kind_of(u))
+                    .expect("a kind");
+                (ship, k)
+            })
+            .collect();
+        Ok(Slot {
+            node: N::new(s, i)?,
+            from,
+            msgs: vec![],
+            input: N::Input::default(),
+        })
+    }
+
+    /// Its output at step `k` from the outputs `prev` of the step before
+    /// (its input made as the node makes it from its upstreams' messages),
+    /// or `held` between its steps.
+    fn step(
+        &mut self,
+        prev: &[StepOutputs],
+        period: u64,
+        clock: &Clock,
+        k: u64,
+        held: N::Output,
+    ) -> Result<N::Output, NodeError> {
+        if !k.is_multiple_of(period) {
+            return Ok(held);
+        }
+        self.msgs.clear();
+        for &(ship, kind) in &self.from {
+            self.msgs.push(msg(kind, &prev[ship]));
+        }
+        self.node.input(&self.msgs, &mut self.input);
+        self.node.step(clock.at(k), &self.input)
+    }
+}
+
+/// The message of kind `k` (an index into [`NODE_NAMES`]) in `o`.
+fn msg(k: usize, o: &StepOutputs) -> Msg {
+    match k {
+        0 => Msg::Plant(o.plant),
+        1 => Msg::Disturbance(o.disturbance),
+        2 => Msg::Sensor(o.sensor),
+        _ => Msg::Controller(o.controller),
+    }
+}
+
+/// One ship's node set.
+struct Member {
+    ship: usize,
+    plant: Slot<ShipPlant>,
+    disturbance: Slot<ShipDisturbance>,
+    sensor: Slot<ShipSensor>,
+    controller: Slot<ShipController>,
+    hash: StateHash,
+}
+
+/// Every ship of a run, in one process.
+pub struct InProcess {
+    members: Vec<Member>,
+    /// The control ship on its track, if it is: (its index, its track).
+    track: Option<(usize, Track)>,
+    periods: [u64; 4],
+    clock: Clock,
+    /// Every ship's outputs of the last step (a ship on its track: its
+    /// state as its plant's), in the run's order; before step 0 the
+    /// messages every node sees at step 0.
+    last: Vec<StepOutputs>,
+    prev: Vec<StepOutputs>,
+    next_step: u64,
+    hash: StateHash,
+}
+
 impl InProcess {
-    /// Builds every node; fails only for a controller that cannot run in
-    /// process (`external`).
+    /// Builds every ship's nodes; fails for a controller that cannot run
+    /// in process (`external`, `nmea`), naming it.
     pub fn new(s: &ResolvedScenario) -> Result<InProcess, NodeError> {
+        let mut members = vec![];
+        for i in (0..s.ships.len()).filter(|&i| s.ships[i].has_nodes()) {
+            members.push(Member {
+                ship: i,
+                plant: Slot::new(s, i, "plant")?,
+                disturbance: Slot::new(s, i, "disturbance")?,
+                sensor: Slot::new(s, i, "sensor")?,
+                controller: Slot::new(s, i, "controller")?,
+                hash: StateHash::new(),
+            });
+        }
+        let track = control_track(s).map(|t| (s.control_index(), t));
+        let clock = s.clock();
+        let last: Vec<StepOutputs> = (0..s.ships.len())
+            .map(|i| match track {
+                Some((c, t)) if c == i => StepOutputs {
+                    plant: t.state(clock.at(0)),
+                    ..StepOutputs::default()
+                },
+                _ => member_initial(s, i),
+            })
+            .collect();
         let p = &s.scenario.periods;
-        let controller =
-            Controller::new(s).map_err(|e| NodeError::new("controller", s.clock().at(0), e))?;
         Ok(InProcess {
-            plant: Plant::new(s),
-            disturbance: DisturbanceNode::new(s),
-            sensor: Sensor::new(s),
-            controller,
             periods: [
                 p.plant as u64,
                 p.disturbance as u64,
                 p.sensor as u64,
                 p.controller as u64,
             ],
-            clock: s.clock(),
-            last: initial_messages(s),
+            clock,
+            members,
+            track,
+            prev: last.clone(),
+            last,
             next_step: 0,
             hash: StateHash::new(),
         })
     }
 
-    /// Computes step `k` (the next one) from the outputs of step k-1.
-    pub fn step(&mut self) -> Result<&StepOutputs, NodeError> {
+    /// Computes step `k` (the next one) for every ship from the outputs of
+    /// step k-1; returns every ship's outputs of it, in the run's order.
+    pub fn step(&mut self) -> Result<&[StepOutputs], NodeError> {
         let k = self.next_step;
-        let prev = self.last;
-        let c = &self.clock;
-        let out = StepOutputs {
-            plant: step_node(
-                &mut self.plant,
-                self.periods[0],
-                c,
-                k,
-                &plant_input(&prev),
-                prev.plant,
-            )?,
-            disturbance: step_node(
-                &mut self.disturbance,
-                self.periods[1],
-                c,
-                k,
-                &disturbance_input(&prev),
-                prev.disturbance,
-            )?,
-            sensor: step_node(
-                &mut self.sensor,
-                self.periods[2],
-                c,
-                k,
-                &sensor_input(&prev),
-                prev.sensor,
-            )?,
-            controller: step_node(
-                &mut self.controller,
-                self.periods[3],
-                c,
-                k,
-                &controller_input(&prev),
-                prev.controller,
-            )?,
-        };
-        self.hash.feed_step(&out);
-        self.last = out;
+        let c = self.clock;
+        std::mem::swap(&mut self.prev, &mut self.last);
+        let prev = &self.prev;
+        let [pp, pd, ps, pc] = self.periods;
+        for m in &mut self.members {
+            let held = prev[m.ship];
+            let out = StepOutputs {
+                plant: m.plant.step(prev, pp, &c, k, held.plant)?,
+                disturbance: m.disturbance.step(prev, pd, &c, k, held.disturbance)?,
+                sensor: m.sensor.step(prev, ps, &c, k, held.sensor)?,
+                controller: m.controller.step(prev, pc, &c, k, held.controller)?,
+            };
+            m.hash.feed_step(&out);
+            self.hash.feed_step(&out);
+            self.last[m.ship] = out;
+        }
+        if let Some((i, t)) = &self.track {
+            self.last[*i].plant = t.state(c.at(k));
+        }
         self.next_step += 1;
         Ok(&self.last)
     }
 
-    /// Continues a run at step `history.len()`: `history` holds the outputs
-    /// of every step before it (they feed the state hash, as if computed
-    /// here), `states` every node's snapshot before it (docs/protocol.md,
-    /// "Snapshots"). Call on a fresh runner.
+    /// Continues a run at step `history.len()`: `history` holds every
+    /// ship's outputs of every step before it, in the run's order (they
+    /// feed the state hash, as if computed here), `states` every node's
+    /// snapshot before it by node name (docs/protocol.md, "Snapshots").
+    /// Call on a fresh runner.
     pub fn resume(
         &mut self,
-        history: &[StepOutputs],
+        s: &ResolvedScenario,
+        history: &[Vec<StepOutputs>],
         states: &std::collections::BTreeMap<String, serde_json::Value>,
     ) -> Result<(), unrep_msgs::SnapshotError> {
         fn restore(
-            node: &mut impl Snapshot,
+            node: &mut impl unrep_msgs::Snapshot,
             name: &'static str,
             states: &std::collections::BTreeMap<String, serde_json::Value>,
         ) -> Result<(), unrep_msgs::SnapshotError> {
@@ -163,18 +226,38 @@ impl InProcess {
             })?;
             node.restore(state)
         }
-        restore(&mut self.plant, "plant", states)?;
-        restore(&mut self.disturbance, "disturbance", states)?;
-        restore(&mut self.sensor, "sensor", states)?;
-        restore(&mut self.controller, "controller", states)?;
-        for out in history {
-            self.hash.feed_step(out);
+        for m in &mut self.members {
+            let name = |k: &str| unrep_msgs::flow::node_of(s, m.ship, k);
+            restore(&mut m.plant.node, name("plant"), states)?;
+            restore(&mut m.disturbance.node, name("disturbance"), states)?;
+            restore(&mut m.sensor.node, name("sensor"), states)?;
+            restore(&mut m.controller.node, name("controller"), states)?;
+        }
+        for outs in history {
+            for m in &mut self.members {
+                m.hash.feed_step(&outs[m.ship]);
+                self.hash.feed_step(&outs[m.ship]);
+            }
         }
         if let Some(last) = history.last() {
-            self.last = *last;
+            self.last.clone_from(last);
         }
         self.next_step = history.len() as u64;
         Ok(())
+    }
+
+    /// Ship `i`'s controller replaced by a fresh one of `s` (the same run
+    /// with another controller for that ship: a unit plugged in now).
+    pub fn swap_controller(&mut self, s: &ResolvedScenario, i: usize) -> Result<(), NodeError> {
+        if let Some(m) = self.members.iter_mut().find(|m| m.ship == i) {
+            m.controller.node = ShipController::new(s, i)?;
+        }
+        Ok(())
+    }
+
+    /// Every ship's outputs of the last step, in the run's order.
+    pub fn last(&self) -> &[StepOutputs] {
+        &self.last
     }
 
     /// The next step [`Self::step`] computes.
@@ -186,7 +269,7 @@ impl InProcess {
     pub fn run(
         &mut self,
         steps: u64,
-        mut observe: impl FnMut(&StepOutputs),
+        mut observe: impl FnMut(&[StepOutputs]),
     ) -> Result<(), NodeError> {
         for _ in 0..steps {
             let out = self.step()?;
@@ -195,8 +278,16 @@ impl InProcess {
         Ok(())
     }
 
-    /// The state hash over every step so far.
+    /// The state hash over every node's outputs of every step so far.
     pub fn state_hash(&self) -> String {
         self.hash.hex()
+    }
+
+    /// Ship `i`'s own state hash (as a two-ship run hashes its receiver).
+    pub fn ship_hash(&self, i: usize) -> Option<String> {
+        self.members
+            .iter()
+            .find(|m| m.ship == i)
+            .map(|m| m.hash.hex())
     }
 }

@@ -3,8 +3,7 @@
 //! outlines touch.
 
 use serde::Serialize;
-use unrep_msgs::{geometry, Phase, ResolvedScenario, StepOutputs};
-use unrep_plant::hullform::{Clearance, HullForm};
+use unrep_msgs::ResolvedScenario;
 
 /// One row of the recorded run, in the units the plots show.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,80 +31,6 @@ pub struct Row {
     pub east_ft: f64,
 }
 
-/// Turns step outputs into rows: the geometry of the run, both outlines.
-#[derive(Debug, Clone)]
-pub struct Observer {
-    scenario: ResolvedScenario,
-    clearance: Clearance,
-    course_rad: f64,
-}
-
-impl Observer {
-    pub fn new(s: &ResolvedScenario) -> Observer {
-        Observer {
-            clearance: Clearance::new(
-                &HullForm::receiver(&s.hull),
-                &HullForm::supply(&s.supply_hull),
-            ),
-            course_rad: s.scenario.supply.course_deg.to_radians(),
-            scenario: s.clone(),
-        }
-    }
-
-    /// The clearance geometry of this run's two hulls.
-    pub fn clearance(&self) -> &Clearance {
-        &self.clearance
-    }
-
-    pub fn row(&self, o: &StepOutputs) -> Row {
-        let s = &self.scenario;
-        let (long, lat) = geometry::true_separation_ft(s, &o.plant);
-        let rel = unrep_controller::wrap_pi(o.plant.heading_rad - self.course_rad);
-        Row {
-            t_s: o.plant.time.t_s(),
-            step: o.plant.time.step,
-            sep_long_ft: long,
-            sep_lat_ft: lat,
-            meas_long_ft: o.sensor.sep_long_ft,
-            meas_lat_ft: o.sensor.sep_lat_ft,
-            rudder_deg: o.plant.rudder_deg,
-            rudder_cmd_deg: o.controller.rudder_cmd_deg,
-            speed_kn: o.plant.surge_fps / unrep_msgs::config::FPS_PER_KN,
-            speed_cmd_kn: o.controller.speed_cmd_kn,
-            heading_deg: o.plant.heading_rad.to_degrees(),
-            rel_heading_deg: rel.to_degrees(),
-            station_keeping: o.controller.phase == Phase::StationKeeping,
-            clearance_ft: self.clearance.clearance_ft(long, lat, rel),
-            north_ft: o.plant.x_north_ft,
-            east_ft: o.plant.y_east_ft,
-        }
-    }
-
-    /// The collision of `row`, if its outlines touch.
-    pub fn collision(&self, row: &Row) -> Option<Collision> {
-        (row.clearance_ft <= 0.0).then(|| {
-            let (sn, se) = geometry::supply_position_ft(&self.scenario, row.t_s);
-            Collision {
-                t_s: row.t_s,
-                step: row.step,
-                sep_long_ft: row.sep_long_ft,
-                sep_lat_ft: row.sep_lat_ft,
-                rel_heading_deg: row.rel_heading_deg,
-                receiver: Position {
-                    north_ft: row.north_ft,
-                    east_ft: row.east_ft,
-                    heading_deg: row.heading_deg,
-                },
-                supply: Position {
-                    north_ft: sn,
-                    east_ft: se,
-                    heading_deg: self.scenario.scenario.supply.course_deg,
-                },
-            }
-        })
-    }
-}
-
 /// A ship's earth-fixed position.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Position {
@@ -114,16 +39,23 @@ pub struct Position {
     pub heading_deg: f64,
 }
 
-/// The outlines touched: the run ends here.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+/// The outlines of two ships touched: the run ends here.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Collision {
     pub t_s: f64,
     pub step: u64,
-    /// Where the receiving ship was relative to the supply ship [ft].
+    /// The two ships: `b` the control ship when it is one of them (in a
+    /// two-ship run, `receiver` and `supply`).
+    pub a: String,
+    pub b: String,
+    /// Where `a` was relative to `b` [ft], in the frame of the
+    /// replenishment course when `b` is the control ship, else `b`'s own.
     pub sep_long_ft: f64,
     pub sep_lat_ft: f64,
     pub rel_heading_deg: f64,
+    /// `a`'s position (the receiving ship's, in a two-ship run).
     pub receiver: Position,
+    /// `b`'s position (the supply ship's, in a two-ship run).
     pub supply: Position,
 }
 
@@ -131,13 +63,15 @@ impl std::fmt::Display for Collision {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "the ships collided at t = {:.2} s (step {}): the receiving ship {:.1} ft {} and {:.1} ft {} of the supply ship, heading {:+.1} deg off its course",
+            "the ships collided at t = {:.2} s (step {}): `{}` {:.1} ft {} and {:.1} ft {} of `{}`, heading {:+.1} deg off its course",
             self.t_s,
             self.step,
+            self.a,
             self.sep_long_ft.abs(),
             if self.sep_long_ft >= 0.0 { "ahead" } else { "astern" },
             self.sep_lat_ft.abs(),
             if self.sep_lat_ft >= 0.0 { "to starboard" } else { "to port" },
+            self.b,
             self.rel_heading_deg
         )
     }
@@ -669,8 +603,7 @@ mod tests {
         rows.extend(hold(100.0, 200.0, 0.0, 150.0));
         assert_eq!(metrics(&rows, &s, None).time_to_station_s, None);
         let rows = hold(0.0, 100.0, 0.0, 130.0);
-        let c = Observer::new(&s).collision(&row(99.0, 0.0, 0.0)).unwrap();
-        let m = metrics(&rows, &s, Some(c));
+        let m = metrics(&rows, &s, Some(touching(99.0)));
         assert_eq!(m.time_to_station_s, None);
         assert!(!verdict(&m, &s).passed);
         assert!(verdict(&m, &s)
@@ -716,8 +649,10 @@ mod tests {
     fn the_tracker_gives_the_batch_metrics_bit_for_bit() {
         let s = scenario();
         let mut r = crate::InProcess::new(&s).unwrap();
-        let o = Observer::new(&s);
-        let rows: Vec<Row> = (0..=s.steps()).map(|_| o.row(r.step().unwrap())).collect();
+        let o = crate::Observer::new(&s);
+        let rows: Vec<Row> = (0..=s.steps())
+            .map(|_| o.row(1, r.step().unwrap()))
+            .collect();
         // A wavy synthetic run too: on and off station, several times.
         let wavy: Vec<Row> = (0..30_000)
             .map(|k| {
@@ -734,8 +669,8 @@ mod tests {
             &wavy[..],
             &wavy[..12_345],
         ] {
-            for col in [None, Observer::new(&s).collision(&row(1.0, 0.0, 0.0))] {
-                let a = metrics_batch(rows, &s, col);
+            for col in [None, Some(touching(1.0))] {
+                let a = metrics_batch(rows, &s, col.clone());
                 let b = metrics(rows, &s, col);
                 let bits = |m: &Metrics| {
                     let mut v = vec![
@@ -809,14 +744,38 @@ mod tests {
             .all(|w| w[1].step - w[0].step == d));
     }
 
+    /// A collision at `t_s` (where it was does not enter the metrics).
+    fn touching(t_s: f64) -> Collision {
+        let at = Position {
+            north_ft: 0.0,
+            east_ft: 0.0,
+            heading_deg: 0.0,
+        };
+        Collision {
+            t_s,
+            step: (t_s * 20.0) as u64,
+            a: "receiver".into(),
+            b: "supply".into(),
+            sep_long_ft: 0.0,
+            sep_lat_ft: 0.0,
+            rel_heading_deg: 0.0,
+            receiver: at,
+            supply: at,
+        }
+    }
+
     #[test]
     fn the_observer_measures_clearance_from_both_outlines() {
         // Parallel, 130 ft between centrelines, with the widest station of
         // RDS-2010 (55.05 ft, 43.468 ft abaft midships) abreast the oiler's
         // midships (97.5 ft): 130 - 55.05/2 - 97.5/2.
         let s = scenario();
-        let o = Observer::new(&s);
-        let c = o.clearance().clearance_ft(43.468, 130.0, 0.0);
+        let o = crate::Observer::new(&s);
+        let mut out = [unrep_msgs::StepOutputs::default(); 2];
+        out[1].plant.x_north_ft = 43.468;
+        out[1].plant.y_east_ft = 130.0;
+        let c = o.clearance(0, 1, &out);
         assert!((c - (130.0 - 55.05 / 2.0 - 97.5 / 2.0)).abs() < 1e-6, "{c}");
+        assert_eq!(o.row(1, &out).clearance_ft, c, "the row's is the pair's");
     }
 }

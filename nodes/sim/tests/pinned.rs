@@ -86,7 +86,7 @@ fn the_two_ship_runs_keep_their_pinned_hashes_and_figures() {
 #[test]
 fn the_shipped_group_keeps_its_pinned_hash_and_figures() {
     let s = unrep_sim::load_scenario(&scenario("unrep-group"), None, None).unwrap();
-    let r = unrep_sim::group::run_group(&s).unwrap();
+    let r = unrep_sim::run_inproc(&s).unwrap();
     assert_eq!(
         r.state_hash,
         "07c0c64d3892cf486b0d522e52a8ec3682f493787247be2d8aa8fac5b4d21763"
@@ -108,6 +108,9 @@ fn the_shipped_group_keeps_its_pinned_hash_and_figures() {
             .min_clearance_ft
     };
     assert_eq!(pair("oiler", "starboard"), 44.6967819657491);
-    assert_eq!(pair("oiler", "port"), 43.6580124121005);
+    // 43.6580124121005 before: the clearance now takes the relative heading
+    // wrapped into (-pi, pi], as the two-ship run always did (the port
+    // receiver's is negative), a difference in the last two digits.
+    assert_eq!(pair("oiler", "port"), 43.65801241210047);
     assert_eq!(pair("starboard", "port"), 184.79063068333178);
 }

@@ -12,9 +12,9 @@ use unrep_msgs::{initial_messages, Fields, Node, ResolvedScenario, Snapshot, Ste
 fn scenario(name: &str, profile: unrep_msgs::Profile, controller: &str) -> ResolvedScenario {
     let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join(format!("../../config/scenarios/{name}.toml"));
-    let mut s = unrep_sim::load_scenario(&path, Some(profile), None).unwrap();
-    s.scenario.controller = controller.to_string();
-    s
+    unrep_sim::load_scenario(&path, Some(profile), None)
+        .unwrap()
+        .with_controller(controller)
 }
 
 /// The bit patterns of an output's fields (and its step).
@@ -101,7 +101,8 @@ fn every_node_restored_from_a_snapshot_continues_bit_identically() {
     for (name, profile, controller) in cases {
         let s = scenario(name, profile, controller);
         let mut r = unrep_sim::InProcess::new(&s).unwrap();
-        let outs: Vec<StepOutputs> = (0..=s.steps()).map(|_| *r.step().unwrap()).collect();
+        // The receiving ship's outputs (the supply ship is on its track).
+        let outs: Vec<StepOutputs> = (0..=s.steps()).map(|_| r.step().unwrap()[1]).collect();
         let last = s.steps();
         let at: Vec<u64> = (0..20).map(|_| rng.gen_range(0..last)).collect();
         let n = [
@@ -110,7 +111,10 @@ fn every_node_restored_from_a_snapshot_continues_bit_identically() {
                 &outs,
                 &at,
                 || unrep_plant::Plant::new(&s),
-                unrep_sim::runner::plant_input,
+                |o| unrep_plant::PlantInput {
+                    command: o.controller,
+                    disturbance: o.disturbance,
+                },
                 |o| &o.plant,
             ),
             check(

@@ -109,13 +109,13 @@ pub struct Rep {
 
 /// Samples delivered per step to the nodes that read them (the coupling).
 pub fn coupling_deliveries_per_step(s: &ResolvedScenario) -> f64 {
-    let names = unrep_msgs::NODE_NAMES;
+    let names = unrep_msgs::flow::node_names(s);
     names
         .iter()
         .map(|n| {
             let readers = names
                 .iter()
-                .filter(|m| unrep_msgs::flow::upstream(m).contains(n))
+                .filter(|m| unrep_msgs::flow::upstream_in(s, m).contains(n))
                 .count() as f64;
             readers / unrep_msgs::flow::period_of(s, n) as f64
         })
@@ -328,7 +328,7 @@ fn recorded(path: &Path, s: &ResolvedScenario) -> anyhow::Result<(u64, u64)> {
     let stats = summary.stats.context("run.mcap has no statistics")?;
     let mut node_msgs = 0u64;
     for (id, ch) in &summary.channels {
-        if unrep_recorder::Topic::ALL
+        if unrep_recorder::Topic::of_run(s)
             .iter()
             .any(|t| t.node().is_some() && t.name() == ch.topic)
         {
@@ -435,7 +435,8 @@ fn unrep_rep(
         cpu_us_per_step: cpu_s * 1e6 / steps,
         observer_deliveries_per_step: 2.0 * z.observer_batches as f64 / steps,
         inproc_step_us: inproc_s * 1e6 / inproc.steps as f64,
-        inproc_node_steps_per_s: 4.0 * inproc.steps as f64 / inproc_s,
+        inproc_node_steps_per_s: unrep_msgs::flow::node_names(s).len() as f64 * inproc.steps as f64
+            / inproc_s,
         recorder_msgs_per_s: msgs as f64 / z.lockstep_wall_s,
         recorder_lost: lost,
         json_encode_decode_us: json_cost_us(20_000),

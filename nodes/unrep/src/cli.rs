@@ -213,7 +213,8 @@ pub struct RunArgs {
     /// Output directory (created if missing; summary and plots appear only when the run succeeded).
     #[arg(long)]
     pub out: PathBuf,
-    /// Run every node in this process (the in-process runner; no zenoh, no run.mcap).
+    /// Run every node in this process (the in-process runner; no zenoh;
+    /// run.mcap holds every node's outputs and the 3D scene).
     #[arg(long)]
     pub inproc: bool,
     #[command(flatten)]
@@ -223,16 +224,18 @@ pub struct RunArgs {
     /// Nodes not to spawn: wait for them to be started by hand (`unrep node NAME --run-id ...`).
     #[arg(long, value_delimiter = ',')]
     pub manual: Vec<String>,
-    /// Override the scenario's controller: conning-officer, station-keeper, lqg (the
-    /// optimal station keeper, docs/controllers.md), external (the run waits for a
-    /// controller process started separately, e.g. nodes/controller-py),
-    /// fmu:PATH.fmu (short for --node controller=fmu:PATH.fmu), or
+    /// [SHIP=]NAME: the controller of ship SHIP, or without SHIP of every
+    /// receiver and lifeguard whose table names none (the two-ship form's
+    /// receiving ship). NAME: conning-officer, station-keeper, lqg (the
+    /// optimal station keeper, docs/controllers.md), external (the run waits
+    /// for a controller process started separately, e.g. nodes/controller-py),
+    /// fmu:PATH.fmu (short for --node <ship's controller>=fmu:PATH.fmu), or
     /// nmea[:tcp://IP:PORT|listen:PORT|udp:PORT]: a device steering through the
     /// NMEA 0183 bridge (ROR, HTC, APB, PRC, ETL; docs/hil.md), by default any
     /// client of the bridge's TCP server (the first to command holds the helm).
-    /// A device runs in real time: --realtime 1 unless given.
+    /// A device runs in real time: --realtime 1 unless given. Repeatable.
     #[arg(long)]
-    pub controller: Option<String>,
+    pub controller: Vec<String>,
     /// Start the NMEA 0183 / AIS bridge with the run (the scenario's [nmea]
     /// table, or its defaults): own ship's RMC, GGA, VTG, ZDA, HDT, THS, ROT,
     /// RSA, RPM, MWV and the supply ship's AIS on a TCP server (default
@@ -240,10 +243,11 @@ pub struct RunArgs {
     /// autopilots (docs/hil.md).
     #[arg(long, value_name = "IP:PORT", num_args = 0..=1, default_missing_value = "")]
     pub nmea: Option<String>,
-    /// ROLE=fmu:PATH.fmu: run an FMI 2.0 co-simulation FMU as that node's
-    /// process (plant, disturbance, sensor or controller); its variables
-    /// map to the message fields by name (docs/fmi.md). Repeatable.
-    #[arg(long = "node", value_name = "ROLE=fmu:PATH")]
+    /// NODE=fmu:PATH.fmu: run an FMI 2.0 co-simulation FMU as that node's
+    /// process (plant, disturbance, sensor or controller, or a group ship's
+    /// <ship>.<kind>); its variables map to the message fields by name
+    /// (docs/fmi.md). Repeatable.
+    #[arg(long = "node", value_name = "NODE=fmu:PATH")]
     pub fmu_nodes: Vec<String>,
     /// Override the scenario's seed.
     #[arg(long)]
@@ -443,9 +447,10 @@ pub struct FmuExportArgs {
     /// Seed (default: the scenario's).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Controller (default: the scenario's): conning-officer, station-keeper or lqg.
+    /// [SHIP=]NAME: a ship's controller (default: the scenario's):
+    /// conning-officer, station-keeper or lqg. Repeatable.
     #[arg(long)]
-    pub controller: Option<String>,
+    pub controller: Vec<String>,
     /// Directory for the FMUs (created).
     #[arg(long)]
     pub out: PathBuf,

@@ -4,13 +4,11 @@
 
 use crate::cli::*;
 use crate::output::Staged;
-use crate::results::{write_run, Ran};
+use crate::run::zenoh_config;
 use anyhow::Context;
 use std::path::Path;
-use std::sync::Arc;
-use std::time::{Duration, Instant};
-use unrep_msgs::{config, ResolvedScenario};
-use unrep_orchestra::resume::Continuation;
+use std::time::Duration;
+use unrep_msgs::config;
 
 pub use crate::failure::*;
 
@@ -18,8 +16,8 @@ pub use crate::failure::*;
 pub fn dispatch(cmd: Cmd) -> Done {
     match cmd {
         Cmd::Derive(a) => derive(a),
-        Cmd::Run(a) => run(a),
-        Cmd::Resume(a) => resume(a),
+        Cmd::Run(a) => crate::run::run(a),
+        Cmd::Resume(a) => crate::run::resume(a),
         Cmd::Node(a) => node(a),
         Cmd::Verify(a) => verify(a),
         Cmd::Replay(a) => replay(a),
@@ -88,367 +86,6 @@ fn derive(a: DeriveArgs) -> Done {
     Ok(())
 }
 
-/// The scenario of `unrep run` with its overrides, every flag checked.
-fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
-    let file = a.scenario.clone().expect("clap: a scenario without --from");
-    let mut s = unrep_sim::load_scenario(&file, a.profile, a.seed)?;
-    if s.is_group() {
-        crate::group::check_flags(a)?;
-    }
-    if let Some(path) = a.controller.as_deref().and_then(|c| c.strip_prefix("fmu:")) {
-        a.fmu_nodes.push(format!("controller=fmu:{path}"));
-        a.controller = None;
-    }
-    nmea_flags(a, &mut s)?;
-    if let Some(c) = &a.controller {
-        if !unrep_msgs::CONTROLLERS.contains(&c.as_str()) {
-            return Err(bad(format!(
-                "--controller: unknown controller `{c}` (known: {})",
-                unrep_msgs::CONTROLLERS.join(", ")
-            )));
-        }
-        s.scenario.controller = c.clone();
-    }
-    if s.scenario.controller == "external" {
-        if a.inproc {
-            return Err(bad(
-                "controller `external` is a separate process: run without --inproc",
-            ));
-        }
-        if !a.manual.iter().any(|m| m == "controller") {
-            a.manual.push("controller".into());
-        }
-    }
-    check_run_flags(a)?;
-    fmu_nodes(a)?;
-    Ok(s)
-}
-
-/// `--nmea [IP:PORT]` and `--controller nmea[:SOURCE]`: the scenario's
-/// `[nmea]` table (its defaults when it has none) with the listen address
-/// and the command source; a device in the loop runs in real time.
-fn nmea_flags(a: &mut RunArgs, s: &mut ResolvedScenario) -> Result<(), Failure> {
-    let device = match a.controller.as_deref() {
-        Some("nmea") => Some("server".to_string()),
-        Some(c) => c.strip_prefix("nmea:").map(String::from),
-        None => (s.scenario.controller == "nmea").then(|| {
-            s.scenario
-                .nmea
-                .as_ref()
-                .map_or("server".into(), |n| n.command_from.clone())
-        }),
-    };
-    if a.nmea.is_none() && device.is_none() {
-        return Ok(());
-    }
-    let mut n = s.scenario.nmea.clone().unwrap_or_default();
-    if let Some(addr) = a.nmea.as_deref().filter(|x| !x.is_empty()) {
-        n.listen = addr.to_string();
-    }
-    if let Some(d) = &device {
-        n.command_from = d.clone();
-        a.controller = Some("nmea".into());
-        if a.inproc {
-            return Err(bad("--controller nmea: a device steers through the bridge, a process: run without --inproc"));
-        }
-        if a.ctl.realtime.is_none() {
-            eprintln!(
-                "--controller nmea: a device keeps wall-clock time; running with --realtime 1"
-            );
-            a.ctl.realtime = Some(1.0);
-        }
-    }
-    if a.inproc {
-        return Err(bad(
-            "--nmea: the bridge is a process of the run: run without --inproc",
-        ));
-    }
-    s.scenario.nmea = Some(n);
-    let file = s.scenario_file.clone();
-    s.scenario.validate(&file).map_err(|e| {
-        let m = e.to_string();
-        bad(m.replace(
-            "field `nmea.command_from`",
-            "--controller nmea:SOURCE (nmea.command_from)",
-        ))
-    })?;
-    Ok(())
-}
-
-/// `--node ROLE=fmu:PATH` options: (role, FMU file), each checked.
-fn fmu_nodes(a: &RunArgs) -> Result<Vec<(String, std::path::PathBuf)>, Failure> {
-    let mut out: Vec<(String, std::path::PathBuf)> = vec![];
-    for spec in &a.fmu_nodes {
-        let (role, path) = spec
-            .split_once("=fmu:")
-            .ok_or_else(|| bad(format!("--node {spec}: expected ROLE=fmu:PATH.fmu")))?;
-        if !crate::node_host::COMPUTE.contains(&role) {
-            return Err(bad(format!(
-                "--node {spec}: `{role}` is no node an FMU can be (plant, disturbance, sensor, controller)"
-            )));
-        }
-        if out.iter().any(|(r, _)| r == role) {
-            return Err(bad(format!("--node {spec}: `{role}` given twice")));
-        }
-        let p = std::path::PathBuf::from(path);
-        let p = p
-            .canonicalize()
-            .map_err(|e| bad(format!("--node {spec}: {path}: {e}")))?;
-        if a.inproc {
-            return Err(bad(format!(
-                "--node {spec}: an FMU node runs as its own process: run without --inproc"
-            )));
-        }
-        out.push((role.to_string(), p));
-    }
-    Ok(out)
-}
-
-/// The flags of a run that do not touch its scenario.
-fn check_run_flags(a: &RunArgs) -> Result<(), Failure> {
-    if let Some(x) = a.ctl.realtime {
-        if !(x.is_finite() && x > 0.0) {
-            return Err(bad(format!("--realtime = {x}: must be a positive factor")));
-        }
-        if a.inproc {
-            return Err(bad("--realtime paces the zenoh run: run without --inproc"));
-        }
-    }
-    for m in &a.manual {
-        // A group's `<ship>.<kind>` is checked against its ships with the scenario.
-        if !crate::node_host::COMPUTE.contains(&unrep_msgs::flow::kind_of(m))
-            && m != unrep_msgs::control::RECORDER
-            && m != unrep_orchestra::nmea_host::NMEA
-        {
-            return Err(bad(format!("--manual: unknown node `{m}`")));
-        }
-    }
-    if let Some(addr) = &a.live {
-        check_live(addr, a.inproc)?;
-    }
-    let t = a.ctl.step_timeout_s;
-    if !(t.is_finite() && t > 0.0) {
-        return Err(bad(format!(
-            "--step-timeout-s = {t}: must be a positive number"
-        )));
-    }
-    Ok(())
-}
-
-/// `--live HOST:PORT` names an address the recorder will be able to listen on.
-fn check_live(addr: &str, inproc: bool) -> Result<(), Failure> {
-    if inproc {
-        return Err(bad(
-            "--live is served by the recorder process: run without --inproc",
-        ));
-    }
-    let (host, port) =
-        unrep_recorder::live::parse_addr(addr).map_err(|e| bad(format!("--live: {e:#}")))?;
-    if port == 0 {
-        return Err(bad(format!(
-            "--live = {addr}: give the port Foxglove will connect to (not 0)"
-        )));
-    }
-    // Bound and released at once: a port in use is bad input, before any process starts.
-    std::net::TcpListener::bind((host.as_str(), port))
-        .map(drop)
-        .map_err(|e| bad(format!("--live = {addr}: cannot listen there: {e}")))
-}
-
-/// A run a signal stopped: its results up to the step reached are written;
-/// the exit code is the shell's for the signal (130 SIGINT, 143 SIGTERM).
-pub fn interrupted(i: &unrep_orchestra::launcher::machine::Interrupted, out: &Path) -> Failure {
-    Failure {
-        code: i.exit_code(),
-        err: anyhow::anyhow!(
-            "interrupted ({}) at t = {:.2} s (step {}); results up to there in {}",
-            i.signal,
-            i.t_s,
-            i.step,
-            out.display()
-        ),
-    }
-}
-
-/// The launcher's options from `unrep run`'s flags.
-pub fn launcher_options(
-    a: &RunArgs,
-    s: &ResolvedScenario,
-    fmus: Vec<(String, std::path::PathBuf)>,
-    resume: Option<Arc<Continuation>>,
-) -> crate::launcher::Options {
-    let external = s.scenario.controller == "external";
-    crate::launcher::Options {
-        zenoh: a.net.zenoh.clone(),
-        connect: a.net.connect.clone(),
-        run_id: a.ctl.run_id.clone(),
-        step_timeout: Duration::from_secs_f64(a.ctl.step_timeout_s),
-        join_timeout: Duration::from_secs(if external { 120 } else { 30 }),
-        manual: a.manual.clone(),
-        realtime: a.ctl.realtime,
-        live: a.live.clone(),
-        resume,
-        no_restart: a.ctl.no_restart,
-        local: unrep_bus::Local::Tcp,
-        fmus,
-    }
-}
-
-/// The zenoh run of `unrep run`; on failure the staged directory is kept
-/// (run.mcap, valid to the failure, and the node logs explain it).
-fn run_zenoh(
-    a: RunArgs,
-    s: &ResolvedScenario,
-    staged: Staged,
-    resume: Option<Arc<Continuation>>,
-) -> Result<(Ran, Staged), Failure> {
-    let resumed_from = resume.as_ref().map(|c| crate::report::ResumedFrom {
-        log: c.resume.parent.clone(),
-        step: c.resume.step,
-        t_s: s.clock().at(c.resume.step).t_s(),
-    });
-    let fmus = fmu_nodes(&a)?;
-    let opts = launcher_options(&a, s, fmus, resume);
-    if let Some(addr) = &opts.live {
-        eprintln!("live: open ws://{addr} in Foxglove (Open connection -> Foxglove WebSocket)");
-    }
-    let log = staged.path().join("logs").join("launcher.log");
-    unrep_orchestra::logging::init_launcher(Some(&log))
-        .with_context(|| format!("creating {}", log.display()))?;
-    match crate::launcher::run(s, staged.path(), &opts) {
-        Ok(r) => Ok((
-            Ran {
-                rec: r.record,
-                processes: Some(r.processes),
-                launcher: r.launcher,
-                run_id: Some(r.run_id),
-                realtime: opts.realtime,
-                paced: r.overruns.zip(r.max_lateness_ms),
-                stopped: r.stopped,
-                resumed_from,
-                restarts: r.restarts,
-            },
-            staged,
-        )),
-        Err(e) => {
-            let _ = staged.commit();
-            Err(Failure::from(anyhow::Error::from(e)))
-        }
-    }
-}
-
-fn run(mut a: RunArgs) -> Done {
-    if let Some(from) = a.from.clone() {
-        return crate::fork::run(&a, &from);
-    }
-    let s = run_scenario(&mut a)?;
-    if s.is_group() {
-        let s = s.with_controller(&s.scenario.controller.clone());
-        return crate::group::run(&s, &a);
-    }
-    execute(a, &s, None)
-}
-
-/// `unrep resume`: the run of the log's scenario over zenoh, continued from its snapshots.
-fn resume(r: ResumeArgs) -> Done {
-    let log = unrep_orchestra::replay::read_log(&r.log).map_err(bad)?;
-    let c = unrep_orchestra::resume::continuation(&log, &r.log, u64::MAX).map_err(bad)?;
-    let s = c.scenario.clone();
-    eprintln!(
-        "resuming {} at t = {:.2} s (step {} of {})",
-        r.log.display(),
-        s.clock().at(c.resume.step).t_s(),
-        c.resume.step,
-        s.steps() + 1
-    );
-    let a = RunArgs {
-        scenario: Some(r.log),
-        from: None,
-        at: None,
-        out: r.out,
-        inproc: false,
-        net: r.net,
-        ctl: r.ctl,
-        manual: vec![],
-        controller: None,
-        fmu_nodes: vec![],
-        seed: None,
-        profile: None,
-        live: None,
-        nmea: None,
-    };
-    if s.is_group() {
-        return crate::group::run_continuing(&s, &a, Some(Arc::new(c)));
-    }
-    check_run_flags(&a)?;
-    execute(a, &s, Some(Arc::new(c)))
-}
-
-/// Runs `s` (continuing `resume`) and writes its results into `a.out`.
-fn execute(a: RunArgs, s: &ResolvedScenario, resume: Option<Arc<Continuation>>) -> Done {
-    if let Some(m) = a
-        .manual
-        .iter()
-        .find(|m| unrep_msgs::flow::ship_of(m).is_some())
-    {
-        return Err(bad(format!(
-            "--manual: `{m}` is a group's node, and this scenario has no [[ship]] tables"
-        )));
-    }
-    if !a.inproc {
-        let cfg = zenoh_config(
-            &a.net,
-            unrep_bus::COORDINATOR,
-            unrep_bus::embedded_config(0),
-        )?;
-        unrep_bus::config::default_runtime(&cfg);
-    }
-    let out = a.out.clone();
-    let (json, live) = (a.ctl.json, a.live.clone());
-    let staged = Staged::new(&out)
-        .with_context(|| format!("creating output directory {}", out.display()))?;
-    let wall = Instant::now();
-    let (ran, staged) = if a.inproc {
-        let rec = unrep_sim::run_inproc(s).map_err(anyhow::Error::from)?;
-        (Ran::in_process(rec), staged)
-    } else {
-        run_zenoh(a, s, staged, resume)?
-    };
-    let summary = write_run(&staged, s, &ran, wall.elapsed().as_secs_f64())?;
-    let rec = &ran.rec;
-    staged.commit().context("moving results into place")?;
-    if json {
-        print_json(&summary)?;
-    } else {
-        print!("{}", crate::report::short(&summary, &out, live.as_deref()));
-    }
-    if let Some(i) = &ran.stopped {
-        return Err(interrupted(i, &out));
-    }
-    match &rec.metrics.collision {
-        // The run ended on contact: a failed run, with its summary and plots.
-        Some(c) => Err(Failure::from(anyhow::anyhow!("{c}"))),
-        None => Ok(()),
-    }
-}
-
-/// The zenoh config process `name` reads (`default` without `--zenoh`),
-/// with `--connect` applied; the threads zenoh will use are set from it.
-fn zenoh_config(
-    net: &ZenohArgs,
-    name: &str,
-    default: serde_json::Value,
-) -> Result<serde_json::Value, Failure> {
-    let mut cfg = match &net.zenoh {
-        Some(f) => unrep_bus::read_config(f, name).map_err(bad)?,
-        None => default,
-    };
-    if !net.connect.is_empty() {
-        unrep_bus::config::set_connect(&mut cfg, &net.connect).map_err(bad)?;
-    }
-    Ok(cfg)
-}
-
 fn node(a: NodeArgs) -> Done {
     let default = unrep_bus::child_config(&unrep_bus::embedded_config(7447));
     let cfg = zenoh_config(&a.net, &a.name, default)?;
@@ -467,7 +104,7 @@ fn node(a: NodeArgs) -> Done {
         unrep_orchestra::nmea_host::run(&a.run_id, &cfg, a.stats.as_ref())?;
         return Ok(());
     }
-    if !crate::node_host::COMPUTE.contains(&unrep_msgs::flow::kind_of(&a.name)) {
+    if !crate::run::is_compute(&a.name) {
         return Err(bad(format!(
             "unknown node `{}` (known: plant, disturbance, sensor, controller, recorder, nmea; a group's <ship>.<plant|disturbance|sensor|controller>)",
             a.name
@@ -604,10 +241,9 @@ fn campaign(a: CampaignArgs) -> Done {
         fingerprint: crate::shard::fingerprint(&(
             &s.scenario,
             &s.hull,
-            &s.supply_hull,
+            &s.ships,
             &a.controllers,
             &seeds,
-            &s.ships,
         )),
         items: pairs.len(),
         what: "runs",
@@ -627,11 +263,20 @@ fn campaign(a: CampaignArgs) -> Done {
 
 fn fmu_export(a: FmuExportArgs) -> Done {
     let mut s = unrep_sim::load_scenario(&a.scenario, a.profile, a.seed)?;
-    let nodes = crate::fmu::nodes(&a.node).map_err(bad)?;
-    if let Some(c) = &a.controller {
-        s.scenario.controller = c.clone();
+    for spec in &a.controller {
+        let (ships, c) = crate::run::controller_targets(&s, spec)?;
+        in_process("the FMU's controller", &c)?;
+        for i in ships {
+            s = s.with_ship_controller(i, &c);
+        }
     }
-    in_process("the FMU's controller", &s.scenario.controller)?;
+    for ship in &s.ships {
+        in_process(
+            &format!("ship `{}`'s controller", ship.name()),
+            &ship.controller,
+        )?;
+    }
+    let nodes = crate::fmu::nodes(&a.node, &s).map_err(bad)?;
     let lib = crate::fmu::library()?;
     let staged = Staged::new(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     for n in &nodes {
@@ -640,7 +285,7 @@ fn fmu_export(a: FmuExportArgs) -> Done {
     if nodes.len() > 1 {
         std::fs::write(
             staged.path().join("OspSystemStructure.xml"),
-            crate::fmu::osp_system_structure(&s),
+            crate::fmu::osp_system_structure(&s, &nodes),
         )
         .map_err(anyhow::Error::from)?;
     }
@@ -677,7 +322,7 @@ fn sweep(a: SweepArgs) -> Done {
         fingerprint: crate::shard::fingerprint(&(
             &s.scenario,
             &s.hull,
-            &s.supply_hull,
+            &s.ships,
             &vary,
             &a.controllers,
             &seeds,
@@ -826,18 +471,25 @@ fn envelope(a: EnvelopeArgs) -> Done {
     let opts = envelope_options(&a, s.seed())?;
     if let Some(c) = &a.controller {
         in_process("--controller", c)?;
-        s.scenario.controller = c.clone();
-    } else if s.scenario.controller == "external" {
-        return Err(bad(
-            "the scenario's controller is `external`: name one with --controller",
-        ));
+        s = s.with_controller(c);
+    }
+    if let Some(x) = s
+        .ships
+        .iter()
+        .find(|x| in_process("", &x.controller).is_err())
+    {
+        return Err(bad(format!(
+            "ship `{}`'s controller is `{}`, which runs as a process of its own: name one with --controller",
+            x.name(),
+            x.controller
+        )));
     }
     let directions = crate::envelope::directions_of(&opts);
     let work = Work {
         mode: shard_mode(a.shard.as_deref(), a.merge)?,
         out: &a.out,
         kind: "envelope",
-        fingerprint: crate::shard::fingerprint(&(&s.scenario, &s.hull, &s.supply_hull, &opts)),
+        fingerprint: crate::shard::fingerprint(&(&s.scenario, &s.hull, &s.ships, &opts)),
         items: directions.len(),
         what: "directions",
     };
@@ -867,6 +519,15 @@ fn envelope(a: EnvelopeArgs) -> Done {
 
 fn bench(a: BenchArgs) -> Done {
     let s = unrep_sim::load_scenario(&a.scenario, None, None)?;
+    let nodes = unrep_msgs::flow::node_names(&s);
+    if nodes.len() != crate::floor::COUPLING.len() {
+        return Err(bad(format!(
+            "{}: its run has {} nodes ({}); the floor `unrep bench` compares with is the shape of one ship's four (a two-ship run whose supply ship is on its track, as in thesis-1996 or with supply.kinematic = true)",
+            a.scenario.display(),
+            nodes.len(),
+            nodes.join(", ")
+        )));
+    }
     if a.steps == 0 || a.reps == 0 || a.helics_steps == 0 {
         return Err(bad("--steps, --reps and --helics-steps must be at least 1"));
     }

@@ -11,7 +11,7 @@
 use sha2::{Digest, Sha256};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use unrep_fmu::core::{variables, Causality, Variable, NODES};
+use unrep_fmu::core::{variables, Causality, Variable};
 use unrep_msgs::ResolvedScenario;
 
 /// The unit of a field, from its name's suffix (docs/protocol.md naming).
@@ -67,9 +67,18 @@ fn xml_escape(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// The FMU's model identifier (and library name).
+/// The FMU's model identifier (and library name): `unrep_plant`, or for a
+/// ship's node `unrep_oiler_plant` (a C identifier).
 pub fn model_identifier(node: &str) -> String {
-    format!("unrep_{node}")
+    format!("unrep_{}", simulator(node))
+}
+
+/// The node's simulator name in the OSP system structure: its name, with
+/// what is not a letter or digit an underscore (`oiler_plant`).
+pub fn simulator(node: &str) -> String {
+    node.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect()
 }
 
 /// modelDescription.xml of `node` for `s`, and its GUID.
@@ -202,27 +211,31 @@ pub fn export(
     Ok(path)
 }
 
-/// OspSystemStructure.xml: the four FMUs, each output connected to every
-/// input that reads it (the lockstep data flow).
-pub fn osp_system_structure(s: &ResolvedScenario) -> String {
+/// OspSystemStructure.xml: the FMUs of `nodes`, each output connected to
+/// every input that reads it (the lockstep data flow).
+pub fn osp_system_structure(s: &ResolvedScenario, nodes: &[&'static str]) -> String {
     let dt = s.clock().dt_s();
     let mut x = format!(
         "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<OspSystemStructure xmlns=\"http://opensimulationplatform.com/MSMI/OSPSystemStructure\" version=\"0.1\">\n  <StartTime>0.0</StartTime>\n  <BaseStepSize>{dt}</BaseStepSize>\n  <Algorithm>fixedStep</Algorithm>\n  <Simulators>\n"
     );
-    for n in NODES {
+    for n in nodes {
         let step = dt * unrep_msgs::flow::period_of(s, n) as f64;
         x += &format!(
-            "    <Simulator name=\"{n}\" source=\"{}.fmu\" stepSize=\"{step}\"/>\n",
+            "    <Simulator name=\"{}\" source=\"{}.fmu\" stepSize=\"{step}\"/>\n",
+            simulator(n),
             model_identifier(n)
         );
     }
     x += "  </Simulators>\n  <Connections>\n";
-    for n in NODES {
+    for n in nodes {
         for v in variables(n, s) {
-            if v.causality == Causality::Input {
+            if v.causality == Causality::Input && nodes.contains(&v.node) {
                 x += &format!(
-                    "    <VariableConnection>\n      <Variable simulator=\"{}\" name=\"{}\"/>\n      <Variable simulator=\"{n}\" name=\"{}\"/>\n    </VariableConnection>\n",
-                    v.node, v.field, v.name
+                    "    <VariableConnection>\n      <Variable simulator=\"{}\" name=\"{}\"/>\n      <Variable simulator=\"{}\" name=\"{}\"/>\n    </VariableConnection>\n",
+                    simulator(v.node),
+                    v.field,
+                    simulator(n),
+                    v.name
                 );
             }
         }
@@ -231,14 +244,28 @@ pub fn osp_system_structure(s: &ResolvedScenario) -> String {
     x
 }
 
-/// The nodes `which` names: one, or `all`.
-pub fn nodes(which: &str) -> Result<Vec<&'static str>, String> {
+/// The nodes `which` names: one (`plant`, `oiler.plant`), a ship's four
+/// (`oiler`), or `all` (every ship's).
+pub fn nodes(which: &str, s: &ResolvedScenario) -> Result<Vec<&'static str>, String> {
+    let all = unrep_msgs::flow::node_names(s);
     if which == "all" {
-        return Ok(NODES.to_vec());
+        return Ok(all);
     }
-    NODES
+    if let Some(n) = all.iter().find(|n| **n == which) {
+        return Ok(vec![*n]);
+    }
+    if let Some(i) = s.ship_named(which).filter(|&i| s.ships[i].has_nodes()) {
+        return Ok(unrep_msgs::flow::ship_nodes(s, i).to_vec());
+    }
+    let ships: Vec<&str> = s
+        .ships
         .iter()
-        .find(|n| **n == which)
-        .map(|n| vec![*n])
-        .ok_or_else(|| format!("`{which}`: plant, disturbance, sensor, controller or all"))
+        .filter(|x| x.has_nodes())
+        .map(|x| x.name())
+        .collect();
+    Err(format!(
+        "`{which}`: a node of the run ({}), a ship with nodes ({}), or all",
+        all.join(", "),
+        ships.join(", ")
+    ))
 }

@@ -1,13 +1,15 @@
-//! `unrep run --from RUN.mcap --at T [--controller NAME]`: closed-loop
-//! replay from a logged moment, in process.
+//! `unrep run --from RUN.mcap --at T [--controller [SHIP=]NAME]`:
+//! closed-loop replay from a logged moment, in process, of any run.
 //!
 //! Sequence: read the log (with its chain of parents); restore every node
 //! from the last snapshot at or before T (the steps before it come from the
 //! log, for the hash and the figures); re-simulate to T with the logged
 //! configuration, every output checked bit for bit against the log; at T
 //! swap in the named controller (a fresh one, as a unit plugged in at that
-//! moment); go on closed loop to the end of the scenario. Unlike `unrep
-//! replay` (open loop), the ship answers the new controller.
+//! moment) on the ship named (every receiver and lifeguard without a
+//! controller of its own when none is named); go on closed loop to the end
+//! of the scenario. Unlike `unrep replay` (open loop), the ships answer the
+//! new controller.
 
 use crate::cli::RunArgs;
 use crate::failure::{bad, Failure};
@@ -16,11 +18,10 @@ use anyhow::{anyhow, Context};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use unrep_msgs::flow::{period_of, Msg};
-use unrep_msgs::{ResolvedScenario, StepOutputs, NODE_NAMES};
+use unrep_msgs::flow::{kind_of, node_names, period_of, ship_of_node, Msg};
+use unrep_msgs::{ResolvedScenario, StepOutputs};
 use unrep_orchestra::replay::{add_diffs, compare, field_diffs, Diffs, FieldDiff, Log};
-use unrep_sim::summary::metrics;
-use unrep_sim::{InProcess, Metrics, Observer, RunRecord};
+use unrep_sim::{InProcess, Metrics, RunRecord, Stats};
 
 /// One run's figures in fork.json.
 #[derive(Debug, Clone, Serialize)]
@@ -62,58 +63,68 @@ fn figures(controller: &str, hash: &str, m: &Metrics) -> RunFigures {
     }
 }
 
-/// The log's run, step by step, and its record as the figures see it.
-fn logged_record(log: &Log) -> (Vec<StepOutputs>, RunRecord) {
+/// Every node of `s` with its ship.
+fn nodes_of(s: &ResolvedScenario) -> Vec<(&'static str, usize)> {
+    node_names(s)
+        .into_iter()
+        .map(|n| (n, ship_of_node(s, n).expect("a ship's node")))
+        .collect()
+}
+
+/// The log's run, step by step (every ship's outputs), and its record as
+/// the figures see it.
+fn logged_record(log: &Log) -> (Vec<Vec<StepOutputs>>, RunRecord) {
     let s = &log.scenario;
-    let obs = Observer::new(s);
-    let mut tracker = unrep_sim::summary::Tracker::new(s);
+    let mut stats = Stats::new(s);
     let mut steps = vec![];
     let mut hash = unrep_msgs::StateHash::new();
-    let mut collision = None;
     for k in 0..=s.steps() {
         let Some(out) = log.step(k) else { break };
-        hash.feed_step(&out);
-        let row = obs.row(&out);
-        tracker.push(row);
+        for (o, ship) in out.iter().zip(&s.ships) {
+            if ship.has_nodes() {
+                hash.feed_step(o);
+            }
+        }
+        let ended = stats.push(k, &out);
         steps.push(out);
-        collision = obs.collision(&row);
-        if collision.is_some() {
+        if ended {
             break;
         }
     }
-    let n = tracker.rows() as u64;
-    let (metrics, rows) = tracker.finish(collision);
-    let rec = RunRecord {
-        metrics,
-        state_hash: hash.hex(),
-        steps: n,
-        rows,
-    };
+    let rec = stats.finish(steps.len() as u64, hash.hex());
     (steps, rec)
 }
 
-/// The fork's scenario: the log's, with the named controller.
-fn fork_scenario(log: &Log, controller: Option<&str>) -> Result<ResolvedScenario, Failure> {
+/// The fork's scenario: the log's, with the named controllers; and the
+/// ships whose controller changed.
+fn fork_scenario(
+    log: &Log,
+    controllers: &[String],
+) -> Result<(ResolvedScenario, Vec<usize>), Failure> {
     let mut s = log.scenario.clone();
-    if let Some(c) = controller {
-        crate::failure::in_process("--controller (a fork runs in process)", c)?;
-        s.scenario.controller = c.to_string();
+    let mut swapped = vec![];
+    for spec in controllers {
+        let (ships, c) = crate::run::controller_targets(&s, spec)?;
+        crate::failure::in_process("--controller (a fork runs in process)", &c)?;
+        for i in ships {
+            s = s.with_ship_controller(i, &c);
+            swapped.push(i);
+        }
     }
-    Ok(s)
+    Ok((s, swapped))
 }
 
 /// A finished fork: its record, the field differences from the log, the
 /// first step that differs.
 type Forked = (RunRecord, BTreeMap<String, FieldDiff>, Option<u64>);
 
-/// The fork as it runs: the runner, its rows, where it was restored.
+/// The fork as it runs: the runner, its figures, where it was restored.
 struct Fork<'a> {
     log: &'a Log,
     from: &'a Path,
-    logged: &'a [StepOutputs],
+    logged: &'a [Vec<StepOutputs>],
     r: InProcess,
-    obs: Observer,
-    rows: Vec<unrep_sim::Row>,
+    stats: Stats,
     /// The step every node was restored at (0: none, from the start).
     restored: u64,
 }
@@ -123,7 +134,7 @@ impl<'a> Fork<'a> {
     fn restore(
         log: &'a Log,
         from: &'a Path,
-        logged: &'a [StepOutputs],
+        logged: &'a [Vec<StepOutputs>],
         forked: &ResolvedScenario,
         at: u64,
     ) -> Result<Fork<'a>, Failure> {
@@ -131,18 +142,19 @@ impl<'a> Fork<'a> {
         let mut r = InProcess::new(&log.scenario).map_err(|e| anyhow!(e))?;
         if c > 0 {
             let states = unrep_orchestra::resume::snapshots_at(log, c);
-            r.resume(&logged[..c as usize], &states)
+            r.resume(&log.scenario, &logged[..c as usize], &states)
                 .map_err(|e| anyhow!(e))?;
         }
-        let obs = Observer::new(forked);
-        let rows = logged[..c as usize].iter().map(|o| obs.row(o)).collect();
+        let mut stats = Stats::new(forked);
+        for (k, out) in logged[..c as usize].iter().enumerate() {
+            stats.push(k as u64, out);
+        }
         Ok(Fork {
             log,
             from,
             logged,
             r,
-            obs,
-            rows,
+            stats,
             restored: c,
         })
     }
@@ -150,43 +162,49 @@ impl<'a> Fork<'a> {
     /// Re-simulates to `at` with the logged configuration: every output as logged.
     fn resimulate(&mut self, at: u64) -> Result<(), Failure> {
         let s = &self.log.scenario;
+        let nodes = nodes_of(s);
         for k in self.restored..at {
-            let out = *self.r.step().map_err(|e| anyhow!(e))?;
-            for n in NODE_NAMES {
+            let out = self.r.step().map_err(|e| anyhow!(e))?;
+            for &(n, i) in &nodes {
                 if !k.is_multiple_of(period_of(s, n)) {
                     continue;
                 }
-                if let Some(d) = compare(self.log, n, k, &Msg::of(n, &out).expect("node")) {
+                let mine = Msg::of(kind_of(n), &out[i]).expect("node");
+                if let Some(d) = compare(self.log, n, k, &mine) {
                     return Err(Failure::from(anyhow!(
                         "re-simulating {} from step {}: step {k} differs from the log ({} {}: logged {}, now {}); was it written by another build?",
                         self.from.display(), self.restored, d.topic, d.field, d.logged, d.rerun
                     )));
                 }
             }
-            self.rows.push(self.obs.row(&out));
+            self.stats.push(k, out);
         }
         Ok(())
     }
 
-    /// From `at` to the end with `forked`'s controller: the record, the
-    /// field differences from the log and the first step that differs.
-    fn go_on(mut self, forked: &ResolvedScenario, at: u64) -> Result<Forked, Failure> {
-        if forked.scenario.controller != self.log.scenario.scenario.controller {
-            self.r.controller =
-                unrep_controller::Controller::new(forked).map_err(|e| anyhow!(e))?;
+    /// From `at` to the end with `forked`'s controllers on the ships
+    /// `swapped`: the record, the field differences from the log and the
+    /// first step that differs.
+    fn go_on(
+        mut self,
+        forked: &ResolvedScenario,
+        swapped: &[usize],
+        at: u64,
+    ) -> Result<Forked, Failure> {
+        for &i in swapped {
+            self.r.swap_controller(forked, i).map_err(|e| anyhow!(e))?;
         }
+        let nodes = nodes_of(forked);
         let mut diffs: BTreeMap<&str, Diffs> = BTreeMap::new();
-        let (mut compared, mut first_diff, mut collision) = (0, None, None);
+        let (mut compared, mut first_diff) = (0, None);
         for k in at..=forked.steps() {
-            let out = *self.r.step().map_err(|e| anyhow!(e))?;
-            let row = self.obs.row(&out);
-            self.rows.push(row);
+            let out = self.r.step().map_err(|e| anyhow!(e))?;
             if let Some(o) = self.logged.get(k as usize) {
                 compared += 1;
-                for n in NODE_NAMES {
+                for &(n, i) in &nodes {
                     let (a, b) = (
-                        Msg::of(n, o).expect("node"),
-                        Msg::of(n, &out).expect("node"),
+                        Msg::of(kind_of(n), &o[i]).expect("node"),
+                        Msg::of(kind_of(n), &out[i]).expect("node"),
                     );
                     add_diffs(diffs.entry(n).or_default(), &a, &b, k);
                     if first_diff.is_none() && compare(self.log, n, k, &b).is_some() {
@@ -194,8 +212,7 @@ impl<'a> Fork<'a> {
                     }
                 }
             }
-            collision = self.obs.collision(&row);
-            if collision.is_some() {
+            if self.stats.push(k, out) {
                 break;
             }
         }
@@ -203,12 +220,8 @@ impl<'a> Fork<'a> {
             .into_iter()
             .flat_map(|(n, d)| field_diffs(d, &format!("{n}."), compared))
             .collect();
-        let rec = RunRecord {
-            metrics: metrics(&self.rows, forked, collision),
-            state_hash: self.r.state_hash(),
-            steps: self.rows.len() as u64,
-            rows: self.rows,
-        };
+        let steps = self.r.next_step();
+        let rec = self.stats.finish(steps, self.r.state_hash());
         Ok((rec, fields, first_diff))
     }
 }
@@ -241,9 +254,22 @@ fn print_report(r: &ForkReport, out: &Path) {
     );
 }
 
+/// The controllers of a run's ships but the control ship's, as one name
+/// (a two-ship run's: its receiving ship's).
+fn controllers(s: &ResolvedScenario) -> String {
+    let mut names: Vec<&str> = s
+        .ships
+        .iter()
+        .filter(|x| x.role() != unrep_msgs::config::Role::Control)
+        .map(|x| x.controller.as_str())
+        .collect();
+    names.dedup();
+    names.join("+")
+}
+
 /// Runs the fork and writes summary.json, fork.json and the plots into `a.out`.
 pub fn run(a: &RunArgs, from: &Path) -> Result<(), Failure> {
-    let log = unrep_orchestra::replay::read_two_ship_log(from).map_err(bad)?;
+    let log = unrep_orchestra::replay::read_log(from).map_err(bad)?;
     let s = &log.scenario;
     let at_s = a.at.expect("clap: --at with --from");
     if !(at_s.is_finite() && (0.0..=s.scenario.duration_s).contains(&at_s)) {
@@ -252,7 +278,7 @@ pub fn run(a: &RunArgs, from: &Path) -> Result<(), Failure> {
             s.scenario.duration_s
         )));
     }
-    let forked = fork_scenario(&log, a.controller.as_deref())?;
+    let (forked, swapped) = fork_scenario(&log, &a.controller)?;
     let at = s.clock().steps_in(at_s);
     let (logged, original) = logged_record(&log);
     if (logged.len() as u64) <= at {
@@ -267,19 +293,15 @@ pub fn run(a: &RunArgs, from: &Path) -> Result<(), Failure> {
     let mut fork = Fork::restore(&log, from, &logged, &forked, at)?;
     fork.resimulate(at)?;
     let restored_step = fork.restored;
-    let (rec, fields, first_diff_step) = fork.go_on(&forked, at)?;
+    let (rec, fields, first_diff_step) = fork.go_on(&forked, &swapped, at)?;
     let report = ForkReport {
         log: from.to_path_buf(),
         at_s,
         at_step: at,
         restored_step,
         resimulated_steps: at - restored_step,
-        original: figures(
-            &s.scenario.controller,
-            &original.state_hash,
-            &original.metrics,
-        ),
-        fork: figures(&forked.scenario.controller, &rec.state_hash, &rec.metrics),
+        original: figures(&controllers(s), &original.state_hash, &original.metrics),
+        fork: figures(&controllers(&forked), &rec.state_hash, &rec.metrics),
         first_diff_step,
         fields,
     };

@@ -4,7 +4,8 @@
 //! codes; the commands are here and in the crates below:
 //!
 //! - [`cli`]: the subcommands, their arguments and help;
-//! - [`commands`]: one function per subcommand;
+//! - [`commands`]: one function per subcommand; [`run`]: `unrep run` and
+//!   `unrep resume`, the one run path of every scenario;
 //! - [`failure`]: exit codes, bad input, JSON out;
 //! - [`results`]: summary.json and the plots a run leaves;
 //! - [`report`]: what summary.json holds;
@@ -27,17 +28,35 @@ pub mod failure;
 pub mod floor;
 pub mod fmu;
 pub mod fork;
-pub mod group;
 pub mod output;
 pub mod play;
 pub mod report;
 pub mod results;
+pub mod run;
 
 // The crates below under the names this crate's users (and its tests) know.
 pub use unrep_analysis::{campaign, envelope, figures, maneuver, plots, shard, sweep};
 pub use unrep_bus as bus;
 pub use unrep_orchestra::{launcher, node_host, recorder_host, replay};
 pub use unrep_sim::{load_scenario, run_inproc, runner, summary, Observer, RunRecord};
+
+/// One channel of each schema a log carries.
+const SCHEMA_TOPICS: [unrep_recorder::Topic; 11] = {
+    use unrep_recorder::Topic::*;
+    [
+        Node("plant"),
+        Node("disturbance"),
+        Node("sensor"),
+        Node("controller"),
+        Snapshot("plant"),
+        Fix("supply"),
+        Station(""),
+        Control,
+        Transforms,
+        SceneShips,
+        NmeaOut(""),
+    ]
+};
 
 /// The JSON schemas of the contract, as (file name, pretty JSON): the four
 /// node messages, the control messages, and the log's LocationFix.
@@ -46,7 +65,7 @@ pub fn schema_files() -> Vec<(String, String)> {
         let v: serde_json::Value = serde_json::from_str(text).expect("schema is JSON");
         serde_json::to_string_pretty(&v).expect("json") + "\n"
     }
-    let mut out: Vec<(String, String)> = unrep_recorder::Topic::ALL
+    let mut out: Vec<(String, String)> = SCHEMA_TOPICS
         .iter()
         .map(|t| {
             let (name, schema) = t.schema();

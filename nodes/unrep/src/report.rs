@@ -19,6 +19,17 @@ pub struct Summary {
     pub criteria: Verdict,
     pub state_hash: String,
     pub wall_s: f64,
+    /// Every ship's figures: against its station (receivers and lifeguard,
+    /// with their own verdict), the control ship's heading and rudder.
+    pub ships: Vec<unrep_sim::ShipReport>,
+    /// Every pair of ships' closest clearance.
+    pub pairs: Vec<unrep_sim::PairReport>,
+    /// Zenoh runs: samples on the run's keys that were refused, and the
+    /// wall time from the start to the last step [s].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rejected: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lockstep_wall_s: Option<f64>,
     /// The processes of a zenoh run (`{node, pid, host}`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub processes: Option<Vec<unrep_orchestra::launcher::Process>>,
@@ -98,6 +109,66 @@ fn how_it_went(s: &Summary) -> String {
     o
 }
 
+fn fmt(v: Option<f64>, unit: &str) -> String {
+    v.map_or("-".into(), |v| format!("{v:.1} {unit}"))
+}
+
+/// A line per ship and per pair, when the run has more to say than its
+/// one receiver's figures: several ships beside the control ship, or a
+/// steered control ship.
+fn ships(s: &Summary) -> String {
+    use std::fmt::Write;
+    let mut o = String::new();
+    let steered = s.ships.iter().any(|x| x.max_heading_err_deg.is_some());
+    if s.ships.len() <= 2 && !steered {
+        return o;
+    }
+    for sh in &s.ships {
+        let role = format!("{:?}", sh.role).to_lowercase();
+        let _ = write!(o, "  {:<12} {role:<9} {:<28}", sh.name, sh.hull);
+        if let Some(m) = &sh.station {
+            let _ = write!(
+                o,
+                " on station {}, RMS lateral {:.2} ft, closest alongside {}",
+                fmt(m.time_to_station_s, "s"),
+                m.rms_lat_err_ft,
+                fmt(m.min_lat_sep_alongside_ft, "ft")
+            );
+        }
+        if let Some(v) = &sh.criteria {
+            let _ = write!(o, ", {}", if v.passed { "pass" } else { "FAIL" });
+        }
+        if let Some(e) = sh.max_range_err_yd {
+            let _ = write!(o, ", range held within {e:.1} yd");
+        }
+        if let (Some(e), Some(st)) = (sh.max_heading_err_deg, sh.steady) {
+            let _ = write!(
+                o,
+                " heading within {e:.2} deg; alongside: rudder {:+.2} deg against {:+.0} ft lbf of interaction",
+                st.mean_rudder_deg, st.mean_interaction_yaw_lbf_ft
+            );
+        }
+        if let Some(b) = sh.breakaway {
+            let _ = write!(
+                o,
+                "; breakaway at {:.0} s: clear in {}, closest {:.1} ft",
+                b.at_s,
+                fmt(b.time_to_safe_s, "s"),
+                b.min_lat_sep_ft
+            );
+        }
+        let _ = writeln!(o);
+    }
+    for p in &s.pairs {
+        let _ = writeln!(
+            o,
+            "  {} - {}: closest clearance {:.1} ft at {:.0} s",
+            p.a, p.b, p.min_clearance_ft, p.at_s
+        );
+    }
+    o
+}
+
 /// The few lines `unrep run` prints at the end (`--json` prints summary.json instead).
 pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
     use std::fmt::Write;
@@ -135,6 +206,7 @@ pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
         "  RMS error on station: lateral {:.2} ft, longitudinal {:.2} ft; max rudder {:.1} deg, RMS rudder rate {:.2} deg/s",
         m.rms_lat_err_ft, m.rms_long_err_ft, m.max_rudder_deg, m.rms_rudder_rate_deg_s
     );
+    o.push_str(&ships(s));
     let verdict = match &s.criteria.limiting {
         None if s.criteria.passed => "pass".to_string(),
         Some(why) => format!("FAIL: {why}"),
@@ -154,14 +226,27 @@ pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
         o,
         "  plots:   {d}/trajectory.png, lateral.png, longitudinal.png, rudder.png, speed.png"
     );
-    if s.processes.is_some() {
-        // A recorder started by hand writes its own --mcap, maybe on another host.
-        let log = if dir.join("run.mcap").exists() {
-            format!("{d}/run.mcap (Foxglove: import docs/foxglove/unrep-layout.json)")
+    let logs = if s.processes.is_some() {
+        format!(", {d}/logs/")
+    } else {
+        String::new()
+    };
+    if dir.join("run.mcap").exists() {
+        let layout = if s.ships.len() > 2 {
+            "unrep-group-layout"
         } else {
-            "written by the recorder started by hand (its --mcap)".to_string()
+            "unrep-layout"
         };
-        let _ = writeln!(o, "  log:     {log}, {d}/logs/");
+        let _ = writeln!(
+            o,
+            "  log:     {d}/run.mcap (Foxglove: import docs/foxglove/{layout}.json){logs}"
+        );
+    } else if s.processes.is_some() {
+        // A recorder started by hand writes its own --mcap, maybe on another host.
+        let _ = writeln!(
+            o,
+            "  log:     written by the recorder started by hand (its --mcap){logs}"
+        );
     }
     if let Some(addr) = live {
         let _ = writeln!(o, "  live:    was served on ws://{addr}");

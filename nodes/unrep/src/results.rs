@@ -10,6 +10,9 @@ use unrep_msgs::ResolvedScenario;
 /// What a run produced, in process or over zenoh.
 pub struct Ran {
     pub rec: unrep_sim::RunRecord,
+    /// Zenoh runs: the samples refused and the lockstep's wall time [s].
+    pub rejected: Option<u64>,
+    pub lockstep_wall_s: Option<f64>,
     pub processes: Option<Vec<crate::launcher::Process>>,
     pub launcher: Option<crate::launcher::Process>,
     pub run_id: Option<String>,
@@ -27,6 +30,8 @@ impl Ran {
     pub fn in_process(rec: unrep_sim::RunRecord) -> Ran {
         Ran {
             rec,
+            rejected: None,
+            lockstep_wall_s: None,
             processes: None,
             launcher: None,
             run_id: None,
@@ -70,8 +75,7 @@ pub fn write_run(
         summary.nmea = nmea_stats(staged.path());
     }
     write_json(&staged.path().join("summary.json"), &summary)?;
-    let rec = &ran.rec;
-    crate::figures::plot_run(staged.path(), s, &rec.rows, rec.metrics.collision.as_ref())?;
+    crate::figures::plot_run(staged.path(), s, &ran.rec)?;
     Ok(summary)
 }
 
@@ -83,7 +87,7 @@ fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
         seed: s.seed(),
         dt_s: s.clock().dt_s(),
         steps: rec.steps,
-        sim_time_s: rec.rows.last().map(|r| r.t_s).unwrap_or(0.0),
+        sim_time_s: s.clock().at(rec.steps.saturating_sub(1)).t_s(),
         transport: if ran.processes.is_some() {
             "zenoh"
         } else {
@@ -91,8 +95,12 @@ fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
         }
         .into(),
         metrics: rec.metrics.clone(),
-        criteria: unrep_sim::summary::verdict(&rec.metrics, s),
+        criteria: rec.verdict(),
         state_hash: rec.state_hash.clone(),
+        ships: rec.ships.clone(),
+        pairs: rec.pairs.clone(),
+        rejected: ran.rejected,
+        lockstep_wall_s: ran.lockstep_wall_s,
         wall_s,
         processes: ran.processes.clone(),
         launcher: ran.launcher.clone(),

@@ -90,10 +90,9 @@ pub struct Process {
 
 /// A completed zenoh run.
 pub struct ZenohRun {
-    /// The run's figures (a group's: those of its worst receiver).
+    /// The run's figures, ship by ship and pair by pair, and those of its
+    /// worst receiver.
     pub record: RunRecord,
-    /// A group's figures, ship by ship and pair by pair (docs/group.md).
-    pub group: Option<unrep_sim::group::GroupRecord>,
     pub processes: Vec<Process>,
     /// The launcher itself, with its CPU time and peak memory.
     pub launcher: Option<Process>,
@@ -423,32 +422,9 @@ impl Ctx<'_> {
         let c = m.completion;
         let rejected = c.rejected();
         let state_hash = c.state_hash();
-        let (record, group) = match c.group {
-            Some(g) => {
-                let rec = g.stats.finish(c.next, state_hash.clone());
-                let record = RunRecord {
-                    metrics: rec.worst_receiver(),
-                    state_hash,
-                    steps: c.next,
-                    rows: vec![],
-                };
-                (record, Some(rec))
-            }
-            None => {
-                let steps = c.tracker.rows() as u64;
-                let (metrics, rows) = c.tracker.finish(c.collision);
-                let record = RunRecord {
-                    metrics,
-                    state_hash,
-                    steps,
-                    rows,
-                };
-                (record, None)
-            }
-        };
+        let record = c.stats.finish(c.next, state_hash);
         Ok(ZenohRun {
             record,
-            group,
             processes,
             launcher,
             run_id: self.run_id.to_string(),

@@ -8,72 +8,59 @@ use crate::store::{Reject, Store};
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 use unrep_bus::ProcState;
-use unrep_msgs::flow::{current_step, node_names, period_of, Msg};
-use unrep_msgs::{Clock, ResolvedScenario, StateHash, StepOutputs, NODE_NAMES};
-use unrep_sim::group::{GroupCollision, GroupStats};
-use unrep_sim::summary::Tracker;
-use unrep_sim::{Collision, Observer};
-
-/// A group's steps as they complete (docs/group.md): every ship's outputs
-/// assembled in the group's order, into the figures an in-process group
-/// run makes.
-pub struct GroupWatch {
-    /// Per ship: its four nodes, in [`NODE_NAMES`] order.
-    pub ships: Vec<[&'static str; 4]>,
-    pub stats: GroupStats,
-    /// The hulls of two ships touched at a completed step: the run ends there.
-    pub collision: Option<GroupCollision>,
-}
+use unrep_msgs::flow::{current_step, node_names, period_of, ship_nodes, Msg};
+use unrep_msgs::geometry::Track;
+use unrep_msgs::{Clock, ResolvedScenario, StateHash, StepOutputs};
+use unrep_sim::{Collision, Stats};
 
 /// Steps of a run assembled from the nodes' outputs as they arrive: a step
 /// is complete when every node's output current at it is held. Completed
-/// steps feed the state hash and the observer, exactly as in process.
+/// steps feed the state hash and the figures, exactly as in process: every
+/// ship's outputs in the run's order, a ship on its track computed.
 pub struct Completion {
     store: Store,
     clock: Clock,
     /// The compute nodes, in hash order.
     nodes: Vec<&'static str>,
     periods: BTreeMap<&'static str, u64>,
-    /// A group's run: its ships' steps (None: the two-ship run).
-    pub group: Option<GroupWatch>,
+    /// Per ship: its four nodes ([`NODE_NAMES`] order), none for a ship on its track.
+    ships: Vec<Option<[&'static str; 4]>>,
+    /// The control ship on its track, if it is.
+    track: Option<(usize, Track)>,
+    /// The figures, as the steps complete (bounded memory).
+    pub stats: Stats,
     /// The next step to complete.
     pub next: u64,
     /// The run's last step.
     pub last: u64,
     hash: StateHash,
-    observer: Observer,
-    /// The run's metrics as its steps complete (bounded memory).
-    pub tracker: Tracker,
-    /// The outlines touched at a completed step: the run ends there.
+    /// The outlines of two ships touched at a completed step: the run ends there.
     pub collision: Option<Collision>,
     /// The latest step each node has delivered.
     latest: BTreeMap<&'static str, Option<u64>>,
+    outs: Vec<StepOutputs>,
 }
 
 impl Completion {
     pub fn new(s: &ResolvedScenario) -> Completion {
         let last = s.steps();
         let nodes = node_names(s);
-        let group = s.is_group().then(|| GroupWatch {
-            ships: (0..s.ships.len())
-                .map(|i| unrep_sim::group::member_nodes(s, i))
-                .collect(),
-            stats: GroupStats::new(s),
-            collision: None,
-        });
         Completion {
             store: Store::default(),
             clock: s.clock(),
             periods: nodes.iter().map(|n| (*n, period_of(s, n))).collect(),
             latest: nodes.iter().map(|n| (*n, None)).collect(),
             nodes,
-            group,
+            ships: (0..s.ships.len())
+                .map(|i| s.ships[i].has_nodes().then(|| ship_nodes(s, i)))
+                .collect(),
+            track: unrep_sim::ships::control_track(s).map(|t| (s.control_index(), t)),
+            stats: Stats::new(s),
             next: 0,
             last,
             hash: StateHash::new(),
-            observer: Observer::new(s),
-            tracker: Tracker::new(s),
             collision: None,
+            outs: vec![StepOutputs::default(); s.ships.len()],
         }
     }
 
@@ -88,10 +75,7 @@ impl Completion {
 
     /// The collision the run ended at: what happened, and its step.
     pub fn ended(&self) -> Option<(String, u64)> {
-        if let Some(c) = &self.collision {
-            return Some((c.to_string(), c.step));
-        }
-        let c = self.group.as_ref()?.collision.as_ref()?;
+        let c = self.collision.as_ref()?;
         Some((c.to_string(), c.step))
     }
 
@@ -149,42 +133,34 @@ impl Completion {
         while self.next <= self.last && self.ended().is_none() {
             let k = self.next;
             let periods = &self.periods;
-            if let Some(g) = &mut self.group {
-                // Every ship's outputs, in the group's order, hashed as in process.
-                let mut outs = Vec::with_capacity(g.ships.len());
-                for nodes in &g.ships {
-                    let mut out = StepOutputs::default();
-                    if self
-                        .store
-                        .assemble(&mut out, k, nodes, |n| periods[n])
-                        .is_none()
-                    {
-                        break;
-                    }
-                    outs.push(out);
-                }
-                if outs.len() < g.ships.len() {
-                    break;
-                }
-                for out in &outs {
-                    self.hash.feed_step(out);
-                }
-                if g.stats.push(k, &outs) {
-                    g.collision = g.stats.collision();
-                }
-            } else {
+            let mut complete = true;
+            for (i, nodes) in self.ships.iter().enumerate() {
+                let Some(nodes) = nodes else { continue };
                 let mut out = StepOutputs::default();
                 if self
                     .store
-                    .assemble(&mut out, k, &NODE_NAMES, |n| periods[n])
+                    .assemble(&mut out, k, nodes, |n| periods[n])
                     .is_none()
                 {
+                    complete = false;
                     break;
                 }
-                self.hash.feed_step(&out);
-                let row = self.observer.row(&out);
-                self.tracker.push(row);
-                self.collision = self.observer.collision(&row);
+                self.outs[i] = out;
+            }
+            if !complete {
+                break;
+            }
+            if let Some((c, t)) = &self.track {
+                self.outs[*c].plant = t.state(self.clock.at(k));
+            }
+            // Every ship's outputs, in the run's order, hashed as in process.
+            for (out, nodes) in self.outs.iter().zip(&self.ships) {
+                if nodes.is_some() {
+                    self.hash.feed_step(out);
+                }
+            }
+            if self.stats.push(k, &self.outs) {
+                self.collision = self.stats.collision().cloned();
             }
             if k > 0 {
                 for n in &self.nodes {
@@ -452,6 +428,7 @@ impl Pacer {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use unrep_msgs::NODE_NAMES;
 
     fn ms(t0: Instant, ms: u64) -> Instant {
         t0 + Duration::from_millis(ms)

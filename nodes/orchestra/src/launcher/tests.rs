@@ -77,7 +77,7 @@ impl Script {
             Box::new(move |pid, _host| p.borrow().get(&pid).copied().unwrap_or(ProcState::Running));
         let t0 = Instant::now();
         let mut r = unrep_sim::InProcess::new(&s).unwrap();
-        let steps = (0..=s.steps()).map(|_| *r.step().unwrap()).collect();
+        let steps = (0..=s.steps()).map(|_| r.step().unwrap()[1]).collect();
         Script {
             m: Machine::new(plan, &s, t0, probe),
             s,
@@ -239,7 +239,7 @@ fn a_complete_run_stops_ok_waits_for_the_recorder_then_reaps() {
         r.step().unwrap();
     }
     assert_eq!(sc.m.completion.state_hash(), r.state_hash());
-    assert_eq!(sc.m.completion.tracker.rows(), 41);
+    assert_eq!(sc.m.completion.next, 41);
     // Started at 0 ms, every step complete at 700 ms.
     assert!(
         (sc.m.lockstep_wall_s() - 0.7).abs() < 1e-9,
@@ -617,7 +617,7 @@ fn a_collision_ends_the_run_at_its_step() {
     assert!(stop
         .reason
         .starts_with("the ships collided at t = 0.30 s (step 6)"));
-    assert_eq!(sc.m.completion.tracker.rows(), 7);
+    assert_eq!(sc.m.completion.next, 7);
     assert!(sc.m.completion.collision.is_some());
 }
 
