@@ -143,7 +143,11 @@ fn fmu_export_names_bad_input() {
     let out = dir.path().join("f");
     let o = export_node("rudder", &out, "unrep-30s", &[]);
     assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
-    assert!(common::stderr(&o).contains("plant, disturbance, sensor, controller or all"));
+    let e = common::stderr(&o);
+    assert!(
+        e.contains("plant, disturbance, sensor, controller") && e.contains("or all"),
+        "{e}"
+    );
     assert!(!out.exists());
     let o = export_node(
         "controller",

@@ -49,7 +49,7 @@ from geographiclib.geodesic import Geodesic
 with open(sys.argv[1], "rb") as f:
     r = make_reader(f)
     s = r.get_summary()
-    counts = {c.topic: s.statistics.channel_message_counts[c.id] for c in s.channels.values()}
+    counts = {c.topic: s.statistics.channel_message_counts.get(c.id, 0) for c in s.channels.values()}
     last = {}
     for _, ch, m in r.iter_messages(topics=[t for t in counts if t.endswith("/fix")]):
         last[ch.topic] = json.loads(m.data)
@@ -64,7 +64,10 @@ print(json.dumps({"counts": counts, "range_ft": d}))
     assert!(o.status.success(), "{}", common::stderr(&o));
     let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let counts = r["counts"].as_object().unwrap();
-    assert_eq!(counts.len(), 4 * 5, "{counts:?}");
+    // Every ship's four node channels, its fix and its nodes' snapshots;
+    // each receiver's and the lifeguard's station; the 3D scene; the
+    // control events (none in process).
+    assert_eq!(counts.len(), 4 * 9 + 3 + 3 + 1, "{counts:?}");
     for ship in names {
         for ch in [
             "plant/state",
@@ -107,7 +110,13 @@ fn unrep_group_runs_in_process_and_writes_its_summary_and_plots() {
     assert_eq!(names, ["oiler", "starboard", "port", "lifeguard"]);
     // Every pair of four ships.
     assert_eq!(j["pairs"].as_array().unwrap().len(), 6);
-    for f in ["group-tracks.png", "group-lateral.png"] {
+    for f in [
+        "trajectory.png",
+        "lateral.png",
+        "longitudinal.png",
+        "rudder.png",
+        "speed.png",
+    ] {
         assert!(
             std::fs::metadata(out.join(f)).unwrap().len() > 10_000,
             "{f}"
@@ -290,7 +299,7 @@ fn verify_finds_a_group_log_identical_and_an_altered_one_different() {
         text.contains("step 700") && text.contains("/port/controller/command"),
         "{text}"
     );
-    // What reads a two-ship log only says so.
+    // A node the group does not have is named with the ones it has.
     let o = common::unrep(&[
         "replay",
         log.to_str().unwrap(),
@@ -299,9 +308,9 @@ fn verify_finds_a_group_log_identical_and_an_altered_one_different() {
         "--out",
         dir.path().join("r").to_str().unwrap(),
     ]);
-    assert!(!o.status.success());
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
     assert!(
-        common::stderr(&o).contains("replenishment group"),
+        common::stderr(&o).contains("starboard.plant"),
         "{}",
         common::stderr(&o)
     );
@@ -480,7 +489,7 @@ fn a_group_over_zenoh_gives_the_in_process_hash_and_survives_kill_9_of_a_plant()
     assert!(o.status.success(), "{}", common::stderr(&o));
     let v = common::summary(&out);
     assert_eq!(v["state_hash"].as_str().unwrap(), want);
-    assert_eq!(v["mode"], "zenoh");
+    assert_eq!(v["transport"], "zenoh");
     let restarts = v["restarts"].as_array().unwrap();
     assert_eq!(restarts.len(), 1, "{v}");
     assert_eq!(restarts[0]["node"], victim);
@@ -693,7 +702,7 @@ with open(sys.argv[1], "rb") as f:
         if ch.topic.endswith("/fix"):
             d = json.loads(m.data)
             fixes[(ch.topic.split("/")[1], m.log_time)] = (d["latitude"], d["longitude"])
-        elif ch.topic == "/nmea/out":
+        elif ch.topic == "/starboard/nmea/out":
             t = json.loads(m.data)["text"]
             kinds[t[3:6]] = kinds.get(t[3:6], 0) + 1
             if t.startswith("!AIVDM"):
@@ -720,7 +729,7 @@ print(json.dumps({"names": {str(k): v for k, v in names.items()},
 
 /// The NMEA bridge in a group (`--nmea`): it speaks for the first receiver
 /// (starboard) and every other ship is an AIS target from its own plant
-/// states. Read back from run.mcap's `/nmea/out` by pyais and Python's
+/// states. Read back from run.mcap's `/starboard/nmea/out` (the bridge speaks for the starboard receiver) by pyais and Python's
 /// mcap: each target's MMSI (the oiler `supply_mmsi`, ship i `+ i + 1`)
 /// and name, and every position report where that ship's map fix of the
 /// same step is, to AIS's resolution (1/10000 minute).

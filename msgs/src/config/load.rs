@@ -264,14 +264,14 @@ fn group_ships(
                 .clone()
                 .unwrap_or_else(|| sc.controller.clone()),
         };
-        if s.role != Role::Control && !GROUP_CONTROLLERS.contains(&controller.as_str()) {
+        if s.role != Role::Control && !SHIP_CONTROLLERS.contains(&controller.as_str()) {
             return Err(fail(
                 scenario_file,
                 format!("ship[{i}].controller"),
                 format!("{controller:?} (the scenario's)"),
                 &format!(
-                    "a ship of a group runs one of {} in process",
-                    GROUP_CONTROLLERS.join(", ")
+                    "unknown controller (known: {})",
+                    SHIP_CONTROLLERS.join(", ")
                 ),
             ));
         }

@@ -205,6 +205,33 @@ impl ResolvedScenario {
         r
     }
 
+    /// The ships a `--controller SPEC` names, and the controller:
+    /// `SHIP=NAME` for ship SHIP, `NAME` for every receiver and lifeguard
+    /// whose table names none (the two-ship form's receiving ship). An
+    /// error names the ships when SHIP is none of them.
+    pub fn controller_targets(&self, spec: &str) -> Result<(Vec<usize>, String), String> {
+        if let Some((ship, c)) = spec.split_once('=').filter(|(l, _)| !l.contains(':')) {
+            let names: Vec<&str> = self.ships.iter().map(|x| x.name()).collect();
+            let i = self.ship_named(ship).ok_or_else(|| {
+                format!(
+                    "--controller {spec}: the run has no ship `{ship}` (its ships: {})",
+                    names.join(", ")
+                )
+            })?;
+            if self.ships[i].role() == Role::Control {
+                return Err(format!(
+                    "--controller {spec}: `{ship}` is the control ship, steered by its autopilot"
+                ));
+            }
+            return Ok((vec![i], c.to_string()));
+        }
+        let named = |i: usize| self.is_group() && self.ships[i].spec.controller.is_some();
+        let targets = (0..self.ships.len())
+            .filter(|&i| self.ships[i].role() != Role::Control && !named(i))
+            .collect();
+        Ok((targets, spec.to_string()))
+    }
+
     /// A group's ship the NMEA bridge speaks for: `[nmea] ship`, or the
     /// first receiver.
     pub fn nmea_ship(&self) -> Option<usize> {

@@ -201,7 +201,15 @@ impl GroupPlan {
     }
 }
 
-/// The controllers a receiver or lifeguard can have in a group.
-pub const GROUP_CONTROLLERS: &[&str] = &["conning-officer", "station-keeper", "lqg"];
+/// The controllers a receiver or lifeguard can have: the built-in ones,
+/// `external` (a process started by hand) and `nmea` (a device at its
+/// helm, through its bridge).
+pub const SHIP_CONTROLLERS: &[&str] = &[
+    "conning-officer",
+    "station-keeper",
+    "lqg",
+    "external",
+    "nmea",
+];
 /// The control ship's autopilot.
 pub const AUTOPILOT: &str = "autopilot";

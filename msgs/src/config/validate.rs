@@ -17,6 +17,17 @@ impl Scenario {
         self.validate_periods_and_network(&c)?;
         self.validate_geo(&c)?;
         super::validate_ships::validate(self, file)?;
+        let device = self
+            .ships
+            .iter()
+            .position(|x| x.controller.as_deref() == Some("nmea"));
+        if let (Some(i), None) = (device, &self.nmea) {
+            return Err(c.fail(
+                &format!("ship[{i}].controller"),
+                "\"nmea\"",
+                "an NMEA device steers through the bridge: add an [nmea] table whose ship is this one",
+            ));
+        }
         match &self.nmea {
             Some(n) => self.validate_nmea(&c, n),
             None if self.controller == "nmea" => Err(c.fail(

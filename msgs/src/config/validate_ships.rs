@@ -190,14 +190,14 @@ fn validate_alongside(file: &Path, i: usize, s: &ShipSpec) -> Result<(), ConfigE
     }
     validate_side(file, i, s, st)?;
     if let Some(c) = s.controller.as_deref() {
-        if !GROUP_CONTROLLERS.contains(&c) {
+        if !SHIP_CONTROLLERS.contains(&c) {
             return Err(fail(
                 file,
                 f("controller"),
                 format!("{c:?}"),
                 &format!(
-                    "a ship of a group runs one of {} in process",
-                    GROUP_CONTROLLERS.join(", ")
+                    "unknown controller (known: {})",
+                    SHIP_CONTROLLERS.join(", ")
                 ),
             ));
         }

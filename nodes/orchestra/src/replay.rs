@@ -559,16 +559,15 @@ pub fn add_diffs(diffs: &mut Diffs, logged: &Msg, live: &Msg, step: u64) {
     }
 }
 
-/// Plays `log` back with `live` (a node name) running live as its own
-/// process; writes `dir/replay.mcap` and returns the report.
-pub fn replay(
-    log_path: &Path,
+/// The scenario a replay of `log` runs with `live` (a node name, of the
+/// log's run) live, `controller` its controller if given (only a
+/// controller has variants), and the ship of the live node. An error says
+/// what of that does not fit the log, naming what would.
+pub fn live_scenario(
+    log: &Log,
     live: &str,
     controller: Option<&str>,
-    dir: &Path,
-    step_timeout: Duration,
-) -> anyhow::Result<ReplayReport> {
-    let log = read_log(log_path)?;
+) -> anyhow::Result<(ResolvedScenario, usize)> {
     let mut s = log.scenario.clone();
     let Some(ship) = ship_of_node(&s, live) else {
         bail!(
@@ -576,15 +575,30 @@ pub fn replay(
             node_names(&s).join(", ")
         );
     };
-    let logged_controller = s.ships[ship].controller.clone();
-    let is_controller = kind_of(live) == "controller";
     if let Some(c) = controller {
-        if !is_controller {
+        if kind_of(live) != "controller" {
             bail!("--live {live}={c}: only a controller has variants");
         }
         s = s.with_ship_controller(ship, c);
     }
-    let stage = Stage::new(&log, s.clone(), live, dir)?;
+    Ok((s, ship))
+}
+
+/// Plays `log` (read from `log_path`) back with `live` (a node name)
+/// running live as its own process; writes `dir/replay.mcap` and returns
+/// the report.
+pub fn replay(
+    log: &Log,
+    log_path: &Path,
+    live: &str,
+    controller: Option<&str>,
+    dir: &Path,
+    step_timeout: Duration,
+) -> anyhow::Result<ReplayReport> {
+    let (s, ship) = live_scenario(log, live, controller)?;
+    let logged_controller = log.scenario.ships[ship].controller.clone();
+    let is_controller = kind_of(live) == "controller";
+    let stage = Stage::new(log, s.clone(), live, dir)?;
     let result = (|| -> anyhow::Result<ReplayReport> {
         let mut alive = stage.start(step_timeout)?;
         let mut diffs = Diffs::new();

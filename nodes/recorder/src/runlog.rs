@@ -176,6 +176,19 @@ impl RunLog {
         Ok(())
     }
 
+    /// Writes node snapshots, each on its node's channel at its step.
+    pub fn snapshots(&mut self, snaps: &[unrep_msgs::control::NodeSnapshot]) -> anyhow::Result<()> {
+        for snap in snaps {
+            let Some(topic) = Topic::snapshot_of(&snap.node) else {
+                continue;
+            };
+            let t_ns = self.s.clock().at(snap.step).t_ns;
+            self.log
+                .write(topic, snap.step, t_ns, &serde_json::to_vec(snap)?)?;
+        }
+        Ok(())
+    }
+
     /// Writes one message on `topic` (control events, snapshots, NMEA).
     pub fn write(&mut self, topic: Topic, step: u64, t_ns: i64, json: &[u8]) -> anyhow::Result<()> {
         self.log.write(topic, step, t_ns, json)

@@ -48,11 +48,21 @@ pub fn run_observed(
     s: &ResolvedScenario,
     mut observe: impl FnMut(u64, &[StepOutputs]),
 ) -> Result<RunRecord, NodeError> {
+    run_checkpointed(s, |k, out, _| observe(k, out))
+}
+
+/// [`run_observed`], handing the runner too: what it can give between
+/// steps (its nodes' snapshots) is the observer's to take.
+pub fn run_checkpointed(
+    s: &ResolvedScenario,
+    mut observe: impl FnMut(u64, &[StepOutputs], &InProcess),
+) -> Result<RunRecord, NodeError> {
     let mut run = InProcess::new(s)?;
     let mut stats = Stats::new(s);
     for k in 0..=s.steps() {
-        let out = run.step()?;
-        observe(k, out);
+        run.step()?;
+        let out = run.last();
+        observe(k, out, &run);
         if stats.push(k, out) {
             break;
         }

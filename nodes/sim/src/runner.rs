@@ -255,6 +255,37 @@ impl InProcess {
         Ok(())
     }
 
+    /// Every node's snapshot (docs/protocol.md, "Snapshots") of the state
+    /// before step `step` (every step before it computed), for `reason`.
+    pub fn snapshots(
+        &self,
+        s: &ResolvedScenario,
+        step: u64,
+        reason: &str,
+    ) -> Vec<unrep_msgs::control::NodeSnapshot> {
+        use unrep_msgs::Snapshot;
+        let t_s = self.clock.at(step).t_s();
+        let mut v = vec![];
+        for m in &self.members {
+            let name = |k: &str| unrep_msgs::flow::node_of(s, m.ship, k).to_string();
+            for (node, state) in [
+                (name("plant"), m.plant.node.save()),
+                (name("disturbance"), m.disturbance.node.save()),
+                (name("sensor"), m.sensor.node.save()),
+                (name("controller"), m.controller.node.save()),
+            ] {
+                v.push(unrep_msgs::control::NodeSnapshot {
+                    node,
+                    step,
+                    t_s,
+                    reason: reason.to_string(),
+                    state,
+                });
+            }
+        }
+        v
+    }
+
     /// Every ship's outputs of the last step, in the run's order.
     pub fn last(&self) -> &[StepOutputs] {
         &self.last

@@ -161,10 +161,19 @@ fn replay(a: ReplayArgs) -> Done {
     if !a.log.exists() {
         return Err(bad(format!("{}: cannot read file", a.log.display())));
     }
+    let log = crate::replay::read_log(&a.log).map_err(bad)?;
+    crate::replay::live_scenario(&log, &node, controller.as_deref()).map_err(bad)?;
     unrep_bus::config::default_runtime(&unrep_bus::embedded_config(0));
     let staged = Staged::new(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let timeout = Duration::from_secs_f64(a.step_timeout_s);
-    let r = crate::replay::replay(&a.log, &node, controller.as_deref(), staged.path(), timeout)?;
+    let r = crate::replay::replay(
+        &log,
+        &a.log,
+        &node,
+        controller.as_deref(),
+        staged.path(),
+        timeout,
+    )?;
     write_json(&staged.path().join("replay.json"), &r)?;
     staged.commit().context("moving results into place")?;
     print_json(&r)
@@ -264,18 +273,13 @@ fn campaign(a: CampaignArgs) -> Done {
 fn fmu_export(a: FmuExportArgs) -> Done {
     let mut s = unrep_sim::load_scenario(&a.scenario, a.profile, a.seed)?;
     for spec in &a.controller {
-        let (ships, c) = crate::run::controller_targets(&s, spec)?;
+        let (ships, c) = s.controller_targets(spec).map_err(bad)?;
         in_process("the FMU's controller", &c)?;
         for i in ships {
             s = s.with_ship_controller(i, &c);
         }
     }
-    for ship in &s.ships {
-        in_process(
-            &format!("ship `{}`'s controller", ship.name()),
-            &ship.controller,
-        )?;
-    }
+    ships_in_process(&s)?;
     let nodes = crate::fmu::nodes(&a.node, &s).map_err(bad)?;
     let lib = crate::fmu::library()?;
     let staged = Staged::new(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
@@ -473,17 +477,7 @@ fn envelope(a: EnvelopeArgs) -> Done {
         in_process("--controller", c)?;
         s = s.with_controller(c);
     }
-    if let Some(x) = s
-        .ships
-        .iter()
-        .find(|x| in_process("", &x.controller).is_err())
-    {
-        return Err(bad(format!(
-            "ship `{}`'s controller is `{}`, which runs as a process of its own: name one with --controller",
-            x.name(),
-            x.controller
-        )));
-    }
+    ships_in_process(&s)?;
     let directions = crate::envelope::directions_of(&opts);
     let work = Work {
         mode: shard_mode(a.shard.as_deref(), a.merge)?,

@@ -61,6 +61,26 @@ pub fn print_json(v: &impl serde::Serialize) -> Done {
 /// Controllers that run in process.
 const INPROC_CONTROLLERS: [&str; 3] = ["conning-officer", "station-keeper", "lqg"];
 
+/// Bad input unless every ship with nodes has a controller this process
+/// can run (a built-in one, or the control ship's autopilot), naming the
+/// first that has not.
+pub fn ships_in_process(s: &unrep_msgs::ResolvedScenario) -> Result<(), Failure> {
+    let runs_here = |c: &str| INPROC_CONTROLLERS.contains(&c) || c == unrep_msgs::config::AUTOPILOT;
+    match s
+        .ships
+        .iter()
+        .find(|x| x.has_nodes() && !runs_here(&x.controller))
+    {
+        None => Ok(()),
+        Some(x) => Err(bad(format!(
+            "ship `{}`'s controller is `{}`, which runs as a process of its own: name an in-process one with --controller (known: {})",
+            x.name(),
+            x.controller,
+            INPROC_CONTROLLERS.join(", ")
+        ))),
+    }
+}
+
 /// Bad input unless controller `c` (given as `what`) has a model this
 /// process can run.
 pub fn in_process(what: &str, c: &str) -> Result<(), Failure> {

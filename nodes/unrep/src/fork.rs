@@ -104,7 +104,7 @@ fn fork_scenario(
     let mut s = log.scenario.clone();
     let mut swapped = vec![];
     for spec in controllers {
-        let (ships, c) = crate::run::controller_targets(&s, spec)?;
+        let (ships, c) = s.controller_targets(spec).map_err(bad)?;
         crate::failure::in_process("--controller (a fork runs in process)", &c)?;
         for i in ships {
             s = s.with_ship_controller(i, &c);

@@ -11,7 +11,6 @@ use anyhow::Context;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use unrep_msgs::config::Role;
 use unrep_msgs::flow::{kind_of, node_names, node_of};
 use unrep_msgs::ResolvedScenario;
 use unrep_orchestra::resume::Continuation;
@@ -19,42 +18,13 @@ use unrep_orchestra::resume::Continuation;
 /// Controllers that run as processes of their own, not in process.
 const PROCESS_CONTROLLERS: [&str; 2] = ["external", "nmea"];
 
-/// The ships `--controller SPEC` names, and the controller: `SHIP=NAME`
-/// for ship SHIP, `NAME` for every receiver and lifeguard whose table
-/// names none (the two-ship form's receiving ship).
-pub fn controller_targets(
-    s: &ResolvedScenario,
-    spec: &str,
-) -> Result<(Vec<usize>, String), Failure> {
-    if let Some((ship, c)) = spec.split_once('=').filter(|(l, _)| !l.contains(':')) {
-        let i = s.ship_named(ship).ok_or_else(|| {
-            let names: Vec<&str> = s.ships.iter().map(|x| x.name()).collect();
-            bad(format!(
-                "--controller {spec}: the run has no ship `{ship}` (its ships: {})",
-                names.join(", ")
-            ))
-        })?;
-        if s.ships[i].role() == Role::Control {
-            return Err(bad(format!(
-                "--controller {spec}: `{ship}` is the control ship, steered by its autopilot"
-            )));
-        }
-        return Ok((vec![i], c.to_string()));
-    }
-    let named = |i: usize| s.is_group() && s.ships[i].spec.controller.is_some();
-    let targets = (0..s.ships.len())
-        .filter(|&i| s.ships[i].role() != Role::Control && !named(i))
-        .collect();
-    Ok((targets, spec.to_string()))
-}
-
 /// `--controller [SHIP=]NAME`, each: a built-in controller, `external` (a
 /// process started by hand: the ship's controller node is left to it),
 /// `fmu:PATH` (the ship's controller node an FMU), `nmea[:SOURCE]` (a
 /// device at the ship's helm, through its bridge).
 fn controller_flags(a: &mut RunArgs, s: &mut ResolvedScenario) -> Result<(), Failure> {
     for spec in a.controller.clone() {
-        let (ships, c) = controller_targets(s, &spec)?;
+        let (ships, c) = s.controller_targets(&spec).map_err(bad)?;
         for i in ships {
             let node = node_of(s, i, "controller");
             if let Some(path) = c.strip_prefix("fmu:") {
@@ -80,7 +50,7 @@ fn controller_flags(a: &mut RunArgs, s: &mut ResolvedScenario) -> Result<(), Fai
         let c = ship.controller.as_str();
         if PROCESS_CONTROLLERS.contains(&c) && a.inproc {
             return Err(bad(format!(
-                "ship `{}`: controller `{c}` is a separate process: run without --inproc",
+                "ship `{}`: controller `{c}` (--controller, or its table) is a separate process: run without --inproc",
                 ship.name()
             )));
         }
@@ -386,7 +356,10 @@ pub fn resume(r: ResumeArgs) -> Done {
     execute(a, &s, Some(Arc::new(c)))
 }
 
-/// Runs `s` in this process, writing its log as the steps go.
+/// Runs `s` in this process, writing its log as the steps go: every
+/// node's outputs, every ship's fix, the 3D scene, and every node's
+/// snapshot at each checkpoint and at the end, so that the log resumes
+/// and forks as a zenoh run's does.
 fn run_inproc(s: &ResolvedScenario, dir: &Path) -> anyhow::Result<unrep_sim::RunRecord> {
     let meta = unrep_recorder::run_metadata(
         s,
@@ -398,11 +371,21 @@ fn run_inproc(s: &ResolvedScenario, dir: &Path) -> anyhow::Result<unrep_sim::Run
         },
     )?;
     let mut log = unrep_recorder::RunLog::create(&dir.join("run.mcap"), s, meta)?;
+    let (every, last) = (s.checkpoint_steps(), s.steps());
     let mut failed = None;
-    let rec = unrep_sim::run_observed(s, |k, out| {
-        if failed.is_none() {
-            failed = log.step(k, out).err();
+    let rec = unrep_sim::run_checkpointed(s, |k, out, run| {
+        if failed.is_some() {
+            return;
         }
+        let next = k + 1;
+        let snaps = if next > last {
+            run.snapshots(s, next, unrep_msgs::control::SNAP_END)
+        } else if next.is_multiple_of(every) {
+            run.snapshots(s, next, unrep_msgs::control::SNAP_CHECKPOINT)
+        } else {
+            vec![]
+        };
+        failed = log.step(k, out).and_then(|()| log.snapshots(&snaps)).err();
     })?;
     if let Some(e) = failed {
         return Err(e.context("writing run.mcap"));
