@@ -180,7 +180,11 @@ fn two_ship(
     supply: &ShipFile,
     from_log: bool,
 ) -> Result<Vec<ResolvedShip>, ConfigError> {
-    let kinematic = from_log || sc.supply.kinematic.unwrap_or(true);
+    let kinematic = from_log
+        || sc
+            .supply
+            .kinematic
+            .unwrap_or(sc.profile == Profile::Thesis1996);
     if !kinematic && supply.hull.is_none() {
         return Err(fail(
             file,

@@ -7,6 +7,10 @@
 //! taken from the build before the change (commit b1a446b, `unrep run
 //! config/scenarios/unrep-<name>.toml --inproc --json --profile P`) and
 //! must not move unless docs/model.md records why.
+//!
+//! The corrected profile's supply ship is steered by its autopilot since
+//! model decision 21 was reversed; held on its track (`[supply] kinematic
+//! = true`) it gives the values of before, bit for bit.
 
 use std::path::PathBuf;
 use unrep_msgs::Profile;
@@ -68,10 +72,29 @@ const TWO_SHIP: [(&str, Profile, &str, f64, f64, f64); 6] = [
     ),
 ];
 
+/// config/scenarios/`name`.toml in `dir`, its supply ship held on its
+/// track when `kinematic`.
+fn with_supply(dir: &std::path::Path, name: &str, kinematic: bool) -> PathBuf {
+    let hulls = scenario("x").parent().unwrap().join("../hulls");
+    let text = std::fs::read_to_string(scenario(name))
+        .unwrap()
+        .replace("\"../hulls/", &format!("\"{}/", hulls.display()));
+    let p = dir.join(format!("{name}.toml"));
+    let supply = if kinematic {
+        "\n[supply]\nkinematic = true\n"
+    } else {
+        ""
+    };
+    std::fs::write(&p, format!("{text}{supply}")).unwrap();
+    p
+}
+
 #[test]
 fn the_two_ship_runs_keep_their_pinned_hashes_and_figures() {
+    let dir = tempfile::tempdir().unwrap();
     for (name, profile, hash, tts, rms, clearance) in TWO_SHIP {
-        let s = unrep_sim::load_scenario(&scenario(name), Some(profile), None).unwrap();
+        let file = with_supply(dir.path(), name, profile == Profile::Corrected);
+        let s = unrep_sim::load_scenario(&file, Some(profile), None).unwrap();
         let r = unrep_sim::run_inproc(&s).unwrap();
         let what = format!("{name} {profile}");
         assert_eq!(r.state_hash, hash, "{what}: state hash");
@@ -80,6 +103,52 @@ fn the_two_ship_runs_keep_their_pinned_hashes_and_figures() {
         assert_eq!(m.time_to_station_s, Some(tts), "{what}: time to station");
         assert_eq!(m.rms_lat_err_ft, rms, "{what}: RMS lateral error");
         assert_eq!(m.min_clearance_ft, clearance, "{what}: closest clearance");
+    }
+}
+
+/// The corrected two-ship runs with their supply ship steered (decision
+/// 21 reversed), pinned from the build that reversed it: (scenario, state
+/// hash, time to station [s], RMS lateral error [ft], closest clearance
+/// [ft], the supply ship's largest heading error [deg]).
+const STEERED: [(&str, &str, f64, f64, f64, f64); 3] = [
+    (
+        "unrep-calm",
+        "a0a6d6b48d5972e23e41942e94e375c0b388ad7bd520d6f71bb2dcab8ee3bb7a",
+        509.00000000000006,
+        0.007897065005261762,
+        53.73971354680392,
+        0.0,
+    ),
+    (
+        "unrep-noise",
+        "0615e18180c0a79364f3d90c32250d63726f5e452fb4c6195923ffa06b08ed3f",
+        509.20000000000005,
+        0.33927453510415706,
+        53.24876697760696,
+        0.0,
+    ),
+    (
+        "unrep-full",
+        "31296065692b0914869ecbf20c15bd7a185f8ae9ddaaf2c946362487ead44c33",
+        491.25000000000006,
+        1.8188036487245283,
+        48.865050515913694,
+        0.3950850385067527,
+    ),
+];
+
+#[test]
+fn the_corrected_two_ship_runs_with_a_steered_supply_ship_keep_their_pinned_figures() {
+    for (name, hash, tts, rms, clearance, heading) in STEERED {
+        let s = unrep_sim::load_scenario(&scenario(name), Some(Profile::Corrected), None).unwrap();
+        assert!(!s.ships[0].kinematic, "{name}: the supply ship is steered");
+        let r = unrep_sim::run_inproc(&s).unwrap();
+        assert_eq!(r.state_hash, hash, "{name}: state hash");
+        let m = &r.metrics;
+        assert_eq!(m.time_to_station_s, Some(tts), "{name}: time to station");
+        assert_eq!(m.rms_lat_err_ft, rms, "{name}: RMS lateral error");
+        assert_eq!(m.min_clearance_ft, clearance, "{name}: closest clearance");
+        assert_eq!(r.ships[0].max_heading_err_deg, Some(heading), "{name}");
     }
 }
 
