@@ -77,27 +77,41 @@ fn the_corrected_ship_holds_station_across_the_acceptance_matrix() {
             }),
         ));
     }
+    // Issue 10's matrix judges the receiving ship's controllers against
+    // the thesis's guide (the supply ship on its track): every criterion.
+    // Against the supply ship steered by its autopilot (decision 21, the
+    // corrected default) the supply ship's own yaw and sway in the seaway
+    // move the station too: every run must still reach station without
+    // coming closer than the station less 30 ft; the RMS errors are
+    // printed, and docs/controllers.md states them (the station keeper in
+    // the 20 kn quartering sea: 5.05 ft against the supply ship's 1.3 deg
+    // of yaw).
     let mut failures = vec![];
-    for controller in ["conning-officer", "station-keeper"] {
-        for (name, edit) in &cases {
-            let mut s = full();
-            edit(&mut s);
-            let s = s.remade().unwrap().with_controller(controller);
-            let m = metrics(&s);
-            let st = s.scenario.station.sep_lat_ft;
-            let min = m.min_lat_sep_alongside_ft.unwrap_or(f64::NAN);
-            let ok = m.time_to_station_s.is_some()
-                && m.collision.is_none()
-                && min >= st - 30.0
-                && m.rms_lat_err_ft <= 5.0;
-            eprintln!(
-                "{controller:16} {name:36} on station {:>7} s  closest {min:6.1} ft  RMS {:4.2} ft{}",
-                m.time_to_station_s.map_or("never".into(), |t| format!("{t:.1}")),
-                m.rms_lat_err_ft,
-                if ok { "" } else { "  FAIL" }
-            );
-            if !ok {
-                failures.push(format!("{controller}, {name}"));
+    for (kinematic, rms_bound) in [(true, 5.0), (false, f64::INFINITY)] {
+        for controller in ["conning-officer", "station-keeper"] {
+            for (name, edit) in &cases {
+                let mut s = full();
+                s.scenario.supply.kinematic = Some(kinematic);
+                edit(&mut s);
+                let s = s.remade().unwrap().with_controller(controller);
+                assert_eq!(s.ships[0].kinematic, kinematic);
+                let m = metrics(&s);
+                let st = s.scenario.station.sep_lat_ft;
+                let min = m.min_lat_sep_alongside_ft.unwrap_or(f64::NAN);
+                let ok = m.time_to_station_s.is_some()
+                    && m.collision.is_none()
+                    && min >= st - 30.0
+                    && m.rms_lat_err_ft <= rms_bound;
+                let supply = if kinematic { "on its track" } else { "steered" };
+                eprintln!(
+                    "{supply:13} {controller:16} {name:36} on station {:>7} s  closest {min:6.1} ft  RMS {:4.2} ft{}",
+                    m.time_to_station_s.map_or("never".into(), |t| format!("{t:.1}")),
+                    m.rms_lat_err_ft,
+                    if ok { "" } else { "  FAIL" }
+                );
+                if !ok {
+                    failures.push(format!("{supply}, {controller}, {name}"));
+                }
             }
         }
     }

@@ -63,10 +63,13 @@ fn resume(log: &Path, out: &Path) -> serde_json::Value {
 
 /// Every step exactly once over the chain: verify re-runs the whole scenario
 /// against the parent's steps before the resume and the resumed log's after.
-fn verify_chain(log: &Path) {
+fn verify_chain(log: &Path, profile: &str) {
+    // Four nodes a step; eight in corrected, whose supply ship is steered.
+    let nodes = if profile == "corrected" { 8 } else { 4 };
+    let want = format!("identical ({} messages over 18001 steps)", nodes * 18001);
     let v = common::unrep(&["verify", log.to_str().unwrap()]);
     assert!(
-        common::stdout(&v).starts_with("identical (72004 messages over 18001 steps)"),
+        common::stdout(&v).starts_with(&want),
         "{}{}",
         common::stdout(&v),
         common::stderr(&v)
@@ -118,7 +121,7 @@ fn ctrl_c_then_resume(profile: &str) {
         "resumed at {at}, stopped at {step}, snapshots {reached:?}"
     );
     assert!(s["stopped"].is_null());
-    verify_chain(&resumed.join("run.mcap"));
+    verify_chain(&resumed.join("run.mcap"), profile);
 }
 
 #[test]
@@ -154,7 +157,7 @@ fn launcher_killed_then_resume(profile: &str) {
     let s = resume(&log, &resumed);
     assert_eq!(s["state_hash"].as_str().unwrap(), inproc_hash(profile));
     assert!(s["resumed_from"]["step"].as_u64().unwrap() >= 200);
-    verify_chain(&resumed.join("run.mcap"));
+    verify_chain(&resumed.join("run.mcap"), profile);
 }
 
 #[test]

@@ -140,6 +140,20 @@ pub fn upstream_in(s: &ResolvedScenario, node: &str) -> Vec<&'static str> {
     }
 }
 
+/// The NMEA bridge of ship `i` as a process: `<key>.nmea`, or `nmea` for
+/// the empty key (the two-ship form's receiving ship, docs/hil.md).
+pub fn bridge_node(s: &ResolvedScenario, i: usize) -> &'static str {
+    node_name(&s.ships[i].key, "nmea")
+}
+
+/// Every bridge of a run as a process, with the ship it speaks for.
+pub fn bridge_nodes(s: &ResolvedScenario) -> Vec<(&'static str, usize)> {
+    s.bridges()
+        .into_iter()
+        .map(|(i, _)| (bridge_node(s, i), i))
+        .collect()
+}
+
 /// The key patterns (under `out/`) a node subscribes to before it knows
 /// its run's scenario: its own ship's upstreams by name, and for a
 /// disturbance or sensor every ship's plant: `plant` and `$*.plant`

@@ -202,6 +202,7 @@ fn two_ship(
         station: None,
         controller: None,
         kinematic: Some(kinematic),
+        nmea: None,
     };
     let receiver_spec = ShipSpec {
         name: RECEIVER.into(),
@@ -223,6 +224,7 @@ fn two_ship(
         }),
         controller: Some(sc.controller.clone()),
         kinematic: None,
+        nmea: None,
     };
     Ok(vec![
         supply.ship(supply_spec, kinematic, AUTOPILOT.into(), SUPPLY.into()),

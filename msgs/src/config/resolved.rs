@@ -232,8 +232,32 @@ impl ResolvedScenario {
         Ok((targets, spec.to_string()))
     }
 
-    /// A group's ship the NMEA bridge speaks for: `[nmea] ship`, or the
-    /// first receiver.
+    /// Every NMEA bridge of the run, in the ships' order: (the ship it
+    /// speaks for, its table). A ship's own table, or the top-level
+    /// `[nmea]` for its ship ([`Self::nmea_ship`]).
+    pub fn bridges(&self) -> Vec<(usize, super::nmea::Nmea)> {
+        let top = self.nmea_ship();
+        (0..self.ships.len())
+            .filter_map(|i| {
+                let own = self.ships[i].spec.nmea.clone();
+                let top = (top == Some(i))
+                    .then(|| self.scenario.nmea.clone())
+                    .flatten();
+                own.or(top).map(|n| (i, n))
+            })
+            .collect()
+    }
+
+    /// Ship `i`'s bridge's table, if it has one.
+    pub fn bridge_of(&self, i: usize) -> Option<super::nmea::Nmea> {
+        self.bridges()
+            .into_iter()
+            .find(|(j, _)| *j == i)
+            .map(|(_, n)| n)
+    }
+
+    /// The ship the top-level `[nmea]` bridge speaks for: `[nmea] ship`,
+    /// or the first receiver (the two-ship form's receiving ship).
     pub fn nmea_ship(&self) -> Option<usize> {
         let n = self.scenario.nmea.as_ref()?;
         self.ships.iter().position(|s| match &n.ship {

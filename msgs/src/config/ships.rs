@@ -3,6 +3,7 @@
 //! plan of the control ship (course and speed changes, NWP 4-01.4) and of
 //! an emergency breakaway.
 
+use super::nmea::Nmea;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -83,6 +84,12 @@ pub struct ShipSpec {
     /// corrected.
     #[serde(default)]
     pub kinematic: Option<bool>,
+    /// A receiver's or lifeguard's own NMEA 0183 / AIS bridge (docs/hil.md):
+    /// its sentences on its own port and talkers, every other ship an AIS
+    /// target, and (`controller = "nmea"`) its own device at its helm. The
+    /// top-level `[nmea]` is the bridge of `[nmea] ship`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nmea: Option<Nmea>,
 }
 
 /// A scheduled change of the replenishment course.

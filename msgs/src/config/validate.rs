@@ -17,17 +17,7 @@ impl Scenario {
         self.validate_periods_and_network(&c)?;
         self.validate_geo(&c)?;
         super::validate_ships::validate(self, file)?;
-        let device = self
-            .ships
-            .iter()
-            .position(|x| x.controller.as_deref() == Some("nmea"));
-        if let (Some(i), None) = (device, &self.nmea) {
-            return Err(c.fail(
-                &format!("ship[{i}].controller"),
-                "\"nmea\"",
-                "an NMEA device steers through the bridge: add an [nmea] table whose ship is this one",
-            ));
-        }
+        self.validate_bridges(&c)?;
         match &self.nmea {
             Some(n) => self.validate_nmea(&c, n),
             None if self.controller == "nmea" => Err(c.fail(
@@ -37,6 +27,80 @@ impl Scenario {
             )),
             None => Ok(()),
         }
+    }
+
+    /// Each ship's own bridge (its table checked as `[nmea]` is, its fields
+    /// named `ship[i].nmea.*`), no ship with two, no two on one address,
+    /// and a bridge for every ship a device steers.
+    fn validate_bridges(&self, c: &Checker) -> Result<(), ConfigError> {
+        let in_ship = |e: ConfigError, i: usize| match e {
+            ConfigError::Value {
+                file,
+                field,
+                value,
+                reason,
+            } => ConfigError::Value {
+                file,
+                field: format!("ship[{i}].{field}"),
+                value,
+                reason,
+            },
+            other => other,
+        };
+        let top = self.nmea.as_ref();
+        let top_ship = top.map(|n| {
+            n.ship.clone().or_else(|| {
+                self.ships
+                    .iter()
+                    .find(|x| x.role == super::ships::Role::Receiver)
+                    .map(|x| x.name.clone())
+            })
+        });
+        let mut listen: Vec<(String, &str)> = top
+            .map(|n| ("nmea.listen".to_string(), n.listen.as_str()))
+            .into_iter()
+            .collect();
+        for (i, ship) in self.ships.iter().enumerate() {
+            let has_top = top_ship
+                .as_ref()
+                .is_some_and(|t| t.as_deref() == Some(&ship.name));
+            let Some(n) = &ship.nmea else {
+                if ship.controller.as_deref() == Some("nmea") && !has_top {
+                    return Err(c.fail(
+                        &format!("ship[{i}].controller"),
+                        "\"nmea\"",
+                        &format!("ship `{}`: an NMEA device steers through the ship's bridge: give it an [nmea] table ([[ship]] nmea = {{ ... }}, or a top-level [nmea] whose ship it is)", ship.name),
+                    ));
+                }
+                continue;
+            };
+            if ship.role == super::ships::Role::Control {
+                return Err(c.fail(
+                    &format!("ship[{i}].nmea"),
+                    "(a table)",
+                    "a bridge speaks for a receiver or lifeguard; the control ship is every bridge's AIS target",
+                ));
+            }
+            if has_top {
+                return Err(c.fail(
+                    &format!("ship[{i}].nmea"),
+                    "(a table)",
+                    &format!("ship `{}` has a bridge of its own, and the top-level [nmea] speaks for it too (its `ship`, by default the first receiver): one bridge a ship; name another ship in [nmea] ship", ship.name),
+                ));
+            }
+            self.validate_nmea(c, n).map_err(|e| in_ship(e, i))?;
+            listen.push((format!("ship[{i}].nmea.listen"), n.listen.as_str()));
+        }
+        for (k, (field, addr)) in listen.iter().enumerate() {
+            if let Some((other, _)) = listen[..k].iter().find(|(_, a)| a == addr) {
+                return Err(c.fail(
+                    field,
+                    format!("\"{addr}\""),
+                    &format!("{other} listens there already: every bridge has a port of its own"),
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn validate_geo(&self, c: &Checker) -> Result<(), ConfigError> {

@@ -93,13 +93,15 @@ impl Keys {
     pub fn failed_all(&self) -> String {
         format!("unrep/{}/ctl/failed/*", self.run)
     }
-    /// The orders in force of the NMEA bridge (`unrep_nmea::Held`), for the device helm.
-    pub fn nmea_held(&self) -> String {
-        format!("unrep/{}/nmea/held", self.run)
+    /// The orders in force of NMEA bridge `bridge` (`unrep_nmea::Held`),
+    /// for its ship's device helm.
+    pub fn nmea_held(&self, bridge: &str) -> String {
+        format!("unrep/{}/nmea/held/{bridge}", self.run)
     }
-    /// The NMEA bridge's traffic, in batches, for the recorder.
-    pub fn nmea_log(&self) -> String {
-        format!("unrep/{}/nmea/log", self.run)
+    /// NMEA bridge `bridge`'s traffic, in batches, for the recorder (`*`:
+    /// every bridge's).
+    pub fn nmea_log(&self, bridge: &str) -> String {
+        format!("unrep/{}/nmea/log/{bridge}", self.run)
     }
     /// The last chunk after `prefix/` of `key`, e.g. the node of `out/<node>`.
     pub fn suffix<'k>(&self, key: &'k str, what: &str) -> Option<&'k str> {

@@ -195,18 +195,25 @@ impl Target {
 }
 
 impl Bridge {
-    /// The bridge of the run's ship `[nmea] ship` (the two-ship form's
-    /// receiving ship, or a group's first receiver by default): its own
-    /// sentences from its view of the run, every other ship an AIS target.
+    /// The run's first bridge ([`ResolvedScenario::bridges`]; `[nmea] ship`,
+    /// the two-ship form's receiving ship or a group's first receiver by
+    /// default): its own sentences from its view of the run, every other
+    /// ship an AIS target.
     /// The control ship has `[nmea]`'s identity (`supply_mmsi`, call sign,
     /// IMO number, destination); ship i of a group `supply_mmsi + i + 1`,
     /// named after the ship (the two-ship form's supply ship after its hull).
     pub fn new(s: &ResolvedScenario) -> Bridge {
-        let own = s
-            .nmea_ship()
+        let (own, n) = s
+            .bridges()
+            .into_iter()
+            .next()
             .expect("validated: a run with [nmea] has a ship it speaks for");
+        Bridge::for_ship(s, own, n)
+    }
+
+    /// The bridge of ship `own`, its table `n` (a ship's own, or `[nmea]`).
+    pub fn for_ship(s: &ResolvedScenario, own: usize, n: Nmea) -> Bridge {
         let view = s.ship_view(own);
-        let n = s.scenario.nmea.clone().unwrap_or_default();
         let clock = s.clock();
         let steps_of = |period_s: f64| clock.steps_in(period_s).max(1);
         let schedule = NMEA_SENTENCES

@@ -1,14 +1,20 @@
-//! The NMEA 0183 / AIS bridge as a process of the run: `unrep node nmea
-//! --run-id R [--stats FILE]` (docs/hil.md).
+//! An NMEA 0183 / AIS bridge as a process of the run: `unrep node nmea
+//! --run-id R [--stats FILE]` (docs/hil.md), or `unrep node <ship>.nmea`
+//! for the bridge of a ship of a group; a run has one per ship that has a
+//! bridge (multi-bridge training: several conning stations, one clock).
 //!
 //! It follows the plant's and the controller's outputs like an observer
 //! (nobody waits for it: it is off the lockstep's critical path) and serves
 //! what [`unrep_nmea::Bridge`] makes of them to every device: a TCP server,
 //! UDP unicast, a serial device or pty. Lines from devices go through the
 //! bridge's checks and helm rule; the orders in force are published on
-//! `nmea/held` for the device helm (the controller node of a run with
-//! `controller = "nmea"`). Every sentence both ways goes to the recorder on
-//! `nmea/log`, in batches.
+//! `nmea/held/<bridge>` for the device helm (the controller node of its
+//! ship, `controller = "nmea"`). Every sentence both ways goes to the
+//! recorder on `nmea/log/<bridge>`, in batches. A step's sentences go out
+//! once every ship's plant state of that step is in: the own ship's, then
+//! each AIS target's, in the ships' order, so a device sees the ships as
+//! they were at one instant and the traffic does not depend on the order
+//! the states arrived in.
 //!
 //! Sockets live on threads of their own; a client that does not read loses
 //! its oldest sentences (`[nmea] client_queue`) and never slows anything.
@@ -31,10 +37,25 @@ use unrep_msgs::{Command, ShipState};
 use unrep_nmea::{Bridge, Client, Verdict};
 use zenoh::Wait;
 
-/// The bridge's member name.
+/// The member name of the bridge of the two-ship form's receiving ship
+/// (a ship's is `<key>.nmea`, [`unrep_msgs::flow::bridge_node`]).
 pub const NMEA: &str = "nmea";
-/// The bridge's counts in a run's directory (summary.json's `nmea` comes from it).
-pub const STATS_FILE: &str = "nmea.json";
+
+/// The file bridge `bridge`'s counts go to in a run's directory
+/// (summary.json's `nmea` comes from it): `nmea.json`, `starboard.nmea.json`.
+pub fn stats_file(bridge: &str) -> String {
+    format!("{bridge}.json")
+}
+
+/// Whether `name` is a bridge's member name.
+pub fn is_bridge(name: &str) -> bool {
+    unrep_msgs::flow::kind_of(name) == NMEA
+}
+
+/// States held back until every ship's state of their step is in: at most
+/// this many steps past the oldest incomplete one (then what is there goes
+/// out, so one lost state cannot stop the bridge).
+const HOLD_STEPS: u64 = 40;
 /// Lines a client may send in one second of wall time; more are a flood.
 pub const FLOOD_LINES_PER_S: u64 = 500;
 /// Longest line read from a device before it is cut and refused [bytes].
@@ -413,7 +434,11 @@ impl Traffic {
         self.last = Instant::now();
         let bytes = serde_json::to_vec(&self.batch).expect("records serialise");
         self.batch.clear();
-        if let Err(e) = conn.session.put(conn.keys.nmea_log(), bytes).wait() {
+        if let Err(e) = conn
+            .session
+            .put(conn.keys.nmea_log(&conn.name), bytes)
+            .wait()
+        {
             tracing::warn!("the NMEA traffic could not go to the recorder: {e}");
         }
     }
@@ -423,7 +448,7 @@ impl Traffic {
         self.flush(conn, true);
         if let Err(e) = conn
             .session
-            .put(conn.keys.nmea_log(), b"[]".to_vec())
+            .put(conn.keys.nmea_log(&conn.name), b"[]".to_vec())
             .wait()
         {
             tracing::warn!("the end of the NMEA traffic could not go to the recorder: {e}");
@@ -454,12 +479,18 @@ fn write_stats(path: &Path, v: &serde_json::Value) {
     }
 }
 
-/// Runs the bridge of `run_id` to the end of the run; `stats`: the file its
-/// counts go to (summary.json's `nmea`), rewritten every second.
-pub fn run(run_id: &str, cfg: &serde_json::Value, stats: Option<&PathBuf>) -> anyhow::Result<()> {
-    // A group's ships (`<ship>.plant`) are known with the scenario only: every ship's plant and controller.
+/// Runs bridge `name` (`nmea`, `<ship>.nmea`) of `run_id` to the end of
+/// the run; `stats`: the file its counts go to (summary.json's `nmea`),
+/// rewritten every second.
+pub fn run(
+    run_id: &str,
+    cfg: &serde_json::Value,
+    stats: Option<&PathBuf>,
+    name: &str,
+) -> anyhow::Result<()> {
+    // The ships (`plant`, `<ship>.plant`) are known with the scenario only: every ship's plant and controller.
     let conn = Conn::open(
-        NMEA,
+        name,
         run_id,
         cfg,
         Some(&["plant", "controller", "$*.plant", "$*.controller"]),
@@ -470,19 +501,26 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, stats: Option<&PathBuf>) -> an
         return Ok(());
     };
     let s = start.scenario.clone();
-    let n =
-        s.scenario.nmea.clone().ok_or_else(|| {
-            anyhow!("the scenario has no [nmea] table: the bridge has nothing to do")
+    let (own, n) = s
+        .bridges()
+        .into_iter()
+        .find(|(i, _)| unrep_msgs::flow::bridge_node(&s, *i) == name)
+        .ok_or_else(|| {
+            let names: Vec<&str> = unrep_msgs::flow::bridge_nodes(&s)
+                .into_iter()
+                .map(|(b, _)| b)
+                .collect();
+            anyhow!("the run has no bridge `{name}` (its bridges: {names:?})")
         })?;
     let (tx, rx) = sync_channel::<In>(INBOX);
     let io = Io::start(&n, tx)?;
     wait_members(&conn, &mut members, &start, &mut early)?;
     let held_port = conn
         .session
-        .declare_publisher(conn.keys.nmea_held())
+        .declare_publisher(conn.keys.nmea_held(name))
         .wait()
         .map_err(|e| anyhow!("declaring nmea/held: {e}"))?;
-    let mut b = Bridging::new(&s, io, rx, held_port);
+    let mut b = Bridging::new(&s, own, n, io, rx, held_port);
     for (node, bytes) in early {
         b.feed(&node, &bytes);
     }
@@ -523,6 +561,7 @@ pub fn run(run_id: &str, cfg: &serde_json::Value, stats: Option<&PathBuf>) -> an
             b.feed(&node, &bytes);
         }
     }
+    b.emit(true);
     b.tick(&conn);
     b.traffic.end(&conn);
     if let Some(path) = stats {
@@ -537,7 +576,13 @@ struct Bridging<'a> {
     s: unrep_msgs::ResolvedScenario,
     /// The ship the bridge speaks for (its plant and controller); every
     /// other ship's plant is an AIS target.
-    own: Option<usize>,
+    own: usize,
+    /// The ships with nodes, whose plant states arrive.
+    with_nodes: Vec<usize>,
+    /// Plant states by step, each ship's, until the step goes out.
+    pending: std::collections::BTreeMap<u64, Vec<Option<ShipState>>>,
+    /// The next step to go out.
+    next: u64,
     bridge: Bridge,
     io: Io,
     rx: Receiver<In>,
@@ -550,14 +595,21 @@ struct Bridging<'a> {
 impl<'a> Bridging<'a> {
     fn new(
         s: &unrep_msgs::ResolvedScenario,
+        own: usize,
+        n: unrep_msgs::config::Nmea,
         io: Io,
         rx: Receiver<In>,
         held_port: zenoh::pubsub::Publisher<'a>,
     ) -> Bridging<'a> {
         Bridging {
             s: s.clone(),
-            own: s.nmea_ship(),
-            bridge: Bridge::new(s),
+            own,
+            with_nodes: (0..s.ships.len())
+                .filter(|&i| s.ships[i].has_nodes())
+                .collect(),
+            pending: Default::default(),
+            next: 0,
+            bridge: Bridge::for_ship(s, own, n),
             io,
             rx,
             held_port,
@@ -570,44 +622,64 @@ impl<'a> Bridging<'a> {
         }
     }
 
-    /// An output of the run: the plant's makes the sentences due at its step.
+    /// An output of the run: a plant's state is held until its step goes
+    /// out; the own controller's command is what HTD echoes.
     fn feed(&mut self, node: &str, bytes: &[u8]) {
         let Some(ship) = unrep_msgs::flow::ship_of_node(&self.s, node) else {
             return;
         };
-        let kind = unrep_msgs::flow::kind_of(node);
-        if Some(ship) != self.own {
-            let target = ship;
-            if kind == "plant" {
-                if let Ok(st) = serde_json::from_slice::<ShipState>(bytes) {
-                    let lines = self.bridge.on_target(target, &st);
-                    for l in &lines {
-                        self.traffic
-                            .push("out", st.time.t_ns, l.as_bytes(), None, None);
-                    }
-                    self.io.broadcast(&lines);
-                }
-            }
-            return;
-        }
-        match kind {
+        match unrep_msgs::flow::kind_of(node) {
             "plant" => {
-                if let Ok(st) = serde_json::from_slice::<ShipState>(bytes) {
-                    self.t_ns = self.t_ns.max(st.time.t_ns);
-                    let lines = self.bridge.on_plant(&st);
-                    for l in &lines {
-                        self.traffic
-                            .push("out", st.time.t_ns, l.as_bytes(), None, None);
-                    }
-                    self.io.broadcast(&lines);
+                let Ok(st) = serde_json::from_slice::<ShipState>(bytes) else {
+                    return;
+                };
+                if st.time.step < self.next {
+                    return;
                 }
+                let n = self.s.ships.len();
+                self.pending
+                    .entry(st.time.step)
+                    .or_insert_with(|| vec![None; n])[ship] = Some(st);
+                self.emit(false);
             }
-            "controller" => {
+            "controller" if ship == self.own => {
                 if let Ok(c) = serde_json::from_slice::<Command>(bytes) {
                     self.bridge.on_command(&c);
                 }
             }
             _ => {}
+        }
+    }
+
+    /// Sends every step whose ships' states are all in, in step order (all:
+    /// every step held, complete or not); a step more than [`HOLD_STEPS`]
+    /// behind the newest goes out with what it has.
+    fn emit(&mut self, all: bool) {
+        let newest = self.pending.keys().next_back().copied().unwrap_or(0);
+        while let Some(entry) = self.pending.first_entry() {
+            let (k, states) = (*entry.key(), entry.get());
+            let complete = self.with_nodes.iter().all(|&i| states[i].is_some());
+            if !(all || complete || k + HOLD_STEPS < newest) {
+                break;
+            }
+            let states = entry.remove();
+            self.next = k + 1;
+            let mut lines = vec![];
+            if let Some(st) = states[self.own] {
+                self.t_ns = self.t_ns.max(st.time.t_ns);
+                lines.extend(self.bridge.on_plant(&st));
+            }
+            for (j, st) in states.iter().enumerate() {
+                if let (Some(st), true) = (st, j != self.own) {
+                    lines.extend(self.bridge.on_target(j, st));
+                }
+            }
+            if let Some(t) = states.iter().flatten().next().map(|x| x.time.t_ns) {
+                for l in &lines {
+                    self.traffic.push("out", t, l.as_bytes(), None, None);
+                }
+            }
+            self.io.broadcast(&lines);
         }
     }
 
@@ -666,16 +738,17 @@ fn take_lines(
 }
 
 /// The orders in force as the device helm sees them: updated by a
-/// subscriber on `nmea/held` (the controller process of a run steered by
-/// an NMEA device).
+/// subscriber on `nmea/held/<bridge>` (the controller process of a ship
+/// steered by an NMEA device through bridge `bridge`).
 pub fn follow_held(
     conn: &Conn,
+    bridge: &str,
 ) -> anyhow::Result<(Arc<Mutex<unrep_nmea::Held>>, zenoh::pubsub::Subscriber<()>)> {
     let held = Arc::new(Mutex::new(unrep_nmea::Held::default()));
     let h = held.clone();
     let sub = conn
         .session
-        .declare_subscriber(conn.keys.nmea_held())
+        .declare_subscriber(conn.keys.nmea_held(bridge))
         .callback(move |s| {
             if let Ok(v) = serde_json::from_slice::<unrep_nmea::Held>(&s.payload().to_bytes()) {
                 *h.lock().expect("held") = v;

@@ -343,7 +343,8 @@ pub fn run(
         "sensor" => drive(conn, |s| ShipSensor::new(s, ship(s)?).map_err(e), drop_steps),
         "controller" => {
             // A ship steered by an NMEA device: the orders in force come from its bridge.
-            let (held, _sub) = crate::nmea_host::follow_held(&conn)?;
+            let bridge = unrep_msgs::flow::node_name(unrep_msgs::flow::key_of(name), "nmea");
+            let (held, _sub) = crate::nmea_host::follow_held(&conn, bridge)?;
             drive(
                 conn,
                 move |s| AnyController::new(s, ship(s)?, held),
@@ -374,7 +375,9 @@ impl AnyController {
         held: std::sync::Arc<std::sync::Mutex<unrep_nmea::Held>>,
     ) -> anyhow::Result<AnyController> {
         if s.ships[i].controller == "nmea" {
-            let view = unrep_sim::ships::member_view(s, i);
+            // The helm follows its ship's bridge's table (its own, or [nmea]).
+            let mut view = unrep_sim::ships::member_view(s, i);
+            view.scenario.nmea = s.bridge_of(i);
             let helm = unrep_nmea::DeviceHelm::new(&view).map_err(|e| anyhow!(e))?;
             return Ok(AnyController::Device {
                 helm: Box::new(helm),

@@ -53,12 +53,12 @@ pub struct Recording {
     /// Snapshots written, and those after the last step or the stop.
     pub snapshots: u64,
     finals: u64,
-    /// The key of the ship the NMEA bridge speaks for: its channels'.
-    nmea_key: &'static str,
+    /// Each bridge's ship's key (its channels'), by the bridge's name.
+    nmea_keys: BTreeMap<String, &'static str>,
     /// The run has an NMEA bridge whose last traffic has not come yet: it
     /// ends its traffic with an empty batch after the stop
     /// (docs/protocol.md, "NMEA"), and the log waits for it.
-    pub nmea_pending: bool,
+    pub nmea_pending: std::collections::BTreeSet<String>,
 }
 
 /// Where a log continues another: the parent log and the first step of
@@ -128,11 +128,16 @@ impl Recording {
             stop: None,
             snapshots: 0,
             finals: 0,
-            nmea_key: unrep_recorder::topic::nmea_keys(&s)
-                .first()
-                .copied()
-                .unwrap_or(""),
-            nmea_pending: start.members.iter().any(|m| m == crate::nmea_host::NMEA),
+            nmea_keys: unrep_msgs::flow::bridge_nodes(&s)
+                .into_iter()
+                .map(|(b, i)| (b.to_string(), unrep_recorder::intern(&s.ships[i].key)))
+                .collect(),
+            nmea_pending: start
+                .members
+                .iter()
+                .filter(|m| crate::nmea_host::is_bridge(m))
+                .cloned()
+                .collect(),
             s,
         };
         let detail = format!(
@@ -226,26 +231,23 @@ impl Recording {
         Ok(())
     }
 
-    /// A batch of the NMEA bridge's traffic (`nmea/log`): each sentence on
-    /// its channel at its simulated time.
-    pub fn nmea(&mut self, batch: &[u8]) -> anyhow::Result<()> {
+    /// A batch of bridge `bridge`'s traffic (`nmea/log/<bridge>`): each
+    /// sentence on its ship's channel at its simulated time.
+    pub fn nmea(&mut self, bridge: &str, batch: &[u8]) -> anyhow::Result<()> {
         let Ok(records) = serde_json::from_slice::<Vec<unrep_recorder::NmeaRecord>>(batch) else {
             tracing::warn!("ignored a malformed batch on nmea/log");
             return Ok(());
         };
         if records.is_empty() {
             // The bridge's last word: nothing follows.
-            self.nmea_pending = false;
+            self.nmea_pending.remove(bridge);
         }
+        let key = self.nmea_keys.get(bridge).copied().unwrap_or("");
         let dt = self.s.clock().dt_ns;
         for r in records {
             let json = serde_json::to_vec(&r)?;
-            self.log.write(
-                r.topic(self.nmea_key),
-                (r.t_ns / dt).max(0) as u64,
-                r.t_ns,
-                &json,
-            )?;
+            self.log
+                .write(r.topic(key), (r.t_ns / dt).max(0) as u64, r.t_ns, &json)?;
         }
         Ok(())
     }
@@ -302,7 +304,7 @@ impl Recording {
         self.stop.as_ref().is_some_and(|(m, at)| {
             (self.written >= self.expected
                 && self.finals >= self.nodes.len() as u64
-                && !self.nmea_pending)
+                && self.nmea_pending.is_empty())
                 || now >= *at + Duration::from_secs(if m.ok { 3 } else { 1 })
         })
     }
@@ -456,12 +458,14 @@ pub fn run(
     }
     let conn = Conn::open(RECORDER, run_id, cfg, None)?;
     // The NMEA bridge's traffic, when the run has one, beside the lockstep's events.
-    let (nmea_tx, nmea_rx) = std::sync::mpsc::channel::<Vec<u8>>();
+    let (nmea_tx, nmea_rx) = std::sync::mpsc::channel::<(String, Vec<u8>)>();
+    let prefix = conn.keys.nmea_log("");
     let _nmea = conn
         .session
-        .declare_subscriber(conn.keys.nmea_log())
+        .declare_subscriber(conn.keys.nmea_log("*"))
         .callback(move |s| {
-            let _ = nmea_tx.send(s.payload().to_bytes().into_owned());
+            let bridge = s.key_expr().as_str().strip_prefix(&prefix).unwrap_or("");
+            let _ = nmea_tx.send((bridge.to_string(), s.payload().to_bytes().into_owned()));
         })
         .wait()
         .map_err(|e| anyhow::anyhow!("subscribing to nmea/log: {e}"))?;
@@ -494,8 +498,8 @@ pub fn run(
         rec.record(&n, &b)?;
     }
     follow(&conn, &mut rec, &mut members, &start.scenario, &nmea_rx)?;
-    for b in nmea_rx.try_iter() {
-        rec.nmea(&b)?;
+    for (bridge, b) in nmea_rx.try_iter() {
+        rec.nmea(&bridge, &b)?;
     }
     rec.finish()
 }
@@ -507,7 +511,7 @@ fn follow(
     rec: &mut Recording,
     members: &mut Members,
     s: &ResolvedScenario,
-    nmea: &std::sync::mpsc::Receiver<Vec<u8>>,
+    nmea: &std::sync::mpsc::Receiver<(String, Vec<u8>)>,
 ) -> anyhow::Result<()> {
     let grace = Duration::from_secs_f64(s.scenario.network.partition_grace_s);
     let mut launcher_heard = Instant::now();
@@ -534,8 +538,8 @@ fn follow(
             Some((m, at)) => *at + Duration::from_secs(if m.ok { 3 } else { 1 }),
             None => now + REFETCH_AFTER,
         };
-        for b in nmea.try_iter() {
-            rec.nmea(&b)?;
+        for (bridge, b) in nmea.try_iter() {
+            rec.nmea(&bridge, &b)?;
         }
         let ev = conn.next(deadline.min(now + REFETCH_AFTER));
         idle = ev.is_none();
@@ -559,13 +563,17 @@ fn follow(
             Some(Event::Alive { key, up }) => {
                 if let Some(n) = members.apply(&conn.keys, &key, up) {
                     rec.control(if up { "join" } else { "leave" }, &n, "")?;
-                    if n == crate::nmea_host::NMEA {
+                    if crate::nmea_host::is_bridge(&n) {
                         // A bridge gone says nothing more (its last batch
                         // is on the queue before its leave); one back will.
-                        for b in nmea.try_iter() {
-                            rec.nmea(&b)?;
+                        for (bridge, b) in nmea.try_iter() {
+                            rec.nmea(&bridge, &b)?;
                         }
-                        rec.nmea_pending = up;
+                        if up {
+                            rec.nmea_pending.insert(n.clone());
+                        } else {
+                            rec.nmea_pending.remove(&n);
+                        }
                     }
                     if n == LAUNCHER && !up && members.state(LAUNCHER) == ProcState::Gone {
                         return Ok(());

@@ -263,12 +263,11 @@ mod tests {
     }
 }
 
-/// The keys of the ships an NMEA bridge speaks for in a run of `s`: the
-/// `[nmea]` table's ship (the receiving ship of the two-ship form, else
-/// the first receiver, or `[nmea] ship`).
+/// The keys of the ships an NMEA bridge speaks for in a run of `s`
+/// ([`ResolvedScenario::bridges`]).
 pub fn nmea_keys(s: &ResolvedScenario) -> Vec<&'static str> {
-    s.nmea_ship()
-        .map(|i| intern(&s.ships[i].key))
+    s.bridges()
         .into_iter()
+        .map(|(i, _)| intern(&s.ships[i].key))
         .collect()
 }

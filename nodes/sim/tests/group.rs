@@ -54,26 +54,35 @@ fn alongside_pair() -> String {
 #[test]
 fn one_receiver_and_a_kinematic_control_ship_are_the_two_ship_run_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
-    for (scenario, profile) in [
-        ("unrep-full", "corrected"),
-        ("unrep-full", "thesis-1996"),
-        ("unrep-noise", "corrected"),
+    for (scenario, profile, kinematic) in [
+        ("unrep-full", "corrected", true),
+        ("unrep-full", "corrected", false),
+        ("unrep-full", "thesis-1996", true),
+        ("unrep-noise", "corrected", true),
     ] {
         let base = text(scenario).replace(
             "profile = \"thesis-1996\"",
             &format!("profile = \"{profile}\""),
         );
-        let two = load(dir.path(), "two", &base);
+        let two = load(
+            dir.path(),
+            "two",
+            &format!("{base}\n[supply]\nkinematic = {kinematic}\n"),
+        );
         let group = load(
             dir.path(),
             "group",
-            &format!("{base}\n{}", PAIR.replace("KINEMATIC", "true")),
+            &format!(
+                "{base}\n{}",
+                PAIR.replace("KINEMATIC", &kinematic.to_string())
+            ),
         );
         assert_eq!(group.profile().name(), profile);
+        assert_eq!(two.ships[0].kinematic, kinematic);
         assert_eq!(
             run_group(&group).unwrap().state_hash,
             run_group(&two).unwrap().state_hash,
-            "{scenario} {profile}: the group's receiver is not the two-ship run's"
+            "{scenario} {profile} (kinematic {kinematic}): the group of two is not the two-ship run"
         );
     }
 }

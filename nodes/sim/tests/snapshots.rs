@@ -12,9 +12,11 @@ use unrep_msgs::{initial_messages, Fields, Node, ResolvedScenario, Snapshot, Ste
 fn scenario(name: &str, profile: unrep_msgs::Profile, controller: &str) -> ResolvedScenario {
     let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join(format!("../../config/scenarios/{name}.toml"));
-    unrep_sim::load_scenario(&path, Some(profile), None)
-        .unwrap()
-        .with_controller(controller)
+    // The supply ship on its track: the two-ship node models read the
+    // receiving ship's own plant alone.
+    let mut s = unrep_sim::load_scenario(&path, Some(profile), None).unwrap();
+    s.scenario.supply.kinematic = Some(true);
+    s.remade().unwrap().with_controller(controller)
 }
 
 /// The bit patterns of an output's fields (and its step).

@@ -100,8 +100,8 @@ fn node(a: NodeArgs) -> Done {
         crate::recorder_host::run(&a.run_id, &cfg, &mcap, a.live.as_deref(), continues)?;
         return Ok(());
     }
-    if a.name == unrep_orchestra::nmea_host::NMEA {
-        unrep_orchestra::nmea_host::run(&a.run_id, &cfg, a.stats.as_ref())?;
+    if unrep_orchestra::nmea_host::is_bridge(&a.name) {
+        unrep_orchestra::nmea_host::run(&a.run_id, &cfg, a.stats.as_ref(), &a.name)?;
         return Ok(());
     }
     if !crate::run::is_compute(&a.name) {

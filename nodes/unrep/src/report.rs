@@ -63,6 +63,10 @@ pub struct Summary {
     /// sentences slow clients lost, events (helm taken, controller silent).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nmea: Option<serde_json::Value>,
+    /// A run with several bridges (docs/hil.md, "Several bridges"): every
+    /// bridge's counts by its name (`nmea` above is the first's).
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub bridges: std::collections::BTreeMap<String, serde_json::Value>,
 }
 
 /// Where `unrep resume` continued a run.

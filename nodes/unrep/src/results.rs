@@ -54,10 +54,13 @@ pub fn write_results(
     write_run(staged, s, &Ran::in_process(rec), wall_s)
 }
 
-/// The NMEA bridge's counts its process left in the run's directory `dir`
+/// The counts bridge `bridge`'s process left in the run's directory `dir`
 /// (docs/hil.md), if it ran.
-pub fn nmea_stats<T: serde::de::DeserializeOwned>(dir: &std::path::Path) -> Option<T> {
-    let stats = dir.join(unrep_orchestra::nmea_host::STATS_FILE);
+pub fn nmea_stats<T: serde::de::DeserializeOwned>(
+    dir: &std::path::Path,
+    bridge: &str,
+) -> Option<T> {
+    let stats = dir.join(unrep_orchestra::nmea_host::stats_file(bridge));
     std::fs::read(stats)
         .ok()
         .and_then(|b| serde_json::from_slice(&b).ok())
@@ -71,8 +74,17 @@ pub fn write_run(
     wall_s: f64,
 ) -> anyhow::Result<Summary> {
     let mut summary = summary(s, ran, wall_s);
-    if s.scenario.nmea.is_some() && ran.processes.is_some() {
-        summary.nmea = nmea_stats(staged.path());
+    if ran.processes.is_some() {
+        let bridges = unrep_msgs::flow::bridge_nodes(s);
+        summary.nmea = bridges
+            .first()
+            .and_then(|(b, _)| nmea_stats(staged.path(), b));
+        if bridges.len() > 1 {
+            summary.bridges = bridges
+                .iter()
+                .filter_map(|(b, _)| Some((b.to_string(), nmea_stats(staged.path(), b)?)))
+                .collect();
+        }
     }
     write_json(&staged.path().join("summary.json"), &summary)?;
     crate::figures::plot_run(staged.path(), s, &ran.rec)?;
@@ -112,5 +124,6 @@ fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
         resumed_from: ran.resumed_from.clone(),
         restarts: ran.restarts.clone(),
         nmea: None,
+        bridges: Default::default(),
     }
 }

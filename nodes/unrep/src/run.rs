@@ -62,34 +62,48 @@ fn controller_flags(a: &mut RunArgs, s: &mut ResolvedScenario) -> Result<(), Fai
     Ok(())
 }
 
-/// A device at ship `i`'s helm (`--controller [SHIP=]nmea[:SOURCE]`): the
-/// scenario's `[nmea]` table (its defaults when it has none) speaks for
-/// that ship, its commands from `source` (default the bridge's server); a
-/// device keeps wall-clock time.
+/// A device at ship `i`'s helm (`--controller [SHIP=]nmea[:SOURCE]`):
+/// the ship's own bridge, or else the scenario's `[nmea]` table (its
+/// defaults when it has none) made to speak for that ship; its commands
+/// from `source` (default the bridge's server).
 fn nmea_device(
     a: &mut RunArgs,
     s: &mut ResolvedScenario,
     i: usize,
     source: Option<&str>,
 ) -> Result<(), Failure> {
-    let mut n = s.scenario.nmea.clone().unwrap_or_default();
-    if let Some(src) = source {
-        n.command_from = src.to_string();
+    if s.ships[i].spec.nmea.is_some() {
+        let set = |n: &mut Option<unrep_msgs::config::Nmea>| {
+            if let (Some(n), Some(src)) = (n.as_mut(), source) {
+                n.command_from = src.to_string();
+            }
+        };
+        set(&mut s.ships[i].spec.nmea);
+        if let Some(spec) = s.scenario.ships.get_mut(i) {
+            set(&mut spec.nmea);
+        }
+    } else {
+        let mut n = s.scenario.nmea.clone().unwrap_or_default();
+        if let Some(src) = source {
+            n.command_from = src.to_string();
+        }
+        if s.is_group() {
+            n.ship = Some(s.ships[i].name().to_string());
+        }
+        s.scenario.nmea = Some(n);
     }
-    if s.is_group() {
-        n.ship = Some(s.ships[i].name().to_string());
-    }
-    s.scenario.nmea = Some(n);
-    if a.ctl.realtime.is_none() && !a.inproc {
-        eprintln!("--controller nmea: a device keeps wall-clock time; running with --realtime 1");
-        a.ctl.realtime = Some(1.0);
+    if a.inproc {
+        return Err(bad(
+            "--controller nmea: a device steers through the bridge, a process: run without --inproc",
+        ));
     }
     Ok(())
 }
 
-/// `--nmea [IP:PORT]`, and a ship whose controller is `nmea`: the
-/// scenario's `[nmea]` table (its defaults when it has none) with the
-/// listen address; checked again with the scenario.
+/// `--nmea [IP:PORT]` (the scenario's `[nmea]` table, its defaults when it
+/// has none, listening there), and a ship whose controller is `nmea` (a
+/// device keeps wall-clock time: `--realtime 1` unless given); the
+/// scenario checked again.
 fn nmea_flags(a: &mut RunArgs, s: &mut ResolvedScenario) -> Result<(), Failure> {
     let device = s.ships.iter().any(|x| x.controller == "nmea");
     if a.nmea.is_none() && !device {
@@ -100,15 +114,17 @@ fn nmea_flags(a: &mut RunArgs, s: &mut ResolvedScenario) -> Result<(), Failure> 
             "--nmea: the bridge is a process of the run: run without --inproc",
         ));
     }
-    let mut n = s.scenario.nmea.clone().unwrap_or_default();
-    if let Some(addr) = a.nmea.as_deref().filter(|x| !x.is_empty()) {
-        n.listen = addr.to_string();
+    if let Some(addr) = &a.nmea {
+        let mut n = s.scenario.nmea.clone().unwrap_or_default();
+        if !addr.is_empty() {
+            n.listen = addr.clone();
+        }
+        s.scenario.nmea = Some(n);
     }
     if device && a.ctl.realtime.is_none() {
         eprintln!("--controller nmea: a device keeps wall-clock time; running with --realtime 1");
         a.ctl.realtime = Some(1.0);
     }
-    s.scenario.nmea = Some(n);
     let file = s.scenario_file.clone();
     s.scenario.validate(&file).map_err(|e| {
         let m = e.to_string();

@@ -230,9 +230,11 @@ impl Ctx<'_> {
             .map(|s| s.to_string())
             .collect();
         m.push(RECORDER.to_string());
-        if self.s.scenario.nmea.is_some() {
-            m.push(crate::nmea_host::NMEA.to_string());
-        }
+        m.extend(
+            unrep_msgs::flow::bridge_nodes(self.s)
+                .into_iter()
+                .map(|(b, _)| b.to_string()),
+        );
         m
     }
 
@@ -296,10 +298,10 @@ impl Ctx<'_> {
                 extra.extend(["--live".into(), addr.into()]);
             }
         }
-        if n == crate::nmea_host::NMEA {
+        if crate::nmea_host::is_bridge(n) {
             extra.extend([
                 "--stats".into(),
-                self.dir.join(crate::nmea_host::STATS_FILE).into(),
+                self.dir.join(crate::nmea_host::stats_file(n)).into(),
             ]);
         }
         if let Some((_, fmu)) = self.opts.fmus.iter().find(|(node, _)| node == n) {
