@@ -1005,3 +1005,118 @@ fn a_device_that_never_speaks_fails_the_run_naming_it_and_the_time() {
         "{got:?}"
     );
 }
+
+/// Issue 29, multi-bridge training: unrep-group with each receiver at its
+/// own bridge (its own port) and steered by its own NMEA-only controller
+/// (tests/nmea/nmea_controller.py: pyais, pynmea2, pynmeagps), under one
+/// lockstep clock at ten times real time. Each controller, once steering,
+/// also sends its orders to the other ship's bridge: refused there, every
+/// one, for the other holds that helm.
+#[test]
+fn two_nmea_controllers_each_steer_a_receiver_of_the_group_and_are_refused_at_the_others_helm() {
+    let py = common::python_with(&["pyais==3.3.1", "pynmea2==1.19.0", "pynmeagps==1.1.8"]);
+    let dir = tempfile::tempdir().unwrap();
+    let (p1, p2) = (
+        unrep::bus::free_port().unwrap(),
+        unrep::bus::free_port().unwrap(),
+    );
+    let (a1, a2) = (format!("127.0.0.1:{p1}"), format!("127.0.0.1:{p2}"));
+    let hulls = common::root().join("config/hulls");
+    let text = common::scenario_text("unrep-group")
+        .replace("\"../hulls/", &format!("\"{}/", hulls.display()))
+        .replace("[[group.course_change]]\nat_s = 600.0\ncourse_deg = 5.0\n", "")
+        .replace(
+            "name = \"starboard\"\nrole = \"receiver\"\n",
+            &format!("name = \"starboard\"\nrole = \"receiver\"\ncontroller = \"nmea\"\nnmea = {{ listen = \"{a1}\" }}\n"),
+        )
+        .replace(
+            "name = \"port\"\nrole = \"receiver\"\n",
+            &format!("name = \"port\"\nrole = \"receiver\"\ncontroller = \"nmea\"\nnmea = {{ listen = \"{a2}\" }}\n"),
+        );
+    assert!(text.contains(&a1) && text.contains(&a2) && !text.contains("course_change"));
+    let sc = dir.path().join("bridges.toml");
+    std::fs::write(&sc, text).unwrap();
+    let out = dir.path().join("bridges");
+    let run = spawn_run(&sc, &out, &["--realtime", "10"]);
+    let conning = |own: &str, lat: &str, other: &str| {
+        Command::new(&py)
+            .arg(script("nmea_controller.py"))
+            .arg(own)
+            .args(["--station-lat-ft", lat, "--full-ahead-kn", "25"])
+            .args(["--also", other, "--also-after-s", "5"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (c1, c2) = (conning(&a1, "130", &a2), conning(&a2, "-130", &a1));
+    let o = run.wait_with_output().unwrap();
+    assert!(
+        o.status.success(),
+        "{}{}",
+        common::stdout(&o),
+        common::stderr(&o)
+    );
+    let (c1, c2) = (
+        output_json(c1, "starboard's controller"),
+        output_json(c2, "port's controller"),
+    );
+    let s = common::summary(&out);
+    assert_eq!(s["realtime"], 10.0);
+    for (ship, c, other) in [("starboard", &c1, &c2), ("port", &c2, &c1)] {
+        let sh = s["ships"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|x| x["name"] == ship)
+            .unwrap();
+        assert_eq!(sh["controller"], "nmea");
+        let st = &sh["station"];
+        assert!(
+            st["time_to_station_s"].as_f64().is_some(),
+            "{ship} never on station: {}",
+            common::stdout(&o)
+        );
+        assert_eq!(sh["criteria"]["passed"], true, "{ship}: {}", sh["criteria"]);
+        let n = &s["bridges"][format!("{ship}.nmea")];
+        let applied = n["applied"]["ROR"].as_u64().unwrap() + n["applied"]["PRC"].as_u64().unwrap();
+        let sent = c["sent"].as_u64().unwrap();
+        assert!(
+            sent > 1000 && applied <= sent && applied + 4 >= sent,
+            "{ship}: {applied} of {c}"
+        );
+        // The other's orders, every one refused (but the few in flight at the end).
+        let refused = n["rejected"]["refused"].as_u64().unwrap_or(0);
+        let tried = other["also_sent"].as_u64().unwrap();
+        assert!(tried > 500, "{other}");
+        assert!(
+            refused <= tried && refused + 4 >= tried,
+            "{ship}: {refused} refused of {tried}"
+        );
+        let taken = n["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|e| e["event"] == "helm_taken")
+            .count();
+        assert_eq!(taken, 1, "{ship}: {n}");
+        // Each bridge's traffic is on its ship's channels.
+        let inbound = topic(&out.join("run.mcap"), &format!("/{ship}/nmea/in"));
+        assert!(inbound
+            .iter()
+            .any(|(_, v)| v["verdict"].as_str().unwrap().starts_with("refused")));
+        let cmds = topic(
+            &out.join("run.mcap"),
+            &format!("/{ship}/controller/command"),
+        );
+        let worst = cmds
+            .iter()
+            .map(|(_, v)| v["rudder_cmd_deg"].as_f64().unwrap())
+            .fold(0.0_f64, |a, x| a.max(x.abs()));
+        assert!(
+            worst <= 20.0 + 1e-9,
+            "{ship}: a rudder order of {worst} deg"
+        );
+    }
+    assert!(s["collision"].is_null());
+}

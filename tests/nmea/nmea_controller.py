@@ -5,11 +5,17 @@ with ROR rudder orders and PRC engine orders (pynmeagps). It knows nothing
 of unrep but the station it is told to keep.
 
 usage: nmea_controller.py HOST:PORT --station-lat-ft 130 --full-ahead-kn 25
-Runs until the bridge closes the connection; prints what it did as JSON.
+                          [--supply-mmsi N] [--also HOST:PORT --also-after-s S]
+The supply (control) ship is the AIS target whose MMSI is --supply-mmsi
+(every other target is ignored). --also sends every order to a second
+bridge too, from S s of wall time on (one conning station trying the
+other's helm). Runs until the bridge closes the connection; prints what it
+did as JSON.
 """
 import argparse
 import json
 import math
+import time
 
 import pyais
 import pynmea2
@@ -44,6 +50,10 @@ class Conning:
         self.supply = None  # (lat, lon, sog_kn, cog_deg, t of report)
         self.prev = None
         self.sent = 0
+        # Integral of the lateral error once alongside [ft s]: what holds
+        # the ship against a steady set (the suction toward the supply ship).
+        self.int_lat = 0.0
+        self.prev_t = None
 
     def separation_ft(self, t):
         """Own position relative to the supply ship along its course (ahead)
@@ -70,8 +80,11 @@ class Conning:
         e_lon = self.station[0] - lon_ft
         # Keep clear abeam until the bow is past the supply ship's stern:
         # aim wide (station + 100 ft) while far astern.
-        aim = e_lat + (100.0 if lon_ft < -1200 else 0.0)
-        offset = clamp(0.04 * aim - 1.5 * v_lat, -12.0, 12.0)
+        aim = e_lat + (math.copysign(100.0, self.station[1]) if lon_ft < -1200 else 0.0)
+        if abs(e_lon) < 200.0 and self.prev_t is not None:
+            self.int_lat = clamp(self.int_lat + e_lat * (t - self.prev_t), -2000.0, 2000.0)
+        self.prev_t = t
+        offset = clamp(0.04 * aim + 0.0008 * self.int_lat - 1.5 * v_lat, -12.0, 12.0)
         want = course + offset
         err = (want - self.heading + 540) % 360 - 180
         rudder = clamp(2.0 * err - 25.0 * self.rot_deg_s, -20.0, 20.0)
@@ -88,8 +101,13 @@ def main():
     ap.add_argument("--station-lat-ft", type=float, default=130.0)
     ap.add_argument("--station-long-ft", type=float, default=0.0)
     ap.add_argument("--full-ahead-kn", type=float, default=25.0)
+    ap.add_argument("--supply-mmsi", type=int, default=369970187)
+    ap.add_argument("--also")
+    ap.add_argument("--also-after-s", type=float, default=5.0)
     a = ap.parse_args()
     s = connect(a.addr)
+    started = time.monotonic()
+    also, also_sent = None, 0
     c = Conning(a.station_lat_ft, a.station_long_ft, a.full_ahead_kn)
     f = s.makefile("rb")
     last = None
@@ -97,7 +115,7 @@ def main():
         line = raw.decode("ascii", "replace").strip()
         if line.startswith("!AIVDM,1,1"):
             m = pyais.decode(line)
-            if m.msg_type == 1:
+            if m.msg_type == 1 and m.mmsi == a.supply_mmsi:
                 t = c.own[3] if c.own else 0.0
                 c.supply = (m.lat, m.lon, m.speed, m.course, t)
             continue
@@ -125,8 +143,16 @@ def main():
                               operatinglocind="B", engineshaftnum=0)
             s.sendall(ror.serialize() + prc.serialize())
             c.sent += 2
+            if a.also and also is None and time.monotonic() - started >= a.also_after_s:
+                also = connect(a.also)
+            if also is not None:
+                try:
+                    also.sendall(ror.serialize() + prc.serialize())
+                    also_sent += 2
+                except OSError:
+                    pass
             last = {"t": t, "sep_long_ft": lon_ft, "sep_lat_ft": lat_ft, "rudder": rudder, "lever": lever}
-    print(json.dumps({"sent": c.sent, "last": last}))
+    print(json.dumps({"sent": c.sent, "also_sent": also_sent, "int_lat": c.int_lat, "last": last}))
 
 
 if __name__ == "__main__":
