@@ -85,7 +85,10 @@ fn topics(log: &std::path::Path) -> BTreeSet<String> {
 fn logs_of_the_previous_schema_verify_replay_play_and_fit_the_layouts() {
     let dir = tempfile::tempdir().unwrap();
     for (log, want) in [
-        ("two-ship-30s.mcap", "identical (2404 messages over 601 steps)"),
+        (
+            "two-ship-30s.mcap",
+            "identical (2404 messages over 601 steps)",
+        ),
         ("group-10s.mcap", "identical (3216 messages over 201 steps)"),
     ] {
         let o = common::unrep(&["verify", fixture(log).to_str().unwrap()]);
@@ -107,7 +110,13 @@ fn logs_of_the_previous_schema_verify_replay_play_and_fit_the_layouts() {
     let play = Command::new(env!("CARGO_BIN_EXE_unrep"))
         .arg("play")
         .arg(fixture("two-ship-30s.mcap"))
-        .args(["--live", &format!("127.0.0.1:{port}"), "--rate", "100", "--wait"])
+        .args([
+            "--live",
+            &format!("127.0.0.1:{port}"),
+            "--rate",
+            "100",
+            "--wait",
+        ])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -125,7 +134,10 @@ fn logs_of_the_previous_schema_verify_replay_play_and_fit_the_layouts() {
     assert!(p.status.success(), "play: {}", common::stderr(&p));
     let seen: Value = serde_json::from_slice(&std::fs::read(&seen).unwrap()).unwrap();
     let text = seen.to_string();
-    assert!(text.contains("/plant/state") && text.contains("/scene/ships"), "{text:.300}");
+    assert!(
+        text.contains("/plant/state") && text.contains("/scene/ships"),
+        "{text:.300}"
+    );
     // The shipped layouts name only topics the old logs have.
     for (log, layout) in [
         ("two-ship-30s.mcap", "unrep-layout.json"),
