@@ -63,22 +63,7 @@ fn verify_finds_a_fresh_log_identical_and_an_altered_one_different() {
     );
 }
 
-fn replay(log: &Path, live: &str, out: &Path) -> serde_json::Value {
-    let o = common::unrep(&[
-        "replay",
-        log.to_str().unwrap(),
-        "--live",
-        live,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
-    assert!(
-        unrep_recorder::is_complete(&out.join("replay.mcap")),
-        "replay.mcap is finished"
-    );
-    serde_json::from_str(&std::fs::read_to_string(out.join("replay.json")).unwrap()).unwrap()
-}
+use common::replay;
 
 #[test]
 fn replay_with_the_logging_controller_is_exact_and_another_one_differs() {

@@ -201,13 +201,18 @@ fn a_node_that_crashes_at_the_same_step_every_time_fails_after_its_restarts() {
         .unwrap();
     let err = common::stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    // Three restarts from the checkpoint at step 200, each back to step 300.
-    assert_eq!(
-        err.matches("restarting it, from its snapshot at step 200")
-            .count(),
-        3,
-        "{err}"
-    );
+    // Three restarts, each back to step 300, from the latest checkpoint
+    // (every 200 steps) that the recorder's log holds on disk by then, as
+    // its heartbeat told the launcher (docs/protocol.md, "Restarts"): the
+    // one at step 200, or at 0 when the log's last flush (every 2 s
+    // simulated) had not been heard of yet. Never one the log lacks.
+    let froms: Vec<&str> = err
+        .split("restarting it, from its snapshot at step ")
+        .skip(1)
+        .map(|r| r.split(' ').next().unwrap_or_default())
+        .collect();
+    assert_eq!(froms.len(), 3, "{err}");
+    assert!(froms.iter().all(|s| *s == "0" || *s == "200"), "{err}");
     assert!(err.contains("(restart 3 of 3)"), "{err}");
     assert!(err.contains("node `controller`"), "{err}");
     assert!(err.contains("after 3 restarts"), "{err}");

@@ -58,20 +58,6 @@ fn a_thesis_1996_run_logs_what_the_previous_schema_logged_channel_by_channel() {
     assert_eq!(a.len(), 14, "{a:?}");
 }
 
-/// `unrep replay LOG --live NODE` into `dir`: its report.
-fn replay(log: &std::path::Path, live: &str, dir: &std::path::Path) -> Value {
-    let o = common::unrep(&[
-        "replay",
-        log.to_str().unwrap(),
-        "--live",
-        live,
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
-    serde_json::from_slice(&o.stdout).unwrap()
-}
-
 /// The topics of a log that have messages.
 fn topics(log: &std::path::Path) -> BTreeSet<String> {
     let buf = std::fs::read(log).unwrap();
@@ -101,7 +87,7 @@ fn logs_of_the_previous_schema_verify_replay_play_and_fit_the_layouts() {
         ("two-ship-30s.mcap", "controller=conning-officer", "r2"),
         ("group-10s.mcap", "port.controller", "rg"),
     ] {
-        let r = replay(&fixture(log), live, &dir.path().join(out));
+        let r = common::replay(&fixture(log), live, &dir.path().join(out));
         assert_eq!(r["identical"], true, "{log}: {r}");
         assert!(r["compared_messages"].as_u64().unwrap() >= 201, "{r}");
     }

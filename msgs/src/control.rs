@@ -34,6 +34,10 @@ pub struct Start {
     /// node, which restores `resume` (at step 0 without a snapshot: from the start).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub restart_of: Option<String>,
+    /// A member restarted after the run was stopped (its recorder, which
+    /// then only finishes its part of the log): the stop it missed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped: Option<Stop>,
 }
 
 impl Start {
@@ -54,12 +58,8 @@ impl Start {
             realtime,
             resume: None,
             restart_of: None,
+            stopped: None,
         }
-    }
-
-    /// The first step this run computes (0, or the step it resumes at).
-    pub fn first_step(&self) -> u64 {
-        self.resume.as_ref().map_or(0, |r| r.step)
     }
 }
 
@@ -97,8 +97,10 @@ pub struct Resume {
     /// Each compute node's state before `step` ([`NodeSnapshot::state`]).
     pub snapshots: BTreeMap<String, serde_json::Value>,
     /// Each compute node's output current at `step - 1`, as logged (JSON
-    /// text): what its downstream nodes read at `step`. Empty for a
-    /// restarted node, which asks the other nodes' history for them.
+    /// text): what its downstream nodes read at `step`. For a restarted
+    /// node, those the launcher kept at its checkpoint (its producers may
+    /// have died too, their history with them); the rest it asks the other
+    /// nodes' history for.
     pub held: BTreeMap<String, String>,
     /// A restarted node: the run has outputs up to this step already, so
     /// the node asks for its inputs at once instead of waiting for them.

@@ -356,3 +356,22 @@ pub fn collect_topics(v: &serde_json::Value, out: &mut std::collections::BTreeSe
         _ => {}
     }
 }
+
+/// `unrep replay LOG --live LIVE --out OUT`: it succeeds and finishes
+/// OUT/replay.mcap; returns OUT/replay.json.
+pub fn replay(log: &std::path::Path, live: &str, out: &std::path::Path) -> serde_json::Value {
+    let o = unrep(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--live",
+        live,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        unrep_recorder::is_complete(&out.join("replay.mcap")),
+        "replay.mcap is finished"
+    );
+    serde_json::from_str(&std::fs::read_to_string(out.join("replay.json")).unwrap()).unwrap()
+}

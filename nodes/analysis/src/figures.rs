@@ -169,16 +169,27 @@ fn orders<'a>(
     o: fn(&Row) -> f64,
     a: fn(&Row) -> f64,
 ) -> Vec<Series<'a>> {
+    paired(ships, (ordered, ORANGE_, o), labels, a)
+}
+
+/// Each ship's two curves over time: `first` (its labels, one colour for
+/// every ship, what it draws), then `second` in the ship's own colour.
+fn paired<'a>(
+    ships: &[Drawn],
+    first: (&'a [String], RGBColor, fn(&Row) -> f64),
+    labels: &'a [String],
+    second: fn(&Row) -> f64,
+) -> Vec<Series<'a>> {
     let mut v = vec![];
     for (i, d) in ships.iter().enumerate() {
         v.push(Series {
-            label: &ordered[i],
-            points: pts(d.rows, |r| (r.t_s, o(r))),
-            color: ORANGE_,
+            label: &first.0[i],
+            points: pts(d.rows, |r| (r.t_s, (first.2)(r))),
+            color: first.1,
         });
         v.push(Series {
             label: &labels[i],
-            points: pts(d.rows, |r| (r.t_s, a(r))),
+            points: pts(d.rows, |r| (r.t_s, second(r))),
             color: d.color,
         });
     }
@@ -212,19 +223,7 @@ pub fn plot_run(dir: &Path, s: &ResolvedScenario, rec: &RunRecord) -> anyhow::Re
     )?;
     let title = |what: &str| format!("{} ({}): {what}", s.scenario.name, s.profile());
     let measured_and_true = |m: fn(&Row) -> f64, t: fn(&Row) -> f64| {
-        let mut v = vec![];
-        for (i, d) in ships.iter().enumerate() {
-            v.push(Series {
-                label: &measured[i],
-                points: pts(d.rows, |r| (r.t_s, m(r))),
-                color: GREY_,
-            });
-            v.push(Series {
-                label: &truth[i],
-                points: pts(d.rows, |r| (r.t_s, t(r))),
-                color: d.color,
-            });
-        }
+        let mut v = paired(&ships, (&measured, GREY_, m), &truth, t);
         v.extend(marker(&ships, collision, t));
         v
     };

@@ -47,6 +47,9 @@ pub enum Event {
         node: String,
         hb: Heartbeat,
     },
+    /// `ctl/finished`: the run is over and its log finished; nothing will
+    /// ask for an output again.
+    Finished,
 }
 
 /// Where a connection's events go; called from zenoh's threads, so it must
@@ -95,6 +98,32 @@ impl Drop for Conn {
 /// Outputs a node keeps for whoever missed them (`hist/<node>`): about
 /// 13 minutes at 20 Hz.
 pub const HISTORY_LEN: usize = 16_384;
+/// The most steps one ask for a range of outputs spans (`?step=K;to=L`).
+pub const MAX_RANGE: u64 = 1024;
+
+/// Answers an ask of `hist/<node>` from the node's history: `?step=K`,
+/// or `?step=K;to=L` (one reply per output held in K..=L).
+fn answer(q: &zenoh::query::Query, history: &History) {
+    let p = q.parameters();
+    let at = |k: &str| p.get(k).and_then(|x| x.parse::<u64>().ok());
+    let Some(step) = at("step") else {
+        let _ = q.reply_err("expected ?step=K or ?step=K;to=L").wait();
+        return;
+    };
+    let to = at("to").unwrap_or(step).clamp(step, step + MAX_RANGE);
+    let found: Vec<Vec<u8>> = {
+        let h = history.lock().expect("history lock");
+        // Steps increase along the ring: a binary search over its index.
+        let i = h.partition_point(|(s, _)| *s < step);
+        h.range(i..)
+            .take_while(|(s, _)| *s <= to)
+            .map(|(_, b)| b.clone())
+            .collect()
+    };
+    for bytes in found {
+        let _ = q.reply(q.key_expr().clone(), bytes).wait();
+    }
+}
 
 /// A node's published outputs by step (oldest first), shared with its queryable.
 type History = Arc<Mutex<VecDeque<(u64, Vec<u8>)>>>;
@@ -359,6 +388,9 @@ fn subscriptions(
     subs.push(subscribe(session, keys.grant(), sink, move |s| {
         Some(Event::Grant(bytes(s)))
     })?);
+    subs.push(subscribe(session, keys.finished(), sink, |_| {
+        Some(Event::Finished)
+    })?);
     let k = keys.clone();
     subs.push(subscribe(session, keys.failed_all(), sink, move |s| {
         let node = k.suffix(s.key_expr().as_str(), "ctl/failed").unwrap_or("?");
@@ -575,27 +607,48 @@ impl Conn {
     /// the answer arrives as an ordinary [`Event::Out`]. At most once per
     /// [`REFETCH_AFTER`] for the same output.
     pub fn refetch(&self, node: &str, step: u64) {
+        self.refetch_range(node, step, step);
+    }
+
+    /// Asks `node` for its outputs of steps `step..=to` again in one query
+    /// (`hist/<node>?step=K;to=L`, at most [`MAX_RANGE`] steps; a node that
+    /// reads only `step` answers that one). At most once per
+    /// [`REFETCH_AFTER`] for the same first step.
+    pub fn refetch_range(&self, node: &str, step: u64, to: u64) {
         let Some(first) = self.note_ask(node, step, Instant::now()) else {
             return;
+        };
+        let selector = if to > step {
+            format!("{}?step={step};to={to}", self.keys.hist(node))
+        } else {
+            format!("{}?step={step}", self.keys.hist(node))
         };
         self.refetched.set(self.refetched.get() + 1);
         let (sink, who, me) = (self.sink.clone(), node.to_string(), self.name.clone());
         let answered = self.answered.clone();
         let r = self
             .session
-            .get(format!("{}?step={step}", self.keys.hist(node)))
+            .get(selector)
+            // Every reply: they share one key, which zenoh's default
+            // consolidation would keep only the latest of.
+            .consolidation(zenoh::query::ConsolidationMode::None)
             .timeout(Duration::from_secs(2))
             .callback(move |reply| {
                 if let Ok(s) = reply.result() {
                     let n = answered.fetch_add(1, Ordering::Relaxed) + 1;
                     if first && (n <= 20 || n.is_multiple_of(100)) {
                         // On zenoh's thread, outside the process's span: name it.
+                        let asked = if to > step {
+                            format!("steps {step}..={to}")
+                        } else {
+                            format!("step {step}")
+                        };
                         tracing::info!(
                             node = %me,
                             from = %who,
                             step,
                             answered = n,
-                            "out/{who} step {step} arrived on asking again"
+                            "out/{who} {asked} arrived on asking again"
                         );
                     }
                     sink(Event::Out {
@@ -632,18 +685,25 @@ impl Conn {
 
     /// Publishes a control message (on a publisher that has found its subscribers).
     pub fn put(&self, key: String, bytes: Vec<u8>) -> anyhow::Result<()> {
+        self.declare_ctl(&key)?;
+        z(self.ctl.borrow()[&key].put(bytes).wait())
+    }
+
+    /// Declares the publisher of a control key (once), waiting up to 2 s
+    /// for its subscribers: a put later goes out at once.
+    pub fn declare_ctl(&self, key: &str) -> anyhow::Result<()> {
         let mut ctl = self.ctl.borrow_mut();
-        if !ctl.contains_key(&key) {
+        if !ctl.contains_key(key) {
             let p = z(self
                 .session
-                .declare_publisher(key.clone())
+                .declare_publisher(key.to_string())
                 .congestion_control(zenoh::qos::CongestionControl::Block)
                 .priority(zenoh::qos::Priority::RealTime)
                 .wait())?;
             wait_matching(&p, Duration::from_secs(2));
-            ctl.insert(key.clone(), p);
+            ctl.insert(key.to_string(), p);
         }
-        z(ctl[&key].put(bytes).wait())
+        Ok(())
     }
 
     /// `node`'s snapshot publisher (reliable, below the lockstep's priority).
@@ -668,28 +728,24 @@ impl Conn {
     ) -> anyhow::Result<OutputPort> {
         let history: History = Default::default();
         let h = history.clone();
+        // Answered on a thread of the port's own: a burst of replies into a
+        // full queue blocks (congestion control Block, as the lockstep's),
+        // and blocking zenoh's thread in the callback would stop this
+        // process taking its inputs (under load the soak of
+        // tests/restart.rs saw zenoh close transports after 5 s of that).
+        let (asks, queue) = std::sync::mpsc::channel::<zenoh::query::Query>();
+        std::thread::Builder::new()
+            .name(format!("hist/{node}"))
+            .spawn(move || {
+                for q in queue {
+                    answer(&q, &h);
+                }
+            })?;
         let queryable = z(self
             .session
             .declare_queryable(self.keys.hist(node))
             .callback(move |q| {
-                let Some(step) = q
-                    .parameters()
-                    .get("step")
-                    .and_then(|x| x.parse::<u64>().ok())
-                else {
-                    let _ = q.reply_err("expected ?step=K").wait();
-                    return;
-                };
-                let found = {
-                    let h = h.lock().expect("history lock");
-                    // Steps increase along the ring: a binary search over its index.
-                    h.binary_search_by_key(&step, |(s, _)| *s)
-                        .ok()
-                        .map(|i| h[i].1.clone())
-                };
-                if let Some(bytes) = found {
-                    let _ = q.reply(q.key_expr().clone(), bytes).wait();
-                }
+                let _ = asks.send(q);
             })
             .wait())?;
         Ok(OutputPort {

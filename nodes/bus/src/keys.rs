@@ -33,9 +33,6 @@ impl Keys {
     pub fn out(&self, node: &str) -> String {
         format!("unrep/{}/out/{node}", self.run)
     }
-    pub fn out_all(&self) -> String {
-        format!("unrep/{}/out/*", self.run)
-    }
     /// The liveliness key of this process: its pid and host, and an
     /// instance id that tells two processes apart when pid and host are
     /// the same (a restarted container: pid 1, the same hostname).
@@ -71,6 +68,10 @@ impl Keys {
     }
     pub fn stop(&self) -> String {
         format!("unrep/{}/ctl/stop", self.run)
+    }
+    /// The run is over and its log finished: lingering nodes may leave.
+    pub fn finished(&self) -> String {
+        format!("unrep/{}/ctl/finished", self.run)
     }
     pub fn hist(&self, node: &str) -> String {
         format!("unrep/{}/hist/{node}", self.run)

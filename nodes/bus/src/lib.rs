@@ -35,7 +35,7 @@ pub mod members;
 pub use config::{
     child_config, embedded_config, embedded_config_on, free_port, open, read_config, Local,
 };
-pub use conn::{Conn, Event, OutputPort, BATCH_WAIT};
+pub use conn::{Conn, Event, OutputPort, BATCH_WAIT, MAX_RANGE};
 pub use keys::{check_run_id, host_name, Keys};
 pub use members::{proc_state, proc_usage, Members, ProcState};
 
@@ -59,7 +59,10 @@ pub const REFETCH_AFTER: Duration = Duration::from_millis(250);
 #[serde(deny_unknown_fields)]
 pub struct Heartbeat {
     pub pid: u32,
-    /// The launcher: how many steps are complete. A node: the next step it computes.
+    /// The launcher: how many steps are complete. A node: the next step it
+    /// computes. The recorder: the first step whose outputs may not all be
+    /// on disk yet (its log, with the parts before it, holds every one
+    /// before).
     pub step: u64,
 }
 

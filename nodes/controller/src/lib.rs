@@ -657,21 +657,6 @@ impl Node for ConningOfficer {
     }
 }
 
-/// The helm: rudder = -K_psi (psi_cmd - psi) + K_r r, within +-`limit_deg` [deg].
-/// Positive rudder turns to port, so a heading error to starboard needs
-/// negative rudder, and a swing to starboard is checked with positive rudder.
-pub fn helm_deg(
-    heading_cmd_rad: f64,
-    m: &Measurement,
-    heading_gain: f64,
-    yaw_damping_s: f64,
-    limit_deg: f64,
-) -> f64 {
-    let err_deg = wrap_pi(heading_cmd_rad - m.heading_rad).to_degrees();
-    (-heading_gain * err_deg + yaw_damping_s * m.yaw_rate_rad_s.to_degrees())
-        .clamp(-limit_deg, limit_deg)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

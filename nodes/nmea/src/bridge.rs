@@ -5,7 +5,7 @@
 //! devices' lines, and sends what it returns.
 
 use crate::ais::{self, Position, Static};
-use crate::command::{order_of, Order, COMMANDS};
+use crate::command::{order_of, Order};
 use crate::device::{silent, Held};
 use crate::frame::{parse, Reject};
 use crate::sentences::{encode, htd, OwnShip, Steering, Talkers};
@@ -526,10 +526,6 @@ impl Bridge {
                 format!("{} disconnected", who.name),
             );
         }
-    }
-
-    pub fn is_command(kind: &str) -> bool {
-        COMMANDS.contains(&kind)
     }
 }
 

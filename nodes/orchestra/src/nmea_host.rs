@@ -501,17 +501,7 @@ pub fn run(
         return Ok(());
     };
     let s = start.scenario.clone();
-    let (own, n) = s
-        .bridges()
-        .into_iter()
-        .find(|(i, _)| unrep_msgs::flow::bridge_node(&s, *i) == name)
-        .ok_or_else(|| {
-            let names: Vec<&str> = unrep_msgs::flow::bridge_nodes(&s)
-                .into_iter()
-                .map(|(b, _)| b)
-                .collect();
-            anyhow!("the run has no bridge `{name}` (its bridges: {names:?})")
-        })?;
+    let (own, n) = own_bridge(&s, name)?;
     let (tx, rx) = sync_channel::<In>(INBOX);
     let io = Io::start(&n, tx)?;
     wait_members(&conn, &mut members, &start, &mut early)?;
@@ -555,19 +545,25 @@ pub fn run(
             _ => {}
         }
     }
-    // What came before the stop is still queued: the last steps' states.
-    while let Some(ev) = conn.next(Instant::now()) {
-        if let Event::Out { node, bytes } = ev {
-            b.feed(&node, &bytes);
-        }
-    }
-    b.emit(true);
-    b.tick(&conn);
-    b.traffic.end(&conn);
-    if let Some(path) = stats {
-        write_stats(path, &stats_json(&b.bridge, &b.io.counters));
-    }
+    b.finish(&conn, stats);
     Ok(())
+}
+
+/// The ship whose bridge this process is, and its `[nmea]` table.
+fn own_bridge(
+    s: &unrep_msgs::ResolvedScenario,
+    name: &str,
+) -> anyhow::Result<(usize, unrep_msgs::config::Nmea)> {
+    s.bridges()
+        .into_iter()
+        .find(|(i, _)| unrep_msgs::flow::bridge_node(s, *i) == name)
+        .ok_or_else(|| {
+            let names: Vec<&str> = unrep_msgs::flow::bridge_nodes(s)
+                .into_iter()
+                .map(|(b, _)| b)
+                .collect();
+            anyhow!("the run has no bridge `{name}` (its bridges: {names:?})")
+        })
 }
 
 /// The bridge with its sockets, its traffic on the way to the recorder and
@@ -593,6 +589,22 @@ struct Bridging<'a> {
 }
 
 impl<'a> Bridging<'a> {
+    /// At the stop: what came before it is still queued (the last steps'
+    /// states); the last sentences, the traffic's end, the last counts.
+    fn finish(&mut self, conn: &Conn, stats: Option<&PathBuf>) {
+        while let Some(ev) = conn.next(Instant::now()) {
+            if let Event::Out { node, bytes } = ev {
+                self.feed(&node, &bytes);
+            }
+        }
+        self.emit(true);
+        self.tick(conn);
+        self.traffic.end(conn);
+        if let Some(path) = stats {
+            write_stats(path, &stats_json(&self.bridge, &self.io.counters));
+        }
+    }
+
     fn new(
         s: &unrep_msgs::ResolvedScenario,
         own: usize,

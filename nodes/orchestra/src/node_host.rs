@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 use unrep_bus::{
     Conn, Event, Members, OutputPort, ProcState, COORDINATOR as LAUNCHER, REFETCH_AFTER, SILENCE,
 };
-use unrep_msgs::control::{Failed, Grant, NodeSnapshot, Start, Stop, RECORDER};
+use unrep_msgs::control::{Failed, Grant, NodeSnapshot, Start, Stop};
 use unrep_msgs::flow::{kind_of, ship_of_node, Msg};
 use unrep_msgs::{Node, NodeError, ResolvedScenario, Snapshot};
 use unrep_sim::ships::*;
@@ -40,8 +40,10 @@ struct Host<'a> {
     grace: Duration,
     input_timeout: Duration,
     /// A restarted node: up to this step its inputs exist already, so it
-    /// asks for them at once.
+    /// asks for them at once, each upstream's in runs of steps.
     eager_until: u64,
+    /// The last step asked for so of each upstream.
+    asked_to: std::collections::HashMap<&'static str, u64>,
 }
 
 /// What waiting ended with.
@@ -109,7 +111,11 @@ impl Host<'_> {
         let deadline = since + self.input_timeout;
         if core.k <= self.eager_until {
             for (n, st) in core.missing() {
-                self.conn.refetch(n, st);
+                if self.asked_to.get(n).is_none_or(|to| *to < st) {
+                    let to = self.eager_until.min(st + unrep_bus::MAX_RANGE - 1).max(st);
+                    self.conn.refetch_range(n, st, to);
+                    self.asked_to.insert(n, to);
+                }
             }
         }
         while !core.ready() {
@@ -145,30 +151,22 @@ impl Host<'_> {
         Ok(Waited::Ready)
     }
 
-    /// After the last step: wait for the launcher's stop (or its departure),
-    /// then go on answering re-requests until the recorder has finished (at
-    /// most 3 s).
+    /// After the last step: go on answering re-requests (the history)
+    /// until the launcher says the run is finished (`ctl/finished`, once
+    /// its recorder has finished the log: a recorder restarted near the
+    /// end is still asking), a failed run's stop, or the launcher's
+    /// departure; at most the partition grace and 30 s.
     fn linger(&mut self, name: &str) {
         let deadline = Instant::now() + self.grace + Duration::from_secs(30);
-        let mut linger: Option<Instant> = None;
         loop {
-            if let Some(until) = linger {
-                if Instant::now() >= until || !self.members.up.contains_key(RECORDER) {
-                    return;
-                }
-            }
-            let wait = linger
-                .unwrap_or(deadline)
-                .min(Instant::now() + REFETCH_AFTER);
-            match self.conn.next(wait) {
-                None if Instant::now() >= deadline => return,
+            match self.conn.next(deadline) {
+                None | Some(Event::Finished) => return,
                 Some(Event::Stop(b)) => match serde_json::from_slice::<Stop>(&b) {
                     Ok(st) if !st.ok => {
                         tracing::info!(node = name, "run stopped: {}", st.reason);
                         return;
                     }
-                    Ok(_) => linger = Some(Instant::now() + Duration::from_secs(3)),
-                    Err(_) => {}
+                    _ => {}
                 },
                 Some(Event::Alive { key, up }) => {
                     let n = self.members.apply(&self.conn.keys, &key, up);
@@ -256,6 +254,7 @@ where
         grace: Duration::from_secs_f64(s.scenario.network.partition_grace_s),
         input_timeout: Duration::from_millis(start.input_timeout_ms),
         eager_until: start.resume.as_ref().map_or(0, |r| r.catch_up_to),
+        asked_to: Default::default(),
     };
     for (n, b) in early {
         core.accept(&n, &b);

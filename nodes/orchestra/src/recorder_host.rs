@@ -11,7 +11,7 @@ use crate::join::{wait_members, wait_start};
 use crate::store::{log_reject, Seen, Store};
 use anyhow::Context;
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use unrep_bus::{Conn, Event, Members, ProcState, COORDINATOR as LAUNCHER, REFETCH_AFTER, SILENCE};
 use unrep_msgs::control::{Failed, NodeSnapshot, Start, Stop, RECORDER, SNAP_CHECKPOINT};
@@ -20,6 +20,11 @@ use unrep_msgs::ResolvedScenario;
 use unrep_recorder::live::Live;
 use unrep_recorder::{McapLog, RunLog, Topic};
 use zenoh::Wait;
+
+/// After a successful stop, how long without an output new to the log
+/// the recorder goes on asking (twice the longest back-off of an ask, and
+/// well within the launcher's wait for it).
+const QUIET: Duration = Duration::from_secs(5);
 
 /// A run's log as it is written: every node output once (with every
 /// ship's map fix and the 3D scene, [`RunLog`]), and the control events.
@@ -45,11 +50,21 @@ pub struct Recording {
     before: u64,
     last_t_ns: i64,
     last_step: u64,
+    /// Every output of the steps before this one is written.
+    complete_below: u64,
+    /// Every output of the steps before this one is on disk, in this log
+    /// or the parts before it: what this process's heartbeats say, so
+    /// that a node restarted from a snapshot recomputes what the log may
+    /// lack (docs/protocol.md, "Restarts").
+    pub durable: u64,
+    flushes: u64,
     /// Steps the launcher has completed: every output before them exists,
     /// so one not recorded was lost on the way and is asked for again.
     done: u64,
     /// The stop message and when it came.
     pub stop: Option<(Stop, Instant)>,
+    /// When the latest output new to the log came.
+    last_new: Option<Instant>,
     /// Snapshots written, and those after the last step or the stop.
     pub snapshots: u64,
     finals: u64,
@@ -124,8 +139,12 @@ impl Recording {
             before,
             last_t_ns: s.clock().at(first).t_ns,
             last_step: first,
+            complete_below: first,
+            durable: first,
+            flushes: 0,
             done: first,
             stop: None,
+            last_new: None,
             snapshots: 0,
             finals: 0,
             nmea_keys: unrep_msgs::flow::bridge_nodes(&s)
@@ -157,7 +176,23 @@ impl Recording {
     pub fn control(&mut self, event: &str, node: &str, detail: &str) -> anyhow::Result<()> {
         let (step, t_ns) = (self.last_step, self.last_t_ns);
         let j = control_json(event, node, detail, step);
-        self.log.write(Topic::Control, step, t_ns, &j)
+        self.write(Topic::Control, step, t_ns, &j)
+    }
+
+    /// Writes a message that is not a node output.
+    fn write(&mut self, topic: Topic, step: u64, t_ns: i64, json: &[u8]) -> anyhow::Result<()> {
+        self.log.write(topic, step, t_ns, json)?;
+        self.note_flush();
+        Ok(())
+    }
+
+    /// After a write: if the log went to disk, so did every step before
+    /// [`Recording::complete_below`].
+    fn note_flush(&mut self) {
+        if self.log.flushes() != self.flushes {
+            self.flushes = self.log.flushes();
+            self.durable = self.durable.max(self.complete_below);
+        }
     }
 
     /// Validates and writes one node output (and, for the plant, both ships' map fixes).
@@ -176,6 +211,7 @@ impl Recording {
         if !self.seen.see(node, t.step, p) {
             return Ok(());
         }
+        self.last_new = Some(Instant::now());
         let Some(i) = self.nodes.iter().position(|n| *n == node) else {
             return Ok(());
         };
@@ -200,13 +236,20 @@ impl Recording {
                 break;
             }
             let ship = self.ship_of[entry.key().1];
+            // Written in step order: every step before this one is in.
+            self.complete_below = self.complete_below.max(entry.key().0);
             let (msg, bytes) = entry.remove();
             let t = msg.time();
             self.log.output(ship, &msg, &bytes)?;
+            self.note_flush();
             self.written += 1;
             self.last_t_ns = self.last_t_ns.max(t.t_ns);
             self.last_step = self.last_step.max(t.step);
         }
+        let next = self.pending.first_key_value().map_or(upto, |(k, _)| k.0);
+        self.complete_below = self
+            .complete_below
+            .max(upto.min(next).min(self.s.steps() + 1));
         Ok(())
     }
 
@@ -223,7 +266,7 @@ impl Recording {
             return Ok(());
         };
         let t_ns = self.s.clock().at(snap.step).t_ns;
-        self.log.write(topic, snap.step, t_ns, bytes)?;
+        self.write(topic, snap.step, t_ns, bytes)?;
         self.snapshots += 1;
         if snap.reason != SNAP_CHECKPOINT {
             self.finals += 1;
@@ -246,8 +289,7 @@ impl Recording {
         let dt = self.s.clock().dt_ns;
         for r in records {
             let json = serde_json::to_vec(&r)?;
-            self.log
-                .write(r.topic(key), (r.t_ns / dt).max(0) as u64, r.t_ns, &json)?;
+            self.write(r.topic(key), (r.t_ns / dt).max(0) as u64, r.t_ns, &json)?;
         }
         Ok(())
     }
@@ -275,11 +317,15 @@ impl Recording {
         Ok(())
     }
 
-    /// The outputs to ask for again. A producer's samples arrive in order,
-    /// so a step missing below the latest one seen from it was lost on the
-    /// way. Missing above it is only sure once nothing has arrived for a
-    /// while (`idle`: a recorder behind the run has them still queued).
-    pub fn to_ask(&self, idle: bool) -> Vec<(&'static str, u64)> {
+    /// The outputs to ask for again, as (node, first step, last step) of
+    /// each run of them (one ask each, `Conn::refetch_range`), up to
+    /// [`unrep_bus::MAX_RANGE`] steps a node. A producer's samples arrive in
+    /// order, so a step missing below the latest one seen from it was lost
+    /// on the way. Missing above it is only sure once nothing has arrived
+    /// for a while (`idle`: a recorder behind the run has them still
+    /// queued). A restarted recorder asks for everything its new log lacks
+    /// so: its predecessor's last steps, at 250 ms a round.
+    pub fn to_ask(&self, idle: bool) -> Vec<(&'static str, u64, u64)> {
         if self.done == 0 {
             return vec![];
         }
@@ -291,21 +337,37 @@ impl Recording {
                 (false, Some(l)) => upto.min(l),
                 (false, None) => continue,
             };
-            let missing = self.seen.missing(n, upto, period_of(&self.s, n), 64);
-            asks.extend(missing.into_iter().map(|st| (n, st)));
+            let p = period_of(&self.s, n);
+            let missing = self
+                .seen
+                .missing(n, upto, p, (unrep_bus::MAX_RANGE / p) as usize);
+            for st in missing {
+                match asks.last_mut() {
+                    Some((m, _, to)) if *m == n && *to + p == st => *to = st,
+                    _ => asks.push((n, st, st)),
+                }
+            }
         }
         asks
     }
 
-    /// After a stop: finished once everything is written, or 3 s on (1 s
-    /// after a failure: what is missing then may never have existed).
-    /// Every node's last snapshot (at the end, or when stopped) is in too.
+    /// After a stop: finished once everything is written (every node's
+    /// last snapshot, at the end or when stopped, too), or once [`QUIET`]
+    /// has passed since the stop with no output new to the log (a recorder
+    /// restarted near the end catches up long after the stop, the nodes
+    /// answering until the log is finished); after a failure 1 s on: what
+    /// is missing then may never have existed.
     pub fn finished(&self, now: Instant) -> bool {
         self.stop.as_ref().is_some_and(|(m, at)| {
+            let quiet_since = if m.ok {
+                self.last_new.map_or(*at, |t| t.max(*at)) + QUIET
+            } else {
+                *at + Duration::from_secs(1)
+            };
             (self.written >= self.expected
                 && self.finals >= self.nodes.len() as u64
                 && self.nmea_pending.is_empty())
-                || now >= *at + Duration::from_secs(if m.ok { 3 } else { 1 })
+                || now >= quiet_since
         })
     }
 
@@ -347,13 +409,9 @@ pub fn first_unrecorded(path: &Path) -> anyhow::Result<u64> {
         .unwrap_or(0))
 }
 
-/// The parts of a run's log when its recorder was restarted (`run.mcap`,
-/// `run.1.mcap`, ...) merged into `run.mcap`: each part's messages before
-/// the step the next part begins at (its `parent_step`), every snapshot
-/// once. A part that begins at step 0 (its predecessor died before anything
-/// of it could be read) makes the parts before it unneeded. Returns the
-/// number of parts merged (1: nothing to do).
-pub fn merge_parts(dir: &Path) -> anyhow::Result<usize> {
+/// `run.mcap` and the parts a restarted recorder wrote after it
+/// (`run.1.mcap`, `run.2.mcap`, ...), in order.
+fn log_parts(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     let mut numbered: Vec<u32> = std::fs::read_dir(dir)?
         .flatten()
         .filter_map(|e| {
@@ -364,27 +422,40 @@ pub fn merge_parts(dir: &Path) -> anyhow::Result<usize> {
                 .ok()
         })
         .collect();
-    if numbered.is_empty() {
-        return Ok(1);
-    }
     numbered.sort_unstable();
     let mut parts = vec![dir.join("run.mcap")];
     parts.extend(numbered.iter().map(|k| dir.join(format!("run.{k}.mcap"))));
-    let meta = |buf: &[u8]| -> anyhow::Result<BTreeMap<String, String>> {
-        for r in mcap::read::LinearReader::new(buf)? {
-            if let mcap::records::Record::Metadata(m) = r? {
-                if m.name == "unrep.run" {
-                    return Ok(m.metadata);
-                }
+    Ok(parts)
+}
+
+/// A log part's `unrep.run` metadata record.
+fn run_metadata(buf: &[u8]) -> anyhow::Result<BTreeMap<String, String>> {
+    for r in mcap::read::LinearReader::new(buf)? {
+        if let mcap::records::Record::Metadata(m) = r? {
+            if m.name == "unrep.run" {
+                return Ok(m.metadata);
             }
         }
-        anyhow::bail!("a part of the log has no unrep.run metadata")
-    };
+    }
+    anyhow::bail!("a part of the log has no unrep.run metadata")
+}
+
+/// The parts of a run's log when its recorder was restarted (`run.mcap`,
+/// `run.1.mcap`, ...) merged into `run.mcap`: each part's messages before
+/// the step the next part begins at (its `parent_step`), every snapshot
+/// once. A part that begins at step 0 (its predecessor died before anything
+/// of it could be read) makes the parts before it unneeded. Returns the
+/// number of parts merged (1: nothing to do).
+pub fn merge_parts(dir: &Path) -> anyhow::Result<usize> {
+    let parts = log_parts(dir)?;
+    if parts.len() == 1 {
+        return Ok(1);
+    }
     // From the last part back to the first one needed: (buf, metadata, first step).
     let mut used = vec![];
     for (i, p) in parts.iter().enumerate().rev() {
         let buf = crate::replay::read_mcap(p)?;
-        let m = meta(&buf)?;
+        let m = run_metadata(&buf)?;
         let first = if i == 0 {
             0
         } else {
@@ -490,9 +561,15 @@ pub fn run(
         }
         None => Recording::create(&start, mcap, live)?,
     };
-    wait_members(&conn, &mut members, &start, &mut early)?;
-    for (n, _) in members.up.clone() {
-        rec.control("join", &n, "")?;
+    if continues.is_none() {
+        wait_members(&conn, &mut members, &start, &mut early)?;
+        for (n, _) in members.up.clone() {
+            rec.control("join", &n, "")?;
+        }
+    }
+    // A recorder restarted once the run had stopped finishes its part.
+    if let Some(stop) = start.stopped.clone() {
+        rec.stopped(stop, Instant::now())?;
     }
     for (n, b) in early {
         rec.record(&n, &b)?;
@@ -518,6 +595,8 @@ fn follow(
     let mut last_ask = Instant::now();
     let mut idle = false;
     loop {
+        // The heartbeats say what is on disk (docs/protocol.md, "Restarts").
+        conn.set_beat(rec.durable);
         let now = Instant::now();
         if rec.finished(now) {
             return Ok(());
@@ -530,8 +609,8 @@ fn follow(
         }
         if now - last_ask >= REFETCH_AFTER {
             last_ask = now;
-            for (n, step) in rec.to_ask(idle) {
-                conn.refetch(n, step);
+            for (n, step, to) in rec.to_ask(idle) {
+                conn.refetch_range(n, step, to);
             }
         }
         let deadline = match &rec.stop {
@@ -687,10 +766,7 @@ mod tests {
             "nothing is known lost before the launcher says"
         );
         rec.completed(20);
-        assert_eq!(
-            rec.to_ask(false),
-            vec![("disturbance", 7), ("disturbance", 8)]
-        );
+        assert_eq!(rec.to_ask(false), vec![("disturbance", 7, 8)]);
         rec.record("disturbance", &bytes("disturbance", &steps[7]))
             .unwrap();
         assert_eq!(rec.written, 3 * 8 + 4, "step 7 written, 8 waits");
@@ -702,11 +778,11 @@ mod tests {
         };
         rec.stopped(ok, t0).unwrap();
         assert_eq!(rec.written, rec.expected - 1, "at the stop, all it has");
-        assert_eq!(rec.to_ask(true), vec![("disturbance", 8)]);
-        assert!(!rec.finished(t0 + Duration::from_secs(2)));
+        assert_eq!(rec.to_ask(true), vec![("disturbance", 8, 8)]);
+        assert!(!rec.finished(t0 + Duration::from_secs(4)));
         assert!(
-            rec.finished(t0 + Duration::from_secs(3)),
-            "given up 3 s after the stop"
+            rec.finished(t0 + Duration::from_secs(5)),
+            "given up 5 s after the stop, nothing new since"
         );
         rec.record("disturbance", &bytes("disturbance", &steps[8]))
             .unwrap();
@@ -759,7 +835,18 @@ mod tests {
         rec.stopped(stop, Instant::now()).unwrap();
         // Steps 0..=9: 10 each of three nodes, 5 of the sensor.
         assert_eq!(rec.expected, 35);
-        assert_eq!(rec.to_ask(true).len(), 35);
+        // One ask a node, for its every step (the sensor's: 0, 2, ..., 8).
+        let asks = rec.to_ask(true);
+        let want = [
+            ("plant", 9),
+            ("disturbance", 9),
+            ("sensor", 8),
+            ("controller", 9),
+        ];
+        assert_eq!(asks.len(), 4, "{asks:?}");
+        for (n, last) in want {
+            assert!(asks.contains(&(n, 0, last)), "{n}: {asks:?}");
+        }
         let failed = Stop {
             ok: false,
             reason: "node `plant` stalled".into(),

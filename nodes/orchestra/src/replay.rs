@@ -518,13 +518,22 @@ impl<'a> Stage<'a> {
         let _ = self
             .conn
             .put(self.conn.keys.stop(), serde_json::to_vec(&stop).unwrap());
+        // The recorder first: once its log is finished, the live nodes,
+        // which answer its re-requests until then, are told they may go.
         let end = Instant::now() + Duration::from_secs(10);
-        for (_, c) in self.children.iter_mut() {
+        self.children.sort_by_key(|(n, _)| n != RECORDER);
+        for (i, (_, c)) in self.children.iter_mut().enumerate() {
+            if i == 1 {
+                let _ = self.conn.put(self.conn.keys.finished(), b"{}".to_vec());
+            }
             while Instant::now() < end && c.try_wait().ok().flatten().is_none() {
                 std::thread::sleep(Duration::from_millis(20));
             }
             let _ = c.kill();
             let _ = c.wait();
+        }
+        if self.children.len() < 2 {
+            let _ = self.conn.put(self.conn.keys.finished(), b"{}".to_vec());
         }
         let _ = std::fs::remove_file(&self.child_cfg);
     }

@@ -115,11 +115,6 @@ impl HullForm {
             self.sections[self.sections.len() - 1].x_ft,
         )
     }
-
-    /// Largest waterline beam [ft].
-    pub fn max_beam_ft(&self) -> f64 {
-        self.sections.iter().map(|s| s.beam_ft).fold(0.0, f64::max)
-    }
 }
 
 /// The two waterline outlines, ready for distance queries. Each outline is

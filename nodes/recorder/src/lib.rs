@@ -140,6 +140,7 @@ pub struct McapLog {
     channels: BTreeMap<Topic, u16>,
     next_flush_ns: u64,
     messages: u64,
+    flushes: u64,
     live: Option<live::Live>,
 }
 
@@ -172,6 +173,7 @@ impl McapLog {
             channels,
             next_flush_ns: FLUSH_EVERY_NS,
             messages: 0,
+            flushes: 0,
             live: None,
         })
     }
@@ -207,6 +209,7 @@ impl McapLog {
         }
         if t >= self.next_flush_ns {
             self.w.flush()?;
+            self.flushes += 1;
             self.next_flush_ns = (t / FLUSH_EVERY_NS + 1) * FLUSH_EVERY_NS;
         }
         Ok(())
@@ -214,6 +217,13 @@ impl McapLog {
 
     pub fn messages(&self) -> u64 {
         self.messages
+    }
+
+    /// How many times the writer has handed what it wrote to the OS: all
+    /// written before the latest flush is on disk (a killed process's file
+    /// holds it).
+    pub fn flushes(&self) -> u64 {
+        self.flushes
     }
 
     /// Writes the summary and footer; the file is valid after this.

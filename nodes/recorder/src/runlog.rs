@@ -198,6 +198,11 @@ impl RunLog {
         self.log.messages()
     }
 
+    /// [`McapLog::flushes`].
+    pub fn flushes(&self) -> u64 {
+        self.log.flushes()
+    }
+
     /// Writes the summary and footer; returns the messages written.
     pub fn finish(self) -> anyhow::Result<u64> {
         self.log.finish()

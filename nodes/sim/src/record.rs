@@ -100,14 +100,6 @@ pub struct RunRecord {
 }
 
 impl RunRecord {
-    /// The rows of the first receiver (the two-ship run's receiving ship).
-    pub fn receiver_rows(&self) -> &[Row] {
-        self.ships
-            .iter()
-            .position(|x| x.role == Role::Receiver)
-            .map_or(&[], |i| &self.rows[i])
-    }
-
     /// The run against `[criteria]`: the first receiver's verdict that
     /// fails (naming the ship when there are several), or a pass.
     pub fn verdict(&self) -> Verdict {

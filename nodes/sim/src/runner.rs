@@ -17,25 +17,9 @@
 use crate::ships::*;
 use unrep_msgs::flow::{kind_of, upstream_in, Msg};
 use unrep_msgs::geometry::Track;
-use unrep_msgs::{Clock, Node, NodeError, ResolvedScenario, StateHash, StepOutputs, NODE_NAMES};
+use unrep_msgs::{Clock, NodeError, ResolvedScenario, StateHash, StepOutputs, NODE_NAMES};
 
 pub use unrep_msgs::flow::current_step;
-
-/// Advances a node of period `period` at `step`, or holds its last output.
-pub fn step_node<N: Node>(
-    node: &mut N,
-    period: u64,
-    clock: &Clock,
-    step: u64,
-    input: &N::Input,
-    held: N::Output,
-) -> Result<N::Output, NodeError> {
-    if step.is_multiple_of(period) {
-        node.step(clock.at(step), input)
-    } else {
-        Ok(held)
-    }
-}
 
 /// Where a node's upstream message is in the outputs of a step: (ship,
 /// kind as an index into [`NODE_NAMES`]).
@@ -114,7 +98,6 @@ struct Member {
     disturbance: Slot<ShipDisturbance>,
     sensor: Slot<ShipSensor>,
     controller: Slot<ShipController>,
-    hash: StateHash,
 }
 
 /// Every ship of a run, in one process.
@@ -145,7 +128,6 @@ impl InProcess {
                 disturbance: Slot::new(s, i, "disturbance")?,
                 sensor: Slot::new(s, i, "sensor")?,
                 controller: Slot::new(s, i, "controller")?,
-                hash: StateHash::new(),
             });
         }
         let track = control_track(s).map(|t| (s.control_index(), t));
@@ -193,7 +175,6 @@ impl InProcess {
                 sensor: m.sensor.step(prev, ps, &c, k, held.sensor)?,
                 controller: m.controller.step(prev, pc, &c, k, held.controller)?,
             };
-            m.hash.feed_step(&out);
             self.hash.feed_step(&out);
             self.last[m.ship] = out;
         }
@@ -235,7 +216,6 @@ impl InProcess {
         }
         for outs in history {
             for m in &mut self.members {
-                m.hash.feed_step(&outs[m.ship]);
                 self.hash.feed_step(&outs[m.ship]);
             }
         }
@@ -312,13 +292,5 @@ impl InProcess {
     /// The state hash over every node's outputs of every step so far.
     pub fn state_hash(&self) -> String {
         self.hash.hex()
-    }
-
-    /// Ship `i`'s own state hash (as a two-ship run hashes its receiver).
-    pub fn ship_hash(&self, i: usize) -> Option<String> {
-        self.members
-            .iter()
-            .find(|m| m.ship == i)
-            .map(|m| m.hash.hex())
     }
 }

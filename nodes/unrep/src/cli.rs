@@ -323,7 +323,8 @@ pub struct VerifyArgs {
 pub struct ReplayArgs {
     /// A run.mcap written by `unrep run`.
     pub log: PathBuf,
-    /// The live node, optionally with a controller: `controller=station-keeper`, `sensor`.
+    /// The live node, any ship's, optionally with a controller:
+    /// `controller=station-keeper`, `sensor`, `port.controller=lqg`, `starboard.plant`.
     #[arg(long)]
     pub live: String,
     /// Directory for replay.mcap, replay.json and the live node's log (created).

@@ -220,6 +220,14 @@ pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
     if let (Some(x), Some(n), Some(l)) = (s.realtime, s.overruns, s.max_lateness_ms) {
         let _ = writeln!(o, "  real time x{x}: {n} overruns, worst {l:.1} ms late");
     }
+    o.push_str(&written(s, dir, live));
+    o
+}
+
+/// Where `unrep run` wrote what it wrote: the summary, plots and log.
+fn written(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
+    use std::fmt::Write;
+    let mut o = String::new();
     let d = dir.display();
     let _ = writeln!(
         o,

@@ -19,7 +19,11 @@
 //! with the failure's message; Stopping publishes `ctl/stop`, waits for the
 //! recorder to finish its log, then reaps every child.
 
+mod restarts;
+mod stopping;
+
 use super::rules::{Completion, Pacer, Partition, PartitionChange, Reachability};
+use restarts::Snapshots;
 use std::time::{Duration, Instant};
 use unrep_bus::{Members, ProcState, REFETCH_AFTER, SILENCE};
 use unrep_msgs::control::{Failed, NodeSnapshot, Resume, Stop, RECORDER, SNAP_CHECKPOINT};
@@ -64,7 +68,8 @@ pub enum Input {
     /// A node's snapshot on `snap/<node>`.
     Snapshot { node: String, bytes: Vec<u8> },
     /// A process said it is there.
-    Heartbeat { node: String, pid: u32 },
+    /// `step`: what its heartbeat says ([`unrep_bus::Heartbeat`]).
+    Heartbeat { node: String, pid: u32, step: u64 },
     /// `ctl/failed/<node>`: a node's report that its step failed.
     FailureReport { node: String, bytes: Vec<u8> },
     /// A process the launcher started has exited; `log_tail`: its last log lines.
@@ -171,8 +176,11 @@ pub struct Machine {
     instances: std::collections::BTreeMap<String, String>,
     /// Restarts not yet followed by a completed step: (index, since).
     unrecovered: Vec<(usize, Instant)>,
-    /// Each compute node's latest checkpoint snapshot.
-    snapshots: std::collections::BTreeMap<String, NodeSnapshot>,
+    /// Each compute node's checkpoint snapshots a restart may restore.
+    snapshots: Snapshots,
+    /// The stop, once published (a member restarted after it is told),
+    /// and when.
+    stop_msg: Option<(Stop, Instant)>,
     /// A signal stopped the run at a step boundary (not a failure: the
     /// results up to that step are written).
     pub interrupted: Option<Interrupted>,
@@ -230,6 +238,7 @@ impl Machine {
             instances: Default::default(),
             unrecovered: vec![],
             snapshots: Default::default(),
+            stop_msg: None,
         }
     }
 
@@ -258,8 +267,11 @@ impl Machine {
                 reason: unrep_msgs::control::SNAP_CHECKPOINT.into(),
                 state: state.clone(),
             };
-            self.snapshots.insert(node.clone(), snap);
+            self.snapshots.keep(snap);
         }
+        self.snapshots.held(r.step, r.held.clone());
+        // The parent's log holds every step before the resumed run's first.
+        self.snapshots.recorded(r.step);
     }
 
     /// Whether the run has reached Finished or Failed.
@@ -408,7 +420,10 @@ impl Machine {
 
     fn running(&mut self, now: Instant, input: Input, act: &mut Vec<Action>) {
         match input {
-            Input::Heartbeat { node, pid } => {
+            Input::Heartbeat { node, pid, step } => {
+                if node == RECORDER {
+                    self.snapshots.recorded(step);
+                }
                 if self
                     .members
                     .known
@@ -477,11 +492,23 @@ impl Machine {
     /// A node output: validated, kept, and every step it completes is done.
     fn take_output(&mut self, now: Instant, node: &str, bytes: &[u8], act: &mut Vec<Action>) {
         self.reach.hear(node, now);
+        // A restarted node computing again the steps before the one the run
+        // waits for is progress: the stall rule waits while it catches up.
+        if self
+            .unrecovered
+            .iter()
+            .any(|(i, _)| self.restarts[*i].node == node)
+        {
+            self.last_progress = now;
+        }
         if let Err(why) = self.completion.insert(node, bytes) {
             crate::store::log_reject("launcher", node, why, self.completion.rejected());
         }
         let before = self.completion.next;
         let n = self.completion.advance();
+        for (c, held) in self.completion.take_held() {
+            self.snapshots.held(c, held);
+        }
         if n > 0 {
             for (i, since) in self.unrecovered.drain(..) {
                 self.restarts[i].wall_lost_s = Some((now - since).as_secs_f64());
@@ -542,190 +569,6 @@ impl Machine {
         if let Some(until) = self.pacer.as_mut().and_then(|p| p.grant(now)) {
             act.push(Action::Grant(until));
         }
-    }
-
-    // ------------------------------------------------------------ restarts
-
-    /// A member the launcher started, with restarts left (the recorder once
-    /// every step is complete is not restarted: it may finish then).
-    fn may_restart(&self, node: &str) -> bool {
-        self.plan.children.iter().any(|c| c == node)
-            && (node != RECORDER || !self.completion.done())
-            && self.restart_count(node) < self.plan.max_restarts as usize
-    }
-
-    /// How many times `node` was restarted so far.
-    fn restart_count(&self, node: &str) -> usize {
-        self.restarts.iter().filter(|r| r.node == node).count()
-    }
-
-    /// A child that exited with `status` is restarted: it may be, and it
-    /// did not refuse its input (exit code 2: restarting cannot help).
-    fn restartable(&self, node: &str, status: &str) -> bool {
-        self.may_restart(node) && status != "exit status: 2"
-    }
-
-    /// ", after N restarts" when `node` was restarted before.
-    fn restarts_of(&self, node: &str) -> String {
-        match self.restart_count(node) {
-            0 => String::new(),
-            1 => " after 1 restart".into(),
-            n => format!(" after {n} restarts"),
-        }
-    }
-
-    fn take_snapshot(&mut self, node: &str, bytes: &[u8]) {
-        if let Ok(s) = serde_json::from_slice::<NodeSnapshot>(bytes) {
-            if s.node == node && s.reason == SNAP_CHECKPOINT {
-                self.snapshots.insert(node.to_string(), s);
-            }
-        }
-    }
-
-    /// `node`'s process died: simulated time holds (its consumers wait for
-    /// it) while a new process starts.
-    fn restart(&mut self, now: Instant, node: String, status: String, act: &mut Vec<Action>) {
-        let step = self.completion.next.saturating_sub(1);
-        let restored_step = self.snapshots.get(&node).map_or(0, |s| s.step);
-        let attempt = self.restart_count(&node) as u32 + 1;
-        let from = if node == RECORDER {
-            "its new log holds every step its old one lacks".to_string()
-        } else {
-            format!("from its snapshot at step {restored_step}")
-        };
-        act.push(Action::Notice {
-            warn: true,
-            text: format!(
-                "node `{node}` exited ({status}) at t = {:.2} s (step {step}); restarting it, {from} (restart {attempt} of {})",
-                self.completion.done_t_s(),
-                self.plan.max_restarts
-            ),
-        });
-        self.restarts.push(Restart {
-            node: node.clone(),
-            status,
-            step,
-            t_s: self.completion.done_t_s(),
-            restored_step,
-            wall_lost_s: None,
-        });
-        self.unrecovered.push((self.restarts.len() - 1, now));
-        self.restarting.insert(node.clone(), now);
-        act.push(Action::Respawn { node, attempt });
-    }
-
-    /// A member's process is up (pid, host and instance noted).
-    fn note_up(&mut self, node: &str, pid: u32, host: &str, instance: String) {
-        self.members.up(node, pid, host);
-        self.instances.insert(node.to_string(), instance);
-    }
-
-    /// A member's token appeared while the run goes on: a restarted child
-    /// joining, a partition healing, or a node started by hand (on another
-    /// host, in a container) whose new process joins, its old one gone. The
-    /// instance tells that one from the old process coming back after a
-    /// partition (a restarted container has the same pid and hostname).
-    /// True when it was taken back as a new process (the step's rules wait).
-    fn member_up(
-        &mut self,
-        now: Instant,
-        node: String,
-        pid: u32,
-        host: &str,
-        instance: String,
-        act: &mut Vec<Action>,
-    ) -> bool {
-        let replaced = self.instances.get(&node).is_some_and(|i| *i != instance)
-            && !self.plan.children.contains(&node)
-            && !self.restarting.contains_key(&node)
-            && node != RECORDER
-            && self.plan.members.contains(&node);
-        self.note_up(&node, pid, host, instance);
-        self.reach.token(&node, true);
-        self.reach.hear(&node, now);
-        if self.restarting.contains_key(&node) {
-            self.restarted(now, &node, act);
-        } else if replaced {
-            self.rejoined(now, node, act);
-            return true;
-        }
-        false
-    }
-
-    /// A node started by hand came back as a new process (a restarted
-    /// container, a node started again on its host): it restores its last
-    /// snapshot and catches up, as a restarted child does, within
-    /// `[restart] max_restarts`.
-    fn rejoined(&mut self, now: Instant, node: String, act: &mut Vec<Action>) {
-        let (step, t_s) = (
-            self.completion.next.saturating_sub(1),
-            self.completion.done_t_s(),
-        );
-        if self.restart_count(&node) >= self.plan.max_restarts as usize {
-            let m = format!(
-                "node `{node}` (started by hand) was replaced by a new process at t = {t_s:.2} s (step {step}){}: restarts are off or used up",
-                self.restarts_of(&node)
-            );
-            return self.fail(now, m, act);
-        }
-        let restored_step = self.snapshots.get(&node).map_or(0, |s| s.step);
-        act.push(Action::Notice {
-            warn: true,
-            text: format!(
-                "node `{node}` (started by hand) joined again as a new process at t = {t_s:.2} s (step {step}); restoring it from its snapshot at step {restored_step} (restart {} of {})",
-                self.restart_count(&node) + 1,
-                self.plan.max_restarts
-            ),
-        });
-        self.restarts.push(Restart {
-            node: node.clone(),
-            status: "replaced by a new process (started by hand)".into(),
-            step,
-            t_s,
-            restored_step,
-            wall_lost_s: None,
-        });
-        self.unrecovered.push((self.restarts.len() - 1, now));
-        self.restarted(now, &node, act);
-    }
-
-    /// The new process of `node` is up: its start, with its last snapshot.
-    fn restarted(&mut self, now: Instant, node: &str, act: &mut Vec<Action>) {
-        self.restarting.remove(node);
-        self.last_progress = now;
-        let snap = self.snapshots.get(node);
-        let resume = Resume {
-            parent: "restart".into(),
-            step: snap.map_or(0, |s| s.step),
-            snapshots: snap
-                .map(|s| (node.to_string(), s.state.clone()))
-                .into_iter()
-                .collect(),
-            held: Default::default(),
-            catch_up_to: self.completion.latest_delivered(),
-        };
-        act.push(Action::Restart {
-            node: node.to_string(),
-            resume,
-        });
-    }
-
-    /// A restarted member whose new process has not come up within the
-    /// join time-out fails the run. True when it did.
-    fn restart_overdue(&mut self, now: Instant, act: &mut Vec<Action>) -> bool {
-        let late = self
-            .restarting
-            .iter()
-            .find(|(_, since)| now - **since > self.plan.join_timeout)
-            .map(|(n, _)| n.clone());
-        let Some(node) = late else { return false };
-        let m = format!(
-            "node `{node}` did not come back within {} s of its restart at t = {:.2} s",
-            self.plan.join_timeout.as_secs(),
-            self.completion.done_t_s()
-        );
-        self.fail(now, m, act);
-        true
     }
 
     /// Looks at who is out of reach; true when the run failed.
@@ -805,106 +648,5 @@ impl Machine {
         );
         self.fail(now, m, act);
         true
-    }
-
-    // ------------------------------------------------------------ stopping
-
-    /// Every step is complete (or the hulls touched): the run succeeded.
-    fn finish(&mut self, now: Instant, act: &mut Vec<Action>) {
-        let (reason, last_step) = match self.completion.ended() {
-            Some((what, step)) => (what, Some(step)),
-            None => ("run complete".into(), None),
-        };
-        self.stop(now, true, reason, last_step, act);
-    }
-
-    /// A signal: stop at the step boundary reached; every member stops, the
-    /// recorder finishes its log, and the run's results are those of the
-    /// steps complete. Nothing after the last complete step is expected.
-    fn interrupt(&mut self, now: Instant, signal: String, act: &mut Vec<Action>) {
-        let step = self.completion.next.saturating_sub(1);
-        let t_s = self.completion.done_t_s();
-        let reason = format!("interrupted ({signal}) at t = {t_s:.2} s (step {step})");
-        act.push(Action::Notice {
-            warn: false,
-            text: reason.clone(),
-        });
-        self.interrupted = Some(Interrupted {
-            reason: "interrupted",
-            signal,
-            t_s,
-            step,
-        });
-        self.stop(now, false, reason, Some(step), act);
-    }
-
-    /// The run failed with `message`.
-    fn fail(&mut self, now: Instant, message: String, act: &mut Vec<Action>) {
-        self.failure = Some(message.clone());
-        self.stop(now, false, message, None, act);
-    }
-
-    fn stop(
-        &mut self,
-        now: Instant,
-        ok: bool,
-        reason: String,
-        last_step: Option<u64>,
-        act: &mut Vec<Action>,
-    ) {
-        act.push(Action::Stop(Stop {
-            ok,
-            reason,
-            last_step,
-        }));
-        // The recorder finishes its file on stop; give it time, then end everyone.
-        let wait = if ok {
-            Duration::from_secs(10)
-        } else {
-            Duration::from_millis(1500)
-        };
-        self.state = State::Stopping {
-            ok,
-            until: now + wait,
-        };
-        if !self.plan.children.iter().any(|c| c == RECORDER) {
-            self.reap(act);
-        }
-    }
-
-    fn stopping(&mut self, now: Instant, input: Input, act: &mut Vec<Action>) {
-        let State::Stopping { until, .. } = self.state else {
-            return;
-        };
-        if let Input::Signal(sig) = &input {
-            // A second signal while stopping: kill every child at once.
-            act.push(Action::Notice {
-                warn: true,
-                text: format!("{sig} again: killing every process now"),
-            });
-            act.push(Action::Reap {
-                within: Duration::ZERO,
-            });
-            self.state = State::Failed;
-            return;
-        }
-        let recorder_done = matches!(&input, Input::ChildExit { node, .. } if node == RECORDER);
-        if recorder_done || now >= until {
-            self.reap(act);
-        }
-    }
-
-    fn reap(&mut self, act: &mut Vec<Action>) {
-        let State::Stopping { ok, .. } = self.state else {
-            return;
-        };
-        act.push(Action::Reap {
-            within: if ok {
-                Duration::from_secs(5)
-            } else {
-                Duration::from_millis(200)
-            },
-        });
-        self.state = if ok { State::Finished } else { State::Failed };
     }
 }

@@ -196,7 +196,11 @@ fn input(keys: &Keys, e: Event) -> Option<Input> {
         Event::Out { node, bytes } => Input::Output { node, bytes },
         Event::Snapshot { node, bytes } => Input::Snapshot { node, bytes },
         Event::Failed { node, bytes } => Input::FailureReport { node, bytes },
-        Event::Heartbeat { node, hb } => Input::Heartbeat { node, pid: hb.pid },
+        Event::Heartbeat { node, hb } => Input::Heartbeat {
+            node,
+            pid: hb.pid,
+            step: hb.step,
+        },
         Event::Alive { key, up } => {
             let (node, pid, host) = keys.parse_alive(&key)?;
             if up {
@@ -211,7 +215,7 @@ fn input(keys: &Keys, e: Event) -> Option<Input> {
                 Input::MemberDown { node, pid }
             }
         }
-        Event::Start(_) | Event::Stop(_) | Event::Grant(_) => return None,
+        Event::Start(_) | Event::Stop(_) | Event::Grant(_) | Event::Finished => return None,
     })
 }
 
@@ -516,6 +520,9 @@ impl EventLoop<'_> {
                 let start = self.start_message();
                 conn.put(conn.keys.start(), serde_json::to_vec(&start).unwrap())
                     .map_err(|e| failed(format!("{e:#}")))?;
+                // Said at the end, when its subscribers may be leaving.
+                conn.declare_ctl(&conn.keys.finished())
+                    .map_err(|e| failed(format!("{e:#}")))?;
                 tracing::info!(run_id = self.ctx.run_id, "every member joined; started");
             }
             Action::Grant(until) => {
@@ -540,7 +547,11 @@ impl EventLoop<'_> {
                 self.sample_usage(m);
                 self.stop(stop);
             }
-            Action::Reap { within } => children.reap(within).await,
+            Action::Reap { within } => {
+                // The log is finished: lingering nodes may go.
+                let _ = conn.put(conn.keys.finished(), b"{}".to_vec());
+                children.reap(within).await
+            }
             Action::Respawn { node, attempt } => {
                 let ctx = self.ctx;
                 if let Err(e) = ctx.spawn(children, &node, attempt, self.child_cfg, &self.tx) {
@@ -551,6 +562,7 @@ impl EventLoop<'_> {
                 let mut start = self.start_message();
                 start.resume = Some(resume);
                 start.restart_of = Some(node);
+                start.stopped = m.stop_message().cloned();
                 if let Err(e) = conn.put(conn.keys.start(), serde_json::to_vec(&start).unwrap()) {
                     return Ok(Some(format!("publishing a restart: {e:#}")));
                 }

@@ -39,6 +39,12 @@ pub struct Completion {
     /// The latest step each node has delivered.
     latest: BTreeMap<&'static str, Option<u64>>,
     outs: Vec<StepOutputs>,
+    /// Steps between checkpoints.
+    every: u64,
+    /// At each checkpoint step C completed since the last
+    /// [`Completion::take_held`]: every node's output current at C - 1
+    /// (JSON), what a node restored from its snapshot at C reads first.
+    held: Vec<(u64, BTreeMap<String, String>)>,
 }
 
 impl Completion {
@@ -61,6 +67,8 @@ impl Completion {
             hash: StateHash::new(),
             collision: None,
             outs: vec![StepOutputs::default(); s.ships.len()],
+            every: s.checkpoint_steps(),
+            held: vec![],
         }
     }
 
@@ -162,6 +170,13 @@ impl Completion {
             if self.stats.push(k, &self.outs) {
                 self.collision = self.stats.collision().cloned();
             }
+            if (k + 1).is_multiple_of(self.every) {
+                let held = self.nodes.iter().filter_map(|n| {
+                    let m = self.store.get(n, current_step(k, periods[n]))?;
+                    Some((n.to_string(), String::from_utf8(m.encode()).ok()?))
+                });
+                self.held.push((k + 1, held.collect()));
+            }
             if k > 0 {
                 for n in &self.nodes {
                     self.store.prune(n, current_step(k - 1, periods[n]));
@@ -170,6 +185,12 @@ impl Completion {
             self.next += 1;
         }
         self.next - before
+    }
+
+    /// Every node's outputs current before each checkpoint step completed
+    /// since the last call: (C, node -> JSON of its output current at C - 1).
+    pub fn take_held(&mut self) -> Vec<(u64, BTreeMap<String, String>)> {
+        std::mem::take(&mut self.held)
     }
 
     /// The outputs the next step still lacks, as (node, step).

@@ -14,10 +14,12 @@ use unrep_msgs::control::RECORDER;
 use unrep_msgs::flow::period_of;
 use unrep_msgs::{ResolvedScenario, StepOutputs, NODE_NAMES};
 
-/// A run of 2 s at 20 Hz (steps 0..=40), the sensor at every other step.
+/// A run of 2 s at 20 Hz (steps 0..=40), the sensor at every other step,
+/// a checkpoint every 8 steps.
 fn scenario() -> ResolvedScenario {
     let mut s = crate::testing::scenario("unrep-noise", 2.0);
     s.scenario.periods.sensor = 2;
+    s.scenario.checkpoint.every_s = 0.4;
     s.scenario.network.partition_grace_s = 10.0;
     s
 }
@@ -135,12 +137,16 @@ impl Script {
         }
     }
 
+    /// Every member's heartbeat but `but`'s: the recorder's says every
+    /// step complete is on disk.
     fn heartbeats(&mut self, but: &[&str]) {
         for n in members() {
             if !but.contains(&n.as_str()) {
+                let step = self.m.completion.next;
                 self.send(Input::Heartbeat {
                     node: n.clone(),
                     pid: pid(&n),
+                    step,
                 });
             }
         }
@@ -246,6 +252,87 @@ fn a_complete_run_stops_ok_waits_for_the_recorder_then_reaps() {
         "{}",
         sc.m.lockstep_wall_s()
     );
+}
+
+/// The soak's third failure (tests/restart.rs): the recorder killed just
+/// before the last step, or after the stop. Its new process was never
+/// given a start (the launcher was stopping) and the nodes left 3 s after
+/// the stop, before it could ask them for what its log lacked. Now the
+/// recorder is restarted while stopping, its start carries the stop it
+/// missed, the wait is the join time-out, and the lingering nodes are told
+/// to go (`ctl/finished`, at the reap) only once it has finished.
+#[test]
+fn a_recorder_killed_at_the_end_is_restarted_to_finish_its_log() {
+    let restarted = |sc: &mut Script, pid_new: u32| {
+        let a = sc.send(Input::MemberUp {
+            node: RECORDER.into(),
+            pid: pid_new,
+            host: "h".into(),
+            instance: format!("i{pid_new}"),
+        });
+        assert!(
+            a.iter()
+                .any(|x| matches!(x, Action::Restart { node, .. } if node == RECORDER)),
+            "{a:?}"
+        );
+        let stop = sc.m.stop_message().expect("the stop it missed");
+        assert!(stop.ok, "{stop:?}");
+    };
+    let killed = |sc: &mut Script, status: &str| {
+        sc.send(Input::ChildExit {
+            node: RECORDER.into(),
+            status: status.into(),
+            log_tail: String::new(),
+        })
+    };
+    // Killed after the stop.
+    let mut sc = Script::with_restarts(None, 3);
+    sc.join_all();
+    sc.deliver(0, 41, &[]);
+    assert!(sc.stop().is_some_and(|s| s.ok));
+    let a = killed(&mut sc, "signal: 9 (SIGKILL)");
+    assert!(
+        a.contains(&Action::Respawn {
+            node: RECORDER.into(),
+            attempt: 1
+        }),
+        "{a:?}"
+    );
+    // Its new process takes longer than the 10 s a recorder is given.
+    sc.at(12_000);
+    restarted(&mut sc, 900);
+    assert!(sc.tick(25_000).is_empty(), "within the join time-out");
+    assert_eq!(
+        killed(&mut sc, "exit status: 0"),
+        vec![Action::Reap {
+            within: Duration::from_secs(5)
+        }]
+    );
+    assert_eq!(sc.m.state, State::Finished);
+    // Killed before the last step: the stop waits for its new process.
+    let mut sc = Script::with_restarts(None, 3);
+    sc.join_all();
+    sc.deliver(0, 40, &[]);
+    killed(&mut sc, "signal: 9 (SIGKILL)");
+    sc.deliver(40, 41, &[]);
+    assert!(sc.stop().is_some_and(|s| s.ok));
+    sc.at(15_000);
+    assert!(sc.tick(15_000).is_empty(), "still waiting at 15 s");
+    restarted(&mut sc, 901);
+    assert_eq!(
+        killed(&mut sc, "exit status: 0"),
+        vec![Action::Reap {
+            within: Duration::from_secs(5)
+        }]
+    );
+    // A failed run's recorder is not restarted.
+    let mut sc = Script::with_restarts(None, 3);
+    sc.join_all();
+    sc.send(Input::Signal("SIGTERM".into()));
+    let a = killed(&mut sc, "signal: 9 (SIGKILL)");
+    assert!(a.contains(&Action::Reap {
+        within: Duration::from_millis(200)
+    }));
 }
 
 #[test]
@@ -505,6 +592,7 @@ fn heartbeats_of_another_process_under_a_members_name_do_not_count() {
         sc.send(Input::Heartbeat {
             node: "sensor".into(),
             pid: 999,
+            step: 0,
         });
         sc.tick(t);
     }
@@ -672,6 +760,7 @@ fn a_dead_child_is_restarted_from_its_last_snapshot_and_the_run_goes_on() {
         node: "sensor".into(),
         bytes: serde_json::to_vec(&snap).unwrap(),
     });
+    sc.heartbeats(&[]);
     sc.at(100);
     let a = exit(&mut sc, "sensor");
     assert!(
@@ -709,7 +798,8 @@ fn a_dead_child_is_restarted_from_its_last_snapshot_and_the_run_goes_on() {
     assert_eq!(node, "sensor");
     assert_eq!(resume.step, 8);
     assert_eq!(resume.snapshots["sensor"], snap.state);
-    assert!(resume.held.is_empty());
+    // Every node's output current at step 7, kept at the checkpoint.
+    assert_eq!(resume.held.len(), 4, "{:?}", resume.held);
     // Steps 0..=9 delivered by everyone: the run has outputs up to step 9.
     assert_eq!(resume.catch_up_to, 10);
     // The old token going now (late) changes nothing; the run goes on.
@@ -734,6 +824,89 @@ fn a_dead_child_is_restarted_from_its_last_snapshot_and_the_run_goes_on() {
     // From the exit (100 ms) to the next step completed (6.2 s).
     let lost = r[0].wall_lost_s.unwrap();
     assert!((lost - 6.1).abs() < 1e-9, "{lost}");
+}
+
+/// The soak's failures (tests/restart.rs). The recorder restarted, its new
+/// log beginning where the old one's file ended, then a node killed before
+/// the new recorder had asked it for those steps; restored from its latest
+/// snapshot, the node's new process no longer had them, and the log lacked
+/// them for good. A restart restores the latest snapshot at or before the
+/// first step the recorder's heartbeat says the log on disk may lack.
+/// And a ship's plant and disturbance killed one after the other, both
+/// restored at the same checkpoint: each waited for the other's output of
+/// the step before it, gone with the old processes. A restart carries
+/// every node's output current before its checkpoint.
+#[test]
+fn a_node_restarted_while_the_log_is_behind_restores_from_before_what_it_lacks() {
+    let mut sc = Script::with_restarts(None, 3);
+    sc.join_all();
+    sc.deliver(0, 20, &[]);
+    let snap = |step: u64| unrep_msgs::control::NodeSnapshot {
+        node: "sensor".into(),
+        step,
+        t_s: step as f64 * 0.05,
+        reason: unrep_msgs::control::SNAP_CHECKPOINT.into(),
+        state: serde_json::json!({ "at": step }),
+    };
+    for k in [4, 8, 16] {
+        sc.send(Input::Snapshot {
+            node: "sensor".into(),
+            bytes: serde_json::to_vec(&snap(k)).unwrap(),
+        });
+    }
+    // The log on disk has every step before 12 (20 are complete).
+    let recorder = |step: u64| Input::Heartbeat {
+        node: RECORDER.into(),
+        pid: pid(RECORDER),
+        step,
+    };
+    sc.send(recorder(12));
+    let restart_of = |sc: &mut Script, pid_new: u32| {
+        exit(sc, "sensor");
+        let a = sc.send(Input::MemberUp {
+            node: "sensor".into(),
+            pid: pid_new,
+            host: "h".into(),
+            instance: format!("i{pid_new}"),
+        });
+        a.into_iter()
+            .find_map(|x| match x {
+                Action::Restart { resume, .. } => Some(resume),
+                _ => None,
+            })
+            .expect("a restart")
+    };
+    // Every node's output current at the step before, as in process: what
+    // the node reads first, whether or not its producers' history has it.
+    let held_ok = |sc: &Script, r: &unrep_msgs::control::Resume| {
+        assert_eq!(r.held.len(), 4, "{:?}", r.held.keys());
+        for n in NODE_NAMES {
+            let k = unrep_msgs::flow::current_step(r.step - 1, period_of(&sc.s, n));
+            let want = unrep_msgs::flow::Msg::of(n, &sc.steps[k as usize]).unwrap();
+            let got = unrep_msgs::flow::Msg::decode(n, r.held[n].as_bytes());
+            assert_eq!(got.unwrap().unwrap(), want, "{n} before step {}", r.step);
+        }
+    };
+    let r = restart_of(&mut sc, 900);
+    assert_eq!((r.step, &r.snapshots["sensor"]), (8, &snap(8).state));
+    assert_eq!(sc.m.restarts[0].restored_step, 8);
+    held_ok(&sc, &r);
+    // A heartbeat of before changes nothing; the log catches up to 17.
+    sc.send(recorder(10));
+    sc.send(recorder(17));
+    let r = restart_of(&mut sc, 901);
+    assert_eq!((r.step, &r.snapshots["sensor"]), (16, &snap(16).state));
+    held_ok(&sc, &r);
+    // A log with nothing on disk yet: from the start.
+    let mut sc = Script::with_restarts(None, 3);
+    sc.join_all();
+    sc.deliver(0, 20, &[]);
+    sc.send(Input::Snapshot {
+        node: "sensor".into(),
+        bytes: serde_json::to_vec(&snap(8)).unwrap(),
+    });
+    let r = restart_of(&mut sc, 902);
+    assert!(r.snapshots.is_empty() && r.step == 0, "{r:?}");
 }
 
 #[test]
@@ -825,6 +998,7 @@ fn a_node_started_by_hand_that_comes_back_as_a_new_process_restores_its_snapshot
         node: "plant".into(),
         bytes: serde_json::to_vec(&snap).unwrap(),
     });
+    sc.heartbeats(&[]);
     // Killed: its token goes; on another host that is a partition, held.
     sc.at(100);
     sc.send(Input::MemberDown {
