@@ -138,6 +138,8 @@ type Case = (
     &'static [&'static str],
 );
 
+const STARBOARD_STATION: &str = "station = { side = \"starboard\", sep_lat_ft = 130.0 }";
+const STARBOARD_START: &str = "sep_long_ft = -2400.0, sep_lat_ft = 130.0";
 const PORT_STATION: &str = "station = { side = \"port\", sep_lat_ft = -130.0 }";
 const PORT_START: &str = "sep_long_ft = -2400.0, sep_lat_ft = -130.0";
 const LIFEGUARD: &str = "name = \"lifeguard\"\nrole = \"lifeguard\"\ncontroller = \"station-keeper\"\nstart = { sep_long_ft = -3000.0, sep_lat_ft = 0.0 }\nstation = { side = \"astern\", sep_long_ft = -3000.0 }";
@@ -193,8 +195,144 @@ const BAD: &[Case] = &[
     ),
     (
         "two receivers starting on top of each other",
-        &[(PORT_START, "sep_long_ft = -2400.0, sep_lat_ft = 100.0")],
+        &[
+            (STARBOARD_START, "sep_long_ft = -2400.0, sep_lat_ft = 0.0"),
+            (PORT_START, "sep_long_ft = -2400.0, sep_lat_ft = -30.0"),
+        ],
         &["ship[2].start", "`port`", "`starboard`", "overlaps"],
+    ),
+    // Issue 30: what a ship handler would not sail.
+    (
+        "stations at 80 ft: a 3.7 ft gap between the hulls",
+        &[
+            (STARBOARD_START, "sep_long_ft = -2400.0, sep_lat_ft = 80.0"),
+            (
+                STARBOARD_STATION,
+                "station = { side = \"starboard\", sep_lat_ft = 80.0 }",
+            ),
+            (PORT_START, "sep_long_ft = -2400.0, sep_lat_ft = -80.0"),
+            (
+                PORT_STATION,
+                "station = { side = \"port\", sep_lat_ft = -80.0 }",
+            ),
+        ],
+        &[
+            "ship[1].station.sep_lat_ft",
+            "`starboard`",
+            "3.7 ft apart",
+            "lat_band_ft",
+            "86.3 ft",
+        ],
+    ),
+    (
+        "a receiver starting on the far side of the other's lane",
+        &[(PORT_START, "sep_long_ft = -2400.0, sep_lat_ft = 130.0")],
+        &[
+            "ship[2].start.sep_lat_ft",
+            "`port`",
+            "starts to starboard",
+            "cross the track",
+        ],
+    ),
+    (
+        "two receivers at one station",
+        &[
+            (
+                PORT_STATION,
+                "station = { side = \"starboard\", sep_lat_ft = 130.0 }",
+            ),
+            (PORT_START, "sep_long_ft = -3400.0, sep_lat_ft = 130.0"),
+        ],
+        &[
+            "ship[2].station.side",
+            "`port` has the station of ship `starboard`",
+        ],
+    ),
+    (
+        "a receiver starting 2400 ft ahead of the oiler",
+        &[(STARBOARD_START, "sep_long_ft = 2400.0, sep_lat_ft = 130.0")],
+        &[
+            "ship[1].start.sep_long_ft",
+            "`starboard`",
+            "2400 ft ahead",
+            "from astern",
+            "NWP 4-01.4",
+        ],
+    ),
+    (
+        "a lifeguard starting 3000 ft ahead",
+        &[(
+            "start = { sep_long_ft = -3000.0, sep_lat_ft = 0.0 }",
+            "start = { sep_long_ft = 3000.0, sep_lat_ft = 0.0 }",
+        )],
+        &[
+            "ship[3].start.sep_long_ft",
+            "`lifeguard`",
+            "6000 ft ahead of its station",
+        ],
+    ),
+    (
+        "a receiver's station 3000 ft astern",
+        &[
+            (
+                STARBOARD_STATION,
+                "station = { side = \"starboard\", sep_long_ft = -3000.0, sep_lat_ft = 130.0 }",
+            ),
+            (STARBOARD_START, "sep_long_ft = -3400.0, sep_lat_ft = 130.0"),
+        ],
+        &[
+            "ship[1].station.sep_long_ft",
+            "`starboard`",
+            "alongside",
+            "543.4 ft",
+        ],
+    ),
+    (
+        "a speed change to 40 kn",
+        &[(
+            "[[group.course_change]]",
+            "[[group.speed_change]]\nat_s = 300.0\nspeed_kn = 40.0\n\n[[group.course_change]]",
+        )],
+        &["group.speed_change[0].speed_kn", "40", "top speed"],
+    ),
+    (
+        "a lifeguard astern at 400 ft abeam",
+        &[(
+            "station = { side = \"astern\", sep_long_ft = -3000.0 }",
+            "station = { side = \"astern\", sep_long_ft = -3000.0, sep_lat_ft = 400.0 }",
+        )],
+        &[
+            "ship[3].station.sep_lat_ft",
+            "`lifeguard`",
+            "third ship alongside",
+        ],
+    ),
+    (
+        "ships named Starboard and starboard",
+        &[("name = \"port\"", "name = \"Starboard\"")],
+        &[
+            "ship[2].name",
+            "\"Starboard\"",
+            "ship[1] is `starboard`",
+            "case",
+        ],
+    ),
+    (
+        "thesis-1996 receivers that start on their station's lane",
+        &[
+            ("profile = \"corrected\"", "profile = \"thesis-1996\""),
+            (
+                "[[group.course_change]]\nat_s = 600.0\ncourse_deg = 5.0\n",
+                "",
+            ),
+        ],
+        &[
+            "ship[1].start.sep_lat_ft",
+            "`starboard`",
+            "psi0 = 0.00 deg",
+            "never steer",
+            "Ch. IV A",
+        ],
     ),
     (
         "a course change of more than 5 deg",
@@ -787,5 +925,85 @@ fn in_a_group_every_other_ship_is_an_ais_target_where_its_fix_is() {
     assert_eq!(sent["HDT"], 601, "{}", summary["nmea"]);
     for (kind, n) in sent {
         assert_eq!(&v["kinds"][kind], n, "{kind}: the log has {}", v["kinds"]);
+    }
+}
+
+#[test]
+fn thirty_ships_are_refused_a_group_is_at_most_four() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = edited(dir.path(), |mut t| {
+        for k in 0..26 {
+            let aft = -4000.0 - 1000.0 * k as f64;
+            t = t.replacen(
+                "[[group.course_change]]",
+                &format!(
+                    "[[ship]]\nname = \"waiting-{k}\"\nrole = \"lifeguard\"\nstart = {{ sep_long_ft = {aft}, sep_lat_ft = 0.0 }}\nstation = {{ side = \"astern\", sep_long_ft = {aft} }}\n\n[[group.course_change]]"
+                ),
+                1,
+            );
+        }
+        t
+    });
+    let out = dir.path().join("out");
+    let o = run(&p, &out, true);
+    let err = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    for w in [
+        "ship[4].role",
+        "at most one lifeguard",
+        "`lifeguard`",
+        "four ships",
+    ] {
+        assert!(err.contains(w), "`{w}` not in: {err}");
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn stations_at_100_ft_sail_with_a_warning_that_states_the_gap() {
+    // 100 ft centre to centre: the hulls 23.7 ft apart at the station,
+    // inside the 30 ft the criteria let an approach overshoot. It can be
+    // sailed (issue 10's matrix holds station there), so it runs, warned.
+    let dir = tempfile::tempdir().unwrap();
+    let p = edited(dir.path(), |t| {
+        shortened(t, 30.0, 20.0)
+            .replace(
+                "station = { side = \"starboard\", sep_lat_ft = 130.0 }",
+                "station = { side = \"starboard\", sep_lat_ft = 100.0 }",
+            )
+            .replace(
+                "station = { side = \"port\", sep_lat_ft = -130.0 }",
+                "station = { side = \"port\", sep_lat_ft = -100.0 }",
+            )
+            .replace("speed_kn = 14.0", "speed_kn = 17.0")
+    });
+    let out = dir.path().join("out");
+    let o = run(&p, &out, true);
+    let (text, err) = (common::stdout(&o), common::stderr(&o));
+    assert!(o.status.success(), "{err}");
+    let j = common::summary(&out);
+    let w: Vec<&str> = j["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(w.len(), 3, "{w:?}");
+    for (ship, lat) in [("starboard", "100"), ("port", "-100")] {
+        assert!(
+            w.iter().any(|x| x.starts_with(&format!("ship `{ship}`"))
+                && x.contains(&format!("sep_lat_ft = {lat})"))
+                && x.contains("23.7 ft apart")
+                && x.contains("approach_margin_ft = 30")),
+            "{w:?}"
+        );
+    }
+    assert!(
+        w.iter()
+            .any(|x| x.starts_with("supply.speed_kn = 17 kn") && x.contains("NWP 4-01.4 §2.2.2")),
+        "{w:?}"
+    );
+    for x in &w {
+        assert!(text.contains(&format!("WARNING: {x}")), "{text}");
     }
 }

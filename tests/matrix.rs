@@ -219,84 +219,96 @@ fn controllers_by_ship_campaign_sweep_envelope_and_shards() {
         ]);
         assert_eq!(e.status.code(), Some(2));
         assert!(common::stderr(&e).contains("no ship `nobody`"));
-        // A campaign, whole and in two shards merged: the same table, its
-        // runs the plain runs' figures.
-        let camp = |out: &Path, extra: &[&str]| {
-            let mut a = vec![
-                "campaign",
-                s(&sc),
-                "--controllers",
-                "conning-officer,station-keeper",
-                "--seeds",
-                "1-2",
-                "--out",
-                s(out),
-            ];
-            a.extend_from_slice(extra);
-            ok(&a);
-        };
-        let (whole, parts) = (
-            dir.path().join(format!("{what}-camp")),
-            dir.path().join(format!("{what}-parts")),
-        );
-        camp(&whole, &[]);
-        camp(&parts, &["--shard", "0/2"]);
-        camp(&parts, &["--shard", "1/2"]);
-        camp(&parts, &["--merge"]);
-        let read = |p: &Path| -> Value {
-            serde_json::from_slice(&std::fs::read(p.join("campaign.json")).unwrap()).unwrap()
-        };
-        assert_eq!(read(&whole), read(&parts), "{what}");
-        let first = &read(&whole)["runs"][0];
-        assert_eq!(
-            first["rms_lat_err_ft"],
-            v_of(&sc, dir.path(), what)["rms_lat_err_ft"],
-            "{what}: the campaign's first run is the plain run"
-        );
-        // A sweep of the receiving ships' rudder area: its base variant is the plain run.
-        let sw = dir.path().join(format!("{what}-sweep"));
-        ok(&[
-            "sweep",
-            s(&sc),
-            "--vary",
-            "appendage[kind=rudder].profile_area_ft2=100%..120%:2",
-            "--seeds",
-            "1",
-            "--out",
-            s(&sw),
-        ]);
-        let sweep: Value =
-            serde_json::from_slice(&std::fs::read(sw.join("sweep.json")).unwrap()).unwrap();
-        assert!(sweep.to_string().contains("rms_lat_err_ft"), "{what}");
-        // The envelope names the receiver each run is judged by.
-        let env = dir.path().join(format!("{what}-env"));
-        ok(&[
-            "envelope",
-            s(&sc),
-            "--step-deg",
-            "180",
-            "--max-kn",
-            "10",
-            "--tol-kn",
-            "5",
-            "--seeds",
-            "1",
-            "--out",
-            s(&env),
-        ]);
-        let e: Value =
-            serde_json::from_slice(&std::fs::read(env.join("envelope.json")).unwrap()).unwrap();
-        let worst = e["directions"][0]["trials"][0]["runs"][0]["worst_receiver"]
-            .as_str()
-            .unwrap()
-            .to_string();
-        let receivers: &[&str] = if what == "group" {
-            &["starboard", "port"]
-        } else {
-            &["receiver"]
-        };
-        assert!(receivers.contains(&worst.as_str()), "{what}: {worst}");
+        campaign_in_shards(what, &sc, dir.path());
+        sweep_and_envelope(what, &sc, dir.path());
     }
+}
+
+/// A campaign, whole and in two shards merged: the same table, its runs the
+/// plain runs' figures.
+fn campaign_in_shards(what: &str, sc: &Path, dir: &Path) {
+    // A campaign, whole and in two shards merged: the same table, its
+    // runs the plain runs' figures.
+    let camp = |out: &Path, extra: &[&str]| {
+        let mut a = vec![
+            "campaign",
+            s(sc),
+            "--controllers",
+            "conning-officer,station-keeper",
+            "--seeds",
+            "1-2",
+            "--out",
+            s(out),
+        ];
+        a.extend_from_slice(extra);
+        ok(&a);
+    };
+    let (whole, parts) = (
+        dir.join(format!("{what}-camp")),
+        dir.join(format!("{what}-parts")),
+    );
+    camp(&whole, &[]);
+    camp(&parts, &["--shard", "0/2"]);
+    camp(&parts, &["--shard", "1/2"]);
+    camp(&parts, &["--merge"]);
+    let read = |p: &Path| -> Value {
+        serde_json::from_slice(&std::fs::read(p.join("campaign.json")).unwrap()).unwrap()
+    };
+    assert_eq!(read(&whole), read(&parts), "{what}");
+    let first = &read(&whole)["runs"][0];
+    assert_eq!(
+        first["rms_lat_err_ft"],
+        v_of(sc, dir, what)["rms_lat_err_ft"],
+        "{what}: the campaign's first run is the plain run"
+    );
+}
+
+/// A sweep of the receiving ships' rudder area and an envelope: the
+/// envelope names the receiver each run is judged by.
+fn sweep_and_envelope(what: &str, sc: &Path, dir: &Path) {
+    // A sweep of the receiving ships' rudder area: its base variant is the plain run.
+    let sw = dir.join(format!("{what}-sweep"));
+    ok(&[
+        "sweep",
+        s(sc),
+        "--vary",
+        "appendage[kind=rudder].profile_area_ft2=100%..120%:2",
+        "--seeds",
+        "1",
+        "--out",
+        s(&sw),
+    ]);
+    let sweep: Value =
+        serde_json::from_slice(&std::fs::read(sw.join("sweep.json")).unwrap()).unwrap();
+    assert!(sweep.to_string().contains("rms_lat_err_ft"), "{what}");
+    // The envelope names the receiver each run is judged by.
+    let env = dir.join(format!("{what}-env"));
+    ok(&[
+        "envelope",
+        s(sc),
+        "--step-deg",
+        "180",
+        "--max-kn",
+        "10",
+        "--tol-kn",
+        "5",
+        "--seeds",
+        "1",
+        "--out",
+        s(&env),
+    ]);
+    let e: Value =
+        serde_json::from_slice(&std::fs::read(env.join("envelope.json")).unwrap()).unwrap();
+    let worst = e["directions"][0]["trials"][0]["runs"][0]["worst_receiver"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let receivers: &[&str] = if what == "group" {
+        &["starboard", "port"]
+    } else {
+        &["receiver"]
+    };
+    assert!(receivers.contains(&worst.as_str()), "{what}: {worst}");
 }
 
 /// The plain in-process run of `sc` (seed 1, conning officer).

@@ -376,17 +376,36 @@ fn outputs_lost_on_the_way_are_asked_for_again() {
         !err.contains("arrived on asking again"),
         "info stays off the terminal: {err}"
     );
-    for (who, what) in [
-        ("recorder", "out/plant step 0 "),
-        ("recorder", "out/sensor step 18000 "),
-        ("controller", "out/sensor step 100 "),
-        ("disturbance", "out/plant step 3000 "),
+    // An ask is for one step (`out/plant step 0 arrived ...`) or, where
+    // several in a row are missing, for their range (`out/sensor steps
+    // 17999..=18000 arrived ...`: the recorder asks ranges).
+    let answered = |line: &str, key: &str, step: u64| {
+        let Some(rest) = line.split(&format!("{key} step")).nth(1) else {
+            return false;
+        };
+        let Some(what) = rest.split(" arrived on asking again").next() else {
+            return false;
+        };
+        let what = what.trim_start_matches('s').trim();
+        match what.split_once("..=") {
+            Some((a, b)) => {
+                a.parse::<u64>().is_ok_and(|a| a <= step)
+                    && b.parse::<u64>().is_ok_and(|b| step <= b)
+            }
+            None => what.parse::<u64>() == Ok(step),
+        }
+    };
+    for (who, key, step) in [
+        ("recorder", "out/plant", 0),
+        ("recorder", "out/sensor", 18000),
+        ("controller", "out/sensor", 100),
+        ("disturbance", "out/plant", 3000),
     ] {
         let text = log(who);
         assert!(
-            text.lines().any(|l| l.contains(&format!("node={who} "))
-                && l.contains(&format!("{what}arrived on asking again"))),
-            "{who} {what}: {text}"
+            text.lines()
+                .any(|l| l.contains(&format!("node={who} ")) && answered(l, key, step)),
+            "{who} {key} {step}: {text}"
         );
     }
     // The log holds every output exactly once.

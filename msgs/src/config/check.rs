@@ -83,8 +83,6 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &Path) -> Result<T, Con
     })
 }
 
-/// Reads and validates a hull file.
-
 /// Collects value checks for one file.
 pub struct Checker<'a> {
     pub file: &'a Path,

@@ -323,8 +323,6 @@ pub fn load_supply_hull(path: &Path) -> Result<(SupplyHull, String), ConfigError
     Ok((parse_supply_hull(&text, path)?, text))
 }
 
-/// Reads a scenario and its hull, applies command-line overrides, validates everything.
-
 impl Hull {
     /// Checks every value; the first failure names its field.
     pub fn validate(&self, file: &Path) -> Result<(), ConfigError> {

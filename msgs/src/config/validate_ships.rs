@@ -71,7 +71,22 @@ pub fn validate(sc: &Scenario, file: &Path) -> Result<(), ConfigError> {
     for (i, s) in ships.iter().enumerate() {
         validate_ship(sc, file, i, s)?;
     }
+    let lifeguards: Vec<usize> = (0..ships.len())
+        .filter(|&i| ships[i].role == Role::Lifeguard)
+        .collect();
+    if let [a, b, ..] = lifeguards.as_slice() {
+        return Err(fail(
+            file,
+            format!("ship[{b}].role"),
+            "\"lifeguard\"",
+            &format!(
+                "a group has at most one lifeguard, and ship[{a}] (`{}`) is one: with a receiver on each side at the most, a group is at most four ships (NWP 4-01.4: the next ship to replenish waits as lifeguard astern)",
+                ships[*a].name
+            ),
+        ));
+    }
     validate_sides(sc, file)?;
+    validate_starts(sc, file)?;
     validate_plan(sc, file)
 }
 
@@ -90,13 +105,19 @@ fn validate_ship(sc: &Scenario, file: &Path, i: usize, s: &ShipSpec) -> Result<(
             "a ship's name is letters, digits, - and _ (it names topics and files)",
         ));
     }
-    if let Some(j) = sc.ships[..i].iter().position(|o| o.name == s.name) {
-        return Err(fail(
-            file,
-            f("name"),
-            format!("{:?}", s.name),
-            &format!("ship[{j}] has the same name"),
-        ));
+    if let Some(j) = sc.ships[..i]
+        .iter()
+        .position(|o| o.name.eq_ignore_ascii_case(&s.name))
+    {
+        let why = if sc.ships[j].name == s.name {
+            format!("ship[{j}] has the same name")
+        } else {
+            format!(
+                "ship[{j}] is `{}`: names may not differ only in case (a ship's name names its log files, which a case-insensitive file system would merge)",
+                sc.ships[j].name
+            )
+        };
+        return Err(fail(file, f("name"), format!("{:?}", s.name), &why));
     }
     match s.role {
         Role::Control => validate_control(sc, file, i, s),
@@ -280,13 +301,88 @@ fn validate_sides(sc: &Scenario, file: &Path) -> Result<(), ConfigError> {
                     (*b, *a)
                 }
             };
+            let same = |i: usize| {
+                sc.ships[i]
+                    .station
+                    .as_ref()
+                    .map(|s| (s.sep_long_ft, s.sep_lat_ft))
+            };
+            let why = if same(*a) == same(*b) {
+                format!(
+                    "ship `{}` has the station of ship `{}`: one receiver to a side",
+                    sc.ships[outer].name, sc.ships[inner].name
+                )
+            } else {
+                format!(
+                    "ship `{}` would be stationed on the far side of ship `{}`, which is alongside on that side already",
+                    sc.ships[outer].name, sc.ships[inner].name
+                )
+            };
             return Err(fail(
                 file,
                 format!("ship[{outer}].station.side"),
                 format!("{side:?}").to_lowercase(),
+                &why,
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Starts a ship can sail from (NWP 4-01.4 §2.2.3: the approach is from
+/// astern): no receiver on the far side of the control ship's track from
+/// its station (it would cross the track, and the other receiver's lane),
+/// no ship ahead of its station (the controllers close from astern; none
+/// drops back), and the lifeguard astern in the control ship's wake, inside
+/// the receivers' lanes (else it is a third ship alongside).
+fn validate_starts(sc: &Scenario, file: &Path) -> Result<(), ConfigError> {
+    let band_ft = sc.criteria.long_band_ft;
+    let inner_lane_ft = sc
+        .ships
+        .iter()
+        .filter(|s| s.role == Role::Receiver)
+        .filter_map(|s| s.station.as_ref().map(|st| st.sep_lat_ft.abs()))
+        .fold(f64::INFINITY, f64::min);
+    for (i, s) in sc.ships.iter().enumerate() {
+        let (Some(start), Some(st)) = (&s.start, &s.station) else {
+            continue;
+        };
+        let f = |field: &str| format!("ship[{i}].{field}");
+        if s.role == Role::Receiver && start.sep_lat_ft * st.sep_lat_ft < 0.0 {
+            let side = |v: f64| if v > 0.0 { "starboard" } else { "port" };
+            return Err(fail(
+                file,
+                f("start.sep_lat_ft"),
+                start.sep_lat_ft,
                 &format!(
-                    "ship `{}` would be stationed on the far side of ship `{}`, which is alongside on that side already",
-                    sc.ships[outer].name, sc.ships[inner].name
+                    "ship `{}` starts to {} of the control ship's track and its station is to {}: its approach would cross the track and the other side's lane. Start it on its station's side or in the control ship's wake (sep_lat_ft = 0)",
+                    s.name,
+                    side(start.sep_lat_ft),
+                    side(st.sep_lat_ft)
+                ),
+            ));
+        }
+        if start.sep_long_ft > st.sep_long_ft + band_ft {
+            return Err(fail(
+                file,
+                f("start.sep_long_ft"),
+                start.sep_long_ft,
+                &format!(
+                    "ship `{}` starts {:.0} ft ahead of its station (station.sep_long_ft = {}): the approach is from astern (NWP 4-01.4 §2.2.3) and no controller drops back; start it astern of its station, or within criteria.long_band_ft = {band_ft} ft of it",
+                    s.name,
+                    start.sep_long_ft - st.sep_long_ft,
+                    st.sep_long_ft
+                ),
+            ));
+        }
+        if s.role == Role::Lifeguard && st.sep_lat_ft.abs() >= inner_lane_ft {
+            return Err(fail(
+                file,
+                f("station.sep_lat_ft"),
+                st.sep_lat_ft,
+                &format!(
+                    "ship `{}`: the lifeguard's station is astern in the control ship's wake, inside the receivers' lanes (|sep_lat_ft| < {inner_lane_ft} ft); this far out it is a third ship alongside",
+                    s.name
                 ),
             ));
         }

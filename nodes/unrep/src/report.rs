@@ -24,6 +24,10 @@ pub struct Summary {
     pub ships: Vec<unrep_sim::ShipReport>,
     /// Every pair of ships' closest clearance.
     pub pairs: Vec<unrep_sim::PairReport>,
+    /// What the scenario sails that a ship handler would be warned of, with
+    /// its figure and source (`unrep_plant::sanity::advise`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
     /// Zenoh runs: samples on the run's keys that were refused, and the
     /// wall time from the start to the last step [s].
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -140,7 +144,11 @@ fn ships(s: &Summary) -> String {
             );
         }
         if let Some(v) = &sh.criteria {
-            let _ = write!(o, ", {}", if v.passed { "pass" } else { "FAIL" });
+            let _ = match (&v.limiting, v.passed) {
+                (None, true) => write!(o, ", pass"),
+                (Some(why), _) => write!(o, ", FAIL: {why}"),
+                (None, false) => write!(o, ", FAIL"),
+            };
         }
         if let Some(e) = sh.max_range_err_yd {
             let _ = write!(o, ", range held within {e:.1} yd");
@@ -188,6 +196,9 @@ pub fn short(s: &Summary, dir: &std::path::Path, live: Option<&str>) -> String {
         s.scenario, s.profile, s.seed, s.sim_time_s, s.wall_s
     );
     o.push_str(&how_it_went(s));
+    for w in &s.warnings {
+        let _ = writeln!(o, "  WARNING: {w}");
+    }
     let _ = match m.time_to_station_s {
         Some(t) => writeln!(o, "  on station at {t:.1} s"),
         None => writeln!(o, "  never on station"),

@@ -111,6 +111,7 @@ fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
         state_hash: rec.state_hash.clone(),
         ships: rec.ships.clone(),
         pairs: rec.pairs.clone(),
+        warnings: unrep_plant::sanity::advise(s),
         rejected: ran.rejected,
         lockstep_wall_s: ran.lockstep_wall_s,
         wall_s,

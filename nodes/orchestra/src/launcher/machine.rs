@@ -631,11 +631,19 @@ impl Machine {
     }
 
     /// No step completed for the step timeout (and no partition holds the
-    /// run): it fails naming the node it waits for. True when it did.
+    /// run): it fails naming the node it waits for. True when it did. While
+    /// a restarted node has not yet brought the run past where it was (it
+    /// starts, restores and computes again, each slower on a loaded
+    /// machine), the limit is the step timeout plus the join timeout.
     fn stall(&mut self, now: Instant, act: &mut Vec<Action>) -> bool {
+        let limit = if self.unrecovered.is_empty() {
+            self.plan.step_timeout
+        } else {
+            self.plan.step_timeout + self.plan.join_timeout
+        };
         if self.partition.holding()
             || !self.restarting.is_empty()
-            || now - self.last_progress <= self.plan.step_timeout
+            || now - self.last_progress <= limit
         {
             return false;
         }
@@ -644,7 +652,7 @@ impl Machine {
             "node `{}` stalled at t = {:.2} s (step {step}): no output for {:.1} s",
             nodes.join("`, `"),
             self.completion.t_s(step),
-            self.plan.step_timeout.as_secs_f64()
+            limit.as_secs_f64()
         );
         self.fail(now, m, act);
         true
