@@ -179,6 +179,9 @@ pub struct Stats {
     lifeguard: Vec<Vec<(f64, f64)>>,
     breaking: Vec<Option<BreakawayReport>>,
     one_s: u64,
+    /// This step's clearance of each ship to the control ship (its row's):
+    /// a pair with the control ship reuses it rather than measure again.
+    to_control_ft: Vec<f64>,
 }
 
 /// The time after a course change is ordered in full that the control
@@ -234,6 +237,7 @@ impl Stats {
             lifeguard: vec![vec![]; n],
             breaking: vec![None; n],
             one_s: s.clock().steps_in(1.0).max(1),
+            to_control_ft: vec![f64::INFINITY; n],
             control,
             s: s.clone(),
         }
@@ -274,6 +278,7 @@ impl Stats {
         for (i, tr) in self.trackers.iter_mut().enumerate() {
             let Some(tr) = tr.as_mut() else { continue };
             let row = self.obs.row(i, out);
+            self.to_control_ft[i] = row.clearance_ft;
             tr.push(row);
             if self.s.ships[i].role() == Role::Lifeguard && k.is_multiple_of(self.one_s) {
                 self.lifeguard[i].push((t, row.sep_long_ft.hypot(row.sep_lat_ft)));
@@ -325,7 +330,11 @@ impl Stats {
         let t = out[self.control].plant.time.t_s();
         for i in 0..self.pairs.len() {
             let (a, b, min, _) = self.pairs[i];
-            let cl = self.obs.clearance(a, b, out);
+            let cl = match (a == self.control, b == self.control) {
+                (true, _) => self.to_control_ft[b],
+                (_, true) => self.to_control_ft[a],
+                _ => self.obs.clearance(a, b, out),
+            };
             if cl < min {
                 self.pairs[i].2 = cl;
                 self.pairs[i].3 = t;

@@ -168,7 +168,7 @@ impl InProcess {
         let prev = &self.prev;
         let [pp, pd, ps, pc] = self.periods;
         for m in &mut self.members {
-            let held = prev[m.ship];
+            let held = &prev[m.ship];
             let out = StepOutputs {
                 plant: m.plant.step(prev, pp, &c, k, held.plant)?,
                 disturbance: m.disturbance.step(prev, pd, &c, k, held.disturbance)?,
