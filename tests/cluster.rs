@@ -184,8 +184,9 @@ fn a_sweep_and_a_campaign_as_slurm_job_arrays_merge_to_the_unsharded_results() {
     let logs = dir.path().join("logs");
     std::fs::create_dir_all(&logs).unwrap();
     let o = format!("{}/%x-%A_%a.out", logs.display());
+    // A stepped array: ids 0, 2, 4, 6 are shards 0-3 (SLURM_ARRAY_TASK_STEP).
     let a = c.sbatch(
-        &["--array=0-3", "-J", "sweep", "-o", &o],
+        &["--array=0-6:2", "-J", "sweep", "-o", &o],
         &sweep(&sw, "--shard slurm"),
     );
     let am = c.sbatch(
@@ -245,6 +246,30 @@ fn a_sweep_and_a_campaign_as_slurm_job_arrays_merge_to_the_unsharded_results() {
     assert_eq!(
         read(&ca.join("campaign.md")),
         read(&ca_ref.join("campaign.md"))
+    );
+    // One shard re-run alone, the usual way (`--array=2`), with its number
+    // and N (`--shard slurm/5`), and merged again: the same result.
+    std::fs::remove_file(ca.join("campaign.part-2-of-5.json")).unwrap();
+    std::fs::remove_file(ca.join("campaign.json")).unwrap();
+    let r = c.sbatch(
+        &["--array=2", "-J", "campaign-rerun", "-o", &o],
+        &campaign(&ca, "--shard slurm/5"),
+    );
+    let rm = c.sbatch(
+        &[
+            &format!("--dependency=afterok:{r}"),
+            "-J",
+            "campaign-remerge",
+            "-o",
+            &o,
+        ],
+        &campaign(&ca, "--merge"),
+    );
+    c.wait(&[&r, &rm], Duration::from_secs(600));
+    assert_eq!(
+        read(&ca.join("campaign.json")),
+        read(&ca_ref.join("campaign.json")),
+        "after the re-run of shard 2"
     );
     // The 20 seeds really ran (unrep-noise has noise: the seeds differ).
     let v: serde_json::Value = serde_json::from_str(&read(&ca.join("campaign.json"))).unwrap();

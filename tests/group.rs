@@ -1007,3 +1007,155 @@ fn stations_at_100_ft_sail_with_a_warning_that_states_the_gap() {
         assert!(text.contains(&format!("WARNING: {x}")), "{text}");
     }
 }
+
+#[test]
+fn the_lifeguard_keeps_its_station_on_the_oilers_track_through_the_course_change() {
+    // unrep-group: the group turns 5 deg to starboard at 600 s. The
+    // lifeguard's station is 3000 ft astern on the oiler's track (NWP
+    // 4-01.4: in the control ship's wake), not a point that pivots with
+    // the oiler (which put it 261 ft to port and turned the lifeguard
+    // to -7.8 deg). Checked by a second method on the log: Python walks
+    // the oiler's logged positions back 3000 ft along its track and
+    // measures the lifeguard's distance from that point, every second.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = run(&common::scenario("unrep-group"), &out, true);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let j = common::summary(&out);
+    let lg = j["ships"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == "lifeguard")
+        .unwrap();
+    let st = lg["max_station_err_yd"].as_f64().unwrap();
+    let range = lg["max_range_err_yd"].as_f64().unwrap();
+    assert!(st <= 50.0 && range <= 50.0, "{lg}");
+    let py = common::python_with(&["mcap"]);
+    let script = r#"
+import json, math, sys
+from mcap.reader import make_reader
+pos = {"/oiler/plant/state": [], "/lifeguard/plant/state": []}
+with open(sys.argv[1], "rb") as f:
+    for _, ch, m in make_reader(f).iter_messages(topics=list(pos)):
+        s = json.loads(m.data)
+        pos[ch.topic].append((s["x_north_ft"], s["y_east_ft"], s["heading_rad"]))
+oiler, lg = pos["/oiler/plant/state"], pos["/lifeguard/plant/state"]
+def astern(k, d):
+    # back along the oiler's logged track from step k, then straight
+    # back along its first heading
+    n, e = oiler[k][0], oiler[k][1]
+    for j in range(k, 0, -1):
+        a, b = oiler[j - 1], oiler[j]
+        seg = math.hypot(b[0] - a[0], b[1] - a[1])
+        if seg >= d:
+            f = d / seg
+            return b[0] + (a[0] - b[0]) * f, b[1] + (a[1] - b[1]) * f
+        d -= seg
+    h = oiler[0][2]
+    return oiler[0][0] - d * math.cos(h), oiler[0][1] - d * math.sin(h)
+worst, heading = 0.0, []
+for k in range(0, len(oiler), 20):
+    p = astern(k, 3000.0)
+    worst = max(worst, math.hypot(lg[k][0] - p[0], lg[k][1] - p[1]))
+    heading.append(math.degrees(lg[k][2]))
+print(json.dumps({"worst_ft": worst, "min_heading_deg": min(heading), "max_heading_deg": max(heading), "last_heading_deg": heading[-1], "steps": len(oiler)}))
+"#;
+    let r = std::process::Command::new(py)
+        .args(["-c", script, out.join("run.mcap").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", common::stderr(&r));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(v["steps"], 18001);
+    let worst_yd = v["worst_ft"].as_f64().unwrap() / 3.0;
+    assert!(worst_yd <= 50.0, "{v}");
+    // It turns the way the oiler turned, where the oiler turned (no swing
+    // to port; its station keeper overshoots the 5 deg to 7.8 deg as it
+    // takes the bend, docs/group.md), and ends on the new course.
+    assert!(v["min_heading_deg"].as_f64().unwrap() > -1.0, "{v}");
+    assert!(v["max_heading_deg"].as_f64().unwrap() < 10.0, "{v}");
+    assert!(
+        (v["last_heading_deg"].as_f64().unwrap() - 5.0).abs() < 1.0,
+        "{v}"
+    );
+    // The figure the run reports and the log's agree within a yard.
+    assert!((worst_yd - st).abs() < 1.0, "{v} vs {st}");
+}
+
+#[test]
+fn a_beam_wind_that_saturates_the_oilers_rudder_is_flagged_at_load_and_the_advised_course_holds() {
+    // Issue 30: in 25 kn of beam wind the oiler carries most of its 10 deg
+    // rudder just to hold course 0, and the 5 deg change at 600 s ends in
+    // a collision. The load flags it with the rudder; `unrep advise`
+    // names a course; the group sails that course in the same wind (its
+    // change 5 deg from it) without a collision, both receivers on station.
+    let dir = tempfile::tempdir().unwrap();
+    let windy = |t: String| {
+        t.replacen(
+            "speed_kn = 5.0\nfrom_deg = 0.0",
+            "speed_kn = 25.0\nfrom_deg = 90.0",
+            1,
+        )
+    };
+    let p = edited(dir.path(), |t| {
+        let t2 = windy(t.clone());
+        assert_ne!(t2, t, "unrep-group's [wind] is as this test expects");
+        t2
+    });
+    let out = dir.path().join("beam");
+    let o = run(&p, &out, true);
+    let err = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "the collision: {err}");
+    let rudder = err
+        .split("ship `oiler` needs ")
+        .nth(1)
+        .and_then(|r| r.split(" deg of its 10 deg rudder limit").next())
+        .and_then(|r| r.parse::<f64>().ok())
+        .unwrap_or_else(|| panic!("the warning at load: {err}"));
+    assert!((6.0..10.0).contains(&rudder.abs()), "{err}");
+    let j = common::summary(&out);
+    assert!(j["collision"].is_object(), "{j}");
+    assert!(
+        j["warnings"].to_string().contains("ship `oiler` needs"),
+        "{j}"
+    );
+    // The advisor.
+    let a = common::unrep(&["advise", p.to_str().unwrap(), "--json"]);
+    assert!(a.status.success(), "{}", common::stderr(&a));
+    let adv: serde_json::Value = serde_json::from_slice(&a.stdout).unwrap();
+    let course = adv["advised_course_deg"].as_f64().unwrap();
+    assert!(
+        adv["advised_rudder_deg"].as_f64().unwrap().abs() < 1.0,
+        "{adv}"
+    );
+    assert_eq!(adv["courses"].as_array().unwrap().len(), 24);
+    let p2 = edited(dir.path(), |t| {
+        windy(t)
+            .replacen("course_deg = 0.0", &format!("course_deg = {course:.1}"), 1)
+            .replacen(
+                "course_deg = 5.0",
+                &format!("course_deg = {:.1}", course + 5.0),
+                1,
+            )
+    });
+    let out2 = dir.path().join("advised");
+    let o = run(&p2, &out2, true);
+    assert!(
+        o.status.success(),
+        "course {course}: {}",
+        common::stderr(&o)
+    );
+    let j = common::summary(&out2);
+    assert!(j["collision"].is_null(), "{j}");
+    for r in ["starboard", "port"] {
+        let s = j["ships"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["name"] == r)
+            .unwrap();
+        assert!(s["station"]["time_to_station_s"].is_number(), "{r}: {s}");
+        assert_eq!(s["criteria"]["passed"], true, "{r}: {s}");
+    }
+}

@@ -136,7 +136,7 @@ fn random_ais(n: usize) -> Vec<(Vec<String>, Value)> {
             draught_m: f64::from(rng.gen_range(0u8..255)) / 10.0,
             destination: "UNREP STATION".into(),
         };
-        let want = json!({"msg_type": 5, "mmsi": mmsi, "imo": s.imo, "callsign": s.call_sign, "shipname": s.name,
+        let want = json!({"msg_type": 5, "mmsi": mmsi, "ais_version": 2, "imo": s.imo, "callsign": s.call_sign, "shipname": s.name,
             "ship_type": s.ship_type, "to_bow": s.to_bow_m, "to_stern": s.to_stern_m, "to_port": s.to_port_m,
             "to_starboard": s.to_starboard_m, "epfd": 1, "draught": s.draught_m, "destination": "UNREP STATION"});
         out.push((static_report(&s, "AI", (i % 10) as u8, 'A').to_vec(), want));
@@ -198,6 +198,7 @@ fn ais_messages_decode_with_pyais_and_gpsdecode_over_random_values() {
             assert_eq!(d["heading"], w["heading"], "{lines:?}");
         } else {
             assert_eq!(d["shipname"], w["shipname"], "{lines:?}");
+            assert_eq!(d["ais_version"], 2, "M.1371-5: {lines:?}");
             assert_eq!(d["callsign"], w["callsign"], "{lines:?}");
             assert_eq!(d["to_bow"], w["to_bow"], "{lines:?}");
             assert_eq!(d["to_starboard"], w["to_starboard"], "{lines:?}");

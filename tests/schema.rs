@@ -70,17 +70,24 @@ fn topics(log: &std::path::Path) -> BTreeSet<String> {
 #[test]
 fn logs_of_the_previous_schema_verify_replay_play_and_fit_the_layouts() {
     let dir = tempfile::tempdir().unwrap();
-    for (log, want) in [
-        (
-            "two-ship-30s.mcap",
-            "identical (2404 messages over 601 steps)",
-        ),
-        ("group-10s.mcap", "identical (3216 messages over 201 steps)"),
-    ] {
-        let o = common::unrep(&["verify", fixture(log).to_str().unwrap()]);
-        assert!(o.status.success(), "{log}: {}", common::stderr(&o));
-        assert_eq!(common::stdout(&o).trim(), want, "{log}");
-    }
+    let o = common::unrep(&["verify", fixture("two-ship-30s.mcap").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    assert_eq!(
+        common::stdout(&o).trim(),
+        "identical (2404 messages over 601 steps)"
+    );
+    // The old group log is read as it was written; its re-run differs
+    // where the model changed since (issue 30: the lifeguard measures from
+    // its station on the oiler's track, not from a point pivoting with the
+    // oiler): first at its sensor's step 2, in the 11th digit, the ships
+    // still on a straight course. Every message before it is the same.
+    let o = common::unrep(&["verify", fixture("group-10s.mcap").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", common::stderr(&o));
+    let text = common::stdout(&o);
+    assert!(
+        text.starts_with("diverges at step 2 (t = 0.10 s): topic /lifeguard/sensor/measurement"),
+        "{text}"
+    );
     // Replay: the old two-ship log with its controller live, the old
     // group's with one receiver's: the same node gives the logged outputs.
     for (log, live, out) in [

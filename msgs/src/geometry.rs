@@ -103,3 +103,181 @@ pub fn initial_ship_state(s: &ResolvedScenario) -> ShipState {
         shaft_rps: 0.0,
     }
 }
+
+/// The control ship's track astern, as a lifeguard keeps station on it
+/// (NWP 4-01.4: the lifeguard follows in the control ship's wake): the
+/// ship's positions every [`Trail::SPACING_FT`] of its run, and before its
+/// start the straight line it came on (its base course).
+///
+/// A station `D` ft astern on the track is the point `P(D)` of the track
+/// that far behind the ship, along the track; its frame is the track's
+/// direction there (the chord of the track [`Trail::CHORD_FT`] either side,
+/// so the ship's sway in the waves does not turn it). [`Trail::guide`]
+/// gives a virtual control ship `D` ahead of `P(D)` on that direction, so
+/// a station keeper steering on separations from it keeps `(-D, 0)` on
+/// the track: through a turn it turns where the control ship turned.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Trail {
+    /// (north, east) [ft], oldest first; the last one within SPACING_FT
+    /// of the ship's latest position.
+    points: std::collections::VecDeque<(f64, f64)>,
+    /// The ship's latest position.
+    head: (f64, f64),
+    /// The direction the ship came from before its first position [rad].
+    base_course_rad: f64,
+    /// How far astern the trail is kept [ft].
+    keep_ft: f64,
+}
+
+impl Trail {
+    /// Spacing of the kept positions [ft].
+    pub const SPACING_FT: f64 = 10.0;
+    /// Half the chord that gives the track's direction at a point [ft].
+    pub const CHORD_FT: f64 = 200.0;
+
+    /// A trail for stations up to `astern_ft` behind a ship now at
+    /// (`north_ft`, `east_ft`), which came on `base_course_rad`.
+    pub fn new(north_ft: f64, east_ft: f64, base_course_rad: f64, astern_ft: f64) -> Trail {
+        Trail {
+            points: [(north_ft, east_ft)].into(),
+            head: (north_ft, east_ft),
+            base_course_rad,
+            keep_ft: astern_ft + 2.0 * Self::CHORD_FT + Self::SPACING_FT,
+        }
+    }
+
+    /// The ship's position now.
+    pub fn push(&mut self, north_ft: f64, east_ft: f64) {
+        self.head = (north_ft, east_ft);
+        let last = *self.points.back().expect("never empty");
+        if (north_ft - last.0).hypot(east_ft - last.1) >= Self::SPACING_FT {
+            self.points.push_back((north_ft, east_ft));
+        }
+        // Drop what lies beyond keep_ft astern (the second oldest point
+        // already that far back).
+        while self.points.len() > 2 && self.arc_to(1) > self.keep_ft {
+            self.points.pop_front();
+        }
+    }
+
+    /// Arc length from the head back to point `i` [ft].
+    fn arc_to(&self, i: usize) -> f64 {
+        let mut s = 0.0;
+        let mut prev = self.head;
+        for p in self.points.iter().skip(i).rev() {
+            s += (prev.0 - p.0).hypot(prev.1 - p.1);
+            prev = *p;
+        }
+        s
+    }
+
+    /// The point `d_ft` astern of the ship along its track.
+    pub fn point(&self, d_ft: f64) -> (f64, f64) {
+        let mut left = d_ft.max(0.0);
+        let mut prev = self.head;
+        for p in self.points.iter().rev() {
+            let seg = (prev.0 - p.0).hypot(prev.1 - p.1);
+            if seg >= left && seg > 0.0 {
+                let f = left / seg;
+                return (prev.0 + (p.0 - prev.0) * f, prev.1 + (p.1 - prev.1) * f);
+            }
+            left -= seg;
+            prev = *p;
+        }
+        // Before the first position: the straight line it came on.
+        let (s, c) = self.base_course_rad.sin_cos();
+        (prev.0 - left * c, prev.1 - left * s)
+    }
+
+    /// The direction of the track at `d_ft` astern [rad]: the chord from
+    /// CHORD_FT further astern to CHORD_FT nearer (no nearer than the ship).
+    pub fn direction_rad(&self, d_ft: f64) -> f64 {
+        let near = (d_ft - Self::CHORD_FT).max(0.0);
+        let (a, b) = (self.point(d_ft + Self::CHORD_FT), self.point(near));
+        (b.1 - a.1).atan2(b.0 - a.0)
+    }
+
+    /// The virtual control ship of a station `d_ft` astern on the track:
+    /// (north, east, course) `d_ft` ahead of `P(d_ft)` along the track's
+    /// direction there.
+    pub fn guide(&self, d_ft: f64) -> (f64, f64, f64) {
+        let (n, e) = self.point(d_ft);
+        let course = self.direction_rad(d_ft);
+        let (s, c) = course.sin_cos();
+        (n + d_ft * c, e + d_ft * s, course)
+    }
+}
+
+#[cfg(test)]
+mod trail_tests {
+    use super::Trail;
+
+    /// A ship at 20 ft/s on course 0 for 200 s, then turning at 0.1 deg/s
+    /// to 5 deg and on: its positions every 0.05 s, by exact integration
+    /// of the course.
+    fn sailed() -> (Trail, Vec<(f64, f64, f64)>) {
+        let mut t = Trail::new(0.0, 0.0, 0.0, 3000.0);
+        let (mut n, mut e) = (0.0f64, 0.0f64);
+        let mut states = vec![];
+        let dt = 0.05;
+        for k in 1..=(600.0 / dt) as usize {
+            let time = k as f64 * dt;
+            let psi = (0.1f64 * (time - 200.0).clamp(0.0, 50.0)).to_radians();
+            n += 20.0 * psi.cos() * dt;
+            e += 20.0 * psi.sin() * dt;
+            t.push(n, e);
+            states.push((n, e, psi));
+        }
+        (t, states)
+    }
+
+    #[test]
+    fn on_a_straight_track_the_guide_is_the_ship() {
+        let mut t = Trail::new(100.0, 50.0, 0.0, 3000.0);
+        for k in 1..=2000 {
+            t.push(100.0 + 1.2 * k as f64, 50.0);
+        }
+        let (n, e, c) = t.guide(3000.0);
+        assert!(
+            (n - 2500.0).abs() < 1e-9 && (e - 50.0).abs() < 1e-9,
+            "{n} {e}"
+        );
+        assert!(c.abs() < 1e-12);
+        // Early on, astern of where the ship started: the line it came on.
+        let early = Trail::new(0.0, 0.0, 90f64.to_radians(), 3000.0);
+        let p = early.point(3000.0);
+        assert!((p.0).abs() < 1e-9 && (p.1 + 3000.0).abs() < 1e-9, "{p:?}");
+    }
+
+    #[test]
+    fn after_a_turn_the_station_lies_where_the_ship_was_not_on_a_pivot() {
+        let (t, states) = sailed();
+        // 3000 ft astern at 20 ft/s is 150 s ago, by arc length: at 600 s,
+        // the ship's position at 450 s (after the turn, which ended at 250 s).
+        let want = states[(450.0 / 0.05) as usize - 1];
+        let p = t.point(3000.0);
+        assert!(
+            (p.0 - want.0).hypot(p.1 - want.1) < 0.5,
+            "{p:?} vs {want:?}"
+        );
+        let c = t.direction_rad(3000.0);
+        assert!((c - 5f64.to_radians()).abs() < 1e-6, "{}", c.to_degrees());
+        // Part way through, at 300 s: the station at 150 s' position, on
+        // the old course, and its frame the old course (a pivot about the
+        // ship would put it 3000 sin 5 deg = 261 ft to port of the track).
+        let mut mid = Trail::new(0.0, 0.0, 0.0, 3000.0);
+        for s in &states[..(300.0 / 0.05) as usize] {
+            mid.push(s.0, s.1);
+        }
+        let at150 = states[(150.0 / 0.05) as usize - 1];
+        let p = mid.point(3000.0);
+        assert!(
+            (p.0 - at150.0).hypot(p.1 - at150.1) < 0.5,
+            "{p:?} vs {at150:?}"
+        );
+        assert!(p.1.abs() < 1e-9, "on the old track: {p:?}");
+        assert!(mid.direction_rad(3000.0).abs() < 1e-9);
+        // Kept no further than needed.
+        assert!(t.points.len() <= (3000.0 + 2.0 * Trail::CHORD_FT) as usize / 10 + 3);
+    }
+}

@@ -19,10 +19,13 @@ pub struct Shard {
 }
 
 impl Shard {
-    /// `K/N` (0-based K), `slurm` (`SLURM_ARRAY_TASK_ID` less
-    /// `SLURM_ARRAY_TASK_MIN`, of `SLURM_ARRAY_TASK_COUNT`) or `k8s/N`
-    /// (a Kubernetes Indexed Job: `JOB_COMPLETION_INDEX` of N). `env` reads
-    /// the environment.
+    /// `K/N` (0-based K); `slurm`: the task's place in its array,
+    /// (`SLURM_ARRAY_TASK_ID` - `SLURM_ARRAY_TASK_MIN`) / `SLURM_ARRAY_TASK_STEP`
+    /// of `SLURM_ARRAY_TASK_COUNT` (`--array=1-5`, `--array=0-6:2`);
+    /// `slurm/N`: shard `SLURM_ARRAY_TASK_ID` of N, the array's ids being
+    /// the shard numbers (`--array=0-4`, and `--array=2` re-runs shard 2);
+    /// or `k8s/N` (a Kubernetes Indexed Job: `JOB_COMPLETION_INDEX` of N).
+    /// `env` reads the environment.
     pub fn parse(spec: &str, env: &dyn Fn(&str) -> Option<String>) -> Result<Shard, String> {
         let num = |what: &str, v: &str| -> Result<usize, String> {
             v.trim()
@@ -38,18 +41,26 @@ impl Shard {
             let id = var("SLURM_ARRAY_TASK_ID")?;
             let min =
                 env("SLURM_ARRAY_TASK_MIN").map_or(Ok(0), |v| num("SLURM_ARRAY_TASK_MIN", &v))?;
+            let step =
+                env("SLURM_ARRAY_TASK_STEP").map_or(Ok(1), |v| num("SLURM_ARRAY_TASK_STEP", &v))?;
             let count = var("SLURM_ARRAY_TASK_COUNT")?;
-            (
-                id.checked_sub(min)
-                    .ok_or("SLURM_ARRAY_TASK_ID is below SLURM_ARRAY_TASK_MIN")?,
-                count,
-            )
+            let from = id
+                .checked_sub(min)
+                .ok_or("SLURM_ARRAY_TASK_ID is below SLURM_ARRAY_TASK_MIN")?;
+            if step == 0 || from % step != 0 {
+                return Err(format!(
+                    "SLURM_ARRAY_TASK_ID = {id} is not on the array's step (SLURM_ARRAY_TASK_MIN = {min}, SLURM_ARRAY_TASK_STEP = {step}): an array of shards is a range, `--array=A-B` or `--array=A-B:S`; to re-run one shard, use `--shard slurm/N` with `--array=K`"
+                ));
+            }
+            (from / step, count)
+        } else if let Some(n) = spec.strip_prefix("slurm/") {
+            (var("SLURM_ARRAY_TASK_ID")?, num("N", n)?)
         } else if let Some(n) = spec.strip_prefix("k8s/") {
             (var("JOB_COMPLETION_INDEX")?, num("N", n)?)
         } else {
             let (k, n) = spec
                 .split_once('/')
-                .ok_or_else(|| format!("`{spec}`: expected K/N, slurm or k8s/N"))?;
+                .ok_or_else(|| format!("`{spec}`: expected K/N, slurm, slurm/N or k8s/N"))?;
             (num("K", k)?, num("N", n)?)
         };
         if n == 0 {
@@ -257,6 +268,39 @@ mod tests {
             _ => None,
         };
         assert_eq!(Shard::parse("slurm", &slurm).unwrap(), Shard { k: 3, n: 4 });
+        // --array=0-6:2: ids 0, 2, 4, 6, count 4, step 2 (Slurm's variables).
+        for (id, k) in [("0", 0), ("2", 1), ("4", 2), ("6", 3)] {
+            let stepped = |v: &str| match v {
+                "SLURM_ARRAY_TASK_ID" => Some(id.to_string()),
+                "SLURM_ARRAY_TASK_MIN" => Some("0".to_string()),
+                "SLURM_ARRAY_TASK_STEP" => Some("2".to_string()),
+                "SLURM_ARRAY_TASK_COUNT" => Some("4".to_string()),
+                _ => None,
+            };
+            assert_eq!(Shard::parse("slurm", &stepped).unwrap(), Shard { k, n: 4 });
+        }
+        // An id off the step (a list such as --array=0,3 with step 2) is refused.
+        let off = |v: &str| match v {
+            "SLURM_ARRAY_TASK_ID" => Some("3".to_string()),
+            "SLURM_ARRAY_TASK_MIN" => Some("0".to_string()),
+            "SLURM_ARRAY_TASK_STEP" => Some("2".to_string()),
+            "SLURM_ARRAY_TASK_COUNT" => Some("2".to_string()),
+            _ => None,
+        };
+        assert!(Shard::parse("slurm", &off).unwrap_err().contains("slurm/N"));
+        // Re-running shard 2 of 5 alone: `sbatch --array=2` (min 2, count 1).
+        let rerun = |v: &str| match v {
+            "SLURM_ARRAY_TASK_ID" | "SLURM_ARRAY_TASK_MIN" => Some("2".to_string()),
+            "SLURM_ARRAY_TASK_COUNT" => Some("1".to_string()),
+            _ => None,
+        };
+        assert_eq!(
+            Shard::parse("slurm/5", &rerun).unwrap(),
+            Shard { k: 2, n: 5 }
+        );
+        assert!(Shard::parse("slurm/2", &rerun)
+            .unwrap_err()
+            .contains("below N"));
         let k8s = |k: &str| (k == "JOB_COMPLETION_INDEX").then(|| "1".to_string());
         assert_eq!(Shard::parse("k8s/3", &k8s).unwrap(), Shard { k: 1, n: 3 });
         assert!(Shard { k: 0, n: 9 }.check_work(8, "runs").is_err());

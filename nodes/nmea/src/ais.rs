@@ -144,7 +144,7 @@ pub fn static_report(s: &Static, talker: &str, seq: u8, channel: char) -> [Strin
     b.push(5, 6);
     b.push(0, 2);
     b.push(u64::from(s.mmsi), 30);
-    b.push(0, 2); // AIS version: ITU-R M.1371-1
+    b.push(2, 2); // AIS version 2: ITU-R M.1371-5
     b.push(u64::from(s.imo), 30);
     b.push_text(&s.call_sign, 7);
     b.push_text(&s.name, 20);
@@ -226,10 +226,13 @@ mod tests {
             draught_m: 9.5,
             destination: "UNREP STATION".into(),
         };
+        // pyais 3.3.1 `encode_dict` of these fields with ais_version 2
+        // (M.1371-5) gives this payload (as !AIVDO; 0 gave `...Mwmn@2...`,
+        // the payload before); the checksum by Python's reduce(xor).
         let [a, b] = static_report(&s, "AI", 1, 'B');
         assert_eq!(
             a,
-            "!AIVDM,2,1,1,B,55Mwmn@2HUWtq=E3401E<q>1=E10iV1<Tl00000oBhj??5Wd0GmCTQD84m0E,0*0C\r\n"
+            "!AIVDM,2,1,1,B,55MwmnH2HUWtq=E3401E<q>1=E10iV1<Tl00000oBhj??5Wd0GmCTQD84m0E,0*04\r\n"
         );
         assert_eq!(b, "!AIVDM,2,2,1,B,2CkP0000000,2*6C\r\n");
     }

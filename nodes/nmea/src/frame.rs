@@ -117,7 +117,13 @@ pub fn parse(line: &[u8]) -> Result<Parsed<'_>, Reject> {
     }
     let mut parts = body.split(',');
     let addr = parts.next().unwrap_or("");
-    if addr.len() != 5 || !addr.bytes().all(|b| b.is_ascii_alphanumeric()) {
+    // IEC 61162-1: the address field is upper-case letters and digits; a
+    // lower-case one (`$gprmc`) is not a sentence at all.
+    if addr.len() != 5
+        || !addr
+            .bytes()
+            .all(|b| b.is_ascii_uppercase() || b.is_ascii_digit())
+    {
         return Err(Reject::Garbage);
     }
     let (talker, kind) = addr.split_at(2);
@@ -159,6 +165,17 @@ mod tests {
         assert_eq!(parse(b"$HE\xffDT*00").unwrap_err(), Reject::Binary);
         assert_eq!(parse(&[b'$'; 81]).unwrap_err(), Reject::Overlong);
         assert_eq!(parse(b"$HEHDT,090.5,T*2G").unwrap_err(), Reject::Garbage);
+        // A lower-case address, with its checksum right: not a sentence
+        // (IEC 61162-1 addresses are upper case), so garbage, not unknown.
+        let lower = frame('$', "iiror,-5.0,A,,V,B");
+        assert_eq!(parse(lower.as_bytes()).unwrap_err(), Reject::Garbage);
+        let mixed = frame('$', "IIRor,-5.0,A,,V,B");
+        assert_eq!(parse(mixed.as_bytes()).unwrap_err(), Reject::Garbage);
+        // Proprietary and digit-bearing addresses still parse.
+        assert_eq!(
+            parse(frame('$', "PGRME,1,M").as_bytes()).unwrap().kind,
+            "RME"
+        );
         let p = parse(b"$IIROR,-5.0,A,,V,B*30\r\n").unwrap();
         assert_eq!((p.talker, p.kind), ("II", "ROR"));
         assert_eq!(p.fields, vec!["-5.0", "A", "", "V", "B"]);

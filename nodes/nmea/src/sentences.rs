@@ -104,15 +104,27 @@ fn latlon(o: &OwnShip) -> String {
     )
 }
 
+/// `v` with `decimals` decimals, and no sign where it rounds to zero (a
+/// rudder at rest is `0.00`, not `-0.00`).
+fn signed(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
+        _ => s,
+    }
+}
+
 /// Encodes sentence `kind` ("RMC", ...) of the own ship; None for a kind
 /// that is not an own-ship sentence (HTD has its own encoder).
 pub fn encode(kind: &str, o: &OwnShip, t: &Talkers) -> Option<String> {
     let u = &o.utc;
     let sog = o.sog_kn.clamp(0.0, 999.9);
     let body = match kind {
-        // RMC: time, status, lat, lon, SOG kn, COG true, ddmmyy, magnetic variation (none), mode.
+        // RMC: time, status, lat, lon, SOG kn, COG true, ddmmyy, magnetic
+        // variation (none), mode, and NMEA 4.10's navigational status (S:
+        // safe; the simulator's fix has no integrity alarm).
         "RMC" => format!(
-            "{}RMC,{},A,{},{sog:.2},{},{:02}{:02}{:02},,,{}",
+            "{}RMC,{},A,{},{sog:.2},{},{:02}{:02}{:02},,,{},S",
             t.gnss,
             hhmmss(u),
             latlon(o),
@@ -153,12 +165,12 @@ pub fn encode(kind: &str, o: &OwnShip, t: &Talkers) -> Option<String> {
             t.mode()
         ),
         "ROT" => format!(
-            "{}ROT,{:.2},A",
+            "{}ROT,{},A",
             t.heading,
-            o.rot_deg_min.clamp(-9999.0, 9999.0)
+            signed(o.rot_deg_min.clamp(-9999.0, 9999.0), 2)
         ),
         // RSA: starboard (or single) rudder, status, port rudder, status.
-        "RSA" => format!("{}RSA,{:.2},A,,V", t.steering, o.rudder_iec_deg),
+        "RSA" => format!("{}RSA,{},A,,V", t.steering, signed(o.rudder_iec_deg, 2)),
         // RPM: source S (shaft), number 0 (single or centre), rpm, pitch (fixed: empty), status.
         "RPM" => format!(
             "{}RPM,S,0,{:.1},,A",
@@ -197,12 +209,19 @@ pub struct Steering {
 /// off-track status, vessel heading.
 pub fn htd(s: &Steering, talker: &str) -> String {
     let side = if s.rudder_iec_deg < 0.0 { 'L' } else { 'R' };
+    // Rudder status: V once the order is at the rudder limit (IEC 61162-1:
+    // "A = within limits, V = limit reached or exceeded").
+    let rudder_status = if s.rudder_iec_deg.abs() >= s.rudder_limit_deg {
+        'V'
+    } else {
+        'A'
+    };
     let hts = s
         .heading_to_steer_deg
         .map(|h| bearing(h, 1))
         .unwrap_or_default();
     let body = format!(
-        "{talker}HTD,V,{:.1},{side},{},N,{:.0},,,,{hts},,,T,A,A,A,{}",
+        "{talker}HTD,V,{:.1},{side},{},N,{:.0},,,,{hts},,,T,{rudder_status},A,A,{}",
         s.rudder_iec_deg.abs().min(99.9),
         s.mode,
         s.rudder_limit_deg.min(99.0),
@@ -259,7 +278,7 @@ mod tests {
             encode("RMC", &o, &t).unwrap(),
             frame(
                 '$',
-                "GPRMC,120000.00,A,3650.000000,N,07550.000000,W,12.00,90.00,150626,,,A"
+                "GPRMC,120000.00,A,3650.000000,N,07550.000000,W,12.00,90.00,150626,,,A,S"
             )
         );
         // Checksum worked out by Python's reduce(xor, body).
@@ -274,6 +293,43 @@ mod tests {
         assert!(encode("MWV", &o, &t)
             .unwrap()
             .starts_with("$WIMWV,45.0,R,18.0,N,A*"));
+    }
+
+    #[test]
+    fn a_rudder_at_rest_has_no_sign_and_htd_flags_the_rudder_limit() {
+        let mut o = ship();
+        let t = gpsd_talkers();
+        for (rudder, rot, want_rsa, want_rot) in [
+            (-0.001, -0.004, "$IIRSA,0.00,A,,V*", "$IIROT,0.00,A*"),
+            (0.0, -0.0, "$IIRSA,0.00,A,,V*", "$IIROT,0.00,A*"),
+            (-0.006, -0.006, "$IIRSA,-0.01,A,,V*", "$IIROT,-0.01,A*"),
+        ] {
+            o.rudder_iec_deg = rudder;
+            o.rot_deg_min = rot;
+            let rsa = encode("RSA", &o, &t).unwrap();
+            assert!(rsa.starts_with(want_rsa), "{rudder}: {rsa}");
+            let r = encode("ROT", &o, &t).unwrap();
+            assert!(r.starts_with(want_rot), "{rot}: {r}");
+        }
+        // HTD's rudder status (the 14th field, after the reference): A
+        // within the limit, V at it; the off-heading status stays A.
+        for (rudder, want) in [(-9.9, "A"), (10.0, "V"), (-10.0, "V"), (0.0, "A")] {
+            let h = htd(
+                &Steering {
+                    mode: 'R',
+                    rudder_iec_deg: rudder,
+                    rudder_limit_deg: 10.0,
+                    heading_to_steer_deg: None,
+                    heading_deg: 90.0,
+                },
+                "II",
+            );
+            let p = parse(h.as_bytes()).unwrap();
+            assert_eq!(p.kind, "HTD");
+            assert_eq!(p.field(12), "T", "{h}");
+            assert_eq!(p.field(13), want, "{rudder}: {h}");
+            assert_eq!(p.field(14), "A", "{h}");
+        }
     }
 
     #[test]

@@ -14,6 +14,7 @@ pub mod observe;
 pub mod record;
 pub mod runner;
 pub mod ships;
+pub mod steady;
 pub mod summary;
 
 pub use observe::{Observer, Stats};

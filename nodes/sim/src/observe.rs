@@ -29,6 +29,10 @@ pub struct Observer {
     to_control: Vec<Option<Clearance>>,
     /// Every pair (a < b) of ships that are not the control ship.
     others: Vec<(usize, usize, Clearance)>,
+    /// Each lifeguard's station distance astern on the control ship's track.
+    astern_ft: Vec<Option<f64>>,
+    /// The control ship's track (with a lifeguard), as its sensor keeps it.
+    trail: Option<unrep_msgs::geometry::Trail>,
 }
 
 impl Observer {
@@ -47,8 +51,25 @@ impl Observer {
                 .map(|(a, b)| (a, b, Clearance::new(&form(a), &source(b))))
                 .collect(),
             control,
+            astern_ft: (0..n)
+                .map(|i| crate::ships::astern_on_track_ft(s, i))
+                .collect(),
+            trail: None,
             s: s.clone(),
         }
+    }
+
+    /// Takes a step's outputs before their rows: the control ship's track
+    /// grows (for a lifeguard's station on it).
+    pub fn see(&mut self, out: &[StepOutputs]) {
+        let Some(d) = self.astern_ft.iter().flatten().copied().reduce(f64::max) else {
+            return;
+        };
+        let c = &out[self.control].plant;
+        let s = &self.s;
+        self.trail
+            .get_or_insert_with(|| crate::ships::new_trail(s, c, d))
+            .push(c.x_north_ft, c.y_east_ft);
     }
 
     /// Every pair of ships (a < b, in the run's order).
@@ -60,15 +81,32 @@ impl Observer {
     }
 
     /// Ship `i`'s row: its separation from the control ship in the frame
-    /// of the replenishment course, its clearance to the control ship.
+    /// of the replenishment course (a lifeguard's: from its station's
+    /// virtual control ship on the track astern, `Trail::guide`, after
+    /// [`Observer::see`]), its clearance to the control ship.
     pub fn row(&self, i: usize, out: &[StepOutputs]) -> Row {
         let (o, c) = (&out[i], &out[self.control].plant);
         let p = &o.plant;
         let t_s = p.time.t_s();
-        let course = self.s.course_rad(t_s);
-        let frame = ShipState {
-            heading_rad: course,
-            ..*c
+        let (frame, course) = match (self.astern_ft[i], &self.trail) {
+            (Some(d), Some(tr)) => {
+                let (north, east, course) = tr.guide(d);
+                let frame = ShipState {
+                    x_north_ft: north,
+                    y_east_ft: east,
+                    heading_rad: course,
+                    ..*c
+                };
+                (frame, course)
+            }
+            _ => {
+                let course = self.s.course_rad(t_s);
+                let frame = ShipState {
+                    heading_rad: course,
+                    ..*c
+                };
+                (frame, course)
+            }
         };
         let (long, lat) = relative_ft(p, &frame);
         let rel = unrep_controller::wrap_pi(p.heading_rad - course);
@@ -176,7 +214,9 @@ pub struct Stats {
     max_err_steady: f64,
     /// The steady window [s) and its sums.
     steady: (f64, f64, Window),
-    lifeguard: Vec<Vec<(f64, f64)>>,
+    /// A lifeguard's (time, range from its station's virtual control ship,
+    /// distance from its station on the track) every second [s, ft, ft].
+    lifeguard: Vec<Vec<(f64, f64, f64)>>,
     breaking: Vec<Option<BreakawayReport>>,
     one_s: u64,
     /// This step's clearance of each ship to the control ship (its row's):
@@ -259,6 +299,7 @@ impl Stats {
     /// on its track with its state as its plant's); true when two hulls
     /// touch (the run ends there).
     pub fn push(&mut self, k: u64, out: &[StepOutputs]) -> bool {
+        self.obs.see(out);
         self.ships(k, out);
         self.control(out);
         self.pairs(k, out)
@@ -281,7 +322,12 @@ impl Stats {
             self.to_control_ft[i] = row.clearance_ft;
             tr.push(row);
             if self.s.ships[i].role() == Role::Lifeguard && k.is_multiple_of(self.one_s) {
-                self.lifeguard[i].push((t, row.sep_long_ft.hypot(row.sep_lat_ft)));
+                let st = &self.views[i].scenario.station;
+                self.lifeguard[i].push((
+                    t,
+                    row.sep_long_ft.hypot(row.sep_lat_ft),
+                    (row.sep_long_ft - st.sep_long_ft).hypot(row.sep_lat_ft - st.sep_lat_ft),
+                ));
             }
             if let Some(k0) = self.breakaway_at[i].filter(|k0| k >= *k0) {
                 let side = self.views[i].scenario.station.sep_lat_ft.signum();
@@ -365,19 +411,18 @@ impl Stats {
                 }
                 None => (None, vec![]),
             };
-            let max_range_err_yd = (ship.role() == Role::Lifeguard).then(|| {
+            // A lifeguard's figures cover the whole run (it starts at its
+            // station; its time on station is its metrics').
+            let lifeguard = (ship.role() == Role::Lifeguard).then(|| {
                 let st = &self.views[i].scenario.station;
                 let range = st.sep_long_ft.hypot(st.sep_lat_ft);
-                let from = metrics
-                    .as_ref()
-                    .and_then(|m| m.time_to_station_s)
-                    .unwrap_or(0.0);
-                self.lifeguard[i]
-                    .iter()
-                    .filter(|(t, _)| *t >= from)
-                    .map(|(_, r)| (r - range).abs() / 3.0)
-                    .fold(0.0, f64::max)
+                let max = |f: &dyn Fn(&(f64, f64, f64)) -> f64| {
+                    self.lifeguard[i].iter().map(f).fold(0.0, f64::max)
+                };
+                (max(&|x| (x.1 - range).abs() / 3.0), max(&|x| x.2 / 3.0))
             });
+            let max_range_err_yd = lifeguard.map(|l| l.0);
+            let max_station_err_yd = lifeguard.map(|l| l.1);
             let steered_control = i == self.control && self.control_scales.is_some();
             let (from, to, w) = &self.steady;
             ships.push(ShipReport {
@@ -392,6 +437,7 @@ impl Stats {
                     .map(|m| verdict(m, &self.views[i])),
                 station: metrics,
                 max_range_err_yd,
+                max_station_err_yd,
                 max_heading_err_deg: steered_control.then_some(self.max_err),
                 max_heading_err_steady_deg: steered_control.then_some(self.max_err_steady),
                 steady: (steered_control && w.n > 0.0).then(|| Steady {

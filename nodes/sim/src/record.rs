@@ -22,10 +22,15 @@ pub struct ShipReport {
     /// A receiver against the scenario's `[criteria]`, as a two-ship run is.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub criteria: Option<Verdict>,
-    /// Lifeguard: the largest |range to the control ship - station range|
-    /// from its time to station on [yd].
+    /// Lifeguard, over the whole run: the largest |range - station range|,
+    /// the range measured from its station's virtual control ship on the
+    /// track astern (docs/group.md, "The lifeguard") [yd] ...
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_range_err_yd: Option<f64>,
+    /// ... and the largest distance from its station on the control ship's
+    /// track [yd].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_station_err_yd: Option<f64>,
     /// Control ship: the largest |heading - ordered course| [deg], over the
     /// run and outside the course changes (from a change's order until 120 s
     /// after the new course is ordered in full).

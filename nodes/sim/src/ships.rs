@@ -24,7 +24,7 @@ use unrep_controller::Controller;
 use unrep_disturbance::interaction::Interaction;
 use unrep_disturbance::DisturbanceNode;
 use unrep_msgs::flow::Msg;
-use unrep_msgs::geometry::Track;
+use unrep_msgs::geometry::{Track, Trail};
 use unrep_msgs::{
     initial_messages, Command, Disturbance, Measurement, Node, NodeError, Profile,
     ResolvedScenario, ShipState, SimTime, Snapshot, SnapshotError, StepOutputs,
@@ -282,6 +282,27 @@ pub struct ShipSensor {
     is_control: bool,
     track: Option<Track>,
     s: ResolvedScenario,
+    /// A lifeguard: its station's distance astern on the control ship's
+    /// track [ft], and that track (from its first input on).
+    astern_ft: Option<f64>,
+    trail: Option<Trail>,
+}
+
+/// How far astern on the control ship's track ship `i` keeps station [ft]:
+/// a lifeguard's station distance (docs/group.md, "The lifeguard").
+pub fn astern_on_track_ft(s: &ResolvedScenario, i: usize) -> Option<f64> {
+    (s.ships[i].role() == unrep_msgs::config::Role::Lifeguard)
+        .then(|| -s.ship_view(i).scenario.station.sep_long_ft)
+}
+
+/// The control ship's track, its first position `control`'s.
+pub fn new_trail(s: &ResolvedScenario, control: &ShipState, astern_ft: f64) -> Trail {
+    Trail::new(
+        control.x_north_ft,
+        control.y_east_ft,
+        s.scenario.supply.course_deg.to_radians(),
+        astern_ft,
+    )
 }
 
 impl BuiltIn for ShipSensor {
@@ -296,6 +317,8 @@ impl BuiltIn for ShipSensor {
             is_control: i == control,
             track: control_track(s),
             s: s.clone(),
+            astern_ft: astern_on_track_ft(s, i),
+            trail: None,
         })
     }
 }
@@ -322,26 +345,51 @@ impl Node for ShipSensor {
         time: SimTime,
         (own, control): &(ShipState, ShipState),
     ) -> Result<Measurement, NodeError> {
-        let guide = Guide {
-            north_ft: control.x_north_ft,
-            east_ft: control.y_east_ft,
-            course_rad: if self.is_control {
-                self.s.scenario.supply.course_deg.to_radians()
-            } else {
-                self.s.course_rad(own.time.t_s())
-            },
+        let guide = if let Some(d) = self.astern_ft {
+            // A lifeguard measures from its station on the track astern.
+            let s = &self.s;
+            let tr = self.trail.get_or_insert_with(|| new_trail(s, control, d));
+            tr.push(control.x_north_ft, control.y_east_ft);
+            let (north_ft, east_ft, course_rad) = tr.guide(d);
+            Guide {
+                north_ft,
+                east_ft,
+                course_rad,
+            }
+        } else {
+            Guide {
+                north_ft: control.x_north_ft,
+                east_ft: control.y_east_ft,
+                course_rad: if self.is_control {
+                    self.s.scenario.supply.course_deg.to_radians()
+                } else {
+                    self.s.course_rad(own.time.t_s())
+                },
+            }
         };
         let m = self.sensor.measure(time, own, guide);
         unrep_msgs::finite_or_fail("sensor", time, "output", m).map_err(|e| named(e, &self.ship))
     }
 }
 
+/// A sensor's snapshot: its noise generator's; a lifeguard's also the
+/// control ship's track it has seen (`{"sensor": ..., "trail": ...}`).
 impl Snapshot for ShipSensor {
     fn save(&self) -> serde_json::Value {
-        self.sensor.save()
+        match &self.trail {
+            Some(t) => serde_json::json!({"sensor": self.sensor.save(), "trail": t}),
+            None => self.sensor.save(),
+        }
     }
     fn restore(&mut self, state: &serde_json::Value) -> Result<(), SnapshotError> {
-        self.sensor.restore(state)
+        match (state.get("sensor"), state.get("trail")) {
+            (Some(rng), Some(trail)) => {
+                self.sensor.restore(rng)?;
+                self.trail = Some(unrep_msgs::restore_as("sensor", trail)?);
+                Ok(())
+            }
+            _ => self.sensor.restore(state),
+        }
     }
 }
 

@@ -158,17 +158,21 @@ fn the_shipped_group_keeps_its_pinned_hash_and_figures() {
     let r = unrep_sim::run_inproc(&s).unwrap();
     assert_eq!(
         r.state_hash,
-        "07c0c64d3892cf486b0d522e52a8ec3682f493787247be2d8aa8fac5b4d21763"
+        "b02cb43ec8d61407ab98f9e275d2bf0c4b1394c4365045d7d9f49d934a33b78a"
     );
     assert_eq!(r.steps, 18001);
     let ship = |n: &str| r.ships.iter().find(|x| x.name == n).unwrap();
     let station = |n: &str| ship(n).station.clone().unwrap();
-    assert_eq!(ship("oiler").max_heading_err_deg, Some(0.9993876931558205));
+    assert_eq!(ship("oiler").max_heading_err_deg, Some(0.9993878490653387));
     assert_eq!(station("starboard").time_to_station_s, Some(730.6));
-    assert_eq!(station("starboard").rms_lat_err_ft, 3.725118093142606);
+    assert_eq!(station("starboard").rms_lat_err_ft, 3.7247890749442485);
     assert_eq!(station("port").time_to_station_s, Some(671.45));
-    assert_eq!(station("port").rms_lat_err_ft, 3.416109316660772);
-    assert_eq!(ship("lifeguard").max_range_err_yd, Some(4.9656558810506795));
+    assert_eq!(station("port").rms_lat_err_ft, 3.415735751814744);
+    assert_eq!(ship("lifeguard").max_range_err_yd, Some(2.345575049342339));
+    assert_eq!(
+        ship("lifeguard").max_station_err_yd,
+        Some(7.432178887455307)
+    );
     let pair = |a: &str, b: &str| {
         r.pairs
             .iter()
@@ -176,10 +180,13 @@ fn the_shipped_group_keeps_its_pinned_hash_and_figures() {
             .unwrap()
             .min_clearance_ft
     };
-    assert_eq!(pair("oiler", "starboard"), 44.6967819657491);
-    // 43.6580124121005 before: the clearance now takes the relative heading
-    // wrapped into (-pi, pi], as the two-ship run always did (the port
-    // receiver's is negative), a difference in the last two digits.
-    assert_eq!(pair("oiler", "port"), 43.65801241210047);
-    assert_eq!(pair("starboard", "port"), 184.79063068333178);
+    assert_eq!(pair("oiler", "starboard"), 44.6973057370595);
+    // Re-pinned for issue 30: the lifeguard keeps station on the oiler's
+    // track astern instead of a point pivoting with the oiler (before:
+    // hash 07c0c64d..., range error 4.97 yd counted from its time to
+    // station); the receivers' figures moved in the fourth digit through
+    // the lifeguard's interaction. (Issue 29: the clearance takes the
+    // relative heading wrapped into (-pi, pi], as the two-ship run did.)
+    assert_eq!(pair("oiler", "port"), 43.6577963793709);
+    assert_eq!(pair("starboard", "port"), 184.79063068333284);
 }

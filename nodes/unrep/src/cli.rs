@@ -26,6 +26,16 @@ pub struct Cli {
 pub enum Cmd {
     /// Print the hydrodynamic derivatives of a hull (HYDROGEN.M and CSGEN.M).
     Derive(DeriveArgs),
+    /// Replenishment-course advisor: the rudder a scenario's control ship
+    /// needs to hold each course in its wind, sea and current.
+    ///
+    /// The control ship sails alone (its plant, disturbance and autopilot,
+    /// no interaction) for 300 s on each course, every --step-deg; the mean
+    /// rudder of the last 100 s against its autopilot's limit. NWP 4-01.4
+    /// chooses the replenishment course so that the ships ride easily: it
+    /// names the course that needs the least. A scenario whose control
+    /// ship is held on its track (thesis-1996) has nothing to advise.
+    Advise(AdviseArgs),
     /// Run an UNREP scenario and write summary.json, run.mcap and plots into DIR.
     ///
     /// By default every node (plant, disturbance, sensor, controller, recorder)
@@ -149,6 +159,21 @@ pub struct DeriveArgs {
     /// Model profile: thesis-1996 (the appendix as printed) or corrected.
     #[arg(long, default_value = "thesis-1996")]
     pub profile: Profile,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct AdviseArgs {
+    /// Scenario file, e.g. config/scenarios/unrep-group.toml.
+    pub scenario: PathBuf,
+    /// Model profile (default: the scenario's).
+    #[arg(long)]
+    pub profile: Option<Profile>,
+    /// Courses this far apart [deg].
+    #[arg(long, default_value_t = 15.0)]
+    pub step_deg: f64,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -408,10 +433,12 @@ pub struct CampaignArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Shard of a job array (docs/cluster.md): K/N (K from 0), `slurm`
-    /// (SLURM_ARRAY_TASK_ID of SLURM_ARRAY_TASK_COUNT) or `k8s/N` (a
-    /// Kubernetes Indexed Job's JOB_COMPLETION_INDEX). Computes every Nth
-    /// work item from the Kth and writes OUT/KIND.part-K-of-N.json.
-    #[arg(long, value_name = "K/N|slurm|k8s/N", conflicts_with = "merge")]
+    /// (the task's place in its array: `--array=1-5` or `--array=0-6:2`),
+    /// `slurm/N` (shard SLURM_ARRAY_TASK_ID of N: `--array=0-4`, and
+    /// `--array=2` re-runs shard 2 alone) or `k8s/N` (a Kubernetes Indexed
+    /// Job's JOB_COMPLETION_INDEX). Computes every Nth work item from the
+    /// Kth and writes OUT/KIND.part-K-of-N.json.
+    #[arg(long, value_name = "K/N|slurm|slurm/N|k8s/N", conflicts_with = "merge")]
     pub shard: Option<String>,
     /// Assemble the parts in OUT (the same command's shards) into the
     /// results one unsharded run writes; a missing, duplicate or foreign
@@ -485,10 +512,12 @@ pub struct SweepArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Shard of a job array (docs/cluster.md): K/N (K from 0), `slurm`
-    /// (SLURM_ARRAY_TASK_ID of SLURM_ARRAY_TASK_COUNT) or `k8s/N` (a
-    /// Kubernetes Indexed Job's JOB_COMPLETION_INDEX). Computes every Nth
-    /// work item from the Kth and writes OUT/KIND.part-K-of-N.json.
-    #[arg(long, value_name = "K/N|slurm|k8s/N", conflicts_with = "merge")]
+    /// (the task's place in its array: `--array=1-5` or `--array=0-6:2`),
+    /// `slurm/N` (shard SLURM_ARRAY_TASK_ID of N: `--array=0-4`, and
+    /// `--array=2` re-runs shard 2 alone) or `k8s/N` (a Kubernetes Indexed
+    /// Job's JOB_COMPLETION_INDEX). Computes every Nth work item from the
+    /// Kth and writes OUT/KIND.part-K-of-N.json.
+    #[arg(long, value_name = "K/N|slurm|slurm/N|k8s/N", conflicts_with = "merge")]
     pub shard: Option<String>,
     /// Assemble the parts in OUT (the same command's shards) into the
     /// results one unsharded run writes; a missing, duplicate or foreign
@@ -516,10 +545,12 @@ pub struct EnvelopeArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Shard of a job array (docs/cluster.md): K/N (K from 0), `slurm`
-    /// (SLURM_ARRAY_TASK_ID of SLURM_ARRAY_TASK_COUNT) or `k8s/N` (a
-    /// Kubernetes Indexed Job's JOB_COMPLETION_INDEX). Computes every Nth
-    /// work item from the Kth and writes OUT/KIND.part-K-of-N.json.
-    #[arg(long, value_name = "K/N|slurm|k8s/N", conflicts_with = "merge")]
+    /// (the task's place in its array: `--array=1-5` or `--array=0-6:2`),
+    /// `slurm/N` (shard SLURM_ARRAY_TASK_ID of N: `--array=0-4`, and
+    /// `--array=2` re-runs shard 2 alone) or `k8s/N` (a Kubernetes Indexed
+    /// Job's JOB_COMPLETION_INDEX). Computes every Nth work item from the
+    /// Kth and writes OUT/KIND.part-K-of-N.json.
+    #[arg(long, value_name = "K/N|slurm|slurm/N|k8s/N", conflicts_with = "merge")]
     pub shard: Option<String>,
     /// Assemble the parts in OUT (the same command's shards) into the
     /// results one unsharded run writes; a missing, duplicate or foreign

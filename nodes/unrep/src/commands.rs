@@ -16,6 +16,7 @@ pub use crate::failure::*;
 pub fn dispatch(cmd: Cmd) -> Done {
     match cmd {
         Cmd::Derive(a) => derive(a),
+        Cmd::Advise(a) => advise(a),
         Cmd::Run(a) => crate::run::run(a),
         Cmd::Resume(a) => crate::run::resume(a),
         Cmd::Node(a) => node(a),
@@ -83,6 +84,57 @@ fn derive(a: DeriveArgs) -> Done {
             "unstable: in this linear model larger rudders turn it wider"
         }
     );
+    Ok(())
+}
+
+fn advise(a: AdviseArgs) -> Done {
+    if !(a.step_deg.is_finite() && a.step_deg > 0.0 && a.step_deg <= 180.0) {
+        return Err(bad(format!(
+            "--step-deg = {}: must be above 0 and at most 180",
+            a.step_deg
+        )));
+    }
+    let s = unrep_sim::load_scenario(&a.scenario, a.profile, None)?;
+    let table = unrep_sim::steady::courses(&s, a.step_deg);
+    let Some((course, rudder)) = unrep_sim::steady::easiest(&s, &table) else {
+        return Err(bad(format!(
+            "{}: its control ship is held on its track (thesis-1996's guide): no rudder to advise on",
+            a.scenario.display()
+        )));
+    };
+    let own = s.scenario.supply.course_deg;
+    let here = unrep_sim::steady::control_rudder_deg(&s, own);
+    if a.json {
+        return print_json(&serde_json::json!({
+            "scenario": s.scenario.name,
+            "course_deg": own,
+            "rudder_deg": here.map(|h| h.0),
+            "limit_deg": here.map(|h| h.1),
+            "advised_course_deg": course,
+            "advised_rudder_deg": rudder,
+            "courses": table.iter().map(|(c, r, l)| serde_json::json!({"course_deg": c, "rudder_deg": r, "limit_deg": l})).collect::<Vec<_>>(),
+        }));
+    }
+    let w = &s.scenario.wind;
+    println!(
+        "{} ({}): ship `{}` alone, wind {} kn from {} deg, current {} kn toward {} deg",
+        s.scenario.name,
+        s.profile(),
+        s.ships[s.control_index()].name(),
+        w.speed_kn,
+        w.from_deg,
+        s.scenario.current.speed_kn,
+        s.scenario.current.toward_deg
+    );
+    println!("| course [deg] | steady rudder [deg] | of its limit |");
+    println!("|---|---|---|");
+    for (c, r, l) in &table {
+        println!("| {c:.0} | {r:+.2} | {:.0} % |", 100.0 * r.abs() / l);
+    }
+    if let Some((r, l)) = here {
+        println!("scenario's course {own} deg: {r:+.2} deg of {l:.0}");
+    }
+    println!("advised: course {course:.0} deg ({rudder:+.2} deg)");
     Ok(())
 }
 

@@ -150,8 +150,11 @@ fn ships(s: &Summary) -> String {
                 (None, false) => write!(o, ", FAIL"),
             };
         }
-        if let Some(e) = sh.max_range_err_yd {
-            let _ = write!(o, ", range held within {e:.1} yd");
+        if let (Some(e), Some(st)) = (sh.max_range_err_yd, sh.max_station_err_yd) {
+            let _ = write!(
+                o,
+                ", on the track astern: range held within {e:.1} yd, station within {st:.1} yd"
+            );
         }
         if let (Some(e), Some(st)) = (sh.max_heading_err_deg, sh.steady) {
             let _ = write!(

@@ -111,7 +111,7 @@ fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
         state_hash: rec.state_hash.clone(),
         ships: rec.ships.clone(),
         pairs: rec.pairs.clone(),
-        warnings: unrep_plant::sanity::advise(s),
+        warnings: warnings(s),
         rejected: ran.rejected,
         lockstep_wall_s: ran.lockstep_wall_s,
         wall_s,
@@ -127,4 +127,13 @@ fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
         nmea: None,
         bridges: Default::default(),
     }
+}
+
+/// What the scenario sails that a ship handler would be warned of, each
+/// with its figure and source: the load checks' ([`unrep_plant::sanity::advise`])
+/// and the control ship's steady rudder ([`unrep_sim::steady::advise`]).
+pub fn warnings(s: &ResolvedScenario) -> Vec<String> {
+    let mut w = unrep_plant::sanity::advise(s);
+    w.extend(unrep_sim::steady::advise(s));
+    w
 }

@@ -332,6 +332,9 @@ pub fn run(mut a: RunArgs) -> Done {
         return crate::fork::run(&a, &from);
     }
     let s = run_scenario(&mut a)?;
+    for w in crate::results::warnings(&s) {
+        eprintln!("unrep: warning: {w}");
+    }
     execute(a, &s, None)
 }
 

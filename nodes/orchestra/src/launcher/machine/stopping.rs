@@ -118,6 +118,20 @@ impl Machine {
                 }
                 !again
             }
+            Input::ChildExit { node, status, .. }
+                if ok && status != "exit status: 0" && self.restartable(&node, &status) =>
+            {
+                // A node killed after the last step, while the recorder
+                // still finishes the log (a recorder restarted near the
+                // end asks the nodes' history): a new process computes its
+                // steps again from its snapshot and answers those asks.
+                self.restart(now, node, status, act);
+                self.state = State::Stopping {
+                    ok,
+                    until: until.max(now + self.plan.join_timeout),
+                };
+                false
+            }
             Input::Heartbeat { node, step, .. } if node == RECORDER => {
                 // Writing still (a recorder restarted near the end catching
                 // up): it is given 5 s more, up to a minute after the stop.
