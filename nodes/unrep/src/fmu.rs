@@ -170,13 +170,17 @@ pub fn library() -> anyhow::Result<PathBuf> {
     }
     let exe = std::env::current_exe()?;
     let dir = exe.parent().unwrap_or(Path::new("."));
-    for cand in [
+    // The newer of the two: a build of a dependent package refreshes
+    // deps/ only, the one beside the binary is a `cargo build -p` of it.
+    let newest = [
         dir.join("libunrep_fmu.so"),
         dir.join("deps/libunrep_fmu.so"),
-    ] {
-        if cand.exists() {
-            return Ok(cand);
-        }
+    ]
+    .into_iter()
+    .filter_map(|c| Some((std::fs::metadata(&c).ok()?.modified().ok()?, c)))
+    .max_by_key(|(m, _)| *m);
+    if let Some((_, c)) = newest {
+        return Ok(c);
     }
     anyhow::bail!(
         "the FMU library libunrep_fmu.so is not beside {} (build it with `cargo build --release -p unrep-fmu`, or set UNREP_FMU_LIB)",

@@ -133,15 +133,7 @@ impl Machine {
                 false
             }
             Input::Heartbeat { node, step, .. } if node == RECORDER => {
-                // Writing still (a recorder restarted near the end catching
-                // up): it is given 5 s more, up to a minute after the stop.
-                if self.snapshots.recorded(step) {
-                    let cap = self.stop_msg.as_ref().map_or(now, |(_, at)| *at) + STOPPING_MAX;
-                    self.state = State::Stopping {
-                        ok,
-                        until: until.max(now + Duration::from_secs(5)).min(cap).max(until),
-                    };
-                }
+                self.recorder_writes(now, step);
                 false
             }
             Input::MemberDown { node, pid } if node == RECORDER => {
@@ -166,6 +158,22 @@ impl Machine {
         };
         if recorder_done || now >= until {
             self.reap(act);
+        }
+    }
+
+    /// The recorder's heartbeat while stopping: writing still (a recorder
+    /// restarted near the end catching up), it is given 5 s more, up to a
+    /// minute after the stop.
+    fn recorder_writes(&mut self, now: Instant, step: u64) {
+        let State::Stopping { ok, until } = self.state else {
+            return;
+        };
+        if self.snapshots.recorded(step) {
+            let cap = self.stop_msg.as_ref().map_or(now, |(_, at)| *at) + STOPPING_MAX;
+            self.state = State::Stopping {
+                ok,
+                until: until.max(now + Duration::from_secs(5)).min(cap).max(until),
+            };
         }
     }
 
