@@ -336,6 +336,59 @@ fn a_recorder_killed_at_the_end_is_restarted_to_finish_its_log() {
 }
 
 #[test]
+fn a_node_killed_after_the_last_step_while_the_log_is_finished_is_restarted() {
+    // The recorder finishes the log after the last step (a restarted one
+    // asks the nodes' history): a node killed then is started again so
+    // that it can answer; one that ends cleanly is not.
+    let mut sc = Script::with_restarts(None, 3);
+    sc.join_all();
+    sc.deliver(0, 41, &[]);
+    assert!(sc.stop().is_some_and(|s| s.ok));
+    let a = sc.send(Input::ChildExit {
+        node: "sensor".into(),
+        status: "signal: 9 (SIGKILL)".into(),
+        log_tail: String::new(),
+    });
+    assert!(
+        a.contains(&Action::Respawn {
+            node: "sensor".into(),
+            attempt: 1
+        }),
+        "{a:?}"
+    );
+    let a = sc.send(Input::MemberUp {
+        node: "sensor".into(),
+        pid: 950,
+        host: "h".into(),
+        instance: "i950".into(),
+    });
+    assert!(
+        a.iter()
+            .any(|x| matches!(x, Action::Restart { node, .. } if node == "sensor")),
+        "{a:?}"
+    );
+    let a = sc.send(Input::ChildExit {
+        node: "plant".into(),
+        status: "exit status: 0".into(),
+        log_tail: String::new(),
+    });
+    assert!(
+        !a.iter().any(|x| matches!(x, Action::Respawn { .. })),
+        "a clean end is not restarted: {a:?}"
+    );
+    // The recorder's end still ends the run.
+    let a = sc.send(Input::ChildExit {
+        node: RECORDER.into(),
+        status: "exit status: 0".into(),
+        log_tail: String::new(),
+    });
+    assert!(a.contains(&Action::Reap {
+        within: Duration::from_secs(5)
+    }));
+    assert_eq!(sc.m.state, State::Finished);
+}
+
+#[test]
 fn a_recorder_that_never_exits_is_reaped_after_10_s_or_1_5_s_after_a_failure() {
     let mut sc = Script::new(None);
     sc.join_all();
