@@ -7,7 +7,10 @@ use crate::time::SimTime;
 
 /// Earth-fixed position of the supply ship at `t_s` [ft] (north, east).
 pub fn supply_position_ft(s: &ResolvedScenario, t_s: f64) -> (f64, f64) {
-    Track::of(s).position_ft(t_s)
+    // Track::position_ft, without the rest of Track::of (the current).
+    let c = s.scenario.supply.course_deg.to_radians();
+    let d = s.scenario.supply.speed_kn * FPS_PER_KN * t_s;
+    (d * c.cos(), d * c.sin())
 }
 
 /// A ship held on its track (the thesis's supply ship, Ch. III A): from
@@ -16,6 +19,8 @@ pub fn supply_position_ft(s: &ResolvedScenario, t_s: f64) -> (f64, f64) {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Track {
     course_rad: f64,
+    /// cos and sin of the course, once (every reader of every step asks).
+    cos_sin: (f64, f64),
     /// Speed over ground [ft/s].
     speed_fps: f64,
     /// Speed through the water along the course [ft/s].
@@ -24,8 +29,10 @@ pub struct Track {
 
 impl Track {
     pub fn of(s: &ResolvedScenario) -> Track {
+        let course_rad = s.scenario.supply.course_deg.to_radians();
         Track {
-            course_rad: s.scenario.supply.course_deg.to_radians(),
+            course_rad,
+            cos_sin: (course_rad.cos(), course_rad.sin()),
             speed_fps: s.scenario.supply.speed_kn * FPS_PER_KN,
             through_water_fps: supply_speed_through_water_fps(s),
         }
@@ -33,8 +40,8 @@ impl Track {
 
     /// Earth-fixed position at `t_s` [ft] (north, east).
     pub fn position_ft(&self, t_s: f64) -> (f64, f64) {
-        let (c, d) = (self.course_rad, self.speed_fps * t_s);
-        (d * c.cos(), d * c.sin())
+        let ((c, s), d) = (self.cos_sin, self.speed_fps * t_s);
+        (d * c, d * s)
     }
 
     /// The ship's state at `time`, as a plant would report it.
@@ -55,9 +62,9 @@ impl Track {
 /// frame: (longitudinal positive ahead, lateral positive to starboard) [ft].
 pub fn separation_ft(s: &ResolvedScenario, t_s: f64, north_ft: f64, east_ft: f64) -> (f64, f64) {
     let (sn, se) = supply_position_ft(s, t_s);
-    let c = s.scenario.supply.course_deg.to_radians();
+    let (sin, cos) = s.scenario.supply.course_deg.to_radians().sin_cos();
     let (dn, de) = (north_ft - sn, east_ft - se);
-    (dn * c.cos() + de * c.sin(), -dn * c.sin() + de * c.cos())
+    (dn * cos + de * sin, -dn * sin + de * cos)
 }
 
 /// The current's velocity over ground [ft/s] (north, east).
