@@ -31,6 +31,8 @@ pub struct Observer {
     others: Vec<(usize, usize, Clearance)>,
     /// Each lifeguard's station distance astern on the control ship's track.
     astern_ft: Vec<Option<f64>>,
+    /// The farthest of them: how far astern the track is kept (None: no lifeguard).
+    trail_ft: Option<f64>,
     /// The control ship's track (with a lifeguard), as its sensor keeps it.
     trail: Option<unrep_msgs::geometry::Trail>,
 }
@@ -54,6 +56,9 @@ impl Observer {
             astern_ft: (0..n)
                 .map(|i| crate::ships::astern_on_track_ft(s, i))
                 .collect(),
+            trail_ft: (0..n)
+                .filter_map(|i| crate::ships::astern_on_track_ft(s, i))
+                .reduce(f64::max),
             trail: None,
             s: s.clone(),
         }
@@ -62,7 +67,7 @@ impl Observer {
     /// Takes a step's outputs before their rows: the control ship's track
     /// grows (for a lifeguard's station on it).
     pub fn see(&mut self, out: &[StepOutputs]) {
-        let Some(d) = self.astern_ft.iter().flatten().copied().reduce(f64::max) else {
+        let Some(d) = self.trail_ft else {
             return;
         };
         let c = &out[self.control].plant;
