@@ -345,6 +345,15 @@ const BAD: &[Case] = &[
         ],
     ),
     (
+        "a course change ordered before the one before it ends",
+        &[(
+            "[[group.course_change]]\nat_s = 600.0\ncourse_deg = 5.0\n",
+            "[[group.course_change]]\nat_s = 600.0\ncourse_deg = 5.0\n\n[[group.course_change]]\nat_s = 650.0\ncourse_deg = 10.0\n",
+        )],
+        // 5 deg at 0.1 deg/s peak: 1.875 x 5 / 0.1 = 93.75 s, so it ends at 693.75 s.
+        &["group.course_change[1].at_s", "650", "693.8 s", "NWP 4-01.4"],
+    ),
+    (
         "a receiver with the control ship's autopilot",
         &[(
             "name = \"port\"\nrole = \"receiver\"",

@@ -274,6 +274,14 @@ impl ResolvedScenario {
             .course_rad(self.scenario.supply.course_deg, t_s)
     }
 
+    /// The replenishment course ordered at `t_s` and its rates
+    /// ([`GroupPlan::course`]).
+    pub fn course(&self, t_s: f64) -> CourseOrder {
+        self.scenario
+            .group
+            .course(self.scenario.supply.course_deg, t_s)
+    }
+
     /// The replenishment speed over ground at `t_s` [ft/s].
     pub fn speed_fps(&self, t_s: f64) -> f64 {
         self.scenario

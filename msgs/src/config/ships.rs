@@ -146,6 +146,49 @@ fn half() -> f64 {
     0.5
 }
 
+/// One course change as sailed ([`GroupPlan::turns`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Turn {
+    pub at_s: f64,
+    pub from_deg: f64,
+    pub to_deg: f64,
+    pub duration_s: f64,
+}
+
+impl Turn {
+    /// When the new course is reached [s].
+    pub fn end_s(&self) -> f64 {
+        self.at_s + self.duration_s
+    }
+}
+
+/// The largest rate of a minimum-jerk turn, in steps per duration: the
+/// rate of [`min_jerk`] at its midpoint, 30/4 - 60/8 + 30/16.
+pub const MIN_JERK_PEAK: f64 = 1.875;
+
+/// The minimum-jerk profile (Flash & Hogan 1985) at `tau` in [0, 1]: the
+/// fraction done, s = 10 tau^3 - 15 tau^4 + 6 tau^5, and its first three
+/// derivatives in tau. Rate and acceleration are zero at both ends.
+pub fn min_jerk(tau: f64) -> [f64; 4] {
+    let t2 = tau * tau;
+    [
+        t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2),
+        30.0 * t2 * (1.0 - 2.0 * tau + t2),
+        60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2),
+        60.0 * (1.0 - 6.0 * tau + 6.0 * t2),
+    ]
+}
+
+/// The replenishment course ordered at an instant and its first three
+/// rates ([`GroupPlan::course`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CourseOrder {
+    pub course_rad: f64,
+    pub rate_rad_s: f64,
+    pub accel_rad_s2: f64,
+    pub jerk_rad_s3: f64,
+}
+
 /// The `[group]` table: the plan of the control ship and of a breakaway.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -154,9 +197,9 @@ pub struct GroupPlan {
     pub course_change: Vec<CourseChange>,
     #[serde(default)]
     pub speed_change: Vec<SpeedChange>,
-    /// The rate the replenishment course is changed at [deg/s]: the order
-    /// the control ship's autopilot steers and the frame every station
-    /// turns with.
+    /// The largest rate the replenishment course is changed at [deg/s]:
+    /// the order the control ship's autopilot steers and the frame every
+    /// station turns with ([`GroupPlan::course`]).
     #[serde(default = "half")]
     pub turn_rate_deg_s: f64,
     #[serde(default)]
@@ -179,23 +222,59 @@ impl GroupPlan {
         *self == GroupPlan::default()
     }
 
-    /// The replenishment course at `t_s` [rad]: `base_deg`, then each
-    /// change taken at `turn_rate_deg_s` from its time on.
-    pub fn course_rad(&self, base_deg: f64, t_s: f64) -> f64 {
-        let mut c = base_deg;
-        for ch in &self.course_change {
-            if t_s <= ch.at_s {
+    /// Each course change as sailed from `base_deg`: its start [s], the
+    /// course it starts from and the one it orders [deg], and how long it
+    /// takes [s]: a minimum-jerk turn whose largest rate is
+    /// `turn_rate_deg_s`, 1.875 x the step over the rate ([`min_jerk`]).
+    pub fn turns(&self, base_deg: f64) -> impl Iterator<Item = Turn> + '_ {
+        let mut from_deg = base_deg;
+        self.course_change.iter().map(move |ch| {
+            let t = Turn {
+                at_s: ch.at_s,
+                from_deg,
+                to_deg: ch.course_deg,
+                duration_s: MIN_JERK_PEAK * (ch.course_deg - from_deg).abs() / self.turn_rate_deg_s,
+            };
+            from_deg = ch.course_deg;
+            t
+        })
+    }
+
+    /// The replenishment course ordered at `t_s` and its rates: `base_deg`,
+    /// then each change of [`GroupPlan::turns`] from its time on. The order
+    /// is smooth to the acceleration, so a ship that follows it (and every
+    /// station, which turns with it) is never asked for a step in turn rate.
+    pub fn course(&self, base_deg: f64, t_s: f64) -> CourseOrder {
+        let mut c = [base_deg, 0.0, 0.0, 0.0];
+        for turn in self.turns(base_deg) {
+            if t_s <= turn.at_s {
                 break;
             }
-            let d = ch.course_deg - c;
-            let done = self.turn_rate_deg_s * (t_s - ch.at_s);
-            c = if done >= d.abs() {
-                ch.course_deg
+            let d = turn.to_deg - turn.from_deg;
+            c = if t_s >= turn.end_s() {
+                [turn.to_deg, 0.0, 0.0, 0.0]
             } else {
-                c + done * d.signum()
+                let s = min_jerk((t_s - turn.at_s) / turn.duration_s);
+                let per = 1.0 / turn.duration_s;
+                [
+                    turn.from_deg + d * s[0],
+                    d * s[1] * per,
+                    d * s[2] * per * per,
+                    d * s[3] * per * per * per,
+                ]
             };
         }
-        c.to_radians()
+        CourseOrder {
+            course_rad: c[0].to_radians(),
+            rate_rad_s: c[1].to_radians(),
+            accel_rad_s2: c[2].to_radians(),
+            jerk_rad_s3: c[3].to_radians(),
+        }
+    }
+
+    /// The replenishment course at `t_s` [rad] ([`GroupPlan::course`]).
+    pub fn course_rad(&self, base_deg: f64, t_s: f64) -> f64 {
+        self.course(base_deg, t_s).course_rad
     }
 
     /// The replenishment speed over ground at `t_s` [kn]: a step at each change.
@@ -220,3 +299,58 @@ pub const SHIP_CONTROLLERS: &[&str] = &[
 ];
 /// The control ship's autopilot.
 pub const AUTOPILOT: &str = "autopilot";
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan() -> GroupPlan {
+        GroupPlan {
+            course_change: vec![
+                CourseChange {
+                    at_s: 100.0,
+                    course_deg: 5.0,
+                },
+                CourseChange {
+                    at_s: 300.0,
+                    course_deg: 2.0,
+                },
+            ],
+            turn_rate_deg_s: 0.1,
+            ..Default::default()
+        }
+    }
+
+    /// The turn worked out by hand: 5 deg at a peak 0.1 deg/s takes
+    /// 1.875 x 5 / 0.1 = 93.75 s, is half done at its midpoint, turns at
+    /// 0.1 deg/s there, and its rates are the central differences of the
+    /// course (a second method).
+    #[test]
+    fn a_course_change_is_a_minimum_jerk_turn_at_the_ordered_peak_rate() {
+        let p = plan();
+        let turns: Vec<Turn> = p.turns(0.0).collect();
+        assert_eq!(turns[0].duration_s, 93.75);
+        assert_eq!((turns[1].from_deg, turns[1].to_deg), (5.0, 2.0));
+        assert!((turns[1].duration_s - 56.25).abs() < 1e-12);
+        let mid = p.course(0.0, 100.0 + 93.75 / 2.0);
+        assert!((mid.course_rad.to_degrees() - 2.5).abs() < 1e-12);
+        assert!((mid.rate_rad_s.to_degrees() - 0.1).abs() < 1e-12);
+        assert!(mid.accel_rad_s2.abs() < 1e-15);
+        for t in [100.0, 193.75, 250.0, 900.0] {
+            let c = p.course(0.0, t);
+            assert_eq!((c.rate_rad_s, c.accel_rad_s2), (0.0, 0.0), "{t} s");
+        }
+        assert_eq!(p.course_rad(0.0, 250.0), 5f64.to_radians());
+        let h = 1e-3;
+        for t in [110.0, 130.0, 160.0, 185.0, 310.0, 340.0] {
+            let (a, b) = (p.course(0.0, t - h), p.course(0.0, t + h));
+            let c = p.course(0.0, t);
+            let rate = (b.course_rad - a.course_rad) / (2.0 * h);
+            let accel = (b.rate_rad_s - a.rate_rad_s) / (2.0 * h);
+            let jerk = (b.accel_rad_s2 - a.accel_rad_s2) / (2.0 * h);
+            assert!((rate - c.rate_rad_s).abs() < 1e-9, "{t} s: rate");
+            assert!((accel - c.accel_rad_s2).abs() < 1e-9, "{t} s: accel");
+            assert!((jerk - c.jerk_rad_s3).abs() < 1e-9, "{t} s: jerk");
+        }
+    }
+}

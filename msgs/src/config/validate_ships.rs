@@ -401,7 +401,20 @@ fn validate_plan(sc: &Scenario, file: &Path) -> Result<(), ConfigError> {
         ));
     }
     let mut prev = (0.0, sc.supply.course_deg);
+    let ends: Vec<f64> = g.turns(sc.supply.course_deg).map(|t| t.end_s()).collect();
     for (i, c) in g.course_change.iter().enumerate() {
+        if i > 0 && c.at_s < ends[i - 1] {
+            return Err(fail(
+                file,
+                format!("group.course_change[{i}].at_s"),
+                c.at_s,
+                &format!(
+                    "the change before it ends at {:.1} s (at turn_rate_deg_s = {} deg/s, a turn of d deg takes 1.875 d / rate s): each step is completed before the next is ordered (NWP 4-01.4)",
+                    ends[i - 1],
+                    g.turn_rate_deg_s
+                ),
+            ));
+        }
         if !(c.at_s.is_finite() && c.at_s >= prev.0 && c.at_s <= sc.duration_s) {
             return Err(fail(
                 file,

@@ -14,8 +14,8 @@
 
 use crate::guidance::{Helm, Weather};
 use crate::{default_helm, TorqueSchedule};
-use unrep_msgs::config::GroupPlan;
 use unrep_msgs::config::FPS_PER_KN;
+use unrep_msgs::config::{CourseOrder, GroupPlan};
 use unrep_msgs::{Command, Measurement, Node, NodeError, Phase, ResolvedScenario, SimTime};
 
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
@@ -27,9 +27,8 @@ pub struct Autopilot {
     base_course_deg: f64,
     base_speed_kn: f64,
     rudder_limit_deg: f64,
-    /// Steady yaw rate per rudder angle of the linear model at the nominal
-    /// speed [1/s] (negative: positive rudder turns to port).
-    yaw_rate_per_rudder: f64,
+    /// The rudder of the ordered turn ([`TurnFeedForward`]).
+    feed: TurnFeedForward,
     dt_s: f64,
 }
 
@@ -42,6 +41,55 @@ pub fn yaw_rate_per_rudder(d: &unrep_plant::Derivatives, u_fps: f64) -> f64 {
     let (a21, a22) = (a[1][0] * u_fps / (l * l), a[1][1] * u_fps / l);
     let (b1, b2) = (b[0] * u_fps * u_fps / l, b[1] * u_fps * u_fps / (l * l));
     -(a11 * b2 - a21 * b1) / (a11 * a22 - a12 * a21)
+}
+
+/// The rudder that makes the corrected linear sway-yaw model (Eqs.
+/// 17-19 in real time, docs/model.md point 14) at `u_fps` sail an ordered
+/// turn exactly: model inversion (Fossen 2021, Sec. 15.2). The yaw equation
+/// r' = a21 v + a22 r + b2 delta gives the rudder of the ordered r and r';
+/// the sway equation v' = a11 v + a12 r + b1 delta carries the sway that
+/// rudder and turn set up. That sway is the inversion's one state: it
+/// settles (the model's zero is stable), and is zero on a straight course.
+/// The rudder servo of Eq. 16 (delta' = Kg (order - delta)) is inverted
+/// too: the order leads the rudder by delta' / Kg.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct TurnFeedForward {
+    /// [a11, a12, a21, a22, b1, b2], dimensional at `u_fps`.
+    ab: [f64; 6],
+    servo_gain_per_s: f64,
+    sway_fps: f64,
+}
+
+impl TurnFeedForward {
+    pub fn new(d: &unrep_plant::Derivatives, servo_gain_per_s: f64, u_fps: f64) -> TurnFeedForward {
+        let (a, b, l) = (&d.Apri, &d.Bpri, d.L_ft);
+        TurnFeedForward {
+            ab: [
+                a[0][0] * u_fps / l,
+                a[0][1] * u_fps,
+                a[1][0] * u_fps / (l * l),
+                a[1][1] * u_fps / l,
+                b[0] * u_fps * u_fps / l,
+                b[1] * u_fps * u_fps / (l * l),
+            ],
+            servo_gain_per_s,
+            sway_fps: 0.0,
+        }
+    }
+
+    /// The rudder order [rad] for the ordered turn now (`c`: its rate,
+    /// and that rate's first two rates); the sway then advances `dt_s`
+    /// (Euler, at the controller's period: the turn takes minutes).
+    pub fn rudder_rad(&mut self, c: &CourseOrder, dt_s: f64) -> f64 {
+        let [a11, a12, a21, a22, b1, b2] = self.ab;
+        let (r, r_dot, r_ddot) = (c.rate_rad_s, c.accel_rad_s2, c.jerk_rad_s3);
+        let v = self.sway_fps;
+        let delta = (r_dot - a21 * v - a22 * r) / b2;
+        let v_dot = a11 * v + a12 * r + b1 * delta;
+        let delta_dot = (r_ddot - a21 * v_dot - a22 * r_dot) / b2;
+        self.sway_fps += dt_s * v_dot;
+        delta + delta_dot / self.servo_gain_per_s
+    }
 }
 
 /// The rudder the autopilot may order [deg]: small rudder alongside.
@@ -66,7 +114,11 @@ impl Autopilot {
         let nominal_fps = s.hull.principal.nominal_speed_kn * FPS_PER_KN;
         let l_over_u_s = s.hull.principal.length_ft / nominal_fps;
         let dt_s = s.clock().dt_s() * sc.periods.controller as f64;
-        let yaw_rate_per_rudder = yaw_rate_per_rudder(&d, nominal_fps);
+        let feed = TurnFeedForward::new(
+            &d,
+            unrep_plant::servo_gain_per_s(&d, sc.profile),
+            nominal_fps,
+        );
         let torque = TorqueSchedule::new(&s.hull.engine, d);
         // The conning officer's K = 1e5 lbf ft per ft/s on RDS-2010, whose
         // steady torque at 14 kn is 1.791e5 lbf ft (corrected, `unrep
@@ -86,7 +138,7 @@ impl Autopilot {
                 dt_s,
             )
             .with_weather(Weather::from_scenario(s)),
-            yaw_rate_per_rudder,
+            feed,
             dt_s,
             torque,
             engine_gain_lbf_ft_per_fps: k,
@@ -104,22 +156,20 @@ impl Node for Autopilot {
     type Output = Command;
 
     /// The helm acts on the error to the ordered course and on the yaw
-    /// rate less the ordered turn's; a feed-forward rudder gives the ordered
-    /// turn rate in steady turning (the linear model's, at nominal speed):
-    /// the reference-model autopilot of Fossen (2021, Sec. 15.2).
+    /// rate less the ordered turn's; a feed-forward rudder sails the ordered
+    /// turn in the linear model at nominal speed ([`TurnFeedForward`]): the
+    /// reference-model autopilot of Fossen (2021, Sec. 15.2), on the plan's
+    /// minimum-jerk order ([`GroupPlan::course`]).
     fn step(&mut self, time: SimTime, m: &Measurement) -> Result<Command, NodeError> {
         let t = time.t_s();
-        let heading_cmd_rad = self.plan.course_rad(self.base_course_deg, t);
-        let h = 0.5 * self.dt_s;
-        let turn_rad_s = (self.plan.course_rad(self.base_course_deg, t + h)
-            - self.plan.course_rad(self.base_course_deg, (t - h).max(0.0)))
-            / (t + h - (t - h).max(0.0));
+        let order = self.plan.course(self.base_course_deg, t);
+        let (heading_cmd_rad, turn_rad_s) = (order.course_rad, order.rate_rad_s);
         let speed_cmd_kn = self.plan.speed_kn(self.base_speed_kn, t);
         let relative = Measurement {
             yaw_rate_rad_s: m.yaw_rate_rad_s - turn_rad_s,
             ..*m
         };
-        let feed_deg = (turn_rad_s / self.yaw_rate_per_rudder).to_degrees();
+        let feed_deg = self.feed.rudder_rad(&order, self.dt_s).to_degrees();
         let rudder_cmd_deg =
             (self
                 .wheel
@@ -214,10 +264,13 @@ mod tests {
     use super::*;
     use unrep_msgs::{Profile, ShipState};
 
-    /// Second method: the oiler's plant held at 2 deg of rudder and its
-    /// steady torque settles into the turn the linear formula predicts.
-    #[test]
-    fn the_feed_forward_gain_is_the_plants_steady_turn_per_rudder() {
+    /// The oiler's plant (the nonlinear model of Ch. III) at its nominal
+    /// speed and steady torque, steered by `rudder_deg(t, heading_deg)` for
+    /// `seconds`; the state every step.
+    fn sail(
+        seconds: f64,
+        mut rudder_deg: impl FnMut(f64) -> f64,
+    ) -> (Vec<ShipState>, unrep_plant::Derivatives) {
         let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../config/hulls/t-ao-187.toml");
         let (h, _) = unrep_msgs::config::load_hull(&p).unwrap();
@@ -233,26 +286,31 @@ mod tests {
                 ..Default::default()
             },
         );
-        let mut last = ShipState::default();
-        for k in 0..=(3000.0 / 0.05) as u64 {
+        let mut states = vec![];
+        for k in 0..=(seconds / 0.05) as u64 {
             let input = unrep_plant::PlantInput {
                 command: Command {
-                    rudder_cmd_deg: 2.0,
+                    rudder_cmd_deg: rudder_deg(k as f64 * 0.05),
                     torque_cmd_lbf_ft: q,
                     ..Default::default()
                 },
                 disturbance: Default::default(),
             };
-            last = plant
-                .step(
-                    SimTime {
-                        step: k,
-                        t_ns: k as i64 * 50_000_000,
-                    },
-                    &input,
-                )
-                .unwrap();
+            let time = SimTime {
+                step: k,
+                t_ns: k as i64 * 50_000_000,
+            };
+            states.push(plant.step(time, &input).unwrap());
         }
+        (states, d)
+    }
+
+    /// Second method: the oiler's plant held at 2 deg of rudder and its
+    /// steady torque settles into the turn the linear formula predicts.
+    #[test]
+    fn the_steady_turn_per_rudder_is_the_plants() {
+        let (states, d) = sail(3000.0, |_| 2.0);
+        let last = states.last().unwrap();
         let measured = last.yaw_rate_rad_s / 2f64.to_radians();
         let predicted = yaw_rate_per_rudder(&d, last.surge_fps);
         assert!(
@@ -263,5 +321,42 @@ mod tests {
             ((measured - predicted) / predicted).abs() < 0.01,
             "plant {measured} against formula {predicted} 1/s"
         );
+    }
+
+    /// The feed-forward alone, open loop, on the nonlinear plant with its
+    /// servo: a 5 deg minimum-jerk turn at a peak 0.1 deg/s (93.75 s) is
+    /// sailed to within 0.02 deg of the order all the way (0.3 deg without
+    /// the servo's inversion), and ends on the new course.
+    #[test]
+    fn the_turn_feed_forward_alone_sails_the_ordered_turn() {
+        let plan = GroupPlan {
+            course_change: vec![unrep_msgs::config::CourseChange {
+                at_s: 10.0,
+                course_deg: 5.0,
+            }],
+            turn_rate_deg_s: 0.1,
+            ..Default::default()
+        };
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/hulls/t-ao-187.toml");
+        let (h, _) = unrep_msgs::config::load_hull(&p).unwrap();
+        let d = unrep_plant::derive(&h, Profile::Corrected);
+        let mut feed = TurnFeedForward::new(
+            &d,
+            unrep_plant::servo_gain_per_s(&d, Profile::Corrected),
+            h.principal.nominal_speed_kn * FPS_PER_KN,
+        );
+        let (states, _) = sail(300.0, |t| {
+            feed.rudder_rad(&plan.course(0.0, t), 0.05).to_degrees()
+        });
+        let mut worst_deg: f64 = 0.0;
+        for st in &states {
+            let order_deg = plan.course_rad(0.0, st.time.t_s()).to_degrees();
+            worst_deg = worst_deg.max((st.heading_rad.to_degrees() - order_deg).abs());
+        }
+        let end_deg = states.last().unwrap().heading_rad.to_degrees();
+        eprintln!("worst {worst_deg} deg, end {end_deg} deg");
+        assert!(worst_deg < 0.02, "{worst_deg} deg off the order");
+        assert!((end_deg - 5.0).abs() < 0.02, "ends on {end_deg} deg");
     }
 }

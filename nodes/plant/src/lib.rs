@@ -72,6 +72,16 @@ struct Held {
     n_nd: f64,
 }
 
+/// The rudder servo's gain of Eq. 16 [1/s] in `profile`.
+pub fn servo_gain_per_s(d: &Derivatives, profile: Profile) -> f64 {
+    match profile {
+        // Point 14: the Simulink blocks integrate per second; Kg' is used as printed.
+        Profile::Thesis1996 => d.Kgpri,
+        // corrected: Kg' acts on t' = t U/L, i.e. Kg per second.
+        Profile::Corrected => d.Kg,
+    }
+}
+
 /// The receiving ship.
 #[derive(Debug, Clone)]
 pub struct Plant {
@@ -106,12 +116,7 @@ impl Plant {
         let d = derive(hull, profile);
         initial.shaft_rps = d.trim_shaft_rps(initial.surge_fps);
         let m = nalgebra::Matrix2::new(d.M[0][0], d.M[0][1], d.M[1][0], d.M[1][1]);
-        let servo_gain_per_s = match profile {
-            // Point 14: the Simulink blocks integrate per second; Kg' is used as printed.
-            Profile::Thesis1996 => d.Kgpri,
-            // corrected: Kg' acts on t' = t U/L, i.e. Kg per second.
-            Profile::Corrected => d.Kg,
-        };
+        let servo_gain_per_s = servo_gain_per_s(&d, profile);
         Plant {
             profile,
             dt_s,

@@ -47,12 +47,14 @@ impl unrep_msgs::Snapshot for Sensor {
 }
 
 /// Where the separations are measured from: the control ship's midships
-/// and the course of the frame (a group's replenishment course).
+/// and the course of the frame (a group's replenishment course) and the
+/// rate it turns at.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Guide {
     pub north_ft: f64,
     pub east_ft: f64,
     pub course_rad: f64,
+    pub course_rate_rad_s: f64,
 }
 
 impl Sensor {
@@ -60,8 +62,10 @@ impl Sensor {
     /// position plus gaussian noise). The separations are in the frame of
     /// the guide's course; the heading is reported in that frame too,
     /// plus the scenario's base course, so that a controller steering
-    /// relative to the base course steers relative to the guide's: in a
-    /// two-ship scenario the two courses are one and the heading is the gyro's.
+    /// relative to the base course steers relative to the guide's; the yaw
+    /// rate likewise, less the frame's turn rate (the rate of the heading
+    /// reported). In a two-ship scenario the two courses are one and the
+    /// heading and yaw rate are the gyro's.
     pub fn measure(&mut self, time: SimTime, ship: &ShipState, guide: Guide) -> Measurement {
         // Two draws every step (north, east), also when the variance is 0.
         let noise_n = self.noise.sample(&mut self.rng);
@@ -76,7 +80,7 @@ impl Sensor {
             sep_lat_ft: -dn * s + de * c,
             heading_rad: ship.heading_rad - (guide.course_rad - base),
             surge_fps: ship.surge_fps,
-            yaw_rate_rad_s: ship.yaw_rate_rad_s,
+            yaw_rate_rad_s: ship.yaw_rate_rad_s - guide.course_rate_rad_s,
         }
     }
 
@@ -87,6 +91,7 @@ impl Sensor {
             north_ft,
             east_ft,
             course_rad: self.scenario.scenario.supply.course_deg.to_radians(),
+            course_rate_rad_s: 0.0,
         }
     }
 }

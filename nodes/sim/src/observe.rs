@@ -291,13 +291,11 @@ impl Stats {
     /// Whether `t` is within a course change (from its order until
     /// [`SETTLE_S`] after the new course is ordered in full).
     fn in_change(&self, t: f64) -> bool {
-        let plan = &self.s.scenario.group;
-        let mut from = self.s.scenario.supply.course_deg;
-        plan.course_change.iter().any(|c| {
-            let full = c.at_s + (c.course_deg - from).abs() / plan.turn_rate_deg_s;
-            from = c.course_deg;
-            t >= c.at_s && t <= full + SETTLE_S
-        })
+        self.s
+            .scenario
+            .group
+            .turns(self.s.scenario.supply.course_deg)
+            .any(|c| t >= c.at_s && t <= c.end_s() + SETTLE_S)
     }
 
     /// Takes step `k`'s outputs (every ship's, in the run's order, a ship

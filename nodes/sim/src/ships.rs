@@ -23,6 +23,7 @@ use unrep_controller::autopilot::Breakaway;
 use unrep_controller::Controller;
 use unrep_disturbance::interaction::Interaction;
 use unrep_disturbance::DisturbanceNode;
+use unrep_msgs::config::CourseOrder;
 use unrep_msgs::flow::Msg;
 use unrep_msgs::geometry::{Track, Trail};
 use unrep_msgs::{
@@ -355,16 +356,22 @@ impl Node for ShipSensor {
                 north_ft,
                 east_ft,
                 course_rad,
+                course_rate_rad_s: 0.0,
             }
         } else {
+            let c = if self.is_control {
+                CourseOrder {
+                    course_rad: self.s.scenario.supply.course_deg.to_radians(),
+                    ..Default::default()
+                }
+            } else {
+                self.s.course(own.time.t_s())
+            };
             Guide {
                 north_ft: control.x_north_ft,
                 east_ft: control.y_east_ft,
-                course_rad: if self.is_control {
-                    self.s.scenario.supply.course_deg.to_radians()
-                } else {
-                    self.s.course_rad(own.time.t_s())
-                },
+                course_rad: c.course_rad,
+                course_rate_rad_s: c.rate_rad_s,
             }
         };
         let m = self.sensor.measure(time, own, guide);

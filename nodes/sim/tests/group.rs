@@ -371,3 +371,112 @@ fn a_breakaway_opens_to_200_ft_without_closing_in() {
     }
     assert!(rec.collision.is_none());
 }
+
+/// How a course change was sailed: the oiler's largest heading past the
+/// final course (its overshoot), each receiver's last time off station by
+/// more than 3 ft, and the run's record.
+struct Turn {
+    overshoot_deg: f64,
+    last_off_3ft_s: Vec<(String, f64)>,
+    rec: unrep_sim::RunRecord,
+}
+
+/// Runs `s` step by step, watching from `from_s` on: the oiler's heading
+/// against `final_deg` (on the side the change turned to) and each
+/// receiver's true lateral separation against its station.
+fn sail_turn(s: &ResolvedScenario, from_s: f64, final_deg: f64, turn_sign: f64) -> Turn {
+    let mut g = GroupRun::new(s).unwrap();
+    let mut obs = unrep_sim::Observer::new(s);
+    let control = s.control_index();
+    let receivers: Vec<(usize, f64)> = (0..s.ships.len())
+        .filter(|&i| s.ships[i].role() == unrep_msgs::config::Role::Receiver)
+        .map(|i| {
+            (
+                i,
+                unrep_sim::ships::member_view(s, i)
+                    .scenario
+                    .station
+                    .sep_lat_ft,
+            )
+        })
+        .collect();
+    let mut overshoot_deg = f64::NEG_INFINITY;
+    let mut last_off = vec![0.0; receivers.len()];
+    for _ in 0..=s.steps() {
+        let out = g.step().unwrap().to_vec();
+        obs.see(&out);
+        let t = out[control].plant.time.t_s();
+        if t < from_s {
+            continue;
+        }
+        let h = out[control].plant.heading_rad.to_degrees();
+        overshoot_deg = overshoot_deg.max(turn_sign * (h - final_deg));
+        for (j, &(i, station)) in receivers.iter().enumerate() {
+            if (obs.row(i, &out).sep_lat_ft - station).abs() > 3.0 {
+                last_off[j] = t;
+            }
+        }
+    }
+    Turn {
+        overshoot_deg,
+        last_off_3ft_s: receivers
+            .iter()
+            .zip(last_off)
+            .map(|(&(i, _), t)| (s.ships[i].name().to_string(), t))
+            .collect(),
+        rec: run_group(s).unwrap(),
+    }
+}
+
+/// Issue 30: a 5 deg course change sailed without ringing. The change's
+/// end is worked out here from the plan (a minimum-jerk turn whose peak
+/// rate is `turn_rate_deg_s`: 1.875 x 5 / 0.1 = 93.75 s, docs/group.md).
+#[test]
+fn a_five_degree_course_change_ends_without_overshoot_and_the_receivers_settle() {
+    let s = unrep_sim::load_scenario(
+        &root().join("config/scenarios/unrep-group.toml"),
+        None,
+        None,
+    )
+    .unwrap();
+    let end_s = 600.0 + 1.875 * 5.0 / 0.1;
+    let turn = sail_turn(&s, 600.0, 5.0, 1.0);
+    assert!(
+        turn.overshoot_deg <= 0.5,
+        "overshoot {} deg",
+        turn.overshoot_deg
+    );
+    for (name, t) in &turn.last_off_3ft_s {
+        assert!(
+            *t <= end_s + 120.0,
+            "{name}: off station by 3 ft at {t} s (the change ends at {end_s} s)"
+        );
+    }
+    assert!(turn.rec.collision.is_none());
+}
+
+/// Issue 30: two 5 deg steps, at 600 s and 700 s: every receiver's RMS
+/// lateral error (the criterion's window, the last 200 s) within 5 ft.
+#[test]
+fn two_five_degree_steps_keep_every_receiver_within_the_rms_criterion() {
+    let dir = tempfile::tempdir().unwrap();
+    let body = text("unrep-group").replace(
+        "[[group.course_change]]\nat_s = 600.0\ncourse_deg = 5.0\n",
+        "[[group.course_change]]\nat_s = 600.0\ncourse_deg = 5.0\n\n\
+         [[group.course_change]]\nat_s = 700.0\ncourse_deg = 10.0\n",
+    );
+    assert!(body.contains("course_deg = 10.0"));
+    let s = load(dir.path(), "two-steps", &body);
+    let turn = sail_turn(&s, 700.0, 10.0, 1.0);
+    assert!(turn.rec.collision.is_none());
+    for sh in &turn.rec.ships {
+        if let (unrep_msgs::config::Role::Receiver, Some(m)) = (sh.role, &sh.station) {
+            assert!(
+                m.rms_lat_err_ft <= 5.0,
+                "{}: RMS {} ft",
+                sh.name,
+                m.rms_lat_err_ft
+            );
+        }
+    }
+}

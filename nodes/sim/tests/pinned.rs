@@ -158,20 +158,23 @@ fn the_shipped_group_keeps_its_pinned_hash_and_figures() {
     let r = unrep_sim::run_inproc(&s).unwrap();
     assert_eq!(
         r.state_hash,
-        "b02cb43ec8d61407ab98f9e275d2bf0c4b1394c4365045d7d9f49d934a33b78a"
+        "7fe03f06af208ff8825919c52fde2987bb231900db282f8364511adf04b74505"
     );
     assert_eq!(r.steps, 18001);
     let ship = |n: &str| r.ships.iter().find(|x| x.name == n).unwrap();
     let station = |n: &str| ship(n).station.clone().unwrap();
-    assert_eq!(ship("oiler").max_heading_err_deg, Some(0.9993878490653387));
-    assert_eq!(station("starboard").time_to_station_s, Some(730.6));
-    assert_eq!(station("starboard").rms_lat_err_ft, 3.7247890749442485);
-    assert_eq!(station("port").time_to_station_s, Some(671.45));
-    assert_eq!(station("port").rms_lat_err_ft, 3.415735751814744);
+    assert_eq!(ship("oiler").max_heading_err_deg, Some(0.03757037091390325));
+    assert_eq!(
+        station("starboard").time_to_station_s,
+        Some(429.45000000000005)
+    );
+    assert_eq!(station("starboard").rms_lat_err_ft, 1.8411082120294895);
+    assert_eq!(station("port").time_to_station_s, Some(711.6500000000001));
+    assert_eq!(station("port").rms_lat_err_ft, 2.149538130288791);
     assert_eq!(ship("lifeguard").max_range_err_yd, Some(2.345575049342339));
     assert_eq!(
         ship("lifeguard").max_station_err_yd,
-        Some(7.432178887455307)
+        Some(5.904970842726697)
     );
     let pair = |a: &str, b: &str| {
         r.pairs
@@ -180,13 +183,18 @@ fn the_shipped_group_keeps_its_pinned_hash_and_figures() {
             .unwrap()
             .min_clearance_ft
     };
-    assert_eq!(pair("oiler", "starboard"), 44.6973057370595);
-    // Re-pinned for issue 30: the lifeguard keeps station on the oiler's
+    assert_eq!(pair("oiler", "starboard"), 47.75953333274223);
+    // Re-pinned for issue 30 (course changes without ringing): the plan's
+    // turn is a minimum-jerk order the oiler's autopilot sails by model
+    // inversion, and the receivers' yaw rate is measured in the turning
+    // frame (before: hash b02cb43e..., oiler 0.9994 deg, starboard 730.6 s
+    // and 3.72 ft, port 671.45 s and 3.42 ft, lifeguard 7.43 yd, pairs
+    // 44.70 and 43.66 ft). Before that, for issue 30's lifeguard: it keeps station on the oiler's
     // track astern instead of a point pivoting with the oiler (before:
     // hash 07c0c64d..., range error 4.97 yd counted from its time to
     // station); the receivers' figures moved in the fourth digit through
     // the lifeguard's interaction. (Issue 29: the clearance takes the
     // relative heading wrapped into (-pi, pi], as the two-ship run did.)
-    assert_eq!(pair("oiler", "port"), 43.6577963793709);
+    assert_eq!(pair("oiler", "port"), 45.533735989109424);
     assert_eq!(pair("starboard", "port"), 184.79063068333284);
 }
