@@ -44,44 +44,44 @@ pub fn yaw_rate_per_rudder(d: &unrep_plant::Derivatives, u_fps: f64) -> f64 {
 }
 
 /// The rudder that makes the corrected linear sway-yaw model (Eqs.
-/// 17-19 in real time, docs/model.md point 14) at `u_fps` sail an ordered
-/// turn exactly: model inversion (Fossen 2021, Sec. 15.2). The yaw equation
-/// r' = a21 v + a22 r + b2 delta gives the rudder of the ordered r and r';
-/// the sway equation v' = a11 v + a12 r + b1 delta carries the sway that
-/// rudder and turn set up. That sway is the inversion's one state: it
-/// settles (the model's zero is stable), and is zero on a straight course.
-/// The rudder servo of Eq. 16 (delta' = Kg (order - delta)) is inverted
-/// too: the order leads the rudder by delta' / Kg.
+/// 17-19 in real time, docs/model.md point 14) sail an ordered turn
+/// exactly, at the speed ordered: model inversion (Fossen 2021, Sec.
+/// 15.2). The yaw equation r' = a21 v + a22 r + b2 delta gives the rudder
+/// of the ordered r and r'; the sway equation v' = a11 v + a12 r + b1 delta
+/// carries the sway that rudder and turn set up. That sway is the
+/// inversion's one state: it settles (the model's zero is stable), and is
+/// zero on a straight course. The rudder servo of Eq. 16 (delta' = Kg
+/// (order - delta)) is inverted too: the order leads the rudder by
+/// delta' / Kg.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TurnFeedForward {
-    /// [a11, a12, a21, a22, b1, b2], dimensional at `u_fps`.
-    ab: [f64; 6],
+    /// A', B' of the linear model and the length they are scaled by.
+    a_nd: [[f64; 2]; 2],
+    b_nd: [f64; 2],
+    length_ft: f64,
     servo_gain_per_s: f64,
     sway_fps: f64,
 }
 
 impl TurnFeedForward {
-    pub fn new(d: &unrep_plant::Derivatives, servo_gain_per_s: f64, u_fps: f64) -> TurnFeedForward {
-        let (a, b, l) = (&d.Apri, &d.Bpri, d.L_ft);
+    pub fn new(d: &unrep_plant::Derivatives, servo_gain_per_s: f64) -> TurnFeedForward {
         TurnFeedForward {
-            ab: [
-                a[0][0] * u_fps / l,
-                a[0][1] * u_fps,
-                a[1][0] * u_fps / (l * l),
-                a[1][1] * u_fps / l,
-                b[0] * u_fps * u_fps / l,
-                b[1] * u_fps * u_fps / (l * l),
-            ],
+            a_nd: d.Apri,
+            b_nd: d.Bpri,
+            length_ft: d.L_ft,
             servo_gain_per_s,
             sway_fps: 0.0,
         }
     }
 
     /// The rudder order [rad] for the ordered turn now (`c`: its rate,
-    /// and that rate's first two rates); the sway then advances `dt_s`
-    /// (Euler, at the controller's period: the turn takes minutes).
-    pub fn rudder_rad(&mut self, c: &CourseOrder, dt_s: f64) -> f64 {
-        let [a11, a12, a21, a22, b1, b2] = self.ab;
+    /// and that rate's first two rates) at `u_fps`; the sway then advances
+    /// `dt_s` (Euler, at the controller's period: the turn takes minutes).
+    pub fn rudder_rad(&mut self, c: &CourseOrder, u_fps: f64, dt_s: f64) -> f64 {
+        let (a, b, l) = (&self.a_nd, &self.b_nd, self.length_ft);
+        let (a11, a12) = (a[0][0] * u_fps / l, a[0][1] * u_fps);
+        let (a21, a22) = (a[1][0] * u_fps / (l * l), a[1][1] * u_fps / l);
+        let (b1, b2) = (b[0] * u_fps * u_fps / l, b[1] * u_fps * u_fps / (l * l));
         let (r, r_dot, r_ddot) = (c.rate_rad_s, c.accel_rad_s2, c.jerk_rad_s3);
         let v = self.sway_fps;
         let delta = (r_dot - a21 * v - a22 * r) / b2;
@@ -114,11 +114,7 @@ impl Autopilot {
         let nominal_fps = s.hull.principal.nominal_speed_kn * FPS_PER_KN;
         let l_over_u_s = s.hull.principal.length_ft / nominal_fps;
         let dt_s = s.clock().dt_s() * sc.periods.controller as f64;
-        let feed = TurnFeedForward::new(
-            &d,
-            unrep_plant::servo_gain_per_s(&d, sc.profile),
-            nominal_fps,
-        );
+        let feed = TurnFeedForward::new(&d, unrep_plant::servo_gain_per_s(&d, sc.profile));
         let torque = TorqueSchedule::new(&s.hull.engine, d);
         // The conning officer's K = 1e5 lbf ft per ft/s on RDS-2010, whose
         // steady torque at 14 kn is 1.791e5 lbf ft (corrected, `unrep
@@ -157,19 +153,22 @@ impl Node for Autopilot {
 
     /// The helm acts on the error to the ordered course and on the yaw
     /// rate less the ordered turn's; a feed-forward rudder sails the ordered
-    /// turn in the linear model at nominal speed ([`TurnFeedForward`]): the
+    /// turn in the linear model at the ordered speed ([`TurnFeedForward`]): the
     /// reference-model autopilot of Fossen (2021, Sec. 15.2), on the plan's
     /// minimum-jerk order ([`GroupPlan::course`]).
     fn step(&mut self, time: SimTime, m: &Measurement) -> Result<Command, NodeError> {
         let t = time.t_s();
         let order = self.plan.course(self.base_course_deg, t);
-        let (heading_cmd_rad, turn_rad_s) = (order.course_rad, order.rate_rad_s);
         let speed_cmd_kn = self.plan.speed_kn(self.base_speed_kn, t);
+        let (heading_cmd_rad, turn_rad_s) = (order.course_rad, order.rate_rad_s);
         let relative = Measurement {
             yaw_rate_rad_s: m.yaw_rate_rad_s - turn_rad_s,
             ..*m
         };
-        let feed_deg = self.feed.rudder_rad(&order, self.dt_s).to_degrees();
+        let feed_deg = self
+            .feed
+            .rudder_rad(&order, speed_cmd_kn * FPS_PER_KN, self.dt_s)
+            .to_degrees();
         let rudder_cmd_deg =
             (self
                 .wheel
@@ -264,10 +263,11 @@ mod tests {
     use super::*;
     use unrep_msgs::{Profile, ShipState};
 
-    /// The oiler's plant (the nonlinear model of Ch. III) at its nominal
-    /// speed and steady torque, steered by `rudder_deg(t, heading_deg)` for
-    /// `seconds`; the state every step.
+    /// The oiler's plant (the nonlinear model of Ch. III) at `speed_kn` and
+    /// its steady torque, steered by `rudder_deg(t)` for `seconds`; the
+    /// state every step.
     fn sail(
+        speed_kn: f64,
         seconds: f64,
         mut rudder_deg: impl FnMut(f64) -> f64,
     ) -> (Vec<ShipState>, unrep_plant::Derivatives) {
@@ -275,7 +275,7 @@ mod tests {
             .join("../../config/hulls/t-ao-187.toml");
         let (h, _) = unrep_msgs::config::load_hull(&p).unwrap();
         let d = unrep_plant::derive(&h, Profile::Corrected);
-        let u = h.principal.nominal_speed_kn * FPS_PER_KN;
+        let u = speed_kn * FPS_PER_KN;
         let q = d.trim_torque_lbf_ft(d.trim_shaft_rps(u));
         let mut plant = unrep_plant::Plant::build(
             &h,
@@ -309,7 +309,7 @@ mod tests {
     /// steady torque settles into the turn the linear formula predicts.
     #[test]
     fn the_steady_turn_per_rudder_is_the_plants() {
-        let (states, d) = sail(3000.0, |_| 2.0);
+        let (states, d) = sail(14.0, 3000.0, |_| 2.0);
         let last = states.last().unwrap();
         let measured = last.yaw_rate_rad_s / 2f64.to_radians();
         let predicted = yaw_rate_per_rudder(&d, last.surge_fps);
@@ -325,8 +325,9 @@ mod tests {
 
     /// The feed-forward alone, open loop, on the nonlinear plant with its
     /// servo: a 5 deg minimum-jerk turn at a peak 0.1 deg/s (93.75 s) is
-    /// sailed to within 0.02 deg of the order all the way (0.3 deg without
-    /// the servo's inversion), and ends on the new course.
+    /// sailed to within 0.02 deg of the order all the way (0.3 deg at 14 kn
+    /// without the servo's inversion), and ends on the new course, at the
+    /// replenishment speeds of NWP 4-01.4 and the oiler's 14 kn.
     #[test]
     fn the_turn_feed_forward_alone_sails_the_ordered_turn() {
         let plan = GroupPlan {
@@ -341,22 +342,28 @@ mod tests {
             .join("../../config/hulls/t-ao-187.toml");
         let (h, _) = unrep_msgs::config::load_hull(&p).unwrap();
         let d = unrep_plant::derive(&h, Profile::Corrected);
-        let mut feed = TurnFeedForward::new(
-            &d,
-            unrep_plant::servo_gain_per_s(&d, Profile::Corrected),
-            h.principal.nominal_speed_kn * FPS_PER_KN,
-        );
-        let (states, _) = sail(300.0, |t| {
-            feed.rudder_rad(&plan.course(0.0, t), 0.05).to_degrees()
-        });
-        let mut worst_deg: f64 = 0.0;
-        for st in &states {
-            let order_deg = plan.course_rad(0.0, st.time.t_s()).to_degrees();
-            worst_deg = worst_deg.max((st.heading_rad.to_degrees() - order_deg).abs());
+        for speed_kn in [12.0, 14.0, 18.0] {
+            let mut feed =
+                TurnFeedForward::new(&d, unrep_plant::servo_gain_per_s(&d, Profile::Corrected));
+            let u_fps = speed_kn * FPS_PER_KN;
+            let (states, _) = sail(speed_kn, 300.0, |t| {
+                feed.rudder_rad(&plan.course(0.0, t), u_fps, 0.05)
+                    .to_degrees()
+            });
+            let mut worst_deg: f64 = 0.0;
+            for st in &states {
+                let order_deg = plan.course_rad(0.0, st.time.t_s()).to_degrees();
+                worst_deg = worst_deg.max((st.heading_rad.to_degrees() - order_deg).abs());
+            }
+            let end_deg = states.last().unwrap().heading_rad.to_degrees();
+            assert!(
+                worst_deg < 0.02,
+                "{speed_kn} kn: {worst_deg} deg off the order"
+            );
+            assert!(
+                (end_deg - 5.0).abs() < 0.02,
+                "{speed_kn} kn: ends on {end_deg} deg"
+            );
         }
-        let end_deg = states.last().unwrap().heading_rad.to_degrees();
-        eprintln!("worst {worst_deg} deg, end {end_deg} deg");
-        assert!(worst_deg < 0.02, "{worst_deg} deg off the order");
-        assert!((end_deg - 5.0).abs() < 0.02, "ends on {end_deg} deg");
     }
 }
