@@ -189,6 +189,15 @@ fn interrupt_resume_recover_and_a_node_started_by_hand() {
             text.starts_with("identical (") && text.contains("the log ends there"),
             "{what}: {text}"
         );
+        // It says where: the last step compared and its time (20 Hz).
+        let n: u64 = text
+            .split(" steps;")
+            .next()
+            .and_then(|h| h.rsplit(' ').next())
+            .and_then(|x| x.parse().ok())
+            .unwrap_or_else(|| panic!("{what}: {text}"));
+        let at = format!("after step {} at t = {:.2} s", n - 1, (n - 1) as f64 / 20.0);
+        assert!(text.contains(&at), "{what}: `{at}` not in {text}");
     }
 }
 

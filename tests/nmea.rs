@@ -539,19 +539,12 @@ fn a_controller_that_speaks_only_nmea_takes_station_and_a_second_client_cannot_s
     let out = dir.path().join("device");
     let port = unrep::bus::free_port().unwrap();
     let addr = format!("127.0.0.1:{port}");
+    // unrep-calm names thesis-1996; a device at the helm runs corrected
+    // unless --profile thesis-1996 is given (issue 31).
     let run = spawn_run(
         &sc,
         &out,
-        &[
-            "--profile",
-            "corrected",
-            "--nmea",
-            &addr,
-            "--controller",
-            "nmea",
-            "--realtime",
-            "10",
-        ],
+        &["--nmea", &addr, "--controller", "nmea", "--realtime", "10"],
     );
     let ctrl = Command::new(&py)
         .arg(script("nmea_controller.py"))
@@ -574,6 +567,12 @@ fn a_controller_that_speaks_only_nmea_takes_station_and_a_second_client_cannot_s
     let c = output_json(ctrl, "nmea_controller.py");
     let sent = output_json(intruder, "fuzz.py");
     let s = common::summary(&out);
+    assert_eq!(s["profile"], "corrected", "a device steers the real ship");
+    assert!(
+        common::stderr(&o).contains("a device at the helm: running the corrected profile"),
+        "{}",
+        common::stderr(&o)
+    );
     assert!(
         s["time_to_station_s"].as_f64().is_some(),
         "never on station: {}",

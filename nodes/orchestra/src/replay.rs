@@ -179,6 +179,8 @@ pub enum Verdict {
         messages: usize,
         steps: u64,
         of: u64,
+        /// The simulated time of the last step compared [s].
+        last_t_s: f64,
     },
     Diverged(Divergence),
 }
@@ -277,6 +279,7 @@ pub fn verify(path: &Path) -> anyhow::Result<Verdict> {
         messages: seen,
         steps,
         of: s.steps() + 1,
+        last_t_s: s.clock().at(steps.saturating_sub(1)).t_s(),
     })
 }
 

@@ -175,10 +175,12 @@ fn verify(a: VerifyArgs) -> Done {
             messages,
             steps,
             of,
+            last_t_s,
         } => {
             if steps < of {
                 println!(
-                    "identical ({messages} messages over {steps} steps; the log ends there, of {of}: the run stopped early)"
+                    "identical ({messages} messages over {steps} steps; the log ends there, after step {} at t = {last_t_s:.2} s, of {of}: the run stopped early)",
+                    steps.saturating_sub(1)
                 );
             } else {
                 println!("identical ({messages} messages over {steps} steps)");

@@ -135,5 +135,63 @@ fn summary(s: &ResolvedScenario, ran: &Ran, wall_s: f64) -> Summary {
 pub fn warnings(s: &ResolvedScenario) -> Vec<String> {
     let mut w = unrep_plant::sanity::advise(s);
     w.extend(unrep_sim::steady::advise(s));
+    w.extend(device_on_thesis(s));
     w
+}
+
+/// Each ship steered by a device (controller `nmea`) in thesis-1996, with
+/// why that misleads: the thesis's servo takes Kg' per second (model
+/// decision 14), so the rudder moves at Kg' x the servo's error limit, far
+/// past the hull's steering gear, where corrected moves it at Kg x that.
+pub fn device_on_thesis(s: &ResolvedScenario) -> Vec<String> {
+    if s.scenario.profile != unrep_msgs::Profile::Thesis1996 {
+        return vec![];
+    }
+    s.ships
+        .iter()
+        .filter(|x| x.controller == "nmea")
+        .map(|x| {
+            let h = x.plant_hull();
+            let thesis = unrep_plant::derive(h, unrep_msgs::Profile::Thesis1996);
+            let real = unrep_plant::derive(h, unrep_msgs::Profile::Corrected);
+            format!(
+                "ship `{}` is steered by a device (controller nmea) on thesis-1996: its rudder moves at up to {:.1} deg/s (Kg' = {:.3} per second, model decision 14), where the ship's gear moves it at {:.1} deg/s (corrected), and it turns that much faster; an autopilot tuned on this run would be thrown off on a real ship. Run the corrected profile (the default with a device at the helm)",
+                x.name(),
+                thesis.Kgpri * h.rudder.max_error_deg,
+                thesis.Kgpri,
+                real.Kg * h.rudder.max_error_deg,
+            )
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario(profile: unrep_msgs::Profile) -> ResolvedScenario {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/scenarios/unrep-30s.toml");
+        unrep_sim::load_scenario(&p, Some(profile), None).unwrap()
+    }
+
+    /// The figures worked out by hand from RDS-2010's file: Kg = 2 deg/s
+    /// over the 7 deg servo error limit = 0.2857 per second; Kg' = Kg L/U
+    /// = 0.2857 x 409.315 / (14 x 1.6878) = 4.949 per second, taken per
+    /// second by thesis-1996: 4.949 x 7 = 34.6 deg/s.
+    #[test]
+    fn a_device_on_thesis_1996_is_warned_with_the_rudder_rate_it_gets() {
+        let s = scenario(unrep_msgs::Profile::Thesis1996);
+        assert!(device_on_thesis(&s).is_empty(), "no device, no warning");
+        let receiver = (0..s.ships.len()).find(|&i| i != s.control_index()).unwrap();
+        let d = s.with_ship_controller(receiver, "nmea");
+        let w = device_on_thesis(&d);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(w[0].contains("up to 34.6 deg/s"), "{}", w[0]);
+        assert!(w[0].contains("at 2.0 deg/s (corrected)"), "{}", w[0]);
+        assert!(warnings(&d).contains(&w[0]));
+        let c = scenario(unrep_msgs::Profile::Corrected);
+        let c = c.with_ship_controller(receiver, "nmea");
+        assert!(device_on_thesis(&c).is_empty(), "corrected is not warned");
+    }
 }

@@ -141,6 +141,15 @@ fn run_scenario(a: &mut RunArgs) -> Result<ResolvedScenario, Failure> {
     let file = a.scenario.clone().expect("clap: a scenario without --from");
     let mut s = unrep_sim::load_scenario(&file, a.profile, a.seed)?;
     controller_flags(a, &mut s)?;
+    if a.profile.is_none() && !crate::results::device_on_thesis(&s).is_empty() {
+        // A device at the helm steers the ship in real time: corrected,
+        // unless the user names thesis-1996 (then the run is warned).
+        eprintln!(
+            "a device at the helm: running the corrected profile (the scenario names thesis-1996, whose rudder and yaw are not those of the real ship; --profile thesis-1996 keeps it, with a warning)"
+        );
+        s = unrep_sim::load_scenario(&file, Some(unrep_msgs::Profile::Corrected), a.seed)?;
+        controller_flags(a, &mut s)?;
+    }
     nmea_flags(a, &mut s)?;
     check_run_flags(a, &s)?;
     fmu_nodes(a, &s)?;
