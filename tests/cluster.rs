@@ -359,6 +359,24 @@ fn shard_edge_cases_are_bad_input_and_write_nothing() {
         read(&out.join("campaign.json")),
         read(&whole.join("campaign.json"))
     );
+    // A figure of a part edited by hand, the file still well-formed JSON
+    // (issue 31: it was merged with exit 0): refused, naming the file.
+    let part = out.join("campaign.part-1-of-2.json");
+    let mut v: serde_json::Value = serde_json::from_str(&read(&part)).unwrap();
+    let run = &mut v["items"][0][1];
+    let rms = run["rms_lat_err_ft"].as_f64().expect("a run's RMS");
+    run["rms_lat_err_ft"] = serde_json::json!(rms * 0.5);
+    std::fs::write(&part, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    std::fs::remove_file(out.join("campaign.json")).unwrap();
+    let o = camp(&out, "1-4", &["--merge"]);
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
+    assert!(
+        common::stderr(&o)
+            .contains("campaign.part-1-of-2.json: its items do not match their checksum"),
+        "{}",
+        common::stderr(&o)
+    );
+    assert!(!out.join("campaign.json").exists(), "nothing written");
     // An envelope's directions split and merge the same way.
     let env = |out: &Path, extra: &[&str]| {
         let mut a = vec![

@@ -8,8 +8,8 @@ use serde::{de::DeserializeOwned, Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
-/// Format of a part file.
-pub const PART_VERSION: u32 = 1;
+/// Format of a part file (2: with the build and the items' checksum).
+pub const PART_VERSION: u32 = 2;
 
 /// Shard `k` of `n` (0-based).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -102,9 +102,63 @@ pub struct Part<T> {
     /// SHA-256 of the work's inputs (resolved scenario, options): parts of
     /// other work are refused.
     pub fingerprint: String,
+    /// The build of unrep that computed it ([`this_build`]): parts of
+    /// another build, whose models may differ, are refused.
+    pub build: String,
     pub shard: usize,
     pub of: usize,
+    /// SHA-256 of the items' JSON ([`items_sha256`]): a part whose items
+    /// were edited after it was written is refused.
+    pub items_sha256: String,
     pub items: Vec<(usize, T)>,
+}
+
+impl<T: Serialize> Part<T> {
+    /// Shard `sh`'s part of the work `fingerprint` names, by this build.
+    pub fn new(kind: &str, fingerprint: &str, sh: Shard, items: Vec<(usize, T)>) -> Part<T> {
+        let value = serde_json::to_value(&items).expect("items serialise");
+        Part {
+            unrep_part: PART_VERSION,
+            kind: kind.to_string(),
+            fingerprint: fingerprint.to_string(),
+            build: this_build().to_string(),
+            shard: sh.k,
+            of: sh.n,
+            items_sha256: items_sha256(&value),
+            items,
+        }
+    }
+}
+
+/// SHA-256 of `items` as JSON (serde_json's canonical writing of a
+/// value: a figure edited to another number changes it, a reformatted
+/// file does not).
+pub fn items_sha256(items: &serde_json::Value) -> String {
+    hex(&Sha256::digest(
+        serde_json::to_vec(items).expect("a JSON value"),
+    ))
+}
+
+fn hex(d: &[u8]) -> String {
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// What identifies this build of unrep: its version and the SHA-256 of
+/// the running executable (every shard of one work runs one binary: the
+/// one on a cluster's shared file system, or one image's).
+pub fn this_build() -> &'static str {
+    static BUILD: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    BUILD.get_or_init(|| {
+        let exe = std::env::current_exe()
+            .and_then(std::fs::read)
+            .map(|b| hex(&Sha256::digest(b)))
+            .unwrap_or_else(|e| format!("(unreadable: {e})"));
+        format!(
+            "unrep {} {}",
+            env!("CARGO_PKG_VERSION"),
+            &exe[..exe.len().min(16)]
+        )
+    })
 }
 
 /// An `f64` that JSON carries as `null` when it is NaN (serde_json writes
@@ -116,11 +170,9 @@ pub fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Erro
 
 /// SHA-256 of the JSON of `inputs`.
 pub fn fingerprint(inputs: &impl Serialize) -> String {
-    let json = serde_json::to_vec(inputs).expect("inputs serialise");
-    Sha256::digest(json)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
+    hex(&Sha256::digest(
+        serde_json::to_vec(inputs).expect("inputs serialise"),
+    ))
 }
 
 /// The file name of shard `s`'s part of `kind`.
@@ -151,16 +203,28 @@ fn part_files(dir: &Path, kind: &str) -> Result<Vec<PathBuf>, String> {
     Ok(files)
 }
 
-/// Part file `f`, refused unless it is of `kind` and of the work `fingerprint` names.
+/// Part file `f`, refused unless it is of `kind`, of the work `fingerprint`
+/// names, of `build`, and its items are those it was written with.
 fn read_part<T: DeserializeOwned>(
     f: &Path,
     kind: &str,
     fingerprint: &str,
+    build: &str,
 ) -> Result<Part<T>, String> {
     let text = std::fs::read_to_string(f).map_err(|e| format!("{}: {e}", f.display()))?;
-    let p: Part<T> = serde_json::from_str(&text)
+    let value: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| format!("{}: not a part of a {kind}: {e}", f.display()))?;
-    if p.kind != kind || p.unrep_part != PART_VERSION {
+    if value["unrep_part"] != PART_VERSION {
+        return Err(format!(
+            "{}: part format {} (this build writes and reads {PART_VERSION}): run its shard again",
+            f.display(),
+            value["unrep_part"]
+        ));
+    }
+    let sum = items_sha256(&value["items"]);
+    let p: Part<T> = serde_json::from_value(value)
+        .map_err(|e| format!("{}: not a part of a {kind}: {e}", f.display()))?;
+    if p.kind != kind {
         return Err(format!(
             "{}: a part of a {}, not of this {kind}",
             f.display(),
@@ -173,16 +237,32 @@ fn read_part<T: DeserializeOwned>(
             f.display()
         ));
     }
+    if p.build != build {
+        return Err(format!(
+            "{}: computed by {}, not by this build ({build}): run every shard and the merge with one unrep",
+            f.display(),
+            p.build
+        ));
+    }
+    if sum != p.items_sha256 {
+        return Err(format!(
+            "{}: its items do not match their checksum (items_sha256 {}, the items hash to {sum}): edited after it was written; run its shard again",
+            f.display(),
+            p.items_sha256
+        ));
+    }
     Ok(p)
 }
 
 /// Every item of the work from the part files of `kind` in `dir`, in order:
-/// an error names a missing shard, a file that duplicates another's shard,
-/// or a file of other work.
+/// an error names a missing shard, a file that duplicates another's shard
+/// or holds an item twice, a file of other work or of another build, or
+/// one edited after it was written.
 pub fn merge<T: DeserializeOwned>(
     dir: &Path,
     kind: &str,
     fingerprint: &str,
+    build: &str,
     items: usize,
 ) -> Result<Vec<T>, String> {
     let files = part_files(dir, kind)?;
@@ -190,7 +270,7 @@ pub fn merge<T: DeserializeOwned>(
     let mut seen: Vec<Option<PathBuf>> = vec![];
     let mut out: Vec<Option<T>> = (0..items).map(|_| None).collect();
     for f in files {
-        let p: Part<T> = read_part(&f, kind, fingerprint)?;
+        let p: Part<T> = read_part(&f, kind, fingerprint, build)?;
         match &n_of {
             None => {
                 n_of = Some((p.of, f.clone()));
@@ -231,7 +311,9 @@ pub fn merge<T: DeserializeOwned>(
                     p.shard
                 ));
             }
-            out[i] = Some(item);
+            if out[i].replace(item).is_some() {
+                return Err(format!("{}: item {i} is in it twice", f.display()));
+            }
         }
     }
     let missing: Vec<usize> = (0..seen.len()).filter(|k| seen[*k].is_none()).collect();
@@ -312,33 +394,73 @@ mod tests {
         let write = |name: &str, p: &Part<u64>| {
             std::fs::write(dir.path().join(name), serde_json::to_string(p).unwrap()).unwrap()
         };
-        let part = |k: usize, fp: &str| Part::<u64> {
-            unrep_part: PART_VERSION,
-            kind: "campaign".into(),
-            fingerprint: fp.into(),
-            shard: k,
-            of: 3,
-            items: (0..7)
-                .filter(|i| i % 3 == k)
-                .map(|i| (i, 10 * i as u64))
-                .collect(),
+        let part = |k: usize, fp: &str| {
+            Part::<u64>::new(
+                "campaign",
+                fp,
+                Shard { k, n: 3 },
+                (0..7)
+                    .filter(|i| i % 3 == k)
+                    .map(|i| (i, 10 * i as u64))
+                    .collect(),
+            )
         };
+        let b = this_build();
         write("campaign.part-0-of-3.json", &part(0, "f"));
         write("campaign.part-2-of-3.json", &part(2, "f"));
-        let e = merge::<u64>(dir.path(), "campaign", "f", 7).unwrap_err();
+        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap_err();
         assert!(e.contains("shards [1] of 3 are missing"), "{e}");
         write("campaign.part-1-of-3.json", &part(1, "f"));
-        let all = merge::<u64>(dir.path(), "campaign", "f", 7).unwrap();
+        let all = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap();
         assert_eq!(all, vec![0, 10, 20, 30, 40, 50, 60]);
         write("campaign.part-1-of-3.copy.json", &part(1, "f"));
-        let e = merge::<u64>(dir.path(), "campaign", "f", 7).unwrap_err();
+        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap_err();
         assert!(e.contains("are both shard 1 of 3"), "{e}");
         std::fs::remove_file(dir.path().join("campaign.part-1-of-3.copy.json")).unwrap();
         write("campaign.part-1-of-3.json", &part(1, "other"));
-        let e = merge::<u64>(dir.path(), "campaign", "f", 7).unwrap_err();
+        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap_err();
         assert!(
             e.contains("campaign.part-1-of-3.json: a part of other work"),
             "{e}"
+        );
+        // A figure edited by hand (item 4's 40 made 41), the file still
+        // well-formed: refused, naming the file and the checksum.
+        let text = serde_json::to_string(&part(1, "f")).unwrap();
+        let edited = text.replace("[4,40]", "[4,41]");
+        assert_ne!(text, edited);
+        std::fs::write(dir.path().join("campaign.part-1-of-3.json"), edited).unwrap();
+        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap_err();
+        assert!(
+            e.contains("campaign.part-1-of-3.json: its items do not match their checksum"),
+            "{e}"
+        );
+        // An item twice, with its checksum made to match: refused too.
+        let mut twice = part(1, "f");
+        twice.items.push((4, 99));
+        let v = serde_json::to_value(&twice.items).unwrap();
+        twice.items_sha256 = items_sha256(&v);
+        write("campaign.part-1-of-3.json", &twice);
+        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap_err();
+        assert!(e.contains("item 4 is in it twice"), "{e}");
+        // A part of another build.
+        write(
+            "campaign.part-1-of-3.json",
+            &Part {
+                build: "unrep 0.0.1 0123".into(),
+                ..part(1, "f")
+            },
+        );
+        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap_err();
+        assert!(
+            e.contains("computed by unrep 0.0.1 0123, not by this build"),
+            "{e}"
+        );
+        write("campaign.part-1-of-3.json", &part(1, "f"));
+        assert_eq!(
+            merge::<u64>(dir.path(), "campaign", "f", b, 7)
+                .unwrap()
+                .len(),
+            7
         );
     }
 }

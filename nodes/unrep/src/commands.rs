@@ -458,22 +458,26 @@ impl Work<'_> {
     ) -> Result<Option<Vec<T>>, Failure> {
         match &self.mode {
             Mode::All => Ok(Some(compute(&(0..self.items).collect::<Vec<_>>())?)),
-            Mode::Merge => crate::shard::merge(self.out, self.kind, &self.fingerprint, self.items)
-                .map(Some)
-                .map_err(bad),
+            Mode::Merge => crate::shard::merge(
+                self.out,
+                self.kind,
+                &self.fingerprint,
+                crate::shard::this_build(),
+                self.items,
+            )
+            .map(Some)
+            .map_err(bad),
             Mode::Shard(sh) => {
                 sh.check_work(self.items, self.what)
                     .map_err(|e| bad(format!("--shard: {e}")))?;
                 let which: Vec<usize> = (0..self.items).filter(|i| sh.owns(*i)).collect();
                 let results = compute(&which)?;
-                let part = crate::shard::Part {
-                    unrep_part: crate::shard::PART_VERSION,
-                    kind: self.kind.to_string(),
-                    fingerprint: self.fingerprint.clone(),
-                    shard: sh.k,
-                    of: sh.n,
-                    items: which.into_iter().zip(results).collect(),
-                };
+                let part = crate::shard::Part::new(
+                    self.kind,
+                    &self.fingerprint,
+                    *sh,
+                    which.into_iter().zip(results).collect(),
+                );
                 let name = crate::shard::part_name(self.kind, *sh);
                 let staged = Staged::new(self.out)
                     .with_context(|| format!("creating {}", self.out.display()))?;

@@ -183,7 +183,9 @@ mod tests {
     fn a_device_on_thesis_1996_is_warned_with_the_rudder_rate_it_gets() {
         let s = scenario(unrep_msgs::Profile::Thesis1996);
         assert!(device_on_thesis(&s).is_empty(), "no device, no warning");
-        let receiver = (0..s.ships.len()).find(|&i| i != s.control_index()).unwrap();
+        let receiver = (0..s.ships.len())
+            .find(|&i| i != s.control_index())
+            .unwrap();
         let d = s.with_ship_controller(receiver, "nmea");
         let w = device_on_thesis(&d);
         assert_eq!(w.len(), 1, "{w:?}");
