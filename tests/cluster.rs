@@ -350,8 +350,32 @@ fn shard_edge_cases_are_bad_input_and_write_nothing() {
         "{}",
         common::stderr(&o)
     );
+    // A merge started beside its shards waits for the missing part
+    // (--merge-wait-s, as a Kubernetes Job does), then merges.
+    let waiting = std::process::Command::new(env!("CARGO_BIN_EXE_unrep"))
+        .args([
+            "campaign",
+            s30.to_str().unwrap(),
+            "--controllers",
+            "conning-officer",
+            "--seeds",
+            "1-4",
+            "--out",
+            out.to_str().unwrap(),
+            "--merge",
+            "--merge-wait-s",
+            "300",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    assert!(!out.join("campaign.json").exists(), "it waits");
     // The right part: the merge is the unsharded campaign.
     assert!(camp(&out, "1-4", &["--shard", "1/2"]).status.success());
+    let o = waiting.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
     assert!(camp(&out, "1-4", &["--merge"]).status.success());
     let whole = dir.path().join("whole");
     assert!(camp(&whole, "1-4", &[]).status.success());
@@ -377,6 +401,14 @@ fn shard_edge_cases_are_bad_input_and_write_nothing() {
         common::stderr(&o)
     );
     assert!(!out.join("campaign.json").exists(), "nothing written");
+    // Waiting does not mend an edited part: refused at once.
+    let t0 = std::time::Instant::now();
+    let o = camp(&out, "1-4", &["--merge", "--merge-wait-s", "300"]);
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
+    assert!(
+        t0.elapsed() < std::time::Duration::from_secs(100),
+        "no wait"
+    );
     // An envelope's directions split and merge the same way.
     let env = |out: &Path, extra: &[&str]| {
         let mut a = vec![
@@ -408,5 +440,156 @@ fn shard_edge_cases_are_bad_input_and_write_nothing() {
     assert_eq!(
         read(&e1.join("envelope.json")),
         read(&e2.join("envelope.json"))
+    );
+}
+
+/// `kubectl kustomize deploy/k8s` (kubectl's built-in kustomize).
+fn render_k8s(dir: &Path) -> std::path::PathBuf {
+    let o = Command::new("kubectl")
+        .args(["kustomize"])
+        .arg(common::root().join("deploy/k8s"))
+        .output()
+        .expect("kubectl (its kustomize renders deploy/k8s)");
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let p = dir.join("k8s.yaml");
+    std::fs::write(&p, &o.stdout).unwrap();
+    p
+}
+
+/// tests/k8s/check.py on `rendered`: its problems and the Jobs' specs.
+fn check_k8s(py: &Path, rendered: &Path) -> serde_json::Value {
+    let o = Command::new(py)
+        .arg(common::root().join("tests/k8s/check.py"))
+        .arg(rendered)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+/// Issue 31: the Kubernetes files as shipped. kubectl's kustomize renders
+/// them; kubernetes-validate (strict: unknown fields are errors) checks
+/// them against the API schemas of 1.33 (backoffLimitPerIndex is GA there)
+/// and 1.37; tests/k8s/check.py against the restricted Pod Security
+/// Standard, a claim for every volume, resources for every container.
+/// The image is the one docker/image.sh builds, N is written once. Then
+/// the two Jobs' commands run as the cluster would run them, merge and
+/// shards started at once (JOB_COMPLETION_INDEX 0-9), and the merge waits
+/// for the parts and writes the unsharded campaign, byte for byte.
+#[test]
+fn the_kubernetes_files_validate_and_their_jobs_run_in_order_as_shipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let py = common::python_with(&["kubernetes-validate==1.37.0"]);
+    let rendered = render_k8s(dir.path());
+    let validate = py.with_file_name("kubernetes-validate");
+    for version in ["1.33.0", "1.37.0"] {
+        let o = Command::new(&validate)
+            .args(["--strict", "-k", version])
+            .arg(&rendered)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{version}: {}{}",
+            common::stdout(&o),
+            common::stderr(&o)
+        );
+    }
+    let v = check_k8s(&py, &rendered);
+    assert_eq!(v["problems"], serde_json::json!([]), "{v}");
+    // The checks can fail: a container allowed to escalate, and a claim
+    // that is defined nowhere.
+    let bad = dir.path().join("bad.yaml");
+    let text = std::fs::read_to_string(&rendered).unwrap();
+    std::fs::write(
+        &bad,
+        text.replacen(
+            "allowPrivilegeEscalation: false",
+            "allowPrivilegeEscalation: true",
+            1,
+        )
+        .replace("claimName: unrep-results", "claimName: elsewhere"),
+    )
+    .unwrap();
+    let b = check_k8s(&py, &bad);
+    let problems = b["problems"].to_string();
+    assert!(problems.contains("allowPrivilegeEscalation"), "{b}");
+    assert!(problems.contains("claim elsewhere"), "{b}");
+    // The image docker/image.sh tags by default (unrep:dev; podman names a
+    // local image localhost/...).
+    let image_sh = std::fs::read_to_string(common::root().join("docker/image.sh")).unwrap();
+    assert!(
+        image_sh.contains("tag=${2:-unrep:dev}"),
+        "docker/image.sh's default tag"
+    );
+    let jobs = &v["jobs"];
+    let (shards, merge) = (&jobs["unrep-campaign"], &jobs["unrep-campaign-merge"]);
+    for j in [shards, merge] {
+        assert_eq!(j["image"], "localhost/unrep:dev", "{j}");
+    }
+    let spec = &shards["spec"];
+    assert_eq!(spec["completionMode"], "Indexed");
+    assert!(spec["backoffLimitPerIndex"].as_u64().is_some(), "{spec}");
+    assert!(spec.get("backoffLimit").is_none(), "per index, not per Job");
+    let n = spec["completions"].as_u64().unwrap();
+    let args = |j: &serde_json::Value| -> Vec<String> {
+        j["args"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| {
+                a.as_str()
+                    .unwrap()
+                    .replace("/results", dir.path().to_str().unwrap())
+            })
+            .collect()
+    };
+    let (shard_args, merge_args) = (args(shards), args(merge));
+    let at = shard_args.iter().position(|a| a == "--shard").unwrap();
+    assert_eq!(
+        shard_args[at + 1],
+        format!("k8s/{n}"),
+        "N once: {shard_args:?}"
+    );
+    // Their work is one: the same command but for --shard / --merge.
+    assert_eq!(shard_args[..at], merge_args[..at]);
+    assert!(merge_args.contains(&"--merge-wait-s".to_string()));
+    // Both Jobs at once, as `kubectl apply -k` starts them (from the
+    // image's WORKDIR, /opt/unrep, which holds config/).
+    let unrep = |a: &[String]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_unrep"));
+        c.args(a).current_dir(common::root());
+        c
+    };
+    let mut waiting = common::KillOnDrop(
+        unrep(&merge_args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let out = dir.path().join("campaign");
+    std::thread::sleep(Duration::from_secs(1));
+    for k in 0..n {
+        let o = unrep(&shard_args)
+            .env("JOB_COMPLETION_INDEX", k.to_string())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "shard {k}: {}", common::stderr(&o));
+        assert!(out.join(format!("campaign.part-{k}-of-{n}.json")).exists());
+    }
+    let status = waiting.0.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut waiting.0.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "merge: {err}");
+    // The unsharded campaign, byte for byte.
+    let whole = dir.path().join("whole");
+    let mut whole_args = merge_args[..at].to_vec();
+    whole_args[at - 1] = whole.to_str().unwrap().to_string();
+    let o = unrep(&whole_args).output().unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    assert_eq!(
+        read(&out.join("campaign.json")),
+        read(&whole.join("campaign.json"))
     );
 }

@@ -180,11 +180,28 @@ pub fn part_name(kind: &str, s: Shard) -> String {
     format!("{kind}.part-{}-of-{}.json", s.k, s.n)
 }
 
+/// Why a merge did not assemble its parts.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MergeError {
+    /// Parts are missing (none yet, or some shards'): they may still come.
+    #[error("{0}")]
+    NotYet(String),
+    /// A part is refused: waiting will not mend it.
+    #[error("{0}")]
+    Refused(String),
+}
+
+impl From<String> for MergeError {
+    fn from(e: String) -> MergeError {
+        MergeError::Refused(e)
+    }
+}
+
 /// The part files of `kind` in `dir`, sorted.
-fn part_files(dir: &Path, kind: &str) -> Result<Vec<PathBuf>, String> {
+fn part_files(dir: &Path, kind: &str) -> Result<Vec<PathBuf>, MergeError> {
     let prefix = format!("{kind}.part-");
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .map_err(|e| MergeError::NotYet(format!("{}: {e}", dir.display())))?
         .filter_map(Result::ok)
         .map(|e| e.path())
         .filter(|p| {
@@ -195,10 +212,10 @@ fn part_files(dir: &Path, kind: &str) -> Result<Vec<PathBuf>, String> {
         .collect();
     files.sort();
     if files.is_empty() {
-        return Err(format!(
+        return Err(MergeError::NotYet(format!(
             "{}: no {kind}.part-K-of-N.json files",
             dir.display()
-        ));
+        )));
     }
     Ok(files)
 }
@@ -264,30 +281,30 @@ pub fn merge<T: DeserializeOwned>(
     fingerprint: &str,
     build: &str,
     items: usize,
-) -> Result<Vec<T>, String> {
+) -> Result<Vec<T>, MergeError> {
     let files = part_files(dir, kind)?;
     let mut n_of: Option<(usize, PathBuf)> = None;
     let mut seen: Vec<Option<PathBuf>> = vec![];
     let mut out: Vec<Option<T>> = (0..items).map(|_| None).collect();
     for f in files {
-        let p: Part<T> = read_part(&f, kind, fingerprint, build)?;
+        let p: Part<T> = read_part(&f, kind, fingerprint, build).map_err(MergeError::Refused)?;
         match &n_of {
             None => {
                 n_of = Some((p.of, f.clone()));
                 seen = vec![None; p.of];
             }
             Some((n, g)) if *n != p.of => {
-                return Err(format!(
+                return Err(MergeError::Refused(format!(
                     "{}: shard of {}, but {} is of {n}",
                     f.display(),
                     p.of,
                     g.display()
-                ))
+                )))
             }
             _ => {}
         }
         if p.shard >= p.of {
-            return Err(format!("{}: shard {} of {}", f.display(), p.shard, p.of));
+            return Err(format!("{}: shard {} of {}", f.display(), p.shard, p.of).into());
         }
         if let Some(g) = &seen[p.shard] {
             return Err(format!(
@@ -296,7 +313,8 @@ pub fn merge<T: DeserializeOwned>(
                 f.display(),
                 p.shard,
                 p.of
-            ));
+            )
+            .into());
         }
         seen[p.shard] = Some(f.clone());
         for (i, item) in p.items {
@@ -305,28 +323,28 @@ pub fn merge<T: DeserializeOwned>(
                 n: p.of,
             };
             if i >= items || !owner.owns(i) {
-                return Err(format!(
-                    "{}: item {i} is not shard {}'s",
-                    f.display(),
-                    p.shard
-                ));
+                return Err(format!("{}: item {i} is not shard {}'s", f.display(), p.shard).into());
             }
             if out[i].replace(item).is_some() {
-                return Err(format!("{}: item {i} is in it twice", f.display()));
+                return Err(format!("{}: item {i} is in it twice", f.display()).into());
             }
         }
     }
     let missing: Vec<usize> = (0..seen.len()).filter(|k| seen[*k].is_none()).collect();
     if !missing.is_empty() {
-        return Err(format!(
+        return Err(MergeError::NotYet(format!(
             "{}: the parts of shards {missing:?} of {} are missing",
             dir.display(),
             seen.len()
-        ));
+        )));
     }
     out.into_iter()
         .enumerate()
-        .map(|(i, x)| x.ok_or_else(|| format!("{}: item {i} is in no part", dir.display())))
+        .map(|(i, x)| {
+            x.ok_or_else(|| {
+                MergeError::Refused(format!("{}: item {i} is in no part", dir.display()))
+            })
+        })
         .collect()
 }
 
@@ -408,17 +426,23 @@ mod tests {
         let b = this_build();
         write("campaign.part-0-of-3.json", &part(0, "f"));
         write("campaign.part-2-of-3.json", &part(2, "f"));
-        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap_err();
+        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("shards [1] of 3 are missing"), "{e}");
         write("campaign.part-1-of-3.json", &part(1, "f"));
         let all = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap();
         assert_eq!(all, vec![0, 10, 20, 30, 40, 50, 60]);
         write("campaign.part-1-of-3.copy.json", &part(1, "f"));
-        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap_err();
+        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("are both shard 1 of 3"), "{e}");
         std::fs::remove_file(dir.path().join("campaign.part-1-of-3.copy.json")).unwrap();
         write("campaign.part-1-of-3.json", &part(1, "other"));
-        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap_err();
+        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7)
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("campaign.part-1-of-3.json: a part of other work"),
             "{e}"
@@ -429,7 +453,9 @@ mod tests {
         let edited = text.replace("[4,40]", "[4,41]");
         assert_ne!(text, edited);
         std::fs::write(dir.path().join("campaign.part-1-of-3.json"), edited).unwrap();
-        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap_err();
+        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7)
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("campaign.part-1-of-3.json: its items do not match their checksum"),
             "{e}"
@@ -440,7 +466,9 @@ mod tests {
         let v = serde_json::to_value(&twice.items).unwrap();
         twice.items_sha256 = items_sha256(&v);
         write("campaign.part-1-of-3.json", &twice);
-        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap_err();
+        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("item 4 is in it twice"), "{e}");
         // A part of another build.
         write(
@@ -450,7 +478,9 @@ mod tests {
                 ..part(1, "f")
             },
         );
-        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7).unwrap_err();
+        let e = merge::<u64>(dir.path(), "campaign", "f", b, 7)
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("computed by unrep 0.0.1 0123, not by this build"),
             "{e}"

@@ -432,19 +432,8 @@ pub struct CampaignArgs {
     /// Directory for campaign.json, campaign.md and the plots (created).
     #[arg(long)]
     pub out: PathBuf,
-    /// Shard of a job array (docs/cluster.md): K/N (K from 0), `slurm`
-    /// (the task's place in its array: `--array=1-5` or `--array=0-6:2`),
-    /// `slurm/N` (shard SLURM_ARRAY_TASK_ID of N: `--array=0-4`, and
-    /// `--array=2` re-runs shard 2 alone) or `k8s/N` (a Kubernetes Indexed
-    /// Job's JOB_COMPLETION_INDEX). Computes every Nth work item from the
-    /// Kth and writes OUT/KIND.part-K-of-N.json.
-    #[arg(long, value_name = "K/N|slurm|slurm/N|k8s/N", conflicts_with = "merge")]
-    pub shard: Option<String>,
-    /// Assemble the parts in OUT (the same command's shards) into the
-    /// results one unsharded run writes; a missing, duplicate or foreign
-    /// part is exit 2, naming it.
-    #[arg(long)]
-    pub merge: bool,
+    #[command(flatten)]
+    pub sharding: Sharding,
 }
 
 /// `unrep fmu`.
@@ -511,6 +500,13 @@ pub struct SweepArgs {
     /// Directory for sweep.json, sweep.md and the plots (created).
     #[arg(long)]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub sharding: Sharding,
+}
+
+/// How a campaign, sweep or envelope is split over a job array.
+#[derive(Args, Debug)]
+pub struct Sharding {
     /// Shard of a job array (docs/cluster.md): K/N (K from 0), `slurm`
     /// (the task's place in its array: `--array=1-5` or `--array=0-6:2`),
     /// `slurm/N` (shard SLURM_ARRAY_TASK_ID of N: `--array=0-4`, and
@@ -520,10 +516,16 @@ pub struct SweepArgs {
     #[arg(long, value_name = "K/N|slurm|slurm/N|k8s/N", conflicts_with = "merge")]
     pub shard: Option<String>,
     /// Assemble the parts in OUT (the same command's shards) into the
-    /// results one unsharded run writes; a missing, duplicate or foreign
-    /// part is exit 2, naming it.
+    /// results one unsharded run writes; a missing, duplicate, edited or
+    /// foreign part is exit 2, naming it.
     #[arg(long)]
     pub merge: bool,
+    /// With --merge: wait up to this long [s] for parts still missing
+    /// (checking every 5 s) instead of failing at once; for a merge started
+    /// beside its shards (a Kubernetes Job, a scheduler without
+    /// dependencies). Any other fault of a part is exit 2 at once.
+    #[arg(long, value_name = "S", requires = "merge")]
+    pub merge_wait_s: Option<f64>,
 }
 
 /// `unrep envelope`.
@@ -544,19 +546,8 @@ pub struct EnvelopeArgs {
     /// Directory for envelope.json, envelope.md and envelope.png (created).
     #[arg(long)]
     pub out: PathBuf,
-    /// Shard of a job array (docs/cluster.md): K/N (K from 0), `slurm`
-    /// (the task's place in its array: `--array=1-5` or `--array=0-6:2`),
-    /// `slurm/N` (shard SLURM_ARRAY_TASK_ID of N: `--array=0-4`, and
-    /// `--array=2` re-runs shard 2 alone) or `k8s/N` (a Kubernetes Indexed
-    /// Job's JOB_COMPLETION_INDEX). Computes every Nth work item from the
-    /// Kth and writes OUT/KIND.part-K-of-N.json.
-    #[arg(long, value_name = "K/N|slurm|slurm/N|k8s/N", conflicts_with = "merge")]
-    pub shard: Option<String>,
-    /// Assemble the parts in OUT (the same command's shards) into the
-    /// results one unsharded run writes; a missing, duplicate or foreign
-    /// part is exit 2, naming it.
-    #[arg(long)]
-    pub merge: bool,
+    #[command(flatten)]
+    pub sharding: Sharding,
     /// Step between directions [deg]; must divide 360.
     #[arg(long, default_value_t = 15.0)]
     pub step_deg: f64,

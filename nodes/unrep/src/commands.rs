@@ -7,7 +7,7 @@ use crate::output::Staged;
 use crate::run::zenoh_config;
 use anyhow::Context;
 use std::path::Path;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use unrep_msgs::config;
 
 pub use crate::failure::*;
@@ -298,7 +298,7 @@ fn campaign(a: CampaignArgs) -> Done {
     }
     let pairs = crate::campaign::pairs(&a.controllers, &seeds);
     let work = Work {
-        mode: shard_mode(a.shard.as_deref(), a.merge)?,
+        mode: shard_mode(&a.sharding)?,
         out: &a.out,
         kind: "campaign",
         fingerprint: crate::shard::fingerprint(&(
@@ -374,7 +374,7 @@ fn sweep(a: SweepArgs) -> Done {
     let variants = crate::sweep::variants(&s, &vary).map_err(|e| bad(format!("--vary {e}")))?;
     let jobs = crate::sweep::jobs_of(variants.len(), &a.controllers, &seeds);
     let work = Work {
-        mode: shard_mode(a.shard.as_deref(), a.merge)?,
+        mode: shard_mode(&a.sharding)?,
         out: &a.out,
         kind: "sweep",
         fingerprint: crate::shard::fingerprint(&(
@@ -415,16 +415,25 @@ fn sweep(a: SweepArgs) -> Done {
 enum Mode {
     All,
     Shard(crate::shard::Shard),
-    Merge,
+    /// Merge, waiting up to this long for missing parts [s].
+    Merge(f64),
 }
 
-fn shard_mode(shard: Option<&str>, merge: bool) -> Result<Mode, Failure> {
-    Ok(match (shard, merge) {
+fn shard_mode(a: &crate::cli::Sharding) -> Result<Mode, Failure> {
+    Ok(match (&a.shard, a.merge) {
         (Some(spec), _) => Mode::Shard(
             crate::shard::Shard::parse(spec, &|k| std::env::var(k).ok())
                 .map_err(|e| bad(format!("--shard {spec}: {e}")))?,
         ),
-        (None, true) => Mode::Merge,
+        (None, true) => {
+            let wait_s = a.merge_wait_s.unwrap_or(0.0);
+            if !(wait_s.is_finite() && wait_s >= 0.0) {
+                return Err(bad(format!(
+                    "--merge-wait-s = {wait_s}: must be a number of seconds, 0 or more"
+                )));
+            }
+            Mode::Merge(wait_s)
+        }
         (None, false) => Mode::All,
     })
 }
@@ -446,7 +455,7 @@ impl Work<'_> {
         match &self.mode {
             Mode::All => self.items,
             Mode::Shard(sh) => (0..self.items).filter(|i| sh.owns(*i)).count(),
-            Mode::Merge => 0,
+            Mode::Merge(_) => 0,
         }
     }
 
@@ -458,15 +467,24 @@ impl Work<'_> {
     ) -> Result<Option<Vec<T>>, Failure> {
         match &self.mode {
             Mode::All => Ok(Some(compute(&(0..self.items).collect::<Vec<_>>())?)),
-            Mode::Merge => crate::shard::merge(
-                self.out,
-                self.kind,
-                &self.fingerprint,
-                crate::shard::this_build(),
-                self.items,
-            )
-            .map(Some)
-            .map_err(bad),
+            Mode::Merge(wait_s) => {
+                let deadline = Instant::now() + Duration::from_secs_f64(*wait_s);
+                loop {
+                    let merged = crate::shard::merge(
+                        self.out,
+                        self.kind,
+                        &self.fingerprint,
+                        crate::shard::this_build(),
+                        self.items,
+                    );
+                    match merged {
+                        Err(crate::shard::MergeError::NotYet(_)) if Instant::now() < deadline => {
+                            std::thread::sleep(Duration::from_secs(5));
+                        }
+                        r => return r.map(Some).map_err(|e| bad(e.to_string())),
+                    }
+                }
+            }
             Mode::Shard(sh) => {
                 sh.check_work(self.items, self.what)
                     .map_err(|e| bad(format!("--shard: {e}")))?;
@@ -538,7 +556,7 @@ fn envelope(a: EnvelopeArgs) -> Done {
     ships_in_process(&s)?;
     let directions = crate::envelope::directions_of(&opts);
     let work = Work {
-        mode: shard_mode(a.shard.as_deref(), a.merge)?,
+        mode: shard_mode(&a.sharding)?,
         out: &a.out,
         kind: "envelope",
         fingerprint: crate::shard::fingerprint(&(&s.scenario, &s.hull, &s.ships, &opts)),
