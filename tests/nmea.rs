@@ -960,7 +960,7 @@ fn a_device_that_never_speaks_fails_the_run_naming_it_and_the_time() {
     let to = udp.local_addr().unwrap();
     std::fs::write(
         &sc,
-        format!("{text}\n[nmea]\nfirst_command_within_s = 2.0\nudp_to = [\"{to}\"]\n"),
+        format!("{text}\n[nmea]\nfirst_command_within_s = 2.0\non_silent = \"fail\"\nudp_to = [\"{to}\"]\n"),
     )
     .unwrap();
     let port = unrep::bus::free_port().unwrap();
@@ -1119,4 +1119,109 @@ fn two_nmea_controllers_each_steer_a_receiver_of_the_group_and_are_refused_at_th
         );
     }
     assert!(s["collision"].is_null());
+}
+
+/// Issue 31: a device that steers a heading and then falls silent (still
+/// on the line): the bridge sends every client ALR 001 (read back by
+/// pynmeagps; pynmea2 1.19 has no ALR), the device's ACK acknowledges it, and the ship goes on
+/// holding the last heading ordered with the simulator's own autopilot
+/// (`on_silent = "hold"`, the default): within 2 deg of it for 60 s.
+#[test]
+fn a_device_that_falls_silent_gets_an_alarm_and_the_ship_holds_its_last_heading() {
+    let py = common::python_with(&["pynmeagps==1.1.8"]);
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("hold.toml");
+    let text =
+        common::scenario_text("unrep-calm").replace("duration_s = 900.0", "duration_s = 120.0");
+    std::fs::write(&sc, text + "\n[nmea]\n").unwrap();
+    let out = dir.path().join("hold");
+    let port = unrep::bus::free_port().unwrap();
+    let addr = format!("127.0.0.1:{port}");
+    let run = common::KillOnDrop(spawn_run(
+        &sc,
+        &out,
+        &["--nmea", &addr, "--controller", "nmea", "--realtime", "4"],
+    ));
+    wait_listening(port, Duration::from_secs(30));
+    let mut dev = TcpStream::connect(&addr).unwrap();
+    dev.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    let mut lines = BufReader::new(dev.try_clone().unwrap()).lines();
+    // HTC, heading control to 010 deg true, for 2 s of wall time (8 s simulated).
+    let htc = unrep_nmea::frame::frame('$', "IIHTC,V,,,H,N,,,,,10.0,,,T");
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(2) {
+        dev.write_all(htc.as_bytes()).unwrap();
+        let _ = lines.next();
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // Silent: the first ALR arrives 5 s (simulated) after the last HTC.
+    let alr = loop {
+        let l = lines.next().expect("the bridge is up").unwrap();
+        if l.contains("ALR,") {
+            break l;
+        }
+    };
+    dev.write_all(unrep_nmea::frame::frame('$', "IIACK,001").as_bytes())
+        .unwrap();
+    let acked = loop {
+        let l = lines.next().expect("the bridge is up").unwrap();
+        if l.contains("ALR,") {
+            break l;
+        }
+    };
+    let parsed = Command::new(&py)
+        .args([
+            "-c",
+            "import json, sys\nfrom pynmeagps import NMEAReader\nms = [NMEAReader.parse(a) for a in sys.argv[1:]]\nprint(json.dumps([[m.alarmnum, m.alarmcond, m.alarmstate, m.alarmtext] for m in ms]))",
+            &alr,
+            &acked,
+        ])
+        .output()
+        .unwrap();
+    assert!(parsed.status.success(), "{}", common::stderr(&parsed));
+    let v: Value = serde_json::from_slice(&parsed.stdout).unwrap();
+    assert_eq!(
+        v,
+        json!([
+            ["001", "A", "V", "STEERING COMMAND LOST"],
+            ["001", "A", "A", "STEERING COMMAND LOST"]
+        ]),
+        "{alr} {acked}"
+    );
+    let mut run = run;
+    let status = run.0.wait().unwrap();
+    assert!(status.success());
+    let s = common::summary(&out);
+    let events: Vec<&str> = s["nmea"]["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["event"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        events,
+        [
+            "helm_taken",
+            "controller_silent",
+            "alarm",
+            "alarm_acknowledged"
+        ],
+        "{}",
+        s["nmea"]
+    );
+    let silent_s = s["nmea"]["events"][1]["t_s"].as_f64().unwrap();
+    // The heading, from the plant's log: within 2 deg of 010 for 60 s,
+    // from 30 s after the silence (the turn of 10 deg at 0.5 deg/s first).
+    let states = topic(&out.join("run.mcap"), "/plant/state");
+    let window: Vec<f64> = states
+        .iter()
+        .filter(|(t, _)| {
+            let t = *t as f64 * 1e-9;
+            t >= silent_s + 30.0 && t <= silent_s + 90.0
+        })
+        .map(|(_, v)| v["heading_rad"].as_f64().unwrap().to_degrees())
+        .collect();
+    assert!(window.len() > 1000, "{} states", window.len());
+    let worst = window.iter().map(|h| (h - 10.0).abs()).fold(0.0, f64::max);
+    assert!(worst < 2.0, "{worst} deg off 010 while holding");
 }

@@ -53,8 +53,11 @@ pub struct Nmea {
     /// (it may need an AIS report of the supply ship first: one every 10 s
     /// at up to 14 kn) [s of simulated time].
     pub first_command_within_s: f64,
-    /// Then: `fail` (the run fails naming the device) or `fallback` (the
-    /// `fallback` controller takes over, recorded as an event).
+    /// Then: `hold` (the built-in autopilot holds the last heading and the
+    /// last engine order, as a marine autopilot does on a steering-data
+    /// failure; the default), `fail` (the run fails naming the device) or
+    /// `fallback` (the `fallback` controller takes over). Every client is
+    /// sent an alarm (ALR) either way.
     pub on_silent: String,
     pub fallback: String,
     /// Speed ordered by a full-ahead engine order (PRC lever 100 %, ETL 05) [kn].
@@ -87,7 +90,7 @@ impl Default for Nmea {
             device: "first".into(),
             silent_after_s: 5.0,
             first_command_within_s: 30.0,
-            on_silent: "fail".into(),
+            on_silent: "hold".into(),
             fallback: "conning-officer".into(),
             full_ahead_kn: 25.0,
             client_queue: 4096,

@@ -250,11 +250,11 @@ impl Scenario {
         }
         c.positive("nmea.silent_after_s", n.silent_after_s)?;
         c.positive("nmea.first_command_within_s", n.first_command_within_s)?;
-        if !["fail", "fallback"].contains(&n.on_silent.as_str()) {
+        if !["hold", "fail", "fallback"].contains(&n.on_silent.as_str()) {
             return Err(c.fail(
                 "nmea.on_silent",
                 format!("\"{}\"", n.on_silent),
-                "must be `fail` or `fallback`",
+                "must be `hold`, `fail` or `fallback`",
             ));
         }
         if !["conning-officer", "station-keeper", "lqg"].contains(&n.fallback.as_str()) {

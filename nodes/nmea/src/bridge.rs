@@ -7,7 +7,7 @@
 use crate::ais::{self, Position, Static};
 use crate::command::{order_of, Order};
 use crate::device::{silent, Held};
-use crate::frame::{parse, Reject};
+use crate::frame::{frame, parse, Reject};
 use crate::sentences::{encode, htd, OwnShip, Steering, Talkers};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -111,11 +111,46 @@ pub struct Bridge {
     ais_every_steps: u64,
     static_every_steps: u64,
     silent_reported: bool,
+    /// The steering alarm, while the helm is lost ([`Alarm`]).
+    alarm: Option<Alarm>,
     pub stats: Stats,
     /// Every other ship of the run as an AIS target: from its plant's
     /// states ([`Bridge::on_target`]), or from its track with the own
     /// ship's states for a ship held on one.
     targets: Vec<Target>,
+}
+
+/// The steering alarm (IEC 61162-1 ALR): raised when the device holding
+/// the helm disconnects or falls silent, sent to every client at once, on
+/// each change and every [`ALARM_REPEAT_S`] while it stands; acknowledged
+/// by any client's ACK of its number; normal again (and sent so) when a
+/// device commands again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Alarm {
+    /// Simulated time its condition last changed [ns].
+    since_t_ns: i64,
+    /// A, threshold exceeded (standing), or V (back to normal).
+    condition: char,
+    acknowledged: bool,
+    /// To be sent at the next step (a change), else at this step.
+    due_step: u64,
+}
+
+/// The steering alarm's number in ALR and ACK.
+pub const STEERING_ALARM: u32 = 1;
+/// How often a standing alarm is sent again [s of simulated time].
+pub const ALARM_REPEAT_S: f64 = 30.0;
+
+/// ALR (IEC 61162-1): time of the last change, alarm number, condition,
+/// acknowledgement state, text.
+pub fn alr(utc: &str, condition: char, acknowledged: bool, talker: &str) -> String {
+    frame(
+        '$',
+        &format!(
+            "{talker}ALR,{utc},{STEERING_ALARM:03},{condition},{},STEERING COMMAND LOST",
+            if acknowledged { 'A' } else { 'V' }
+        ),
+    )
 }
 
 /// The supply ship's AIS static data (`[nmea]`'s identity), for a hull
@@ -254,6 +289,7 @@ impl Bridge {
             held: Held::default(),
             helm: None,
             silent_reported: false,
+            alarm: None,
             stats: Stats::default(),
             targets,
             n,
@@ -396,13 +432,58 @@ impl Bridge {
                 self.n.on_silent
             );
             self.event("controller_silent", st.time.t_s(), detail);
+            self.raise_alarm(st.time.t_ns, k);
         }
+        out.extend(self.alarm_line(k));
         out
     }
 
+    /// The steering alarm stands from `t_ns` (sent at step `k`).
+    fn raise_alarm(&mut self, t_ns: i64, k: u64) {
+        if self.alarm.is_some_and(|a| a.condition == 'A') {
+            return;
+        }
+        self.alarm = Some(Alarm {
+            since_t_ns: t_ns,
+            condition: 'A',
+            acknowledged: false,
+            due_step: k,
+        });
+        self.event(
+            "alarm",
+            t_ns as f64 * 1e-9,
+            format!("ALR {STEERING_ALARM:03}: steering command lost"),
+        );
+    }
+
+    /// ALR at step `k`, if due: on a change, and every ALARM_REPEAT_S
+    /// while the alarm stands; a cleared alarm is sent once (condition V).
+    fn alarm_line(&mut self, k: u64) -> Option<String> {
+        let a = self.alarm.as_mut()?;
+        if k < a.due_step {
+            return None;
+        }
+        let utc = crate::sentences::hhmmss(&self.geo.utc(a.since_t_ns));
+        let line = alr(&utc, a.condition, a.acknowledged, &self.talkers.steering);
+        if a.condition == 'V' {
+            self.alarm = None;
+        } else {
+            let every = (ALARM_REPEAT_S / self.s.clock().dt_s()).round() as u64;
+            a.due_step = k + every.max(1);
+        }
+        *self.stats.sent.entry("ALR".into()).or_default() += 1;
+        Some(line)
+    }
+
+    /// HTD's fields: the order in force and who gives it. The device's
+    /// (R rudder, H heading from an external source) until it falls
+    /// silent; then the simulator's own autopilot holding or its fallback
+    /// (S, stand-alone heading control, its heading to steer).
     fn steering_state(&self, o: &OwnShip) -> Steering {
         let c = self.command.unwrap_or_default();
+        let own = self.silent_reported && self.n.on_silent != "fail";
         let (mode, hts) = match self.held.steer {
+            _ if own => ('S', Some(c.heading_cmd_rad.to_degrees().rem_euclid(360.0))),
             Some(Order::Rudder { .. }) => ('R', None),
             Some(Order::Heading { heading_deg, mode }) => {
                 (if mode == 'A' { 'H' } else { mode }, Some(heading_deg))
@@ -457,6 +538,9 @@ impl Bridge {
             Ok(p) => p,
             Err(why) => return Verdict::Rejected(why, format!("{} from {}", why.name(), who.name)),
         };
+        if p.kind == "ACK" {
+            return self.acknowledge(who, &p, t_ns);
+        }
         let order = match order_of(&p, self.n.full_ahead_kn) {
             Ok(Some(o)) => o,
             Ok(None) => return Verdict::Ignored,
@@ -482,8 +566,49 @@ impl Bridge {
         }
         self.held.last_t_ns = Some(t_ns);
         self.held.device = Some(who.name.clone());
+        // Commanded again: the helm is no longer lost.
+        self.silent_reported = false;
+        if let Some(a) = self.alarm.as_mut().filter(|a| a.condition == 'A') {
+            *a = Alarm {
+                since_t_ns: t_ns,
+                condition: 'V',
+                acknowledged: a.acknowledged,
+                due_step: 0,
+            };
+            self.event(
+                "alarm_cleared",
+                t_ns as f64 * 1e-9,
+                format!("{} commands again", who.name),
+            );
+        }
         *self.stats.applied.entry(p.kind.into()).or_default() += 1;
         Verdict::Applied(self.held.clone())
+    }
+
+    /// ACK (IEC 61162-1) from `who`: the standing steering alarm is
+    /// acknowledged (and sent again so); an ACK of no standing alarm is
+    /// refused as not applicable.
+    fn acknowledge(&mut self, who: &Client, p: &crate::frame::Parsed, t_ns: i64) -> Verdict {
+        let id = p.field(0).trim().parse::<u32>().ok();
+        match self.alarm.as_mut() {
+            Some(a) if id == Some(STEERING_ALARM) && a.condition == 'A' => {
+                if !a.acknowledged {
+                    a.acknowledged = true;
+                    a.due_step = 0;
+                    self.event(
+                        "alarm_acknowledged",
+                        t_ns as f64 * 1e-9,
+                        format!("ALR {STEERING_ALARM:03} by {}", who.name),
+                    );
+                }
+                *self.stats.applied.entry("ACK".into()).or_default() += 1;
+                Verdict::Ignored
+            }
+            _ => Verdict::Rejected(
+                Reject::Unapplicable,
+                format!("ACK {} from {}: no such alarm stands", p.field(0), who.name),
+            ),
+        }
     }
 
     /// Whether `who` may give commands now (docs/hil.md, "Who may steer").
@@ -525,6 +650,8 @@ impl Bridge {
                 t_ns as f64 * 1e-9,
                 format!("{} disconnected", who.name),
             );
+            let k = (t_ns as f64 * 1e-9 / self.s.clock().dt_s()).round() as u64;
+            self.raise_alarm(t_ns, k);
         }
     }
 }
@@ -618,12 +745,108 @@ mod tests {
             Verdict::Applied(_)
         ));
         let ev: Vec<_> = b.stats.events.iter().map(|e| e.event.as_str()).collect();
-        assert_eq!(ev, ["helm_taken", "helm_released", "helm_taken"]);
+        assert_eq!(
+            ev,
+            [
+                "helm_taken",
+                "helm_released",
+                "alarm",
+                "helm_taken",
+                "alarm_cleared"
+            ]
+        );
         // A bridge that only watches refuses every command.
         let mut w = Bridge::new(&scenario("conning-officer"));
         assert!(matches!(
             w.on_line(&a, ror(1.0).as_bytes(), 1),
             Verdict::Rejected(Reject::Refused, _)
         ));
+    }
+
+    /// The ALR lines among `lines`: (condition, acknowledgement).
+    fn alarms(lines: &[String]) -> Vec<(&str, &str)> {
+        lines
+            .iter()
+            .filter_map(|l| {
+                let p = parse(l.as_bytes()).ok()?;
+                (p.kind == "ALR").then(|| {
+                    assert_eq!(p.field(1), "001", "{l}");
+                    let f: Vec<&str> = l.split(['*', ',']).collect();
+                    (f[3], f[4])
+                })
+            })
+            .collect()
+    }
+
+    /// Issue 31: the helm lost (the holder disconnects, or falls silent):
+    /// every client is sent ALR 001 at once and every 30 s, an ACK
+    /// acknowledges it, a device's next command clears it; HTD shows the
+    /// simulator's own heading control (S) while it holds.
+    #[test]
+    fn a_lost_helm_raises_an_alarm_that_is_acknowledged_and_cleared() {
+        let s = scenario("nmea");
+        let mut b = Bridge::new(&s);
+        let ror = |deg: f64| crate::frame::frame('$', &format!("IIROR,{deg:.1},A,,V,B"));
+        let ack = |id: &str| crate::frame::frame('$', &format!("IIACK,{id}"));
+        let (a, c) = (client(5000), client(5001));
+        let mut st = unrep_msgs::geometry::initial_ship_state(&s);
+        let mut sail = |b: &mut Bridge, from: u64, to: u64| {
+            let mut out = vec![];
+            for k in from..to {
+                st.time = s.clock().at(k);
+                out.extend(b.on_plant(&st));
+            }
+            out
+        };
+        assert!(matches!(
+            b.on_line(&a, ror(-5.0).as_bytes(), 0),
+            Verdict::Applied(_)
+        ));
+        assert!(alarms(&sail(&mut b, 0, 20)).is_empty());
+        b.on_disconnect(&a, s.clock().at(20).t_ns);
+        // At once, then again 30 s (600 steps) later: standing, unacknowledged.
+        let out = sail(&mut b, 20, 20 + 601);
+        assert_eq!(alarms(&out), [("A", "V"); 2]);
+        assert!(matches!(
+            b.on_line(&c, ack("002").as_bytes(), 0),
+            Verdict::Rejected(Reject::Unapplicable, _)
+        ));
+        assert!(matches!(
+            b.on_line(&c, ack("001").as_bytes(), 0),
+            Verdict::Ignored
+        ));
+        assert_eq!(alarms(&sail(&mut b, 621, 622)), [("A", "A")]);
+        // Silent past 5 s: HTD shows the simulator's own heading control.
+        let htd = sail(&mut b, 622, 700)
+            .into_iter()
+            .filter(|l| l[3..6] == *"HTD")
+            .last()
+            .unwrap();
+        assert_eq!(parse(htd.as_bytes()).unwrap().field(3), "S", "{htd}");
+        // A device commands again: the alarm is sent once more, normal.
+        assert!(matches!(
+            b.on_line(&c, ror(1.0).as_bytes(), s.clock().at(700).t_ns),
+            Verdict::Applied(_)
+        ));
+        assert_eq!(alarms(&sail(&mut b, 700, 790)), [("V", "A")]);
+        // And silent again 5 s later: a new alarm, unacknowledged.
+        assert_eq!(alarms(&sail(&mut b, 790, 900)), [("A", "V")]);
+        let ev: Vec<_> = b.stats.events.iter().map(|e| e.event.as_str()).collect();
+        assert!(
+            ev == [
+                "helm_taken",
+                "helm_released",
+                "alarm",
+                // The orders in force run out 5 s after the last (the
+                // alarm already stands: not raised twice).
+                "controller_silent",
+                "alarm_acknowledged",
+                "helm_taken",
+                "alarm_cleared",
+                "controller_silent",
+                "alarm"
+            ],
+            "{ev:?}"
+        );
     }
 }

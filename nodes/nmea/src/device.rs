@@ -10,9 +10,14 @@
 //! speed (Ch. IV A's torque table, Eqs. 10-15 at rest).
 //!
 //! A device silent for `[nmea] silent_after_s` of simulated time has lost
-//! the helm: the step fails naming the device (`on_silent = "fail"`) or the
-//! scenario's fallback controller, stepped all along so that its filters
-//! are warm, takes over (`"fallback"`).
+//! the helm. By default (`on_silent = "hold"`) the helm then holds the
+//! last heading (the one ordered, or the ship's when the device gave
+//! rudder orders) and the last engine order, as a marine autopilot does on
+//! a steering-data failure (IEC 62065's and ISO 11674's "heading control"
+//! on loss of the remote command); the next valid command takes it back.
+//! Or the step fails naming the device (`"fail"`), or the scenario's
+//! fallback controller, stepped all along so that its filters are warm,
+//! takes over (`"fallback"`).
 
 use crate::command::Order;
 use serde::{Deserialize, Serialize};
@@ -50,6 +55,7 @@ pub fn silent(held: &Held, t_ns: i64, silent_after_s: f64, first_within_s: f64) 
 /// What the device helm does when the device falls silent.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum OnSilent {
+    Hold,
     Fail,
     Fallback,
 }
@@ -79,6 +85,10 @@ pub struct DeviceHelm {
     fallback: Option<Controller>,
     /// The fallback has the helm (from the step it took it at).
     pub fallen_back_at: Option<u64>,
+    /// Holding (`on_silent = "hold"`): the heading held [rad], and the
+    /// time of the last command it was taken after [ns].
+    #[serde(default)]
+    holding: Option<(f64, Option<i64>)>,
     /// Who the failure message names.
     source: String,
 }
@@ -89,10 +99,10 @@ impl DeviceHelm {
     pub fn new(s: &ResolvedScenario) -> Result<DeviceHelm, String> {
         let n = s.scenario.nmea.clone().unwrap_or_default();
         let d = unrep_plant::derive(&s.hull, s.profile());
-        let on_silent = if n.on_silent == "fallback" {
-            OnSilent::Fallback
-        } else {
-            OnSilent::Fail
+        let on_silent = match n.on_silent.as_str() {
+            "fallback" => OnSilent::Fallback,
+            "fail" => OnSilent::Fail,
+            _ => OnSilent::Hold,
         };
         let fallback = match on_silent {
             OnSilent::Fallback => {
@@ -100,7 +110,7 @@ impl DeviceHelm {
                 f.scenario.controller = n.fallback.clone();
                 Some(Controller::new(&f)?)
             }
-            OnSilent::Fail => None,
+            OnSilent::Fail | OnSilent::Hold => None,
         };
         let g = unrep_controller::default_helm(s.profile());
         let dt_s = s.clock().dt_s() * f64::from(s.scenario.periods.controller);
@@ -138,6 +148,7 @@ impl DeviceHelm {
             on_silent,
             fallback,
             fallen_back_at: None,
+            holding: None,
             source: source_name(&n),
         })
     }
@@ -154,9 +165,33 @@ impl DeviceHelm {
             Some(f) => Some(f.step(time, m)?),
             None => None,
         };
-        if self.fallen_back_at.is_none()
-            && silent(held, time.t_ns, self.silent_after_s, self.first_within_s)
+        // A hold ends with the device's next command.
+        if self
+            .holding
+            .is_some_and(|(_, since)| since != held.last_t_ns)
         {
+            self.holding = None;
+        }
+        let lost = silent(held, time.t_ns, self.silent_after_s, self.first_within_s);
+        if lost && self.on_silent == OnSilent::Hold {
+            let h = match (self.holding, &held.steer) {
+                (Some((h, _)), _) => h,
+                (None, Some(Order::Heading { heading_deg, .. })) => heading_deg.to_radians(),
+                (None, _) => m.heading_rad,
+            };
+            self.holding = Some((h, held.last_t_ns));
+            let rudder_cmd_deg = self.steer(h, m);
+            let (speed_cmd_kn, torque_cmd_lbf_ft) = self.engine(held);
+            return Ok(Command {
+                time,
+                rudder_cmd_deg,
+                torque_cmd_lbf_ft,
+                speed_cmd_kn,
+                heading_cmd_rad: h,
+                phase: Phase::Approach,
+            });
+        }
+        if self.fallen_back_at.is_none() && lost {
             let who = held.device.clone().unwrap_or_else(|| self.source.clone());
             let since = held.last_t_ns.unwrap_or(0) as f64 * 1e-9;
             match self.on_silent {
@@ -170,7 +205,7 @@ impl DeviceHelm {
                         ),
                     ))
                 }
-                OnSilent::Fallback => self.fallen_back_at = Some(time.step),
+                OnSilent::Fallback | OnSilent::Hold => self.fallen_back_at = Some(time.step),
             }
         }
         if let (Some(_), Some(c)) = (self.fallen_back_at, fb) {
@@ -190,7 +225,23 @@ impl DeviceHelm {
                 (self.steer(h, m), h)
             }
         };
-        let (speed_cmd_kn, torque_cmd_lbf_ft) = match held.engine {
+        let (speed_cmd_kn, torque_cmd_lbf_ft) = self.engine(held);
+        Ok(Command {
+            time,
+            rudder_cmd_deg,
+            torque_cmd_lbf_ft,
+            speed_cmd_kn,
+            heading_cmd_rad,
+            phase: Phase::Approach,
+        })
+    }
+}
+
+impl DeviceHelm {
+    /// The speed [kn] and torque [lbf ft] of the engine order in force
+    /// (before the first: the start speed).
+    fn engine(&self, held: &Held) -> (f64, f64) {
+        match held.engine {
             Some(Order::Engine {
                 shaft_rps: Some(n), ..
             }) => (
@@ -205,19 +256,9 @@ impl DeviceHelm {
                 self.start_speed_kn,
                 self.torque.torque_lbf_ft(self.start_speed_kn),
             ),
-        };
-        Ok(Command {
-            time,
-            rudder_cmd_deg,
-            torque_cmd_lbf_ft,
-            speed_cmd_kn,
-            heading_cmd_rad,
-            phase: Phase::Approach,
-        })
+        }
     }
-}
 
-impl DeviceHelm {
     /// The rudder that steers toward `ordered_rad`: the reference heading
     /// turns toward it at the autopilot's rate of turn, starting and
     /// checking the turn at [`TURN_ACCEL_DEG_S2`] (so that it stops on the
@@ -340,22 +381,14 @@ mod tests {
     }
 
     /// The ship (the corrected plant, exact measurements, calm water) under
-    /// the device helm, ordered `to_deg` from its start course; its heading
-    /// every second.
-    fn course_change(to_deg: f64, seconds: u64) -> Vec<f64> {
+    /// the device helm of `on_silent`, the orders in force at each step
+    /// `held(k)`; its heading every second.
+    fn sail(on_silent: &str, seconds: u64, mut held: impl FnMut(SimTime) -> Held) -> Vec<f64> {
         use unrep_msgs::{Disturbance, Snapshot as _};
-        let s = scenario("fail");
+        let s = scenario(on_silent);
         let mut plant = unrep_plant::Plant::new(&s);
         let _ = plant.save();
         let mut h = DeviceHelm::new(&s).unwrap();
-        let mut held = Held {
-            steer: Some(Order::Heading {
-                heading_deg: to_deg,
-                mode: 'H',
-            }),
-            last_t_ns: Some(0),
-            ..Held::default()
-        };
         let mut cmd = unrep_msgs::initial_messages(&s).controller;
         let mut out = vec![];
         let mut last = None;
@@ -381,8 +414,7 @@ mod tests {
                     surge_fps: p.surge_fps,
                     yaw_rate_rad_s: p.yaw_rate_rad_s,
                 };
-                held.last_t_ns = Some(t.t_ns); // the device repeats its order
-                cmd = h.command(t, &m, &held).unwrap();
+                cmd = h.command(t, &m, &held(t)).unwrap();
             }
             if k % 20 == 0 {
                 out.push(st.heading_rad.to_degrees());
@@ -390,6 +422,72 @@ mod tests {
             last = Some(st);
         }
         out
+    }
+
+    /// [`sail`] ordered `to_deg` from the start course, the device
+    /// repeating its order every step.
+    fn course_change(to_deg: f64, seconds: u64) -> Vec<f64> {
+        sail("fail", seconds, |t| Held {
+            steer: Some(Order::Heading {
+                heading_deg: to_deg,
+                mode: 'H',
+            }),
+            last_t_ns: Some(t.t_ns),
+            ..Held::default()
+        })
+    }
+
+    /// Issue 31: a device that steers 20 deg to starboard and falls silent
+    /// at 120 s (its last order stays in force, and the device stays on
+    /// the line): 5 s later (`silent_after_s`) the built-in helm holds the
+    /// heading, within 2 deg of the last ordered for the next 60 s; with
+    /// `on_silent = "fail"` the same silence ends the run instead.
+    #[test]
+    fn a_silent_device_leaves_the_ship_holding_its_last_heading() {
+        let orders = |t: SimTime| Held {
+            steer: Some(Order::Heading {
+                heading_deg: 20.0,
+                mode: 'H',
+            }),
+            last_t_ns: Some(t.t_ns.min(120_000_000_000)),
+            ..Held::default()
+        };
+        let h = sail("hold", 190, orders);
+        let worst = h[125..=185]
+            .iter()
+            .map(|x| (x - 20.0).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 2.0, "{worst} deg off 20 deg: {h:?}");
+        let s = scenario("fail");
+        let mut d = DeviceHelm::new(&s).unwrap();
+        let t = s.clock().at(20 * 126);
+        assert!(d.command(t, &meas(), &orders(t)).is_err());
+    }
+
+    /// A device that gave rudder orders (5 deg, turning the ship to
+    /// starboard at 0.32 deg/s) and falls silent at 30 s: the helm holds
+    /// the heading of the moment silence is found (35 s). A turning ship
+    /// cannot stop on it: it swings 2.6 deg past (measured), and is back
+    /// within 1 deg of it and steady within 60 s.
+    #[test]
+    fn a_silent_rudder_device_leaves_the_ship_checked_on_the_heading_it_had() {
+        let orders = |t: SimTime| Held {
+            steer: Some(Order::Rudder {
+                rudder_cmd_deg: -5.0,
+            }),
+            last_t_ns: Some(t.t_ns.min(30_000_000_000)),
+            ..Held::default()
+        };
+        let h = sail("hold", 100, orders);
+        assert!(
+            h[30] > h[10] + 1.0,
+            "turning while the device speaks: {h:?}"
+        );
+        let held_deg = h[35];
+        let past = h[36..=95].iter().fold(f64::MIN, |a, x| a.max(*x)) - held_deg;
+        assert!(past < 3.0, "{past} deg past {held_deg}: {h:?}");
+        assert!((h[95] - held_deg).abs() < 1.0, "{h:?}");
+        assert!((h[95] - h[85]).abs() < 0.1, "steady: {h:?}");
     }
 
     #[test]
