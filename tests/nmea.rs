@@ -1225,3 +1225,108 @@ fn a_device_that_falls_silent_gets_an_alarm_and_the_ship_holds_its_last_heading(
     let worst = window.iter().map(|h| (h - 10.0).abs()).fold(0.0, f64::max);
     assert!(worst < 2.0, "{worst} deg off 010 while holding");
 }
+
+/// Issue 31: a serial line at 4800 baud (IEC 61162-1), here a socat pty
+/// pair, carries 480 characters a second, and the default rate set needs
+/// more than twice that. The bridge writes the line no faster (its own
+/// pacing: a pty takes any rate), sends the newest sentence of each kind
+/// and drops the older ones, counted by kind; the run is warned at load
+/// with the figures. So no RMC (1 Hz) arrives later than its period: its
+/// time field against the wall clock, for 30 s at --realtime 1.
+#[test]
+fn a_4800_baud_line_gets_the_newest_sentences_never_stale_ones() {
+    common::apt_install(&["socat"], "command -v socat");
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("ttyA"), dir.path().join("ttyB"));
+    let _socat = common::KillOnDrop(
+        Command::new("socat")
+            .arg(format!("pty,raw,echo=0,link={}", a.display()))
+            .arg(format!("pty,raw,echo=0,link={}", b.display()))
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let end = Instant::now() + Duration::from_secs(10);
+    while !(a.exists() && b.exists()) {
+        assert!(Instant::now() < end, "socat made no ptys");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let sc = dir.path().join("serial.toml");
+    let text = common::scenario_text("unrep-30s");
+    std::fs::write(
+        &sc,
+        format!(
+            "{text}\n[nmea]\nserial = \"{}\"\nbaud = 4800\n",
+            a.display()
+        ),
+    )
+    .unwrap();
+    // The reader: every line from the far end, with its arrival.
+    let rd = std::fs::File::open(&b).unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut got = vec![];
+        for l in BufReader::new(rd).lines() {
+            let Ok(l) = l else { break };
+            got.push((Instant::now(), l));
+            if got.len() > 100_000 {
+                break;
+            }
+        }
+        got
+    });
+    let port = unrep::bus::free_port().unwrap();
+    let out = dir.path().join("out");
+    let o = spawn_run(
+        &sc,
+        &out,
+        &["--nmea", &format!("127.0.0.1:{port}"), "--realtime", "1"],
+    )
+    .wait_with_output()
+    .unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let s = common::summary(&out);
+    let warned = s["warnings"].to_string();
+    assert!(
+        warned.contains("nmea.baud = 4800 carries 480 characters a second"),
+        "{warned}"
+    );
+    let stale = &s["nmea"]["stale"];
+    assert!(stale["HDT"].as_u64().unwrap_or(0) > 0, "{}", s["nmea"]);
+    // Stop the reader: socat gone, the pty reads end.
+    drop(_socat);
+    let got = reader.join().unwrap();
+    let chars: usize = got.iter().map(|(_, l)| l.len() + 2).sum();
+    let (first, last) = (got.first().unwrap().0, got.last().unwrap().0);
+    let rate = chars as f64 / (last - first).as_secs_f64();
+    assert!(
+        rate <= 480.0 * 1.05,
+        "{rate:.0} characters a second on a 4800 baud line"
+    );
+    // Each RMC's lateness: (arrival - its time) against the earliest.
+    let rmc: Vec<(Instant, f64)> = got
+        .iter()
+        .filter(|(_, l)| l.starts_with("$GPRMC,"))
+        .map(|(at, l)| {
+            let t = &l.split(',').nth(1).unwrap();
+            let sim_s = t[0..2].parse::<f64>().unwrap() * 3600.0
+                + t[2..4].parse::<f64>().unwrap() * 60.0
+                + t[4..].parse::<f64>().unwrap()
+                - 12.0 * 3600.0;
+            (*at, sim_s)
+        })
+        .collect();
+    assert!(rmc.len() >= 25, "{} RMC in 30 s", rmc.len());
+    let offsets: Vec<f64> = rmc
+        .iter()
+        .map(|(at, sim)| (*at - first).as_secs_f64() - sim)
+        .collect();
+    let best = offsets.iter().copied().fold(f64::INFINITY, f64::min);
+    let worst = offsets.iter().map(|o| o - best).fold(0.0, f64::max);
+    eprintln!(
+        "4800 baud: {rate:.0} characters a second, RMC at most {worst:.2} s late, stale {stale}"
+    );
+    assert!(
+        worst <= 1.0,
+        "an RMC arrived {worst:.2} s later than the earliest did"
+    );
+}

@@ -13,6 +13,11 @@ pub struct Nmea {
     pub udp_to: Vec<String>,
     /// A serial device or pty (e.g. one end of a socat pair) written and read like a client.
     pub serial: Option<PathBuf>,
+    /// The serial line's speed [baud]: the bridge writes it no faster (10
+    /// bits a character: 4800 baud carries 480 characters a second, IEC
+    /// 61162-1; 38400, IEC 61162-2). None: as fast as the device takes it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub baud: Option<u32>,
     /// Talker IDs: GNSS (RMC, GGA, VTG, ZDA), heading (HDT, THS, ROT),
     /// steering (RSA, HTD), engine (RPM), wind (MWV). gpsd 3.22 drops
     /// HE, AG and ER, so the defaults are GP and II.
@@ -73,6 +78,7 @@ impl Default for Nmea {
             listen: "127.0.0.1:10110".into(),
             udp_to: vec![],
             serial: None,
+            baud: None,
             talker_gnss: "GP".into(),
             talker_heading: "II".into(),
             talker_steering: "II".into(),

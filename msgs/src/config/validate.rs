@@ -223,6 +223,22 @@ impl Scenario {
                 return Err(c.fail(field, format!("\"{t}\""), &format!("must be at most {max} characters of AIS text (capitals, digits, space and punctuation)")));
             }
         }
+        if let Some(b) = n.baud {
+            if n.serial.is_none() {
+                return Err(c.fail(
+                    "nmea.baud",
+                    b.to_string(),
+                    "is the speed of the serial line: set nmea.serial too",
+                ));
+            }
+            if ![4800, 9600, 19200, 38400, 57600, 115_200].contains(&b) {
+                return Err(c.fail(
+                    "nmea.baud",
+                    b.to_string(),
+                    "must be 4800 (IEC 61162-1), 38400 (IEC 61162-2), 9600, 19200, 57600 or 115200",
+                ));
+            }
+        }
         let cf = &n.command_from;
         let cf_ok = cf == "server"
             || cf

@@ -54,6 +54,11 @@ pub struct Stats {
     pub rejected_examples: BTreeMap<String, Vec<String>>,
     /// Sentences a slow client lost (its oldest first).
     pub dropped_for_slow_clients: u64,
+    /// Sentences replaced, unsent, by a newer one of their kind in a slow
+    /// client's queue or on a serial line slower than the rate set (newest
+    /// wins: nothing waits longer than its period), by kind.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub stale: BTreeMap<String, u64>,
     pub clients_connected: u64,
     pub clients_refused: u64,
     pub events: Vec<BridgeEvent>,
@@ -244,6 +249,22 @@ impl Bridge {
             .next()
             .expect("validated: a run with [nmea] has a ship it speaks for");
         Bridge::for_ship(s, own, n)
+    }
+
+    /// The characters a second this bridge sends (every sentence of its
+    /// rate set, with CR LF, and the AIS of the targets on a track): what
+    /// 60 s of its schedule writes for the ship at its start, over 60.
+    pub fn chars_per_s(s: &ResolvedScenario, own: usize, n: Nmea) -> f64 {
+        let mut b = Bridge::for_ship(s, own, n);
+        b.steering = s.ships[own].controller == "nmea";
+        let mut st = unrep_msgs::geometry::initial_ship_state(&s.ship_view(own));
+        let steps = s.clock().steps_in(60.0);
+        let mut chars = 0usize;
+        for k in 0..steps {
+            st.time = s.clock().at(k);
+            chars += b.on_plant(&st).iter().map(String::len).sum::<usize>();
+        }
+        chars as f64 / 60.0
     }
 
     /// The bridge of ship `own`, its table `n` (a ship's own, or `[nmea]`).

@@ -79,12 +79,15 @@ fn wall_ns() -> i64 {
 #[derive(Default)]
 struct Counters {
     dropped: AtomicU64,
+    /// Sentences replaced unsent by a newer one of their kind, by kind.
+    stale: Mutex<std::collections::BTreeMap<String, u64>>,
     flood: AtomicU64,
     connected: AtomicU64,
     refused: AtomicU64,
 }
 
-/// A client's outgoing queue: bounded, oldest dropped.
+/// A client's outgoing queue: bounded, oldest dropped, and at most one
+/// sentence of each kind waiting (newest wins, [`push_newest`]).
 struct Queue {
     lines: Mutex<VecDeque<Arc<str>>>,
     ready: Condvar,
@@ -136,7 +139,7 @@ impl Io {
             io.udp_commands(u, tx.clone());
         }
         if let Some(path) = &n.serial {
-            io.serial(path, tx)?;
+            io.serial(path, n.baud, tx)?;
         }
         let mut io = io;
         if !n.udp_to.is_empty() {
@@ -235,14 +238,14 @@ impl Io {
     }
 
     /// A serial device or pty, read and written like a client.
-    fn serial(&self, path: &Path, tx: SyncSender<In>) -> anyhow::Result<()> {
+    fn serial(&self, path: &Path, baud: Option<u32>, tx: SyncSender<In>) -> anyhow::Result<()> {
         let f = std::fs::OpenOptions::new()
             .read(true)
             .write(true)
             .open(path)
             .with_context(|| format!("opening nmea.serial {}", path.display()))?;
         let r = f.try_clone()?;
-        add_client(&self.queues, &self.greeting, f);
+        add_client(&self.queues, &self.greeting, Paced::new(f, baud));
         let who = Client {
             name: format!("serial:{}", path.display()),
             ip: None,
@@ -271,7 +274,10 @@ impl Io {
         for q in qs.iter() {
             let mut g = q.lines.lock().expect("queue");
             for l in lines {
-                g.push_back(Arc::from(l.as_str()));
+                if let Some(kind) = push_newest(&mut g, Arc::from(l.as_str())) {
+                    let mut st = self.counters.stale.lock().expect("stale");
+                    *st.entry(kind).or_default() += 1;
+                }
             }
             while g.len() > self.cap {
                 g.pop_front();
@@ -286,6 +292,58 @@ impl Io {
                 }
             }
         }
+    }
+}
+
+/// Queues `line`; a sentence of its kind still waiting is dropped (its
+/// kind returned): a client or line slower than the rate set gets the
+/// newest of each kind, never an old one (issue 31). AIS fragments and
+/// alarms are never dropped so: a message's fragments belong together,
+/// and every alarm is news.
+fn push_newest(q: &mut VecDeque<Arc<str>>, line: Arc<str>) -> Option<String> {
+    let address = line
+        .get(..6)
+        .filter(|a| a.starts_with('$') && !a.ends_with("ALR"));
+    let stale = address.and_then(|a| q.iter().position(|l| l.get(..6) == Some(a)));
+    let kind = stale.and_then(|i| q.remove(i)).map(|l| l[3..6].to_string());
+    q.push_back(line);
+    kind
+}
+
+/// A writer no faster than a serial line of `baud` (10 bits a character):
+/// the bridge's own pacing, for a pty or a device that takes any rate.
+struct Paced<W> {
+    w: W,
+    s_per_char: f64,
+    next: Option<std::time::Instant>,
+}
+
+impl<W: Write> Paced<W> {
+    fn new(w: W, baud: Option<u32>) -> Paced<W> {
+        Paced {
+            w,
+            s_per_char: baud.map_or(0.0, |b| 10.0 / f64::from(b)),
+            next: None,
+        }
+    }
+}
+
+impl<W: Write> Write for Paced<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.write_all(buf)?;
+        Ok(buf.len())
+    }
+    fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+        if self.s_per_char > 0.0 {
+            let now = std::time::Instant::now();
+            let at = self.next.filter(|t| *t > now).unwrap_or(now);
+            std::thread::sleep(at - now);
+            self.next = Some(at + Duration::from_secs_f64(self.s_per_char * buf.len() as f64));
+        }
+        self.w.write_all(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.w.flush()
     }
 }
 
@@ -460,6 +518,7 @@ impl Traffic {
 fn stats_json(b: &Bridge, c: &Counters) -> serde_json::Value {
     let mut st = b.stats.clone();
     st.dropped_for_slow_clients = c.dropped.load(Ordering::Relaxed);
+    st.stale = c.stale.lock().expect("stale").clone();
     st.clients_connected = c.connected.load(Ordering::Relaxed);
     st.clients_refused = c.refused.load(Ordering::Relaxed);
     let flood = c.flood.load(Ordering::Relaxed);

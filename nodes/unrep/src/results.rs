@@ -136,7 +136,27 @@ pub fn warnings(s: &ResolvedScenario) -> Vec<String> {
     let mut w = unrep_plant::sanity::advise(s);
     w.extend(unrep_sim::steady::advise(s));
     w.extend(device_on_thesis(s));
+    w.extend(serial_too_slow(s));
     w
+}
+
+/// Each bridge whose serial line (`baud`) cannot carry its rate set: the
+/// figures, and what the bridge does about it (newest wins).
+pub fn serial_too_slow(s: &ResolvedScenario) -> Vec<String> {
+    s.bridges()
+        .into_iter()
+        .filter_map(|(own, n)| {
+            let baud = n.baud?;
+            let line = f64::from(baud) / 10.0;
+            let need = unrep_nmea::bridge::Bridge::chars_per_s(s, own, n);
+            (need > line).then(|| {
+                format!(
+                    "ship `{}`'s bridge: nmea.baud = {baud} carries {line:.0} characters a second, and its sentences take {need:.0}: the line sends the newest of each kind and drops the older (summary.json nmea.stale); set nmea.rates_hz to a set that fits (docs/hil.md, \"Serial lines\")",
+                    s.ships[own].name()
+                )
+            })
+        })
+        .collect()
 }
 
 /// Each ship steered by a device (controller `nmea`) in thesis-1996, with
