@@ -12,6 +12,11 @@ RUN cargo build --release --bin unrep
 FROM debian:bookworm-slim
 COPY --from=build /src/target/release/unrep /usr/local/bin/unrep
 COPY config /opt/unrep/config
+# Never a secret in an image: .dockerignore keeps the credentials out of
+# the context, and this removes any that came another way.
+RUN find /opt/unrep/config -type d -name certs -prune -exec rm -rf {} + \
+ && mkdir -p /out && chown 65532:65532 /out
+USER 65532:65532
 WORKDIR /opt/unrep
 ENTRYPOINT ["unrep"]
 CMD ["--help"]

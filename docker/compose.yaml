@@ -9,13 +9,32 @@
 # and point --connect at the router's address instead of tcp/router:7447.
 # Secured variant: see docs/security.md (config/zenoh/secure/, quic/router:7447).
 # Every command here must parse with the current CLI: tests/compose.rs.
+# Secure by default: non-root (the image's uid 65532), every capability
+# dropped, no privilege gain, a read-only root file system (a tmpfs /tmp),
+# and an internal network (no NAT, no route out, nothing published). The
+# results folder must be writable by uid 65532:
+#   mkdir -p out && chown 65532:65532 out
+x-secure: &secure
+  user: "65532:65532"
+  read_only: true
+  tmpfs: [/tmp]
+  cap_drop: [ALL]
+  security_opt: ["no-new-privileges:true"]
 x-unrep: &unrep
+  <<: *secure
   image: unrep:dev
   init: true          # a signal reaches the node: stop takes milliseconds
   depends_on: [router]
 
+networks:
+  default:
+    # Spread over several hosts, the router's network is not internal:
+    # remove this there, and secure the router (docs/security.md).
+    internal: true
+
 services:
   router:
+    <<: *secure
     image: unrep:dev
     init: true
     # Only here: with a Rust image at hand, `up --build` builds it once.

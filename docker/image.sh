@@ -22,5 +22,13 @@ for lib in $(ldd "$bin" | grep -o '/[^ ]*'); do
   cp -L "$lib" "$root$lib"
 done
 cp -r config "$root/opt/unrep/config"
+# Never a secret in an image (docs/security.md): the credentials `unrep
+# certs` writes (keys, certificates, passwords, the router's dictionary)
+# are mounted at run time, not baked in.
+find "$root/opt/unrep/config" -depth -type d -name certs -exec rm -rf {} +
+find "$root/opt/unrep/config" -type f \( -name '*.key' -o -name '*.pem' -o -name '*.p12' \
+  -o -name 'credentials.txt' -o -name '*password*' \) -exec rm -f {} +
+# The image runs as uid/gid 65532 (non-root): its results folder is theirs.
+chown 65532:65532 "$root/out"
 cp docker/Dockerfile.scratch "$ctx/Dockerfile"
 "$engine" build -q -t "$tag" "$ctx"

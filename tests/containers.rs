@@ -120,6 +120,72 @@ impl Drop for Sandbox {
     }
 }
 
+/// A folder removed when dropped.
+struct RemoveOnDrop(std::path::PathBuf);
+impl Drop for RemoveOnDrop {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Issue 31: the image runs as non-root and holds no secret. `certs`
+/// holds what `unrep certs` wrote; the image's files (`podman export` of
+/// a container of it) include none of them, no key, certificate or
+/// password file at all, and its user is 65532:65532. A container of it
+/// runs with every capability dropped, a read-only root file system and
+/// no privilege gain, as uid 65532.
+fn check_image_is_safe(sb: &Sandbox, certs: &Path) {
+    let written: Vec<String> = std::fs::read_dir(certs)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(written.iter().any(|n| n.ends_with(".key")), "{written:?}");
+    let user = sb.run(
+        "podman",
+        &[
+            "image",
+            "inspect",
+            "--format",
+            "{{.Config.User}}",
+            &sb.image,
+        ],
+    );
+    assert_eq!(common::stdout(&user).trim(), "65532:65532");
+    let c = sb.run("podman", &["create", "--name", "unrep-export", &sb.image]);
+    assert!(c.status.success(), "{}", common::stderr(&c));
+    let tar = sb.run("sh", &["-c", "podman export unrep-export | tar -t"]);
+    let _ = sb.run("podman", &["rm", "-f", "unrep-export"]);
+    assert!(tar.status.success(), "{}", common::stderr(&tar));
+    let files = common::stdout(&tar);
+    assert!(files.contains("opt/unrep/config/scenarios/unrep-full.toml"));
+    for f in files.lines() {
+        let name = f.rsplit('/').next().unwrap_or(f);
+        let secret = f.contains("/certs/")
+            || written.iter().any(|w| w == name)
+            || [".key", ".pem", ".p12"].iter().any(|x| name.ends_with(x))
+            || name.contains("password")
+            || name == "credentials.txt";
+        assert!(!secret, "the image holds {f}");
+    }
+    let id = sb.run(
+        "podman",
+        &[
+            "run",
+            "--rm",
+            "--read-only",
+            "--cap-drop",
+            "ALL",
+            "--security-opt",
+            "no-new-privileges",
+            "--network",
+            "none",
+            &sb.image,
+            "--version",
+        ],
+    );
+    assert!(id.status.success(), "{}", common::stderr(&id));
+}
+
 #[test]
 fn the_compose_file_runs_the_full_unrep_in_containers_with_the_in_process_hash() {
     let dir = tempfile::tempdir().unwrap();
@@ -129,10 +195,19 @@ fn the_compose_file_runs_the_full_unrep_in_containers_with_the_in_process_hash()
     );
     let sb = Sandbox::new(dir.path());
     let root = common::root();
+    // The credentials of `unrep certs` where docs/security.md puts them
+    // (removed after, unless they were there before).
+    let certs = root.join("config/zenoh/secure/certs");
+    let _certs = (!certs.exists()).then(|| {
+        let o = common::unrep(&["certs", "--out", certs.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", common::stderr(&o));
+        RemoveOnDrop(certs.clone())
+    });
     // The image, with no registry: FROM scratch, the test build's binary.
     let t0 = Instant::now();
     sb.build_image();
     let build_s = t0.elapsed().as_secs_f64();
+    check_image_is_safe(&sb, &certs);
     // docker/compose.yaml as shipped, in a folder of the test's so that its
     // ../out is the test's; an override makes its network internal.
     let docker = dir.path().join("docker");
@@ -147,6 +222,12 @@ fn the_compose_file_runs_the_full_unrep_in_containers_with_the_in_process_hash()
         "networks:\n  default:\n    internal: true\n    ipam:\n      config:\n        - subnet: 10.233.253.0/24\n",
     )
     .unwrap();
+    // docker/README: the results folder belongs to the containers' uid.
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    assert!(sh(&format!("chown 65532:65532 {}", out.display()))
+        .status
+        .success());
     let py = common::python_with(&["podman-compose==1.6.0"]);
     let compose = py.parent().unwrap().join("podman-compose");
     let files = ["-f", "compose.yaml", "-f", "internal.yaml"];
@@ -194,7 +275,6 @@ fn the_compose_file_runs_the_full_unrep_in_containers_with_the_in_process_hash()
     );
     // Every process in a container of its own (the router is the seventh);
     // the hash of the run in one process.
-    let out = dir.path().join("out");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("compose/summary.json")).unwrap())
             .unwrap();
