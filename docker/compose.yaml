@@ -46,15 +46,19 @@ services:
     volumes: ["../out:/out"]
   plant:
     <<: *unrep
+    restart: on-failure   # docker/README "A container killed mid-run"
     command: ["node", "plant", "--run-id", "compose", "--zenoh", "config/zenoh/client.json5", "--connect", "tcp/router:7447"]
   disturbance:
     <<: *unrep
+    restart: on-failure   # docker/README "A container killed mid-run"
     command: ["node", "disturbance", "--run-id", "compose", "--zenoh", "config/zenoh/client.json5", "--connect", "tcp/router:7447"]
   sensor:
     <<: *unrep
+    restart: on-failure   # docker/README "A container killed mid-run"
     command: ["node", "sensor", "--run-id", "compose", "--zenoh", "config/zenoh/client.json5", "--connect", "tcp/router:7447"]
   controller:
     <<: *unrep
+    restart: on-failure   # docker/README "A container killed mid-run"
     command: ["node", "controller", "--run-id", "compose", "--zenoh", "config/zenoh/client.json5", "--connect", "tcp/router:7447"]
   recorder:
     <<: *unrep
