@@ -1188,10 +1188,15 @@ fn a_device_that_falls_silent_gets_an_alarm_and_the_ship_holds_its_last_heading(
         ]),
         "{alr} {acked}"
     );
+    // A second client whose line a disconnect cuts short: counted.
+    let mut cut = TcpStream::connect(&addr).unwrap();
+    cut.write_all(b"$IIROR,5.0,A").unwrap();
+    drop(cut);
     let mut run = run;
     let status = run.0.wait().unwrap();
     assert!(status.success());
     let s = common::summary(&out);
+    assert_eq!(s["nmea"]["rejected"]["cut"], 1, "{}", s["nmea"]);
     let events: Vec<&str> = s["nmea"]["events"]
         .as_array()
         .unwrap()

@@ -79,6 +79,8 @@ fn wall_ns() -> i64 {
 #[derive(Default)]
 struct Counters {
     dropped: AtomicU64,
+    /// Lines a disconnect cut short (bytes with no line end before it).
+    cut: AtomicU64,
     /// Sentences replaced unsent by a newer one of their kind, by kind.
     stale: Mutex<std::collections::BTreeMap<String, u64>>,
     flood: AtomicU64,
@@ -424,7 +426,12 @@ fn read_lines(mut r: impl Read, who: &Client, tx: &SyncSender<In>, counters: &Co
     let mut flood = Flood::default();
     loop {
         let n = match r.read(&mut buf) {
-            Ok(0) | Err(_) => return,
+            Ok(0) | Err(_) => {
+                if !cur.is_empty() && !skipping {
+                    counters.cut.fetch_add(1, Ordering::Relaxed);
+                }
+                return;
+            }
             Ok(n) => n,
         };
         for &b in &buf[..n] {
@@ -524,6 +531,10 @@ fn stats_json(b: &Bridge, c: &Counters) -> serde_json::Value {
     let flood = c.flood.load(Ordering::Relaxed);
     if flood > 0 {
         st.rejected.insert("flood".into(), flood);
+    }
+    let cut = c.cut.load(Ordering::Relaxed);
+    if cut > 0 {
+        st.rejected.insert("cut".into(), cut);
     }
     serde_json::to_value(&st).expect("stats serialise")
 }
