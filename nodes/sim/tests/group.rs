@@ -385,7 +385,6 @@ struct Turn {
 /// against `final_deg` (on the side the change turned to) and each
 /// receiver's true lateral separation against its station.
 fn sail_turn(s: &ResolvedScenario, from_s: f64, final_deg: f64, turn_sign: f64) -> Turn {
-    let mut g = GroupRun::new(s).unwrap();
     let mut obs = unrep_sim::Observer::new(s);
     let control = s.control_index();
     let receivers: Vec<(usize, f64)> = (0..s.ships.len())
@@ -402,21 +401,21 @@ fn sail_turn(s: &ResolvedScenario, from_s: f64, final_deg: f64, turn_sign: f64) 
         .collect();
     let mut overshoot_deg = f64::NEG_INFINITY;
     let mut last_off = vec![0.0; receivers.len()];
-    for _ in 0..=s.steps() {
-        let out = g.step().unwrap().to_vec();
-        obs.see(&out);
+    let rec = unrep_sim::run_observed(s, |_, out| {
+        obs.see(out);
         let t = out[control].plant.time.t_s();
         if t < from_s {
-            continue;
+            return;
         }
         let h = out[control].plant.heading_rad.to_degrees();
         overshoot_deg = overshoot_deg.max(turn_sign * (h - final_deg));
         for (j, &(i, station)) in receivers.iter().enumerate() {
-            if (obs.row(i, &out).sep_lat_ft - station).abs() > 3.0 {
+            if (obs.row(i, out).sep_lat_ft - station).abs() > 3.0 {
                 last_off[j] = t;
             }
         }
-    }
+    })
+    .unwrap();
     Turn {
         overshoot_deg,
         last_off_3ft_s: receivers
@@ -424,7 +423,7 @@ fn sail_turn(s: &ResolvedScenario, from_s: f64, final_deg: f64, turn_sign: f64) 
             .zip(last_off)
             .map(|(&(i, _), t)| (s.ships[i].name().to_string(), t))
             .collect(),
-        rec: run_group(s).unwrap(),
+        rec,
     }
 }
 
