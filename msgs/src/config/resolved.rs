@@ -274,6 +274,14 @@ impl ResolvedScenario {
             .course_rad(self.scenario.supply.course_deg, t_s)
     }
 
+    /// How far astern on the control ship's track ship `i` keeps station
+    /// [ft]: a lifeguard's station distance (docs/group.md, "The
+    /// lifeguard"); None for every other ship.
+    pub fn astern_on_track_ft(&self, i: usize) -> Option<f64> {
+        (self.ships[i].role() == Role::Lifeguard)
+            .then(|| -self.ship_view(i).scenario.station.sep_long_ft)
+    }
+
     /// The replenishment course ordered at `t_s` and its rates
     /// ([`GroupPlan::course`]).
     pub fn course(&self, t_s: f64) -> CourseOrder {

@@ -47,12 +47,18 @@ struct Drawn {
     station_ft: Option<(f64, f64)>,
     /// Its station's label: `station 130 ft`, with the ship's name in a group.
     station_label: String,
+    /// A lifeguard: its station's distance astern on the control ship's
+    /// track [ft], and the track as the recorder has seen it (the station
+    /// is drawn there, in `world`, not in the control ship's frame).
+    on_track: Option<(f64, Option<unrep_msgs::geometry::Trail>)>,
 }
 
 /// What the scene draws, fixed for a run, and when it draws it next.
 pub struct Scene {
     ships: Vec<Drawn>,
     control: usize,
+    /// The course the control ship came on before the run [rad].
+    base_course_rad: f64,
     lat_band_ft: f64,
     long_band_ft: f64,
     next_ships_ns: i64,
@@ -396,12 +402,14 @@ impl Scene {
                     color: color(r, g, b, 1.0),
                     station_ft: station,
                     station_label: label,
+                    on_track: s.astern_on_track_ft(i).map(|d| (d, None)),
                 }
             })
             .collect();
         Scene {
             ships,
             control,
+            base_course_rad: s.scenario.supply.course_deg.to_radians(),
             lat_band_ft: s.scenario.criteria.lat_band_ft,
             long_band_ft: s.scenario.criteria.long_band_ft,
             next_ships_ns: 0,
@@ -442,6 +450,21 @@ impl Scene {
     /// (in the run's order): the transforms (10 Hz), the hulls and the
     /// stations (every 2 s), the separation lines (2 Hz).
     pub fn at(&mut self, t_ns: i64, states: &[ShipState]) -> Vec<(crate::Topic, Vec<u8>)> {
+        let c = &states[self.control];
+        for d in &mut self.ships {
+            if let Some((astern_ft, trail)) = &mut d.on_track {
+                trail
+                    .get_or_insert_with(|| {
+                        unrep_msgs::geometry::Trail::new(
+                            c.x_north_ft,
+                            c.y_east_ft,
+                            self.base_course_rad,
+                            *astern_ft,
+                        )
+                    })
+                    .push(c.x_north_ft, c.y_east_ft);
+            }
+        }
         let poses = self.poses(states);
         let mut out = vec![];
         if self.tf_due(t_ns) {
@@ -523,7 +546,15 @@ impl Scene {
             let Some((long, lat)) = d.station_ft else {
                 continue;
             };
-            let (sx, sy) = (long * M_PER_FT, -lat * M_PER_FT);
+            // A lifeguard's station is the point of the track astern (in
+            // world: x east, y north); any other's is in the control ship's frame.
+            let (frame, sx, sy) = match &d.on_track {
+                Some((astern_ft, Some(trail))) => {
+                    let (n, e) = trail.point(*astern_ft);
+                    (WORLD, e * M_PER_FT, n * M_PER_FT)
+                }
+                _ => (control, long * M_PER_FT, -lat * M_PER_FT),
+            };
             let cube = Cube {
                 color: green,
                 pose: pose_at(point(sx, sy, 0.0)),
@@ -531,7 +562,7 @@ impl Scene {
             };
             entities.push(entity(
                 t_ns,
-                control,
+                frame,
                 d.station_id,
                 vec![],
                 vec![cube],
@@ -750,5 +781,56 @@ mod tests {
             stations,
             ["/starboard/station", "/port/station", "/lifeguard/station"]
         );
+    }
+
+    /// The lifeguard's station marker is the point 3000 ft astern on the
+    /// oiler's track, in `world`: the oiler sails 4000 ft north, then turns
+    /// east and sails 2000 ft; the point 3000 ft back along that track is
+    /// 1000 ft south of the corner (worked out by hand), whatever the
+    /// oiler's heading now (east).
+    #[test]
+    fn the_lifeguards_station_is_drawn_on_the_oilers_track_astern() {
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/scenarios/unrep-group.toml");
+        let s = unrep_msgs::config::load_scenario(&path, None, None).unwrap();
+        let mut scene = Scene::new(&s);
+        let mut states = [ShipState::default(); 4];
+        let mut last = vec![];
+        let track = (0..=400)
+            .map(|k| (10.0 * k as f64, 0.0, 0.0))
+            .chain((1..=200).map(|k| (4000.0, 10.0 * k as f64, 90f64.to_radians())));
+        for (k, (n, e, h)) in track.enumerate() {
+            states[0].x_north_ft = n;
+            states[0].y_east_ft = e;
+            states[0].heading_rad = h;
+            last = scene.at(k as i64 * SHIPS_EVERY_NS, &states);
+        }
+        let ships: serde_json::Value = serde_json::from_slice(
+            &last
+                .iter()
+                .find(|(t, _)| *t == crate::Topic::SceneShips)
+                .unwrap()
+                .1,
+        )
+        .unwrap();
+        let lg = ships["entities"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["id"] == "lifeguard-station")
+            .unwrap();
+        assert_eq!(lg["frame_id"], "world");
+        let p = &lg["cubes"][0]["pose"]["position"];
+        let (x_m, y_m) = (p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap());
+        assert!(x_m.abs() < 1e-6, "east {x_m} m");
+        assert!((y_m - 3000.0 * M_PER_FT).abs() < 1e-6, "north {y_m} m");
+        // A receiver's station stays in the oiler's frame.
+        let sb = ships["entities"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["id"] == "starboard-station")
+            .unwrap();
+        assert_eq!(sb["frame_id"], "oiler");
     }
 }

@@ -292,8 +292,7 @@ pub struct ShipSensor {
 /// How far astern on the control ship's track ship `i` keeps station [ft]:
 /// a lifeguard's station distance (docs/group.md, "The lifeguard").
 pub fn astern_on_track_ft(s: &ResolvedScenario, i: usize) -> Option<f64> {
-    (s.ships[i].role() == unrep_msgs::config::Role::Lifeguard)
-        .then(|| -s.ship_view(i).scenario.station.sep_long_ft)
+    s.astern_on_track_ft(i)
 }
 
 /// The control ship's track, its first position `control`'s.
