@@ -223,22 +223,7 @@ impl Scenario {
                 return Err(c.fail(field, format!("\"{t}\""), &format!("must be at most {max} characters of AIS text (capitals, digits, space and punctuation)")));
             }
         }
-        if let Some(b) = n.baud {
-            if n.serial.is_none() {
-                return Err(c.fail(
-                    "nmea.baud",
-                    b.to_string(),
-                    "is the speed of the serial line: set nmea.serial too",
-                ));
-            }
-            if ![4800, 9600, 19200, 38400, 57600, 115_200].contains(&b) {
-                return Err(c.fail(
-                    "nmea.baud",
-                    b.to_string(),
-                    "must be 4800 (IEC 61162-1), 38400 (IEC 61162-2), 9600, 19200, 57600 or 115200",
-                ));
-            }
-        }
+        validate_baud(c, n)?;
         let cf = &n.command_from;
         let cf_ok = cf == "server"
             || cf
@@ -525,4 +510,26 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// `[nmea] baud`: a serial line's, at one of the standard speeds.
+fn validate_baud(c: &Checker, n: &Nmea) -> Result<(), ConfigError> {
+    let Some(b) = n.baud else {
+        return Ok(());
+    };
+    if n.serial.is_none() {
+        return Err(c.fail(
+            "nmea.baud",
+            b.to_string(),
+            "is the speed of the serial line: set nmea.serial too",
+        ));
+    }
+    if ![4800, 9600, 19200, 38400, 57600, 115_200].contains(&b) {
+        return Err(c.fail(
+            "nmea.baud",
+            b.to_string(),
+            "must be 4800 (IEC 61162-1), 38400 (IEC 61162-2), 9600, 19200, 57600 or 115200",
+        ));
+    }
+    Ok(())
 }

@@ -400,43 +400,7 @@ fn validate_plan(sc: &Scenario, file: &Path) -> Result<(), ConfigError> {
             "must be greater than zero",
         ));
     }
-    let mut prev = (0.0, sc.supply.course_deg);
-    let ends: Vec<f64> = g.turns(sc.supply.course_deg).map(|t| t.end_s()).collect();
-    for (i, c) in g.course_change.iter().enumerate() {
-        if i > 0 && c.at_s < ends[i - 1] {
-            return Err(fail(
-                file,
-                format!("group.course_change[{i}].at_s"),
-                c.at_s,
-                &format!(
-                    "the change before it ends at {:.1} s (at turn_rate_deg_s = {} deg/s, a turn of d deg takes 1.875 d / rate s): each step is completed before the next is ordered (NWP 4-01.4)",
-                    ends[i - 1],
-                    g.turn_rate_deg_s
-                ),
-            ));
-        }
-        if !(c.at_s.is_finite() && c.at_s >= prev.0 && c.at_s <= sc.duration_s) {
-            return Err(fail(
-                file,
-                format!("group.course_change[{i}].at_s"),
-                c.at_s,
-                "changes are in time order, within the run",
-            ));
-        }
-        let step = (c.course_deg - prev.1).abs();
-        if !(step.is_finite() && step <= 5.0) {
-            return Err(fail(
-                file,
-                format!("group.course_change[{i}].course_deg"),
-                c.course_deg,
-                &format!(
-                    "with ships alongside the course is changed in steps of at most 5 deg (NWP 4-01.4); from {} deg that is {step} deg",
-                    prev.1
-                ),
-            ));
-        }
-        prev = (c.at_s, c.course_deg);
-    }
+    validate_course_changes(sc, file)?;
     let mut t = 0.0;
     for (i, c) in g.speed_change.iter().enumerate() {
         if !(c.at_s.is_finite() && c.at_s >= t && c.at_s <= sc.duration_s) {
@@ -520,6 +484,50 @@ fn validate_breakaway(sc: &Scenario, file: &Path, b: &Breakaway) -> Result<(), C
                 "must be greater than zero",
             ));
         }
+    }
+    Ok(())
+}
+
+/// The plan's course changes: in time order within the run, each step at
+/// most 5 deg and ordered once the one before has ended (NWP 4-01.4).
+fn validate_course_changes(sc: &Scenario, file: &Path) -> Result<(), ConfigError> {
+    let g = &sc.group;
+    let mut prev = (0.0, sc.supply.course_deg);
+    let ends: Vec<f64> = g.turns(sc.supply.course_deg).map(|t| t.end_s()).collect();
+    for (i, c) in g.course_change.iter().enumerate() {
+        if i > 0 && c.at_s < ends[i - 1] {
+            return Err(fail(
+                file,
+                format!("group.course_change[{i}].at_s"),
+                c.at_s,
+                &format!(
+                    "the change before it ends at {:.1} s (at turn_rate_deg_s = {} deg/s, a turn of d deg takes 1.875 d / rate s): each step is completed before the next is ordered (NWP 4-01.4)",
+                    ends[i - 1],
+                    g.turn_rate_deg_s
+                ),
+            ));
+        }
+        if !(c.at_s.is_finite() && c.at_s >= prev.0 && c.at_s <= sc.duration_s) {
+            return Err(fail(
+                file,
+                format!("group.course_change[{i}].at_s"),
+                c.at_s,
+                "changes are in time order, within the run",
+            ));
+        }
+        let step = (c.course_deg - prev.1).abs();
+        if !(step.is_finite() && step <= 5.0) {
+            return Err(fail(
+                file,
+                format!("group.course_change[{i}].course_deg"),
+                c.course_deg,
+                &format!(
+                    "with ships alongside the course is changed in steps of at most 5 deg (NWP 4-01.4); from {} deg that is {step} deg",
+                    prev.1
+                ),
+            ));
+        }
+        prev = (c.at_s, c.course_deg);
     }
     Ok(())
 }

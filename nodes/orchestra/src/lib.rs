@@ -25,6 +25,7 @@ pub mod join;
 pub mod launcher;
 pub mod logging;
 pub mod nmea_host;
+pub mod nmea_queue;
 pub mod node_core;
 pub mod node_host;
 pub mod recorder_host;
