@@ -284,20 +284,17 @@ fn a_sweep_and_a_campaign_as_slurm_job_arrays_merge_to_the_unsharded_results() {
 fn shard_edge_cases_are_bad_input_and_write_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let s30 = common::scenario("unrep-30s");
-    let camp = |out: &Path, seeds: &str, extra: &[&str]| {
-        let mut a = vec![
-            "campaign",
-            s30.to_str().unwrap(),
-            "--controllers",
-            "conning-officer",
-            "--seeds",
-            seeds,
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        a.extend_from_slice(extra);
-        common::unrep(&a)
+    let camp_cmd = |out: &Path, seeds: &str, extra: &[&str]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_unrep"));
+        c.args(["campaign", s30.to_str().unwrap()])
+            .args(["--controllers", "conning-officer", "--seeds", seeds])
+            .arg("--out")
+            .arg(out)
+            .args(extra);
+        c
     };
+    let camp =
+        |out: &Path, seeds: &str, extra: &[&str]| camp_cmd(out, seeds, extra).output().unwrap();
     // More shards than runs.
     let out = dir.path().join("many");
     let o = camp(&out, "1-3", &["--shard", "0/4"]);
@@ -352,20 +349,7 @@ fn shard_edge_cases_are_bad_input_and_write_nothing() {
     );
     // A merge started beside its shards waits for the missing part
     // (--merge-wait-s, as a Kubernetes Job does), then merges.
-    let waiting = std::process::Command::new(env!("CARGO_BIN_EXE_unrep"))
-        .args([
-            "campaign",
-            s30.to_str().unwrap(),
-            "--controllers",
-            "conning-officer",
-            "--seeds",
-            "1-4",
-            "--out",
-            out.to_str().unwrap(),
-            "--merge",
-            "--merge-wait-s",
-            "300",
-        ])
+    let waiting = camp_cmd(&out, "1-4", &["--merge", "--merge-wait-s", "300"])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
