@@ -989,8 +989,10 @@ fn a_device_that_never_speaks_fails_the_run_naming_it_and_the_time() {
     assert_eq!(o.status.code(), Some(1), "{}", common::stderr(&o));
     let err = common::stderr(&o);
     assert!(
+        // 2 s of wall time at --realtime 4: 8 s simulated (issue 31: the
+        // limit is the device's, in wall time).
         err.contains("controller_silent")
-            && err.contains("t = 2.05 s")
+            && err.contains("t = 8.05 s")
             && err.contains(&format!("tcp://127.0.0.1:{port}")),
         "{err}"
     );
@@ -1215,6 +1217,12 @@ fn a_device_that_falls_silent_gets_an_alarm_and_the_ship_holds_its_last_heading(
         s["nmea"]
     );
     let silent_s = s["nmea"]["events"][1]["t_s"].as_f64().unwrap();
+    // The limit is the device's 5 s of wall time: 20 s simulated at 4x.
+    let detail = s["nmea"]["events"][1]["detail"].as_str().unwrap();
+    assert!(
+        detail.contains("5 s of wall time (20 s simulated)"),
+        "{detail}"
+    );
     // The heading, from the plant's log: within 2 deg of 010 for 60 s,
     // from 30 s after the silence (the turn of 10 deg at 0.5 deg/s first).
     let states = topic(&out.join("run.mcap"), "/plant/state");

@@ -52,12 +52,19 @@ pub struct Nmea {
     /// Who may steer: `first` (the first client whose command is valid holds
     /// the helm until it disconnects) or the device's IP address.
     pub device: String,
-    /// A steering device silent this long has lost the helm [s of simulated time].
+    /// A steering device silent this long has lost the helm [s of wall
+    /// time: a device keeps the wall clock].
     pub silent_after_s: f64,
     /// Before its first command, the device has this long from the start
     /// (it may need an AIS report of the supply ship first: one every 10 s
-    /// at up to 14 kn) [s of simulated time].
+    /// at up to 14 kn) [s of wall time].
     pub first_command_within_s: f64,
+    /// The two limits above in simulated time [s]: times the run's pace
+    /// (`--realtime`), written by the launcher into the run's scenario (so
+    /// a log's re-run decides silence as the run did). Absent: a run at
+    /// real time, where the two clocks agree.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sim_limits_s: Option<(f64, f64)>,
     /// Then: `hold` (the built-in autopilot holds the last heading and the
     /// last engine order, as a marine autopilot does on a steering-data
     /// failure; the default), `fail` (the run fails naming the device) or
@@ -96,6 +103,7 @@ impl Default for Nmea {
             device: "first".into(),
             silent_after_s: 5.0,
             first_command_within_s: 30.0,
+            sim_limits_s: None,
             on_silent: "hold".into(),
             fallback: "conning-officer".into(),
             full_ahead_kn: 25.0,
@@ -119,3 +127,21 @@ pub const NMEA_SENTENCES: [(&str, f64); 11] = [
     ("MWV", 1.0),
     ("HTD", 1.0),
 ];
+
+impl Nmea {
+    /// The silence limits in simulated time [s]: (since the last command,
+    /// before the first) ([`Nmea::sim_limits_s`]).
+    pub fn silence_limits_sim_s(&self) -> (f64, f64) {
+        self.sim_limits_s
+            .unwrap_or((self.silent_after_s, self.first_command_within_s))
+    }
+
+    /// Records the run's pace: the limits in simulated time are the wall
+    /// limits times `realtime` (simulated seconds per wall second).
+    pub fn pace(&mut self, realtime: f64) {
+        self.sim_limits_s = Some((
+            self.silent_after_s * realtime,
+            self.first_command_within_s * realtime,
+        ));
+    }
+}

@@ -433,18 +433,14 @@ impl Bridge {
             out.push(line);
         }
         out.extend(self.track_reports(st));
+        let (after_s, first_s) = self.n.silence_limits_sim_s();
         if self.steering
             && !self.silent_reported
-            && silent(
-                &self.held,
-                st.time.t_ns,
-                self.n.silent_after_s,
-                self.n.first_command_within_s,
-            )
+            && silent(&self.held, st.time.t_ns, after_s, first_s)
         {
             self.silent_reported = true;
             let detail = format!(
-                "no valid command for {} s from {}; on_silent = {}",
+                "no valid command for {} s of wall time ({after_s} s simulated) from {}; on_silent = {}",
                 self.n.silent_after_s,
                 self.held
                     .device

@@ -9,8 +9,9 @@
 //! engine order becomes the steady-running torque of that speed or shaft
 //! speed (Ch. IV A's torque table, Eqs. 10-15 at rest).
 //!
-//! A device silent for `[nmea] silent_after_s` of simulated time has lost
-//! the helm. By default (`on_silent = "hold"`) the helm then holds the
+//! A device silent for `[nmea] silent_after_s` of wall time (that many
+//! seconds times the run's pace in simulated time, `Nmea::sim_limits_s`)
+//! has lost the helm. By default (`on_silent = "hold"`) the helm then holds the
 //! last heading (the one ordered, or the ship's when the device gave
 //! rudder orders) and the last engine order, as a marine autopilot does on
 //! a steering-data failure (IEC 62065's and ISO 11674's "heading control"
@@ -143,8 +144,8 @@ impl DeviceHelm {
             dt_s,
             start_heading_rad: s.scenario.supply.course_deg.to_radians(),
             start_speed_kn: s.scenario.receiver.start_speed_kn,
-            silent_after_s: n.silent_after_s,
-            first_within_s: n.first_command_within_s,
+            silent_after_s: n.silence_limits_sim_s().0,
+            first_within_s: n.silence_limits_sim_s().1,
             on_silent,
             fallback,
             fallen_back_at: None,
@@ -200,7 +201,7 @@ impl DeviceHelm {
                         "controller",
                         time,
                         format!(
-                            "controller_silent: the NMEA device {who} sent no valid command since t = {since:.2} s (nmea.silent_after_s = {}, first_command_within_s = {})",
+                            "controller_silent: the NMEA device {who} sent no valid command since t = {since:.2} s (nmea.silent_after_s and first_command_within_s: {} and {} s of simulated time)",
                             self.silent_after_s, self.first_within_s
                         ),
                     ))
@@ -435,6 +436,24 @@ mod tests {
             last_t_ns: Some(t.t_ns),
             ..Held::default()
         })
+    }
+
+    /// Issue 31: the silence limit is the device's, in wall time: at four
+    /// times real time its 5 s are 20 s of simulated time.
+    #[test]
+    fn the_silence_limit_is_wall_time_times_the_pace() {
+        let mut s = scenario("fail");
+        s.scenario.nmea.as_mut().unwrap().pace(4.0);
+        let mut h = DeviceHelm::new(&s).unwrap();
+        let spoke = Held {
+            last_t_ns: Some(10_000_000_000),
+            ..Held::default()
+        };
+        // Last word at 10 s: still steering at 30 s, silent just after.
+        assert!(h.command(s.clock().at(20 * 30), &meas(), &spoke).is_ok());
+        assert!(h
+            .command(s.clock().at(20 * 30 + 1), &meas(), &spoke)
+            .is_err());
     }
 
     /// Issue 31: a device that steers 20 deg to starboard and falls silent

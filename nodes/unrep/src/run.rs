@@ -125,6 +125,16 @@ fn nmea_flags(a: &mut RunArgs, s: &mut ResolvedScenario) -> Result<(), Failure> 
         eprintln!("--controller nmea: a device keeps wall-clock time; running with --realtime 1");
         a.ctl.realtime = Some(1.0);
     }
+    if let Some(x) = a.ctl.realtime {
+        // A device's silence is in wall time: in simulated time, times the pace.
+        s.scenario.nmea.iter_mut().for_each(|n| n.pace(x));
+        for ship in &mut s.ships {
+            ship.spec.nmea.iter_mut().for_each(|n| n.pace(x));
+        }
+        for spec in &mut s.scenario.ships {
+            spec.nmea.iter_mut().for_each(|n| n.pace(x));
+        }
+    }
     let file = s.scenario_file.clone();
     s.scenario.validate(&file).map_err(|e| {
         let m = e.to_string();
