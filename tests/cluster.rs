@@ -427,13 +427,43 @@ fn shard_edge_cases_are_bad_input_and_write_nothing() {
     );
 }
 
-/// `kubectl kustomize deploy/k8s` (kubectl's built-in kustomize).
+/// kustomize from the npm registry (the `kustomize` package ships the
+/// project's own release binary, 4.5.4), under target/ once: for a machine
+/// without kubectl.
+fn npm_kustomize() -> std::path::PathBuf {
+    let dir = common::root().join("target/kustomize");
+    let bin = dir.join("node_modules/.bin/kustomize");
+    if !bin.exists() {
+        std::fs::create_dir_all(&dir).unwrap();
+        let st = Command::new("npm")
+            .args(["install", "--no-audit", "--no-fund", "kustomize@4.5.4"])
+            .current_dir(&dir)
+            .stdout(Stdio::null())
+            .status()
+            .expect("npm runs");
+        assert!(st.success(), "npm install kustomize");
+    }
+    bin
+}
+
+/// deploy/k8s rendered: `kubectl kustomize` (kubectl's built-in
+/// kustomize, what `kubectl apply -k` uses) where kubectl is installed,
+/// else `kustomize build` of kustomize 4.5.4 from npm.
 fn render_k8s(dir: &Path) -> std::path::PathBuf {
-    let o = Command::new("kubectl")
-        .args(["kustomize"])
-        .arg(common::root().join("deploy/k8s"))
+    let k8s = common::root().join("deploy/k8s");
+    let kubectl = Command::new("kubectl")
+        .args(["version", "--client"])
         .output()
-        .expect("kubectl (its kustomize renders deploy/k8s)");
+        .is_ok_and(|o| o.status.success());
+    let o = if kubectl {
+        Command::new("kubectl").arg("kustomize").arg(&k8s).output()
+    } else {
+        Command::new(npm_kustomize())
+            .arg("build")
+            .arg(&k8s)
+            .output()
+    }
+    .unwrap();
     assert!(o.status.success(), "{}", common::stderr(&o));
     let p = dir.join("k8s.yaml");
     std::fs::write(&p, &o.stdout).unwrap();
