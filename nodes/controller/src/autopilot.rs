@@ -36,11 +36,22 @@ pub struct Autopilot {
 /// (Eqs. 17-19 in real time, docs/model.md point 14) at `u_fps` [1/s]:
 /// 0 = a v + b r + c delta for sway and yaw, solved for r / delta.
 pub fn yaw_rate_per_rudder(d: &unrep_plant::Derivatives, u_fps: f64) -> f64 {
-    let (a, b, l) = (&d.Apri, &d.Bpri, d.L_ft);
-    let (a11, a12) = (a[0][0] * u_fps / l, a[0][1] * u_fps);
-    let (a21, a22) = (a[1][0] * u_fps / (l * l), a[1][1] * u_fps / l);
-    let (b1, b2) = (b[0] * u_fps * u_fps / l, b[1] * u_fps * u_fps / (l * l));
+    let [a11, a12, a21, a22, b1, b2] = dimensional(&d.Apri, &d.Bpri, d.L_ft, u_fps);
     -(a11 * b2 - a21 * b1) / (a11 * a22 - a12 * a21)
+}
+
+/// The linear model's A', B' (Eqs. 17-19, per unit of t' = t U/L) at
+/// `u_fps` in real time, for x = [v ft/s, r rad/s] and delta in rad:
+/// [a11, a12, a21, a22, b1, b2].
+fn dimensional(a: &[[f64; 2]; 2], b: &[f64; 2], l: f64, u_fps: f64) -> [f64; 6] {
+    [
+        a[0][0] * u_fps / l,
+        a[0][1] * u_fps,
+        a[1][0] * u_fps / (l * l),
+        a[1][1] * u_fps / l,
+        b[0] * u_fps * u_fps / l,
+        b[1] * u_fps * u_fps / (l * l),
+    ]
 }
 
 /// The rudder that makes the corrected linear sway-yaw model (Eqs.
@@ -78,10 +89,8 @@ impl TurnFeedForward {
     /// and that rate's first two rates) at `u_fps`; the sway then advances
     /// `dt_s` (Euler, at the controller's period: the turn takes minutes).
     pub fn rudder_rad(&mut self, c: &CourseOrder, u_fps: f64, dt_s: f64) -> f64 {
-        let (a, b, l) = (&self.a_nd, &self.b_nd, self.length_ft);
-        let (a11, a12) = (a[0][0] * u_fps / l, a[0][1] * u_fps);
-        let (a21, a22) = (a[1][0] * u_fps / (l * l), a[1][1] * u_fps / l);
-        let (b1, b2) = (b[0] * u_fps * u_fps / l, b[1] * u_fps * u_fps / (l * l));
+        let [a11, a12, a21, a22, b1, b2] =
+            dimensional(&self.a_nd, &self.b_nd, self.length_ft, u_fps);
         let (r, r_dot, r_ddot) = (c.rate_rad_s, c.accel_rad_s2, c.jerk_rad_s3);
         let v = self.sway_fps;
         let delta = (r_dot - a21 * v - a22 * r) / b2;

@@ -449,14 +449,14 @@ impl Bridge {
                 self.n.on_silent
             );
             self.event("controller_silent", st.time.t_s(), detail);
-            self.raise_alarm(st.time.t_ns, k);
+            self.raise_alarm(st.time.t_ns);
         }
         out.extend(self.alarm_line(k));
         out
     }
 
-    /// The steering alarm stands from `t_ns` (sent at step `k`).
-    fn raise_alarm(&mut self, t_ns: i64, k: u64) {
+    /// The steering alarm stands from `t_ns` (sent at the next step).
+    fn raise_alarm(&mut self, t_ns: i64) {
         if self.alarm.is_some_and(|a| a.condition == 'A') {
             return;
         }
@@ -464,7 +464,7 @@ impl Bridge {
             since_t_ns: t_ns,
             condition: 'A',
             acknowledged: false,
-            due_step: k,
+            due_step: 0,
         });
         self.event(
             "alarm",
@@ -618,7 +618,7 @@ impl Bridge {
                         format!("ALR {STEERING_ALARM:03} by {}", who.name),
                     );
                 }
-                *self.stats.applied.entry("ACK".into()).or_default() += 1;
+                // Not a command: counted as ignored, recorded as the event.
                 Verdict::Ignored
             }
             _ => Verdict::Rejected(
@@ -667,8 +667,7 @@ impl Bridge {
                 t_ns as f64 * 1e-9,
                 format!("{} disconnected", who.name),
             );
-            let k = (t_ns as f64 * 1e-9 / self.s.clock().dt_s()).round() as u64;
-            self.raise_alarm(t_ns, k);
+            self.raise_alarm(t_ns);
         }
     }
 }

@@ -86,10 +86,9 @@ pub struct DeviceHelm {
     fallback: Option<Controller>,
     /// The fallback has the helm (from the step it took it at).
     pub fallen_back_at: Option<u64>,
-    /// Holding (`on_silent = "hold"`): the heading held [rad], and the
-    /// time of the last command it was taken after [ns].
+    /// Holding (`on_silent = "hold"`): the heading held [rad].
     #[serde(default)]
-    holding: Option<(f64, Option<i64>)>,
+    holding: Option<f64>,
     /// Who the failure message names.
     source: String,
 }
@@ -166,37 +165,16 @@ impl DeviceHelm {
             Some(f) => Some(f.step(time, m)?),
             None => None,
         };
-        // A hold ends with the device's next command.
-        if self
-            .holding
-            .is_some_and(|(_, since)| since != held.last_t_ns)
-        {
-            self.holding = None;
-        }
         let lost = silent(held, time.t_ns, self.silent_after_s, self.first_within_s);
-        if lost && self.on_silent == OnSilent::Hold {
-            let h = match (self.holding, &held.steer) {
-                (Some((h, _)), _) => h,
-                (None, Some(Order::Heading { heading_deg, .. })) => heading_deg.to_radians(),
-                (None, _) => m.heading_rad,
-            };
-            self.holding = Some((h, held.last_t_ns));
-            let rudder_cmd_deg = self.steer(h, m);
-            let (speed_cmd_kn, torque_cmd_lbf_ft) = self.engine(held);
-            return Ok(Command {
-                time,
-                rudder_cmd_deg,
-                torque_cmd_lbf_ft,
-                speed_cmd_kn,
-                heading_cmd_rad: h,
-                phase: Phase::Approach,
-            });
-        }
-        if self.fallen_back_at.is_none() && lost {
-            let who = held.device.clone().unwrap_or_else(|| self.source.clone());
-            let since = held.last_t_ns.unwrap_or(0) as f64 * 1e-9;
+        if !lost {
+            // A hold ends with the device's next command.
+            self.holding = None;
+        } else {
             match self.on_silent {
+                OnSilent::Hold => return Ok(self.hold(time, m, held)),
                 OnSilent::Fail => {
+                    let who = held.device.clone().unwrap_or_else(|| self.source.clone());
+                    let since = held.last_t_ns.unwrap_or(0) as f64 * 1e-9;
                     return Err(NodeError::new(
                         "controller",
                         time,
@@ -204,9 +182,11 @@ impl DeviceHelm {
                             "controller_silent: the NMEA device {who} sent no valid command since t = {since:.2} s (nmea.silent_after_s and first_command_within_s: {} and {} s of simulated time)",
                             self.silent_after_s, self.first_within_s
                         ),
-                    ))
+                    ));
                 }
-                OnSilent::Fallback | OnSilent::Hold => self.fallen_back_at = Some(time.step),
+                OnSilent::Fallback => {
+                    self.fallen_back_at.get_or_insert(time.step);
+                }
             }
         }
         if let (Some(_), Some(c)) = (self.fallen_back_at, fb) {
@@ -239,6 +219,28 @@ impl DeviceHelm {
 }
 
 impl DeviceHelm {
+    /// The command of a hold: the heading held (the one ordered last, or
+    /// the ship's when the silence was found after rudder orders), steered
+    /// by the helm, and the engine order in force.
+    fn hold(&mut self, time: SimTime, m: &Measurement, held: &Held) -> Command {
+        let h = match (self.holding, &held.steer) {
+            (Some(h), _) => h,
+            (None, Some(Order::Heading { heading_deg, .. })) => heading_deg.to_radians(),
+            (None, _) => m.heading_rad,
+        };
+        self.holding = Some(h);
+        let rudder_cmd_deg = self.steer(h, m);
+        let (speed_cmd_kn, torque_cmd_lbf_ft) = self.engine(held);
+        Command {
+            time,
+            rudder_cmd_deg,
+            torque_cmd_lbf_ft,
+            speed_cmd_kn,
+            heading_cmd_rad: h,
+            phase: Phase::Approach,
+        }
+    }
+
     /// The speed [kn] and torque [lbf ft] of the engine order in force
     /// (before the first: the start speed).
     fn engine(&self, held: &Held) -> (f64, f64) {

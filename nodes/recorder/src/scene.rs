@@ -813,24 +813,22 @@ mod tests {
                 .1,
         )
         .unwrap();
-        let lg = ships["entities"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|e| e["id"] == "lifeguard-station")
-            .unwrap();
+        let entity = |id: &str| {
+            ships["entities"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|e| e["id"] == id)
+                .unwrap()
+                .clone()
+        };
+        let lg = entity("lifeguard-station");
         assert_eq!(lg["frame_id"], "world");
         let p = &lg["cubes"][0]["pose"]["position"];
         let (x_m, y_m) = (p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap());
         assert!(x_m.abs() < 1e-6, "east {x_m} m");
         assert!((y_m - 3000.0 * M_PER_FT).abs() < 1e-6, "north {y_m} m");
         // A receiver's station stays in the oiler's frame.
-        let sb = ships["entities"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|e| e["id"] == "starboard-station")
-            .unwrap();
-        assert_eq!(sb["frame_id"], "oiler");
+        assert_eq!(entity("starboard-station")["frame_id"], "oiler");
     }
 }
