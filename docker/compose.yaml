@@ -62,5 +62,6 @@ services:
     command: ["node", "controller", "--run-id", "compose", "--zenoh", "config/zenoh/client.json5", "--connect", "tcp/router:7447"]
   recorder:
     <<: *unrep
+    restart: on-failure   # docker/README "A container killed mid-run"
     command: ["node", "recorder", "--run-id", "compose", "--zenoh", "config/zenoh/client.json5", "--connect", "tcp/router:7447", "--mcap", "/out/compose.mcap"]
     volumes: ["../out:/out"]

@@ -388,6 +388,35 @@ fn the_readmes_distributed_run_with_the_router_and_two_nodes_in_containers_survi
         a.extend_from_slice(&client);
         podman(&a);
     }
+    // The recorder in a container of its own too, with the same policy,
+    // writing its log into a folder of the host's (owned by the image's uid).
+    let logs = dir.path().join("logs");
+    std::fs::create_dir_all(&logs).unwrap();
+    assert!(sh(&format!("chown 65532:65532 {}", logs.display()))
+        .status
+        .success());
+    let volume = format!("{}:/out", logs.display());
+    let mut a = vec![
+        "run",
+        "-d",
+        "--name",
+        "recorder",
+        "--network",
+        net,
+        "--restart",
+        "on-failure",
+        "-v",
+        &volume,
+        &sb.image,
+        "node",
+        "recorder",
+        "--run-id",
+        "deck1",
+        "--mcap",
+        "/out/deck1.mcap",
+    ];
+    a.extend_from_slice(&client);
+    podman(&a);
     // "on the bench machine": the launcher, outside any container (in the
     // test's network namespace, where the containers' network is).
     let out = dir.path().join("deck1");
@@ -420,7 +449,7 @@ fn the_readmes_distributed_run_with_the_router_and_two_nodes_in_containers_survi
             "--connect",
             &connect,
             "--manual",
-            "plant,disturbance",
+            "plant,disturbance,recorder",
             "--realtime",
             "30",
         ])
@@ -433,18 +462,26 @@ fn the_readmes_distributed_run_with_the_router_and_two_nodes_in_containers_survi
     // 200 s of the 900 at 30x): kill the plant's process as a crash would;
     // its container's restart policy brings it back, and the launcher takes
     // the new process back into the run from the plant's last snapshot.
+    // 4 s later the recorder's: its new process writes the next part of
+    // the log and merges the parts when the run ends (issue 31: it used to
+    // get no start, and the log stayed unfinished at 7,986 of 18,001 steps).
+    let kill = |name: &str| {
+        let pid: u32 = podman(&["inspect", "-f", "{{.State.Pid}}", name])
+            .parse()
+            .unwrap();
+        // Only the node's own process (never 0: that would be this test's group).
+        let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+        let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+        assert!(
+            pid > 1 && cmdline.contains(&format!("node {name}")),
+            "pid {pid}: {cmdline}"
+        );
+        assert!(sh(&format!("kill -9 {pid}")).status.success());
+    };
     std::thread::sleep(std::time::Duration::from_secs(8));
-    let pid: u32 = podman(&["inspect", "-f", "{{.State.Pid}}", "plant"])
-        .parse()
-        .unwrap();
-    // Only the plant's own process (never 0: that would be this test's group).
-    let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
-    let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
-    assert!(
-        pid > 1 && cmdline.contains("node plant"),
-        "pid {pid}: {cmdline}"
-    );
-    assert!(sh(&format!("kill -9 {pid}")).status.success());
+    kill("plant");
+    std::thread::sleep(std::time::Duration::from_secs(4));
+    kill("recorder");
     let status = launcher.0.wait().unwrap();
     let log = std::fs::read_to_string(out.join("logs/launcher.log")).unwrap_or_default();
     if !status.success() {
@@ -466,9 +503,12 @@ fn the_readmes_distributed_run_with_the_router_and_two_nodes_in_containers_survi
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let restarts = v["restarts"]
         .as_array()
-        .expect("the plant's restart in summary.json");
-    assert_eq!(restarts.len(), 1, "{restarts:?}");
-    assert_eq!(restarts[0]["node"], "plant");
+        .expect("the restarts in summary.json");
+    let restarted: Vec<&str> = restarts
+        .iter()
+        .map(|r| r["node"].as_str().unwrap())
+        .collect();
+    assert_eq!(restarted, ["plant", "recorder"], "{restarts:?}");
     assert_eq!(
         v["state_hash"].as_str().unwrap(),
         common::inproc_hash("unrep-full", dir.path()),
@@ -484,4 +524,30 @@ fn the_readmes_distributed_run_with_the_router_and_two_nodes_in_containers_survi
         hosts[0] != hosts[2],
         "the plant in its container, the sensor beside the launcher: {hosts:?}"
     );
+    // The restarted recorder's log: one file, whole, the run's own.
+    let mcap = logs.join("deck1.mcap");
+    let left: Vec<String> = std::fs::read_dir(&logs)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left, ["deck1.mcap"], "the parts merged into one log");
+    let o = common::unrep(&["verify", mcap.to_str().unwrap()]);
+    assert!(
+        o.status.success()
+            && common::stdout(&o).starts_with("identical (72004 messages over 18001 steps)"),
+        "{}{}",
+        common::stdout(&o),
+        common::stderr(&o)
+    );
+    // Python's mcap reader (not ours) reads it whole: every step's state once.
+    let py = common::python_with(&["mcap"]);
+    let o = Command::new(py)
+        .arg(root.join("tests/read_mcap.py"))
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let counts: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(counts["counts"]["/plant/state"], 18001);
+    assert_eq!(counts["counts"]["/controller/command"], 18001);
 }

@@ -8,7 +8,8 @@
 //!   steps it, the host loop moves its inputs and outputs); [`join`]: how
 //!   every process joins its run;
 //! - [`recorder_host`]: the recorder as a process ([`recorder_host::Recording`]
-//!   decides what goes into the log);
+//!   decides what goes into the log); [`log_parts`]: the parts a restarted
+//!   recorder writes, and their merge;
 //! - [`nmea_host`]: the NMEA 0183 / AIS bridge as a process (devices in and out);
 //! - [`replay`]: `unrep verify` and `unrep replay` of logged runs (and
 //!   reading logs, with their chain of parents);
@@ -23,6 +24,7 @@
 pub mod children;
 pub mod join;
 pub mod launcher;
+pub mod log_parts;
 pub mod logging;
 pub mod nmea_host;
 pub mod nmea_queue;

@@ -9,7 +9,6 @@
 
 use crate::join::{wait_members, wait_start};
 use crate::store::{log_reject, Seen, Store};
-use anyhow::Context;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -18,7 +17,7 @@ use unrep_msgs::control::{Failed, NodeSnapshot, Start, Stop, RECORDER, SNAP_CHEC
 use unrep_msgs::flow::{node_names, outputs_upto, period_of, ship_of_node, Msg};
 use unrep_msgs::ResolvedScenario;
 use unrep_recorder::live::Live;
-use unrep_recorder::{McapLog, RunLog, Topic};
+use unrep_recorder::{RunLog, Topic};
 use zenoh::Wait;
 
 /// After a successful stop, how long without an output new to the log
@@ -390,138 +389,17 @@ fn control_json(event: &str, node: &str, detail: &str, step: u64) -> Vec<u8> {
     serde_json::to_vec(&j).expect("JSON")
 }
 
-/// The first step whose output of some node the log at `path` (with its
-/// chain) lacks: where a restarted recorder's part begins.
-pub fn first_unrecorded(path: &Path) -> anyhow::Result<u64> {
-    let log = crate::replay::read_log(path)?;
-    let s = &log.scenario;
-    Ok(node_names(s)
-        .iter()
-        .map(|n| {
-            let p = period_of(s, n);
-            let mut k = 0;
-            while k <= s.steps() && log.outputs.contains_key(&(n.to_string(), k)) {
-                k += p;
-            }
-            k
-        })
-        .min()
-        .unwrap_or(0))
-}
-
-/// `run.mcap` and the parts a restarted recorder wrote after it
-/// (`run.1.mcap`, `run.2.mcap`, ...), in order.
-fn log_parts(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
-    let mut numbered: Vec<u32> = std::fs::read_dir(dir)?
-        .flatten()
-        .filter_map(|e| {
-            let name = e.file_name().to_string_lossy().into_owned();
-            name.strip_prefix("run.")?
-                .strip_suffix(".mcap")?
-                .parse()
-                .ok()
-        })
-        .collect();
-    numbered.sort_unstable();
-    let mut parts = vec![dir.join("run.mcap")];
-    parts.extend(numbered.iter().map(|k| dir.join(format!("run.{k}.mcap"))));
-    Ok(parts)
-}
-
-/// A log part's `unrep.run` metadata record.
-fn run_metadata(buf: &[u8]) -> anyhow::Result<BTreeMap<String, String>> {
-    for r in mcap::read::LinearReader::new(buf)? {
-        if let mcap::records::Record::Metadata(m) = r? {
-            if m.name == "unrep.run" {
-                return Ok(m.metadata);
-            }
-        }
-    }
-    anyhow::bail!("a part of the log has no unrep.run metadata")
-}
-
-/// The parts of a run's log when its recorder was restarted (`run.mcap`,
-/// `run.1.mcap`, ...) merged into `run.mcap`: each part's messages before
-/// the step the next part begins at (its `parent_step`), every snapshot
-/// once. A part that begins at step 0 (its predecessor died before anything
-/// of it could be read) makes the parts before it unneeded. Returns the
-/// number of parts merged (1: nothing to do).
-pub fn merge_parts(dir: &Path) -> anyhow::Result<usize> {
-    let parts = log_parts(dir)?;
-    if parts.len() == 1 {
-        return Ok(1);
-    }
-    // From the last part back to the first one needed: (buf, metadata, first step).
-    let mut used = vec![];
-    for (i, p) in parts.iter().enumerate().rev() {
-        let buf = crate::replay::read_mcap(p)?;
-        let m = run_metadata(&buf)?;
-        let first = if i == 0 {
-            0
-        } else {
-            let step = m.get("parent_step").and_then(|x| x.parse::<u64>().ok());
-            step.context("a restarted recorder's part without parent_step")?
-        };
-        used.push((buf, m, first));
-        if i > 0 && first == 0 {
-            break;
-        }
-    }
-    used.reverse();
-    let mut ends: Vec<u64> = used[1..].iter().map(|u| u.2).collect();
-    ends.push(u64::MAX);
-    let mut metadata = used[0].1.clone();
-    if used.len() < parts.len() {
-        // Its parent was a part left out.
-        metadata.remove("parent_log");
-        metadata.remove("parent_step");
-    }
-    // Every channel any part has.
-    let mut topics = std::collections::BTreeSet::new();
-    for (buf, _, _) in &used {
-        for m in mcap::MessageStream::new(buf)? {
-            topics.extend(Topic::parse(&m?.channel.topic));
-        }
-    }
-    let topics: Vec<Topic> = topics.into_iter().collect();
-    let tmp = dir.join("run.merged.mcap");
-    let mut log = McapLog::create(&tmp, metadata, &topics)?;
-    let mut snaps = std::collections::BTreeSet::new();
-    for ((buf, _, _), end) in used.iter().zip(&ends) {
-        for m in mcap::MessageStream::new(buf)? {
-            let m = m?;
-            let Some(t) = Topic::parse(&m.channel.topic) else {
-                continue;
-            };
-            let step = u64::from(m.sequence);
-            let keep = match t {
-                Topic::Snapshot(n) => snaps.insert((n, step)),
-                _ => step < *end,
-            };
-            if keep {
-                log.write(t, step, m.log_time as i64, &m.data)?;
-            }
-        }
-    }
-    log.finish()?;
-    std::fs::rename(&tmp, &parts[0])?;
-    for p in &parts[1..] {
-        std::fs::remove_file(p)?;
-    }
-    Ok(parts.len())
-}
-
 /// Runs the recorder of `run_id`, writing `mcap`.
 /// With `live`, it also serves every message to Foxglove on that HOST:PORT
 /// (started first, so a viewer can connect before the run begins).
-/// `continues`: a restarted recorder, whose predecessor wrote that log; this
-/// one records every step from the first that log lacks.
+/// A recorder whose start is its own restart (by the launcher, or a
+/// container's restart policy) writes the next part of `mcap` and merges
+/// the parts when it finishes ([`crate::log_parts`]).
 pub fn run(
     run_id: &str,
     cfg: &serde_json::Value,
     mcap: &Path,
     live: Option<&str>,
-    continues: Option<&Path>,
 ) -> anyhow::Result<()> {
     let live = live.map(|addr| Live::start(addr, &[])).transpose()?;
     if let Some(l) = &live {
@@ -545,23 +423,9 @@ pub fn run(
     let Some(start) = wait_start(&conn, &mut members, &mut early)? else {
         return Ok(());
     };
-    let mut rec = match continues {
-        Some(prev) => {
-            // A predecessor killed before its log was readable: from step 0.
-            let first = first_unrecorded(prev).unwrap_or_else(|e| {
-                tracing::warn!("{}: {e:#}; recording from step 0", prev.display());
-                0
-            });
-            tracing::info!(
-                "restarted: {} holds every step before {first}",
-                prev.display()
-            );
-            let name = prev.display().to_string();
-            Recording::create_continuing(&start, mcap, live, Some((name, first)))?
-        }
-        None => Recording::create(&start, mcap, live)?,
-    };
-    if continues.is_none() {
+    let restarted = start.restart_of.as_deref() == Some(RECORDER);
+    let (mut rec, path) = open_log(&start, mcap, live, restarted)?;
+    if !restarted {
         wait_members(&conn, &mut members, &start, &mut early)?;
         for (n, _) in members.up.clone() {
             rec.control("join", &n, "")?;
@@ -578,7 +442,48 @@ pub fn run(
     for (bridge, b) in nmea_rx.try_iter() {
         rec.nmea(&bridge, &b)?;
     }
-    rec.finish()
+    rec.finish()?;
+    if path != mcap {
+        let n = crate::log_parts::merge(mcap)?;
+        tracing::info!("merged the {n} parts of the log into {}", mcap.display());
+    }
+    Ok(())
+}
+
+/// The log this recorder writes, and where: `mcap` for the run's first
+/// recorder (any parts an earlier run left beside it removed), the next
+/// part of it for one that takes a predecessor's place
+/// ([`crate::log_parts`]).
+fn open_log(
+    start: &Start,
+    mcap: &Path,
+    live: Option<Live>,
+    restarted: bool,
+) -> anyhow::Result<(Recording, PathBuf)> {
+    if !restarted {
+        if start.resume.is_none() {
+            for p in crate::log_parts::remove_stale(mcap)? {
+                tracing::warn!("removed {}, a part of an earlier run's log", p.display());
+            }
+        }
+        return Ok((Recording::create(start, mcap, live)?, mcap.to_path_buf()));
+    }
+    let next = crate::log_parts::next_part(mcap)?;
+    let continues = next.continues.map(|(prev, first)| {
+        tracing::info!(
+            "restarted: {} holds every step before {first}",
+            prev.display()
+        );
+        (prev.display().to_string(), first)
+    });
+    if continues.as_ref().is_none_or(|c| c.1 == 0) {
+        tracing::warn!(
+            "restarted with no readable log at {}: recording from step 0",
+            mcap.display()
+        );
+    }
+    let rec = Recording::create_continuing(start, &next.path, live, continues)?;
+    Ok((rec, next.path))
 }
 
 /// Records the run's events until the stop (and what was missing has
@@ -684,56 +589,6 @@ mod tests {
             *n.entry(m.unwrap().channel.topic.clone()).or_insert(0) += 1;
         }
         n
-    }
-
-    /// A part with `first` step and plant states at `steps` (its parent
-    /// named when `first` is given).
-    fn part(path: &Path, first: Option<u64>, steps: std::ops::Range<u64>) {
-        let mut meta = BTreeMap::from([("run_id".to_string(), "t".to_string())]);
-        if let Some(k) = first {
-            meta.insert("parent_log".into(), "prev.mcap".into());
-            meta.insert("parent_step".into(), k.to_string());
-        }
-        let mut log = McapLog::create(path, meta, &[Topic::Node("plant")]).unwrap();
-        for k in steps {
-            let t_ns = k as i64 * 50_000_000;
-            log.write(Topic::Node("plant"), k, t_ns, b"{}").unwrap();
-        }
-        log.finish().unwrap();
-    }
-
-    fn metadata_of(path: &Path) -> BTreeMap<String, String> {
-        let buf = std::fs::read(path).unwrap();
-        for r in mcap::read::LinearReader::new(&buf).unwrap() {
-            if let mcap::records::Record::Metadata(m) = r.unwrap() {
-                return m.metadata;
-            }
-        }
-        panic!("no metadata");
-    }
-
-    #[test]
-    fn parts_of_a_restarted_recorders_log_merge_into_one() {
-        // run.mcap to step 9 (and a partial step 10), run.1.mcap from 10.
-        let dir = tempfile::tempdir().unwrap();
-        part(&dir.path().join("run.mcap"), None, 0..11);
-        part(&dir.path().join("run.1.mcap"), Some(10), 10..20);
-        assert_eq!(merge_parts(dir.path()).unwrap(), 2);
-        let log = dir.path().join("run.mcap");
-        assert_eq!(topics(&log)["/plant/state"], 20, "step 10 once");
-        assert!(!dir.path().join("run.1.mcap").exists());
-        assert!(!metadata_of(&log).contains_key("parent_step"));
-        assert_eq!(merge_parts(dir.path()).unwrap(), 1, "nothing left to merge");
-        // The first recorder killed before anything of its log could be read,
-        // the second before it created its file: the third recorded from 0.
-        let dir = tempfile::tempdir().unwrap();
-        std::fs::write(dir.path().join("run.mcap"), b"\x89MCAP0\r\n").unwrap();
-        part(&dir.path().join("run.1.mcap"), Some(0), 0..5);
-        part(&dir.path().join("run.3.mcap"), Some(0), 0..30);
-        assert_eq!(merge_parts(dir.path()).unwrap(), 3);
-        let log = dir.path().join("run.mcap");
-        assert_eq!(topics(&log)["/plant/state"], 30);
-        assert!(!metadata_of(&log).contains_key("parent_log"));
     }
 
     #[test]

@@ -313,17 +313,15 @@ pub struct NodeArgs {
     pub run_id: String,
     #[command(flatten)]
     pub net: ZenohArgs,
-    /// Recorder only: the MCAP file to write.
+    /// Recorder only: the MCAP file to write. A recorder restarted into a
+    /// run (by the launcher, or a container's restart policy) writes the
+    /// next part beside it, FILE.1.mcap, ..., from the first step the
+    /// parts lack, and merges them into FILE when it finishes.
     #[arg(long)]
     pub mcap: Option<PathBuf>,
     /// Recorder only: also serve the run live to Foxglove on HOST:PORT.
     #[arg(long, value_name = "HOST:PORT")]
     pub live: Option<String>,
-    /// Recorder only: a restarted recorder, whose predecessor wrote FILE;
-    /// the new log holds every step from the first FILE lacks (the
-    /// launcher merges the parts at the end).
-    #[arg(long, value_name = "FILE")]
-    pub continues: Option<PathBuf>,
     /// NMEA bridge only: rewrite its counts into FILE every second and at the end.
     #[arg(long, value_name = "FILE")]
     pub stats: Option<PathBuf>,

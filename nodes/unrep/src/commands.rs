@@ -148,8 +148,7 @@ fn node(a: NodeArgs) -> Done {
         let mcap = a
             .mcap
             .ok_or_else(|| bad("the recorder needs --mcap FILE"))?;
-        let continues = a.continues.as_deref();
-        crate::recorder_host::run(&a.run_id, &cfg, &mcap, a.live.as_deref(), continues)?;
+        crate::recorder_host::run(&a.run_id, &cfg, &mcap, a.live.as_deref())?;
         return Ok(());
     }
     if unrep_orchestra::nmea_host::is_bridge(&a.name) {

@@ -290,14 +290,9 @@ impl Ctx<'_> {
         let exe = std::env::current_exe().map_err(|e| failed(e.to_string()))?;
         let mut extra: Vec<std::ffi::OsString> = vec![];
         if n == RECORDER {
-            let part = |k: u32| match k {
-                0 => self.dir.join("run.mcap"),
-                k => self.dir.join(format!("run.{k}.mcap")),
-            };
-            extra.extend(["--mcap".into(), part(attempt).into()]);
-            if attempt > 0 {
-                extra.extend(["--continues".into(), part(attempt - 1).into()]);
-            }
+            // Every recorder process of the run writes run.mcap; one whose
+            // start is its own restart writes the next part (log_parts).
+            extra.extend(["--mcap".into(), self.dir.join("run.mcap").into()]);
             if let Some(addr) = &self.opts.live {
                 extra.extend(["--live".into(), addr.into()]);
             }
@@ -386,7 +381,7 @@ impl Ctx<'_> {
                 Err(e) => tracing::error!("run.mcap could not be recovered: {e:#}"),
             }
         }
-        match crate::recorder_host::merge_parts(self.dir) {
+        match crate::log_parts::merge(&mcap) {
             Ok(1) => {}
             Ok(n) => tracing::info!("merged the {n} parts of the log into run.mcap"),
             Err(e) => tracing::error!("the parts of the log could not be merged: {e:#}"),

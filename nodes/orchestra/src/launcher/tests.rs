@@ -1111,3 +1111,45 @@ fn a_node_started_by_hand_that_comes_back_as_a_new_process_restores_its_snapshot
         sc.failure()
     );
 }
+
+/// Issue 31: a recorder in a container of its own, killed and brought back
+/// by the container's restart policy, used to get no start and leave the
+/// log unfinished. Its new process is sent its restart (it writes the next
+/// part of the log), the restart is listed, and the run goes on.
+#[test]
+fn a_recorder_started_by_hand_that_comes_back_is_sent_its_restart() {
+    let by_hand = members().into_iter().filter(|m| m != RECORDER).collect();
+    let mut sc = Script::with_children(None, 3, by_hand);
+    sc.join_all();
+    sc.deliver(0, 10, &[]);
+    sc.at(100);
+    sc.send(Input::MemberDown {
+        node: RECORDER.into(),
+        pid: pid(RECORDER),
+    });
+    sc.at(1_600);
+    let a = sc.send(Input::MemberUp {
+        node: RECORDER.into(),
+        pid: 4343,
+        host: "container-5".into(),
+        instance: "i4343".into(),
+    });
+    assert!(
+        a.iter()
+            .any(|x| matches!(x, Action::Restart { node, .. } if node == RECORDER)),
+        "{a:?}"
+    );
+    assert_eq!(sc.m.restarts.len(), 1);
+    assert_eq!(sc.m.restarts[0].node, RECORDER);
+    assert!(sc
+        .notices()
+        .iter()
+        .any(|n| n.contains("`recorder` (started by hand) joined again")));
+    sc.at(1_700);
+    sc.deliver(10, 41, &[]);
+    assert!(
+        matches!(sc.m.state, State::Stopping { ok: true, .. }),
+        "{:?}",
+        sc.m.failure
+    );
+}

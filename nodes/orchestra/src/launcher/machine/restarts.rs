@@ -142,7 +142,7 @@ impl Machine {
         let restored_step = self.snapshots.restore(&node).map_or(0, |s| s.step);
         let attempt = self.restart_count(&node) as u32 + 1;
         let from = if node == RECORDER {
-            "its new log holds every step its old one lacks".to_string()
+            "its new part of the log holds every step the old one lacks".to_string()
         } else {
             format!("from its snapshot at step {restored_step}")
         };
@@ -191,7 +191,6 @@ impl Machine {
         let replaced = self.instances.get(&node).is_some_and(|i| *i != instance)
             && !self.plan.children.contains(&node)
             && !self.restarting.contains_key(&node)
-            && node != RECORDER
             && self.plan.members.contains(&node);
         self.note_up(&node, pid, host, instance);
         self.reach.token(&node, true);
@@ -222,17 +221,22 @@ impl Machine {
             return self.fail(now, m, act);
         }
         let restored_step = self.snapshots.restore(&node).map_or(0, |s| s.step);
+        let from = if node == RECORDER {
+            "its new part of the log holds every step the old one lacks".to_string()
+        } else {
+            format!("restoring it from its snapshot at step {restored_step}")
+        };
         act.push(Action::Notice {
             warn: true,
             text: format!(
-                "node `{node}` (started by hand) joined again as a new process at t = {t_s:.2} s (step {step}); restoring it from its snapshot at step {restored_step} (restart {} of {})",
+                "node `{node}` (started by hand) joined again as a new process at t = {t_s:.2} s (step {step}); {from} (restart {} of {})",
                 self.restart_count(&node) + 1,
                 self.plan.max_restarts
             ),
         });
         self.restarts.push(Restart {
             node: node.clone(),
-            status: "replaced by a new process (started by hand)".into(),
+            status: "replaced by a new process started by hand".into(),
             step,
             t_s,
             restored_step,
