@@ -203,3 +203,44 @@ impl StateHash {
             .collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sha2::Digest;
+
+    /// A message of `n` fields, 0.5, 1.5, ... (more than a block holds).
+    struct Wide(usize);
+    impl Fields for Wide {
+        fn time(&self) -> SimTime {
+            SimTime {
+                step: 77,
+                t_ns: 3_850_000_000,
+            }
+        }
+        fn for_each_f64(&self, f: &mut dyn FnMut(&'static str, f64)) {
+            for i in 0..self.0 {
+                f("x", i as f64 + 0.5);
+            }
+        }
+    }
+
+    /// The hash is SHA-256 of the bytes docs/protocol.md states, however
+    /// many fields a message has (more than one SHA-256 block among them).
+    #[test]
+    fn the_state_hash_is_sha256_of_the_step_and_every_fields_bits() {
+        for n in [0, 1, 12, 31, 32, 63, 64, 100] {
+            let mut bytes = 77u64.to_le_bytes().to_vec();
+            for i in 0..n {
+                bytes.extend((i as f64 + 0.5).to_bits().to_le_bytes());
+            }
+            let want: String = sha2::Sha256::digest(&bytes)
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect();
+            let mut h = StateHash::new();
+            h.feed(&Wide(n));
+            assert_eq!(h.hex(), want, "{n} fields");
+        }
+    }
+}

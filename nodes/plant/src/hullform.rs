@@ -8,8 +8,8 @@
 //! [`unrep_msgs::geometry::separation_ft`].
 
 use parry2d_f64::math::{Pose, Vector};
-use parry2d_f64::query;
-use parry2d_f64::shape::ConvexPolygon;
+use parry2d_f64::query::details::distance_support_map_support_map;
+use parry2d_f64::shape::{ConvexPolygon, SupportMap};
 use unrep_msgs::config::{Hull, SupplyHull};
 
 /// One station of a hull.
@@ -122,8 +122,8 @@ impl HullForm {
 /// is never over-stated.
 #[derive(Clone)]
 pub struct Clearance {
-    receiver: ConvexPolygon,
-    supply: ConvexPolygon,
+    receiver: Outline,
+    supply: Outline,
 }
 
 impl std::fmt::Debug for Clearance {
@@ -141,23 +141,73 @@ fn polygon(form: &HullForm) -> ConvexPolygon {
     ConvexPolygon::from_convex_hull(&pts).expect("a validated hull has a waterline of some width")
 }
 
+/// A convex outline (parry's `ConvexPolygon` of it, vertex for vertex)
+/// whose support point is found as parry finds it
+/// (`point_cloud_support_point`: the first vertex of the greatest
+/// `p.dot(dir)`), with the coordinates held apart so that the products
+/// are taken four at a time: the same products, so the same point to the
+/// bit, and the same clearance. The clearance query was half of an
+/// in-process step (perf, unrep-full), most of it in this search.
+#[derive(Clone)]
+struct Outline {
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+}
+
+impl Outline {
+    fn of(poly: &ConvexPolygon) -> Outline {
+        Outline {
+            xs: poly.points().iter().map(|p| p.x).collect(),
+            ys: poly.points().iter().map(|p| p.y).collect(),
+        }
+    }
+
+    /// The index of the first vertex of the greatest `x dx + y dy`.
+    fn support_index(&self, dx: f64, dy: f64) -> usize {
+        let dot = |i: usize| (self.xs[i] * dx) + (self.ys[i] * dy);
+        let mut lanes = [f64::NEG_INFINITY; 4];
+        let (xs, ys) = (self.xs.chunks_exact(4), self.ys.chunks_exact(4));
+        let tail = xs.remainder().len();
+        for (x, y) in xs.zip(ys) {
+            for l in 0..4 {
+                let d = (x[l] * dx) + (y[l] * dy);
+                lanes[l] = if d > lanes[l] { d } else { lanes[l] };
+            }
+        }
+        let n = self.xs.len();
+        let mut max = lanes.into_iter().fold(f64::NEG_INFINITY, f64::max);
+        for i in n - tail..n {
+            max = max.max(dot(i));
+        }
+        (0..n).position(|i| dot(i) == max).unwrap_or(0)
+    }
+}
+
+impl SupportMap for Outline {
+    fn local_support_point(&self, dir: Vector) -> Vector {
+        let i = self.support_index(dir.x, dir.y);
+        Vector::new(self.xs[i], self.ys[i])
+    }
+}
+
 impl Clearance {
     pub fn new(receiver: &HullForm, supply: &HullForm) -> Clearance {
         Clearance {
-            receiver: polygon(receiver),
-            supply: polygon(supply),
+            receiver: Outline::of(&polygon(receiver)),
+            supply: Outline::of(&polygon(supply)),
         }
     }
 
     /// Shortest distance between the outlines with the receiving ship at
     /// (`sep_long_ft`, `sep_lat_ft`) and turned `rel_heading_rad` (positive to
-    /// starboard) from the supply ship's course; 0 when they touch or overlap [ft].
+    /// starboard) from the supply ship's course; 0 when they touch or overlap
+    /// [ft]. GJK, as parry's `query::distance` runs it for two convex
+    /// polygons.
     pub fn clearance_ft(&self, sep_long_ft: f64, sep_lat_ft: f64, rel_heading_rad: f64) -> f64 {
         let supply = Pose::identity();
         let receiver = Pose::new(Vector::new(sep_long_ft, sep_lat_ft), rel_heading_rad);
-        query::distance(&supply, &self.supply, &receiver, &self.receiver)
-            .map(|d| d.distance)
-            .unwrap_or(0.0)
+        let pos12 = supply.inv_mul(&receiver);
+        distance_support_map_support_map(&pos12, &self.supply, &self.receiver)
     }
 
     /// The smallest |lateral separation| at which the outlines, parallel and
@@ -208,6 +258,68 @@ mod tests {
         assert!((c.clearance_ft(160.0, 60.0, 0.0) - (100.0f64 + 900.0).sqrt()).abs() < 1e-9);
         assert!((c.min_lateral_sep_ft(0.0) - 30.0).abs() < 1e-9);
         assert_eq!(c.min_lateral_sep_ft(400.0), 0.0);
+    }
+
+    /// The outline's search against parry's own polygon, bit for bit:
+    /// the support point in 20,000 directions (the axes among them, where
+    /// vertices of a straight side tie), and the clearance at 20,000 poses
+    /// of RDS-2010 beside and astern of the oiler (parry's `query::distance`
+    /// on its `ConvexPolygon`s is the second method).
+    #[test]
+    fn the_outlines_search_is_parrys_to_the_bit() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let s = unrep_msgs::config::load_scenario(
+            &root.join("config/scenarios/unrep-full.toml"),
+            None,
+            None,
+        )
+        .unwrap();
+        let c = s.control_index();
+        let rec = HullForm::receiver(s.ships[1 - c].plant_hull());
+        let sup = HullForm::supply(&s.ships[c].outline);
+        let (pr, ps) = (polygon(&rec), polygon(&sup));
+        let cl = Clearance::new(&rec, &sup);
+        // splitmix64: uniform in [lo, hi).
+        let mut state = 7u64;
+        let mut uniform = |lo: f64, hi: f64| {
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            lo + (hi - lo) * (z >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let axes = [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)];
+        for k in 0..20_000 {
+            let (dx, dy) = match axes.get(k % 50) {
+                Some(a) => *a,
+                None => (uniform(-1.0, 1.0), uniform(-1.0, 1.0)),
+            };
+            let dir = Vector::new(dx, dy);
+            for (poly, out) in [(&pr, &cl.receiver), (&ps, &cl.supply)] {
+                let want = poly.local_support_point(dir);
+                let got = out.local_support_point(dir);
+                assert_eq!(
+                    (got.x.to_bits(), got.y.to_bits()),
+                    (want.x.to_bits(), want.y.to_bits())
+                );
+            }
+        }
+        for k in 0..20_000 {
+            let long = uniform(-3000.0, 600.0);
+            let lat = if k % 10 == 0 {
+                0.0
+            } else {
+                uniform(-400.0, 400.0)
+            };
+            let rel = if k % 7 == 0 { 0.0 } else { uniform(-0.5, 0.5) };
+            let receiver = Pose::new(Vector::new(long, lat), rel);
+            let want = parry2d_f64::query::distance(&Pose::identity(), &ps, &receiver, &pr)
+                .unwrap()
+                .distance;
+            let got = cl.clearance_ft(long, lat, rel);
+            assert_eq!(got.to_bits(), want.to_bits(), "at ({long}, {lat}, {rel})");
+        }
     }
 
     #[test]
