@@ -39,6 +39,10 @@ pub const CONTROLLERS: &[&str] = &[
     "nmea",
 ];
 
+/// The controllers that run in process (every one of [`CONTROLLERS`] but
+/// `external` and `nmea`, which are other programs).
+pub const IN_PROCESS_CONTROLLERS: &[&str] = &["conning-officer", "station-keeper", "lqg"];
+
 /// The names of the nodes, in hash and data-flow order.
 pub const NODE_NAMES: [&str; 4] = ["plant", "disturbance", "sensor", "controller"];
 

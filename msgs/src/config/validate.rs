@@ -258,7 +258,7 @@ impl Scenario {
                 "must be `hold`, `fail` or `fallback`",
             ));
         }
-        if !["conning-officer", "station-keeper", "lqg"].contains(&n.fallback.as_str()) {
+        if !crate::IN_PROCESS_CONTROLLERS.contains(&n.fallback.as_str()) {
             return Err(c.fail(
                 "nmea.fallback",
                 format!("\"{}\"", n.fallback),

@@ -56,9 +56,29 @@ pub fn run_observed(
 /// steps (its nodes' snapshots) is the observer's to take.
 pub fn run_checkpointed(
     s: &ResolvedScenario,
+    observe: impl FnMut(u64, &[StepOutputs], &InProcess),
+) -> Result<RunRecord, NodeError> {
+    drive(s, InProcess::new(s)?, observe)
+}
+
+/// [`run_observed`] with the controllers of some ships plugged in from
+/// outside ([`runner::InProcess::with_plugs`]; python/ plugs Python objects).
+pub fn run_plugged(
+    s: &ResolvedScenario,
+    plugs: std::collections::BTreeMap<usize, Box<dyn ships::Plug>>,
+    mut observe: impl FnMut(u64, &[StepOutputs]),
+) -> Result<RunRecord, NodeError> {
+    drive(s, InProcess::with_plugs(s, plugs)?, |k, out, _| {
+        observe(k, out)
+    })
+}
+
+/// Steps `run` of `s` to its end (or a collision), observing every step.
+fn drive(
+    s: &ResolvedScenario,
+    mut run: InProcess,
     mut observe: impl FnMut(u64, &[StepOutputs], &InProcess),
 ) -> Result<RunRecord, NodeError> {
-    let mut run = InProcess::new(s)?;
     let mut stats = Stats::new(s);
     for k in 0..=s.steps() {
         run.step()?;

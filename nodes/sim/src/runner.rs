@@ -26,7 +26,7 @@ pub use unrep_msgs::flow::current_step;
 type Source = (usize, usize);
 
 /// A node, where its inputs come from, and its reused input and messages.
-struct Slot<N: BuiltIn> {
+struct Slot<N: ShipNode> {
     node: N,
     from: Vec<Source>,
     msgs: Vec<Msg>,
@@ -38,6 +38,16 @@ where
     N::Input: Default,
 {
     fn new(s: &ResolvedScenario, i: usize, kind: &str) -> Result<Slot<N>, NodeError> {
+        Ok(Slot::with(s, i, kind, N::new(s, i)?))
+    }
+}
+
+impl<N: ShipNode> Slot<N>
+where
+    N::Input: Default,
+{
+    /// Ship `i`'s node of `kind`, `node`, with its inputs' sources.
+    fn with(s: &ResolvedScenario, i: usize, kind: &str, node: N) -> Slot<N> {
         let me = unrep_msgs::flow::node_of(s, i, kind);
         let from = upstream_in(s, me)
             .iter()
@@ -50,12 +60,12 @@ where
                 (ship, k)
             })
             .collect();
-        Ok(Slot {
-            node: N::new(s, i)?,
+        Slot {
+            node,
             from,
             msgs: vec![],
             input: N::Input::default(),
-        })
+        }
     }
 
     /// Its output at step `k` from the outputs `prev` of the step before
@@ -120,14 +130,28 @@ impl InProcess {
     /// Builds every ship's nodes; fails for a controller that cannot run
     /// in process (`external`, `nmea`), naming it.
     pub fn new(s: &ResolvedScenario) -> Result<InProcess, NodeError> {
+        InProcess::with_plugs(s, std::collections::BTreeMap::new())
+    }
+
+    /// [`InProcess::new`] with the controllers of some ships plugged in
+    /// from outside (by ship index; their scenario controller may then be
+    /// `external`).
+    pub fn with_plugs(
+        s: &ResolvedScenario,
+        mut plugs: std::collections::BTreeMap<usize, Box<dyn Plug>>,
+    ) -> Result<InProcess, NodeError> {
         let mut members = vec![];
         for i in (0..s.ships.len()).filter(|&i| s.ships[i].has_nodes()) {
+            let controller = match plugs.remove(&i) {
+                Some(p) => Slot::with(s, i, "controller", ShipController::plugged(s, i, p)),
+                None => Slot::new(s, i, "controller")?,
+            };
             members.push(Member {
                 ship: i,
                 plant: Slot::new(s, i, "plant")?,
                 disturbance: Slot::new(s, i, "disturbance")?,
                 sensor: Slot::new(s, i, "sensor")?,
-                controller: Slot::new(s, i, "controller")?,
+                controller,
             });
         }
         let track = control_track(s).map(|t| (s.control_index(), t));

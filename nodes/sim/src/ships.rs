@@ -415,9 +415,60 @@ fn ship_seed(seed: u64, i: usize, control: usize) -> u64 {
 pub struct ShipController {
     ship: String,
     view: ResolvedScenario,
-    controller: Controller,
+    controller: Steer,
     plan: Option<unrep_msgs::config::Breakaway>,
     breakaway: Option<Breakaway>,
+}
+
+/// A controller from outside the node models (python/: a Python object in
+/// process), with the controller's contract: the measurement of its step
+/// in, the command out (docs/protocol.md). Its error is the reason the
+/// step failed.
+pub trait Plug: Send {
+    fn step(&mut self, time: SimTime, m: &Measurement) -> Result<Command, String>;
+}
+
+/// What steers a ship. One a ship, made once: the built-in one stays
+/// unboxed (no indirection in its step).
+#[allow(clippy::large_enum_variant)]
+enum Steer {
+    BuiltIn(Controller),
+    Plugged(Box<dyn Plug>),
+}
+
+impl Steer {
+    fn step(&mut self, time: SimTime, m: &Measurement) -> Result<Command, NodeError> {
+        match self {
+            Steer::BuiltIn(c) => c.step(time, m),
+            Steer::Plugged(p) => p
+                .step(time, m)
+                .map_err(|e| NodeError::new("controller", time, e)),
+        }
+    }
+}
+
+impl ShipController {
+    /// Ship `i`'s controller node with `plug` steering it (and the
+    /// scenario's breakaway, if it names the ship).
+    pub fn plugged(s: &ResolvedScenario, i: usize, plug: Box<dyn Plug>) -> ShipController {
+        ShipController {
+            ship: label(s, i),
+            view: member_view(s, i),
+            controller: Steer::Plugged(plug),
+            plan: breakaway_plan(s, i),
+            breakaway: None,
+        }
+    }
+}
+
+/// The scenario's breakaway, if it names ship `i`.
+fn breakaway_plan(s: &ResolvedScenario, i: usize) -> Option<unrep_msgs::config::Breakaway> {
+    let name = s.ships[i].name().to_string();
+    s.scenario
+        .group
+        .breakaway
+        .clone()
+        .filter(|b| b.ships.contains(&name))
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -432,18 +483,11 @@ impl BuiltIn for ShipController {
         let ship = label(s, i);
         let controller = Controller::new(&view)
             .map_err(|e| named(NodeError::new("controller", s.clock().at(0), e), &ship))?;
-        let name = s.ships[i].name().to_string();
-        let plan = s
-            .scenario
-            .group
-            .breakaway
-            .clone()
-            .filter(|b| b.ships.contains(&name));
         Ok(ShipController {
             ship,
             view,
-            controller,
-            plan,
+            controller: Steer::BuiltIn(controller),
+            plan: breakaway_plan(s, i),
             breakaway: None,
         })
     }
@@ -475,26 +519,36 @@ impl Node for ShipController {
 }
 
 impl Snapshot for ShipController {
+    /// A plugged controller's state is its owner's: it saves null.
     fn save(&self) -> serde_json::Value {
+        let Steer::BuiltIn(c) = &self.controller else {
+            return serde_json::Value::Null;
+        };
         // A ship that never breaks away saves its controller's state alone,
         // as the two-ship node always has.
         if self.plan.is_none() {
-            return self.controller.save();
+            return c.save();
         }
         serde_json::to_value(ControllerState {
-            controller: self.controller.save(),
+            controller: c.save(),
             breakaway: self.breakaway.clone(),
         })
         .expect("plain data")
     }
     fn restore(&mut self, state: &serde_json::Value) -> Result<(), SnapshotError> {
+        let Steer::BuiltIn(c) = &mut self.controller else {
+            return Err(SnapshotError {
+                node: "controller",
+                reason: "a controller plugged in from outside keeps its own state".into(),
+            });
+        };
         // A group's log of before saved every ship's as {controller, breakaway}.
         let wrapped = state.get("controller").is_some() && state.get("breakaway").is_some();
         if self.plan.is_none() && !wrapped {
-            return self.controller.restore(state);
+            return c.restore(state);
         }
         let st: ControllerState = unrep_msgs::restore_as("controller", state)?;
-        self.controller.restore(&st.controller)?;
+        c.restore(&st.controller)?;
         self.breakaway = st.breakaway;
         Ok(())
     }

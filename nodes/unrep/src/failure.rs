@@ -59,7 +59,7 @@ pub fn print_json(v: &impl serde::Serialize) -> Done {
 }
 
 /// Controllers that run in process.
-const INPROC_CONTROLLERS: [&str; 3] = ["conning-officer", "station-keeper", "lqg"];
+use unrep_msgs::IN_PROCESS_CONTROLLERS as INPROC_CONTROLLERS;
 
 /// Bad input unless every ship with nodes has a controller this process
 /// can run (a built-in one, or the control ship's autopilot), naming the

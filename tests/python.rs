@@ -1,0 +1,162 @@
+//! Issue 33 (its first part): unrep as a Python library. The package in
+//! python/ (PyO3, abi3) is built by maturin from PyPI into a wheel, the
+//! wheel installed into the tests' virtual environment, and
+//! tests/python/test_unrep.py uses it as a notebook would: a scenario
+//! loaded and varied by sweep key, a run in process (its summary and state
+//! hash against the CLI's summary.json, its series against the station
+//! geometry worked out from them, the GIL released meanwhile), bad input
+//! as ScenarioError, the CLI's run.mcap read into arrays against
+//! Python's own mcap reader, a Python controller in process against the
+//! same controller as an external process over zenoh (the state hash),
+//! campaign, sweep, envelope, derive and maneuver against the CLI's JSON,
+//! and Ctrl-C in a long campaign.
+
+mod common;
+use std::process::{Command, Stdio};
+
+/// unrep-full with nodes/controller-py's external controller over zenoh
+/// (as tests/hil.rs runs unrep-calm): its summary.json (run.mcap beside it).
+fn external_run(py: &std::path::Path, dir: &std::path::Path) -> std::path::PathBuf {
+    let port = unrep::bus::free_port().unwrap();
+    let cfg = dir.join("launcher.json5");
+    std::fs::write(&cfg, unrep::bus::embedded_config(port).to_string()).unwrap();
+    let out = dir.join("external");
+    let run = Command::new(env!("CARGO_BIN_EXE_unrep"))
+        .arg("run")
+        .arg(common::scenario("unrep-full"))
+        .arg("--out")
+        .arg(&out)
+        .args(["--controller", "external", "--run-id", "py-lib", "--zenoh"])
+        .arg(&cfg)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let ctrl = Command::new(py)
+        .arg(common::root().join("nodes/controller-py/unrep_controller.py"))
+        .args([
+            "--run-id",
+            "py-lib",
+            "--connect",
+            &format!("tcp/127.0.0.1:{port}"),
+        ])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let o = run.wait_with_output().unwrap();
+    let c = ctrl.wait_with_output().unwrap();
+    assert!(
+        o.status.success() && c.status.success(),
+        "run: {}\ncontroller: {}",
+        common::stderr(&o),
+        common::stderr(&c)
+    );
+    out.join("summary.json")
+}
+
+#[test]
+fn the_python_package_runs_scenarios_in_process_and_reads_their_logs() {
+    let py = common::python_with(&[
+        "maturin==1.16.0",
+        "numpy",
+        "mcap",
+        "pandas",
+        "eclipse-zenoh==1.10.2",
+        "tqdm",
+        "nbclient",
+        "ipykernel",
+        "matplotlib",
+    ]);
+    let bin = py.parent().unwrap();
+    let root = common::root();
+    install_wheel(&py);
+    let dir = tempfile::tempdir().unwrap();
+    let external = external_run(&py, dir.path());
+    let o = Command::new(&py)
+        .arg(root.join("tests/python/test_unrep.py"))
+        .arg(&root)
+        .arg(env!("CARGO_BIN_EXE_unrep"))
+        .arg(dir.path())
+        .arg(&external)
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{}{}",
+        common::stdout(&o),
+        common::stderr(&o)
+    );
+    assert!(
+        common::stdout(&o).starts_with("ok"),
+        "{}",
+        common::stdout(&o)
+    );
+    eprintln!("{}", common::stdout(&o).trim());
+    // The design-study notebook of docs/python.md, executed by nbclient.
+    let o = Command::new(&py)
+        .arg(root.join("tests/python/run_notebook.py"))
+        .arg(root.join("docs/notebooks/station_study.ipynb"))
+        .arg(root.join("docs/notebooks"))
+        .env("PATH", path_with(bin))
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "the notebook: {}{}",
+        common::stdout(&o),
+        common::stderr(&o)
+    );
+    eprintln!("{}", common::stdout(&o).trim());
+}
+
+/// The package built by maturin into a wheel (abi3) and installed into the
+/// venv of `py`.
+fn install_wheel(py: &std::path::Path) {
+    let bin = py.parent().unwrap();
+    let root = common::root();
+    // In the workspace's target folder and the tests' profile: the wheel
+    // links the crates this test build compiled (only pyo3 and the module
+    // are built again, for the extension module's settings).
+    let wheels = root.join("target/wheels-test");
+    let _ = std::fs::remove_dir_all(&wheels);
+    let o = Command::new(bin.join("maturin"))
+        .args(["build", "--profile", "dev", "--skip-auditwheel", "-m"])
+        .arg(root.join("python/Cargo.toml"))
+        .arg("-o")
+        .arg(&wheels)
+        .arg("--interpreter")
+        .arg(py)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "maturin: {}", common::stderr(&o));
+    let wheel = std::fs::read_dir(&wheels)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|x| x == "whl"))
+        .expect("a wheel");
+    let name = wheel.file_name().unwrap().to_string_lossy().into_owned();
+    assert!(name.contains("abi3"), "an abi3 wheel: {name}");
+    let o = Command::new(py)
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "-q",
+            "--force-reinstall",
+            "--no-deps",
+        ])
+        .arg(&wheel)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "pip: {}", common::stderr(&o));
+}
+
+/// PATH with the virtual environment's bin first (the kernel nbclient starts).
+fn path_with(bin: &std::path::Path) -> std::ffi::OsString {
+    let mut v = vec![bin.to_path_buf()];
+    v.extend(std::env::split_paths(
+        &std::env::var_os("PATH").unwrap_or_default(),
+    ));
+    std::env::join_paths(v).unwrap()
+}
