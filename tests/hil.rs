@@ -2,42 +2,14 @@
 //! real-time pacing holds simulated time to wall time.
 
 mod common;
-use std::process::{Command, Stdio};
 use std::time::Instant;
 
 #[test]
 fn python_controller_closes_the_loop_and_reaches_station() {
     let py = common::python_with(&["eclipse-zenoh==1.10.2"]);
     let dir = tempfile::tempdir().unwrap();
-    let port = unrep::bus::free_port().unwrap();
-    let cfg = dir.path().join("launcher.json5");
-    std::fs::write(&cfg, unrep::bus::embedded_config(port).to_string()).unwrap();
     let out = dir.path().join("py");
-    let run = Command::new(env!("CARGO_BIN_EXE_unrep"))
-        .arg("run")
-        .arg(common::scenario("unrep-calm"))
-        .arg("--out")
-        .arg(&out)
-        .args(["--controller", "external", "--run-id", "py-ctrl", "--zenoh"])
-        .arg(&cfg)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let ctrl = Command::new(&py)
-        .arg(common::root().join("nodes/controller-py/unrep_controller.py"))
-        .args([
-            "--run-id",
-            "py-ctrl",
-            "--connect",
-            &format!("tcp/127.0.0.1:{port}"),
-        ])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let ctrl_id = ctrl.id();
-    let o = run.wait_with_output().unwrap();
-    let c = ctrl.wait_with_output().unwrap();
+    let (o, c, ctrl_id) = common::run_with_python_controller(&py, "unrep-calm", &out, "py-ctrl");
     assert!(
         o.status.success(),
         "run: {}\ncontroller: {}",

@@ -12,39 +12,13 @@
 //! and Ctrl-C in a long campaign.
 
 mod common;
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 /// unrep-full with nodes/controller-py's external controller over zenoh
 /// (as tests/hil.rs runs unrep-calm): its summary.json (run.mcap beside it).
 fn external_run(py: &std::path::Path, dir: &std::path::Path) -> std::path::PathBuf {
-    let port = unrep::bus::free_port().unwrap();
-    let cfg = dir.join("launcher.json5");
-    std::fs::write(&cfg, unrep::bus::embedded_config(port).to_string()).unwrap();
     let out = dir.join("external");
-    let run = Command::new(env!("CARGO_BIN_EXE_unrep"))
-        .arg("run")
-        .arg(common::scenario("unrep-full"))
-        .arg("--out")
-        .arg(&out)
-        .args(["--controller", "external", "--run-id", "py-lib", "--zenoh"])
-        .arg(&cfg)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let ctrl = Command::new(py)
-        .arg(common::root().join("nodes/controller-py/unrep_controller.py"))
-        .args([
-            "--run-id",
-            "py-lib",
-            "--connect",
-            &format!("tcp/127.0.0.1:{port}"),
-        ])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let o = run.wait_with_output().unwrap();
-    let c = ctrl.wait_with_output().unwrap();
+    let (o, c, _) = common::run_with_python_controller(py, "unrep-full", &out, "py-lib");
     assert!(
         o.status.success() && c.status.success(),
         "run: {}\ncontroller: {}",

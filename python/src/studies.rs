@@ -81,6 +81,13 @@ fn parallel<T: Send>(
     out.map_err(PyValueError::new_err)
 }
 
+/// The one result of a one-item call of the analysis (its shard form).
+fn only<T>(r: anyhow::Result<Vec<T>>) -> Result<T, String> {
+    r.map_err(|e| format!("{e:#}"))?
+        .pop()
+        .ok_or_else(|| "no result".to_string())
+}
+
 fn check_controllers(what: &str, names: &[String]) -> PyResult<()> {
     for c in names {
         if !unrep_msgs::IN_PROCESS_CONTROLLERS.contains(&c.as_str()) {
@@ -108,8 +115,7 @@ pub(crate) fn campaign(
     let s = &scenario.resolved;
     let pairs = camp::pairs(&controllers, &seeds);
     let runs = parallel(py, pairs.len(), progress, |i| {
-        let mut one = camp::run_items(s, &pairs, &[i]).map_err(|e| format!("{e:#}"))?;
-        Ok(one.remove(0))
+        only(camp::run_items(s, &pairs, &[i]))
     })?;
     json(&camp::assemble(s, &controllers, &seeds, runs))
 }
@@ -138,9 +144,12 @@ pub(crate) fn sweep(
         .map_err(|e| ScenarioError::new_err(format!("vary {e}")))?;
     let jobs = unrep_analysis::sweep::jobs_of(variants.len(), &controllers, &seeds);
     let done = parallel(py, jobs.len(), progress, |i| {
-        let mut one = unrep_analysis::sweep::run_jobs(&variants, &jobs, &[i], &|| {})
-            .map_err(|e| format!("{e:#}"))?;
-        Ok(one.remove(0))
+        only(unrep_analysis::sweep::run_jobs(
+            &variants,
+            &jobs,
+            &[i],
+            &|| {},
+        ))
     })?;
     let w = unrep_analysis::sweep::assemble(s, &vary, &controllers, &seeds, &variants, done)
         .map_err(|e| PyValueError::new_err(format!("{e:#}")))?;
@@ -192,8 +201,7 @@ pub(crate) fn envelope(
     };
     let dirs = env::directions_of(&o).len();
     let found = parallel(py, dirs, progress, |i| {
-        let mut one = env::run_directions(&s, &o, &[i], &|| {}).map_err(|e| format!("{e:#}"))?;
-        Ok(one.remove(0))
+        only(env::run_directions(&s, &o, &[i], &|| {}))
     })?;
     json(&env::assemble(&s, &o, found))
 }

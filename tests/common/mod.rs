@@ -375,3 +375,45 @@ pub fn replay(log: &std::path::Path, live: &str, out: &std::path::Path) -> serde
     );
     serde_json::from_str(&std::fs::read_to_string(out.join("replay.json")).unwrap()).unwrap()
 }
+
+/// `scenario` (config/scenarios/NAME.toml) over zenoh with
+/// nodes/controller-py's external controller at the helm, run by `py` (a
+/// Python with eclipse-zenoh), into `out`: the launcher's and the
+/// controller's outputs, and the controller's pid. The run's summary.json
+/// and run.mcap are in `out` when it succeeded.
+#[allow(dead_code)]
+pub fn run_with_python_controller(
+    py: &std::path::Path,
+    name: &str,
+    out: &std::path::Path,
+    run_id: &str,
+) -> (Output, Output, u32) {
+    use std::process::Stdio;
+    let port = unrep::bus::free_port().unwrap();
+    let cfg = out.with_extension("zenoh.json5");
+    std::fs::write(&cfg, unrep::bus::embedded_config(port).to_string()).unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_unrep"))
+        .arg("run")
+        .arg(scenario(name))
+        .arg("--out")
+        .arg(out)
+        .args(["--controller", "external", "--run-id", run_id, "--zenoh"])
+        .arg(&cfg)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let ctrl = Command::new(py)
+        .arg(root().join("nodes/controller-py/unrep_controller.py"))
+        .args(["--run-id", run_id, "--connect"])
+        .arg(format!("tcp/127.0.0.1:{port}"))
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = ctrl.id();
+    (
+        run.wait_with_output().unwrap(),
+        ctrl.wait_with_output().unwrap(),
+        pid,
+    )
+}
