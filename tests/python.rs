@@ -1,15 +1,12 @@
 //! Issue 33 (its first part): unrep as a Python library. The package in
 //! python/ (PyO3, abi3) is built by maturin from PyPI into a wheel, the
-//! wheel installed into the tests' virtual environment, and
-//! tests/python/test_unrep.py uses it as a notebook would: a scenario
-//! loaded and varied by sweep key, a run in process (its summary and state
-//! hash against the CLI's summary.json, its series against the station
-//! geometry worked out from them, the GIL released meanwhile), bad input
-//! as ScenarioError, the CLI's run.mcap read into arrays against
-//! Python's own mcap reader, a Python controller in process against the
-//! same controller as an external process over zenoh (the state hash),
-//! campaign, sweep, envelope, derive and maneuver against the CLI's JSON,
-//! and Ctrl-C in a long campaign.
+//! wheel installed into the tests' virtual environment, and the package's
+//! pytest suite (python/tests) uses it as a notebook would, each figure
+//! against a second method (docs/python.md, "Tests"): the CLI's
+//! summary.json, hashes and JSON, Python's mcap reader, the station
+//! geometry, and the same Python controller as an external process over
+//! zenoh (run here first). It ends with the design-study notebook,
+//! executed by nbclient.
 
 mod common;
 use std::process::Command;
@@ -40,6 +37,7 @@ fn the_python_package_runs_scenarios_in_process_and_reads_their_logs() {
         "nbclient",
         "ipykernel",
         "matplotlib",
+        "pytest",
     ]);
     let bin = py.parent().unwrap();
     let root = common::root();
@@ -47,41 +45,27 @@ fn the_python_package_runs_scenarios_in_process_and_reads_their_logs() {
     let dir = tempfile::tempdir().unwrap();
     let external = external_run(&py, dir.path());
     let o = Command::new(&py)
-        .arg(root.join("tests/python/test_unrep.py"))
-        .arg(&root)
-        .arg(env!("CARGO_BIN_EXE_unrep"))
-        .arg(dir.path())
-        .arg(&external)
+        .args(["-m", "pytest", "-q", "-rA", "-p", "no:cacheprovider"])
+        .arg(root.join("python/tests"))
+        .env("UNREP_CLI", env!("CARGO_BIN_EXE_unrep"))
+        .env("UNREP_EXTERNAL", &external)
+        .env("PATH", path_with(bin))
         .current_dir(dir.path())
         .output()
         .unwrap();
     assert!(
         o.status.success(),
-        "{}{}",
+        "pytest: {}{}",
         common::stdout(&o),
         common::stderr(&o)
     );
+    let out = common::stdout(&o);
+    let last = out.lines().last().unwrap_or_default();
     assert!(
-        common::stdout(&o).starts_with("ok"),
-        "{}",
-        common::stdout(&o)
+        last.contains(" passed") && !last.contains("failed"),
+        "{out}"
     );
-    eprintln!("{}", common::stdout(&o).trim());
-    // The design-study notebook of docs/python.md, executed by nbclient.
-    let o = Command::new(&py)
-        .arg(root.join("tests/python/run_notebook.py"))
-        .arg(root.join("docs/notebooks/station_study.ipynb"))
-        .arg(root.join("docs/notebooks"))
-        .env("PATH", path_with(bin))
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "the notebook: {}{}",
-        common::stdout(&o),
-        common::stderr(&o)
-    );
-    eprintln!("{}", common::stdout(&o).trim());
+    eprintln!("{last}");
 }
 
 /// The package built by maturin into a wheel (abi3) and installed into the
