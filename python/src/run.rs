@@ -116,18 +116,22 @@ fn summary_json(s: &ResolvedScenario, rec: &unrep_sim::RunRecord) -> serde_json:
 struct PyPlug {
     obj: Py<PyAny>,
     ship: String,
+    /// Python's `json.loads` and `json.dumps`, looked up once.
+    loads: Py<PyAny>,
+    dumps: Py<PyAny>,
     /// The exception it raised, for [`run`] to raise from.
     error: Arc<Mutex<Option<PyErr>>>,
 }
 
 impl PyPlug {
     fn call(&self, py: Python<'_>, time: SimTime, m: &Measurement) -> PyResult<Command> {
-        let json = py.import("json")?;
         let text = |b: Vec<u8>| String::from_utf8(b).unwrap_or_default();
-        let t = json.call_method1("loads", (serde_json::to_string(&time).unwrap_or_default(),))?;
-        let m = json.call_method1("loads", (text(Msg::Sensor(*m).encode()),))?;
+        let t = self
+            .loads
+            .call1(py, (serde_json::to_string(&time).unwrap_or_default(),))?;
+        let m = self.loads.call1(py, (text(Msg::Sensor(*m).encode()),))?;
         let out = self.obj.call_method1(py, "step", (t, m))?;
-        let reply: String = json.call_method1("dumps", (out,))?.extract()?;
+        let reply: String = self.dumps.call1(py, (out,))?.extract(py)?;
         let c: Command = serde_json::from_str(&reply)
             .map_err(|e| PyValueError::new_err(format!("its answer {reply} is no command: {e}")))?;
         if c.time != time {
@@ -173,6 +177,7 @@ fn plugs(
             .filter(|&i| r.ships[i].has_nodes() && r.ships[i].controller == "external")
             .collect()
     };
+    let named = external(s);
     let (s, targets) = match ship {
         Some(name) => {
             let i = s
@@ -186,14 +191,16 @@ fn plugs(
                 })?;
             (s.with_ship_controller(i, "external"), vec![i])
         }
-        None if !external(s).is_empty() => (s.clone(), external(s)),
+        None if !named.is_empty() => (s.clone(), named),
         None => {
             let r = s.with_controller("external");
             let t = external(&r);
             (r, t)
         }
     };
-    let resolved = py.import("json")?.call_method1("loads", (json(&s)?,))?;
+    let json_mod = py.import("json")?;
+    let (loads, dumps) = (json_mod.getattr("loads")?, json_mod.getattr("dumps")?);
+    let resolved = loads.call1((json(&s)?,))?;
     // A class is a factory; an object with `step` steers one ship.
     let single =
         !controller.is_instance_of::<pyo3::types::PyType>() && controller.hasattr("step")?;
@@ -215,6 +222,8 @@ fn plugs(
             Box::new(PyPlug {
                 obj,
                 ship: s.ships[i].name().to_string(),
+                loads: loads.clone().unbind(),
+                dumps: dumps.clone().unbind(),
                 error: error.clone(),
             }),
         );

@@ -47,7 +47,7 @@ fn parallel<T: Send>(
             loop {
                 let finished = work.is_finished();
                 let now = done.load(Relaxed);
-                if stop.is_none() && (now > shown || finished) {
+                if stop.is_none() {
                     Python::attach(|py| {
                         let seen = py.check_signals().and_then(|()| match &progress {
                             Some(p) if now > shown => p.call1(py, (now, n)).map(drop),
@@ -59,13 +59,6 @@ fn parallel<T: Send>(
                         }
                     });
                     shown = now;
-                } else if stop.is_none() {
-                    Python::attach(|py| {
-                        if let Err(e) = py.check_signals() {
-                            cancel.store(true, Relaxed);
-                            stop = Some(e);
-                        }
-                    });
                 }
                 if finished {
                     break;

@@ -87,6 +87,16 @@ impl Snapshots {
     }
 }
 
+/// Where a restarted member's new process begins, for the notice: the
+/// recorder's new part of the log, a node's snapshot.
+fn resumes_from(node: &str, restored_step: u64) -> String {
+    if node == RECORDER {
+        "with a new part of the log that holds every step the old one lacks".into()
+    } else {
+        format!("from its snapshot at step {restored_step}")
+    }
+}
+
 /// Forgets the snapshots older than the latest at or before `recorded`.
 fn prune(v: &mut Vec<NodeSnapshot>, recorded: u64) {
     if let Some(i) = v.iter().rposition(|s| s.step <= recorded) {
@@ -141,11 +151,7 @@ impl Machine {
         let step = self.completion.next.saturating_sub(1);
         let restored_step = self.snapshots.restore(&node).map_or(0, |s| s.step);
         let attempt = self.restart_count(&node) as u32 + 1;
-        let from = if node == RECORDER {
-            "its new part of the log holds every step the old one lacks".to_string()
-        } else {
-            format!("from its snapshot at step {restored_step}")
-        };
+        let from = resumes_from(&node, restored_step);
         act.push(Action::Notice {
             warn: true,
             text: format!(
@@ -221,15 +227,11 @@ impl Machine {
             return self.fail(now, m, act);
         }
         let restored_step = self.snapshots.restore(&node).map_or(0, |s| s.step);
-        let from = if node == RECORDER {
-            "its new part of the log holds every step the old one lacks".to_string()
-        } else {
-            format!("restoring it from its snapshot at step {restored_step}")
-        };
+        let from = resumes_from(&node, restored_step);
         act.push(Action::Notice {
             warn: true,
             text: format!(
-                "node `{node}` (started by hand) joined again as a new process at t = {t_s:.2} s (step {step}); {from} (restart {} of {})",
+                "node `{node}` (started by hand) joined again as a new process at t = {t_s:.2} s (step {step}); restoring it {from} (restart {} of {})",
                 self.restart_count(&node) + 1,
                 self.plan.max_restarts
             ),
