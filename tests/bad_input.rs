@@ -16,20 +16,8 @@ fn scenario_for(dir: &Path, hull: &Path, extra: &str) -> std::path::PathBuf {
     p
 }
 
-/// The RDS-2010 hull with `from` replaced by `to`.
-fn hull_with(dir: &Path, from: &str, to: &str) -> std::path::PathBuf {
-    let text = std::fs::read_to_string(common::hull()).unwrap();
-    assert!(
-        text.contains(from),
-        "fixture text `{from}` not in hull file"
-    );
-    let p = dir.join("hull.toml");
-    std::fs::write(&p, text.replacen(from, to, 1)).unwrap();
-    p
-}
-
 /// Runs `unrep run` and checks exit 2, the message parts, and that --out was not created.
-fn expect_bad(scenario: &Path, parts: &[&str]) {
+fn expect_bad(scenario: &Path, parts: &[&str], what: &str) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let o = common::unrep(&[
@@ -40,26 +28,38 @@ fn expect_bad(scenario: &Path, parts: &[&str]) {
         out.to_str().unwrap(),
     ]);
     let err = common::stderr(&o);
-    assert_eq!(o.status.code(), Some(2), "exit code; stderr: {err}");
+    assert_eq!(o.status.code(), Some(2), "{what}: exit code; stderr: {err}");
     for p in parts {
-        assert!(err.contains(p), "message lacks `{p}`: {err}");
+        assert!(err.contains(p), "{what}: message lacks `{p}`: {err}");
     }
-    assert_eq!(err.trim().lines().count(), 1, "one message: {err}");
-    assert!(!out.exists(), "output directory was created");
+    assert_eq!(err.trim().lines().count(), 1, "{what}: one message: {err}");
+    assert!(!out.exists(), "{what}: output directory was created");
+}
+
+#[test]
+fn every_case_of_the_bad_scenario_table_is_refused_naming_its_field() {
+    let cases = common::bad_cases();
+    assert!(cases.len() >= 25, "{} cases", cases.len());
+    for case in cases {
+        let dir = tempfile::tempdir().unwrap();
+        let s = case.write(dir.path());
+        let parts: Vec<&str> = case.want.iter().map(String::as_str).collect();
+        expect_bad(&s, &parts, &case.what);
+    }
 }
 
 #[test]
 fn missing_scenario_file() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("nope.toml");
-    expect_bad(&p, &["nope.toml", "cannot read file"]);
+    expect_bad(&p, &["nope.toml", "cannot read file"], "");
 }
 
 #[test]
 fn missing_hull_file() {
     let dir = tempfile::tempdir().unwrap();
     let s = scenario_for(dir.path(), &dir.path().join("no-hull.toml"), "");
-    expect_bad(&s, &["no-hull.toml", "cannot read file"]);
+    expect_bad(&s, &["no-hull.toml", "cannot read file"], "");
 }
 
 #[test]
@@ -67,50 +67,7 @@ fn malformed_toml() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("bad.toml");
     std::fs::write(&p, "name = \"x\"\nduration_s = = 3\n").unwrap();
-    expect_bad(&p, &["bad.toml", "line 2"]);
-}
-
-#[test]
-fn unknown_field() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = scenario_for(dir.path(), &common::hull(), "[wind]\nspeed_kts = 5.0\n");
-    expect_bad(&s, &["s.toml", "wind", "speed_kts"]);
-}
-
-#[test]
-fn missing_field() {
-    let dir = tempfile::tempdir().unwrap();
-    let h = hull_with(dir.path(), "draft_ft = 15.01 ", "");
-    let s = scenario_for(dir.path(), &h, "");
-    expect_bad(&s, &["hull.toml", "principal", "draft_ft"]);
-}
-
-#[test]
-fn negative_draft() {
-    let dir = tempfile::tempdir().unwrap();
-    let h = hull_with(dir.path(), "draft_ft = 15.01 ", "draft_ft = -15.01 ");
-    let s = scenario_for(dir.path(), &h, "");
-    expect_bad(&s, &["hull.toml", "principal.draft_ft", "-15.01"]);
-}
-
-#[test]
-fn nan_draft() {
-    let dir = tempfile::tempdir().unwrap();
-    let h = hull_with(dir.path(), "draft_ft = 15.01 ", "draft_ft = nan ");
-    let s = scenario_for(dir.path(), &h, "");
-    expect_bad(&s, &["hull.toml", "principal.draft_ft", "NaN"]);
-}
-
-#[test]
-fn station_table_of_uneven_length() {
-    let dir = tempfile::tempdir().unwrap();
-    let h = hull_with(
-        dir.path(),
-        "beam_ft = [0, 0, 0, 2.452,",
-        "beam_ft = [0, 0, 2.452,",
-    );
-    let s = scenario_for(dir.path(), &h, "");
-    expect_bad(&s, &["hull.toml", "stations.beam_ft", "22 entries", "23"]);
+    expect_bad(&p, &["bad.toml", "line 2"], "");
 }
 
 #[test]
@@ -133,12 +90,19 @@ fn a_diverging_state_names_the_node_and_the_time() {
     // A shaft inertia of 1e-9 slug ft^2 makes the engine equation so stiff
     // that RK4 at 20 Hz blows up within a few steps.
     let dir = tempfile::tempdir().unwrap();
-    let h = hull_with(
-        dir.path(),
-        "shaft_inertia_slug_ft2 = 1.9e5",
-        "shaft_inertia_slug_ft2 = 1e-9",
-    );
-    let s = scenario_for(dir.path(), &h, "");
+    let s = common::BadCase {
+        what: "a stiff shaft".into(),
+        scenario: "unrep-calm".into(),
+        edits: vec![],
+        append: String::new(),
+        hull: Some("rds2010.toml".into()),
+        hull_edits: vec![[
+            "shaft_inertia_slug_ft2 = 1.9e5".into(),
+            "shaft_inertia_slug_ft2 = 1e-9".into(),
+        ]],
+        want: vec![],
+    }
+    .write(dir.path());
     let out = dir.path().join("out");
     let o = common::unrep(&[
         "run",
@@ -152,17 +116,6 @@ fn a_diverging_state_names_the_node_and_the_time() {
     assert!(err.contains("node `plant`"), "{err}");
     assert!(err.contains("t = ") && err.contains(" s (step "), "{err}");
     assert!(!out.exists());
-}
-
-#[test]
-fn partition_grace_must_be_positive() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = scenario_for(
-        dir.path(),
-        &common::hull(),
-        "[network]\npartition_grace_s = 0.0",
-    );
-    expect_bad(&s, &["s.toml", "network.partition_grace_s", "0"]);
 }
 
 #[test]
@@ -186,22 +139,6 @@ fn a_zenoh_config_naming_a_missing_secret_is_bad_input() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("z.json5"), "{err}");
     assert!(err.contains("/nonexistent/plant.password"), "{err}");
-}
-
-#[test]
-fn checkpoint_interval_and_restart_limit_are_checked() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = scenario_for(dir.path(), &common::hull(), "[checkpoint]\nevery_s = 0.0");
-    expect_bad(&s, &["s.toml", "checkpoint.every_s", "0"]);
-    let s = scenario_for(
-        dir.path(),
-        &common::hull(),
-        "[restart]\nmax_restarts = 1000",
-    );
-    expect_bad(
-        &s,
-        &["s.toml", "restart.max_restarts", "1000", "at most 100"],
-    );
 }
 
 #[test]

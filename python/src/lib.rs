@@ -53,7 +53,7 @@ pub(crate) fn resolve(
     seed: Option<u64>,
     overrides: &[(String, f64)],
 ) -> Result<ResolvedScenario, String> {
-    let s = unrep_msgs::config::load_scenario(path, profile, seed).map_err(|e| e.to_string())?;
+    let s = unrep_sim::load_scenario(path, profile, seed).map_err(|e| e.to_string())?;
     if overrides.is_empty() {
         return Ok(s);
     }

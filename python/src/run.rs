@@ -3,7 +3,7 @@
 
 use crate::{json, profile_of, resolve, ControllerError, Scenario, ScenarioError};
 use numpy::PyArray1;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::collections::BTreeMap;
@@ -156,6 +156,9 @@ impl unrep_sim::ships::Plug for PyPlug {
     }
 }
 
+/// Each plugged ship's controller, by the ship's index.
+type Plugs = BTreeMap<usize, Box<dyn unrep_sim::ships::Plug>>;
+
 /// The ships `controller` steers, their scenario set to `external`, and a
 /// plug for each: `ship`, or else every ship whose controller is
 /// `external`, or else every receiver and lifeguard. `controller` is an
@@ -168,10 +171,7 @@ fn plugs(
     controller: &Bound<'_, PyAny>,
     ship: Option<&str>,
     error: &Arc<Mutex<Option<PyErr>>>,
-) -> PyResult<(
-    ResolvedScenario,
-    BTreeMap<usize, Box<dyn unrep_sim::ships::Plug>>,
-)> {
+) -> PyResult<(ResolvedScenario, Plugs)> {
     let external = |r: &ResolvedScenario| -> Vec<usize> {
         (0..r.ships.len())
             .filter(|&i| r.ships[i].has_nodes() && r.ships[i].controller == "external")
@@ -210,7 +210,7 @@ fn plugs(
             targets.len()
         )));
     }
-    let mut out: BTreeMap<usize, Box<dyn unrep_sim::ships::Plug>> = BTreeMap::new();
+    let mut out: Plugs = BTreeMap::new();
     for i in targets {
         let obj = if single {
             controller.clone().unbind()
@@ -256,39 +256,51 @@ pub(crate) fn run(
     } else {
         scenario.resolved.clone()
     };
-    let error = Arc::new(Mutex::new(None));
-    let (s, plugged) = match controller {
-        Some(c) => plugs(py, &s, c, ship, &error)?,
-        None => (s, BTreeMap::new()),
-    };
     let ships: Vec<String> = s.ships.iter().map(|x| x.name().to_string()).collect();
-    let done = py.detach(|| {
-        let mut series: Vec<Series> = ships.iter().map(|_| Series::default()).collect();
-        let rec = unrep_sim::run_plugged(&s, plugged, |_, out| {
-            for (x, o) in series.iter_mut().zip(out) {
-                x.push(o);
-            }
-        })?;
-        Ok::<_, unrep_msgs::NodeError>((rec, series))
-    });
-    let (rec, series) = match done {
-        Ok(x) => x,
-        Err(e) => {
-            let cause = error.lock().unwrap_or_else(|p| p.into_inner()).take();
-            return Err(match cause {
-                Some(cause) => {
-                    let err = ControllerError::new_err(e.to_string());
-                    err.set_cause(py, Some(cause));
-                    err
-                }
-                None => PyValueError::new_err(e.to_string()),
-            });
+    let mut series: Vec<Series> = ships.iter().map(|_| Series::default()).collect();
+    let (s, rec) = steered(py, &s, controller, ship, |_, out| {
+        for (x, o) in series.iter_mut().zip(out) {
+            x.push(o);
         }
-    };
+    })?;
     Ok(Run {
         summary_json: summary_json(&s, &rec).map_err(|e| PyValueError::new_err(e.to_string()))?,
         state_hash: rec.state_hash.clone(),
         ships,
         series,
     })
+}
+
+/// Runs `s` in this process with `controller` (a Python controller,
+/// [`plugs`]) steering `ship` or the ships it names, `observe` seeing every
+/// step: the GIL released but for the controller's calls. Returns the
+/// scenario as run (its plugged ships' controller `external`) and the
+/// record. A controller's exception is the cause of the ControllerError
+/// raised; Ctrl-C inside its call is KeyboardInterrupt itself.
+pub(crate) fn steered(
+    py: Python<'_>,
+    s: &ResolvedScenario,
+    controller: Option<&Bound<'_, PyAny>>,
+    ship: Option<&str>,
+    observe: impl FnMut(u64, &[StepOutputs]) + Send,
+) -> PyResult<(ResolvedScenario, unrep_sim::RunRecord)> {
+    let error = Arc::new(Mutex::new(None));
+    let (s, plugged) = match controller {
+        Some(c) => plugs(py, s, c, ship, &error)?,
+        None => (s.clone(), BTreeMap::new()),
+    };
+    match py.detach(|| unrep_sim::run_plugged(&s, plugged, observe)) {
+        Ok(rec) => Ok((s, rec)),
+        Err(e) => Err(
+            match error.lock().unwrap_or_else(|p| p.into_inner()).take() {
+                Some(cause) if cause.is_instance_of::<PyKeyboardInterrupt>(py) => cause,
+                Some(cause) => {
+                    let err = ControllerError::new_err(e.to_string());
+                    err.set_cause(py, Some(cause));
+                    err
+                }
+                None => PyValueError::new_err(e.to_string()),
+            },
+        ),
+    }
 }

@@ -117,13 +117,15 @@ pub(crate) fn campaign(
 /// ends in percent of the file's value allowed), each with its handling
 /// trials and every controller and seed; sweep.json's content as JSON text.
 #[pyfunction]
-#[pyo3(signature = (scenario, vary, controllers, seeds, progress=None))]
+#[pyo3(signature = (scenario, vary, controllers, seeds, plugged=vec![], progress=None))]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn sweep(
     py: Python<'_>,
     scenario: &Scenario,
     vary: Vec<String>,
     controllers: Vec<String>,
     seeds: Vec<u64>,
+    plugged: Vec<(String, Bound<'_, PyAny>)>,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     check_controllers("controllers", &controllers)?;
@@ -144,9 +146,36 @@ pub(crate) fn sweep(
             &|| {},
         ))
     })?;
-    let w = unrep_analysis::sweep::assemble(s, &vary, &controllers, &seeds, &variants, done)
+    let mut w = unrep_analysis::sweep::assemble(s, &vary, &controllers, &seeds, &variants, done)
         .map_err(|e| PyValueError::new_err(format!("{e:#}")))?;
+    for (name, factory) in &plugged {
+        w.controllers.push(name.clone());
+        for (v, (_, r)) in w.variants.iter_mut().zip(&variants) {
+            let runs = steered_runs(py, r, factory, &seeds)?;
+            v.outcomes
+                .push(unrep_analysis::sweep::outcome(r, name, &runs));
+        }
+    }
     json(&w)
+}
+
+/// A Python controller's runs of `s` over `seeds`, one at a time (its
+/// calls hold the GIL), Ctrl-C looked at between them.
+fn steered_runs(
+    py: Python<'_>,
+    s: &unrep_msgs::ResolvedScenario,
+    factory: &Bound<'_, PyAny>,
+    seeds: &[u64],
+) -> PyResult<Vec<unrep_sim::summary::Metrics>> {
+    let mut out = vec![];
+    for &seed in seeds {
+        py.check_signals()?;
+        let mut r = s.clone();
+        r.scenario.seed = seed;
+        let (_, rec) = crate::run::steered(py, &r, Some(factory), None, |_, _| {})?;
+        out.push(rec.metrics);
+    }
+    Ok(out)
 }
 
 /// `unrep envelope`: for each relative direction the highest wind (and its

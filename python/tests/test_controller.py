@@ -62,3 +62,23 @@ def test_one_object_for_two_ships_is_refused(root):
     group = unrep.Scenario.load(str(root / "config/scenarios/unrep-group.toml"))
     with pytest.raises(unrep.ScenarioError, match="factory"):
         unrep.run(group, controller=type("One", (), {"step": lambda self, t, m: {}})())
+
+
+def test_a_sweep_takes_it_and_its_outcome_is_the_mean_of_its_runs(calm):
+    sw = unrep.sweep(calm, "station.sep_lat_ft=120..140:2", controllers=["conning-officer", unrep_controller.ConningOfficer], seeds=[1, 2], progress=False)
+    assert sw.data["controllers"] == ["conning-officer", "ConningOfficer"]
+    for v in sw.data["variants"]:
+        built_in, mine = v["outcomes"]
+        assert (built_in["controller"], mine["controller"], mine["runs"]) == ("conning-officer", "ConningOfficer", 2)
+        x = v["values"]["station.sep_lat_ft"]
+        runs = [unrep.run(calm.with_(station__sep_lat_ft=x), seed=k, controller=unrep_controller.ConningOfficer).summary for k in (1, 2)]
+        assert mine["rms_lat_err_ft_mean"] == pytest.approx(sum(r["rms_lat_err_ft"] for r in runs) / 2, rel=1e-12)
+        assert mine["reached"] == sum(r["time_to_station_s"] is not None for r in runs)
+        assert mine["passed"] == sum(r["criteria"]["passed"] for r in runs)
+    # nodes/controller-py's conning officer is the built-in one's law in Python
+    # (its arithmetic in another order: the figures agree to rounding).
+    for v in sw.data["variants"]:
+        built_in, mine = v["outcomes"]
+        for k, w in built_in.items():
+            if k != "controller":
+                assert mine[k] == (pytest.approx(w, rel=1e-9) if isinstance(w, float) else w), k

@@ -239,11 +239,16 @@ def _seeds(seeds: Any) -> list:
     return [int(x) for x in seeds]
 
 
+def _name(controller: Any) -> str:
+    """A Python controller's name in a table: its factory's."""
+    return getattr(controller, "__name__", type(controller).__name__)
+
+
 def _python_runs(scenario: Scenario, controller: Any, seeds: list) -> list:
     """A Python controller's campaign runs: one in-process run a seed (one
     at a time: its calls hold the GIL), with the figures a built-in
     controller's runs have."""
-    name = getattr(controller, "__name__", type(controller).__name__)
+    name = _name(controller)
     keys = [
         "time_to_station_s",
         "rms_lat_err_ft",
@@ -297,11 +302,16 @@ def sweep(
     ``"appendage[kind=rudder].profile_area_ft2=60%..140%:5"``), each
     variant's handling trials and every
     controller over the seeds. ``rows``: one per (variant, controller),
-    the varied values as ``values.<key>``."""
+    the varied values as ``values.<key>``. A controller may be a Python
+    one (a factory, as :func:`run` takes it): its runs follow the built-in
+    ones', one at a time, its outcome last in each variant's, named by the
+    factory."""
     vary = [vary] if isinstance(vary, str) else list(vary)
+    names = [c for c in controllers if isinstance(c, str)]
+    plugged = [(_name(c), c) for c in controllers if not isinstance(c, str)]
     tick, close = _progress(progress, "sweep")
     try:
-        data = json.loads(_unrep.sweep(scenario, vary, list(controllers), _seeds(seeds), progress=tick))
+        data = json.loads(_unrep.sweep(scenario, vary, names, _seeds(seeds), plugged=plugged, progress=tick))
     finally:
         close()
     records = [

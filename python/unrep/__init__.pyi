@@ -5,6 +5,11 @@ import pandas
 
 __version__: str
 
+#: A Python controller's factory: called with the resolved scenario (a dict,
+#: as the external node's start message carries it), it returns an object
+#: whose ``step(time, measurement)`` answers with a command (docs/python.md).
+ControllerFactory = Callable[[Dict[str, Any]], Any]
+
 class ScenarioError(ValueError):
     """A scenario, hull or override that cannot run (the CLI's exit 2):
     the message names the file, the field, the value and the rule."""
@@ -68,14 +73,14 @@ class Table:
 
 def campaign(
     scenario: Scenario,
-    controllers: Sequence[str] = ...,
+    controllers: Sequence[Union[str, ControllerFactory]] = ...,
     seeds: Iterable[int] = ...,
     progress: Union[bool, Callable[[int, int], None]] = True,
 ) -> Table: ...
 def sweep(
     scenario: Scenario,
     vary: Union[str, Sequence[str]],
-    controllers: Sequence[str] = ...,
+    controllers: Sequence[Union[str, ControllerFactory]] = ...,
     seeds: Iterable[int] = ...,
     progress: Union[bool, Callable[[int, int], None]] = True,
 ) -> Table: ...

@@ -29,6 +29,70 @@ pub fn scenario_text(name: &str) -> String {
     )
 }
 
+/// A case of tests/fixtures/bad-scenarios.toml: a shipped scenario made bad
+/// by edits, and the words its rejection must name (the file says how a
+/// case is written; python/tests/test_bad_input.py reads the same file).
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BadCase {
+    pub what: String,
+    pub scenario: String,
+    #[serde(default)]
+    pub edits: Vec<[String; 2]>,
+    #[serde(default)]
+    pub append: String,
+    pub hull: Option<String>,
+    #[serde(default)]
+    pub hull_edits: Vec<[String; 2]>,
+    pub want: Vec<String>,
+}
+
+#[derive(serde::Deserialize)]
+struct BadCases {
+    case: Vec<BadCase>,
+}
+
+/// Every case of tests/fixtures/bad-scenarios.toml.
+pub fn bad_cases() -> Vec<BadCase> {
+    let p = root().join("tests/fixtures/bad-scenarios.toml");
+    let text = std::fs::read_to_string(&p).unwrap();
+    toml::from_str::<BadCases>(&text).unwrap().case
+}
+
+/// `text` with each `[from, to]` of `edits` applied once.
+fn apply_edits(what: &str, mut text: String, edits: &[[String; 2]]) -> String {
+    for [from, to] in edits {
+        assert!(
+            text.contains(from.as_str()),
+            "{what}: `{from}` is in the file"
+        );
+        text = text.replacen(from.as_str(), to, 1);
+    }
+    text
+}
+
+impl BadCase {
+    /// Writes the case into `dir` (s.toml, and hull.toml with hull edits)
+    /// and returns the scenario's path.
+    pub fn write(&self, dir: &std::path::Path) -> PathBuf {
+        let hulls = root().join("config/hulls");
+        let text = std::fs::read_to_string(scenario(&self.scenario)).unwrap();
+        let mut text = apply_edits(&self.what, text, &self.edits) + &self.append;
+        if let Some(h) = &self.hull {
+            let hull_text = std::fs::read_to_string(hulls.join(h)).unwrap();
+            let copy = dir.join("hull.toml");
+            std::fs::write(&copy, apply_edits(&self.what, hull_text, &self.hull_edits)).unwrap();
+            let from = format!("\"../hulls/{h}\"");
+            assert!(text.contains(&from), "{}: the scenario uses {h}", self.what);
+            text = text.replacen(&from, &format!("\"{}\"", copy.display()), 1);
+        }
+        let text = text.replace("\"../hulls/", &format!("\"{}/", hulls.display()));
+        let p = dir.join("s.toml");
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+}
+
 /// Runs the `unrep` binary with `args`.
 pub fn unrep(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_unrep"))

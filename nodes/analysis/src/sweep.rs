@@ -435,7 +435,8 @@ fn handling(s: &ResolvedScenario) -> anyhow::Result<Handling> {
     })
 }
 
-fn outcome(
+/// A controller's outcome over its runs of variant `s` (one per seed).
+pub fn outcome(
     s: &ResolvedScenario,
     controller: &str,
     runs: &[unrep_sim::summary::Metrics],
