@@ -82,3 +82,15 @@ def test_a_sweep_takes_it_and_its_outcome_is_the_mean_of_its_runs(calm):
         for k, w in built_in.items():
             if k != "controller":
                 assert mine[k] == (pytest.approx(w, rel=1e-9) if isinstance(w, float) else w), k
+
+
+class Interrupted(unrep_controller.ConningOfficer):
+    def step(self, time_stamp, m):
+        if time_stamp["step"] == 40:
+            raise KeyboardInterrupt
+        return super().step(time_stamp, m)
+
+
+def test_ctrl_c_inside_its_call_is_keyboard_interrupt_not_a_controller_error(calm):
+    with pytest.raises(KeyboardInterrupt):
+        unrep.run(calm, controller=Interrupted)
