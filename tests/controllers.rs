@@ -141,7 +141,12 @@ fn tactical_diameter_l(pct: f64) -> f64 {
     let f = dir.path().join("hull.toml");
     std::fs::write(&f, edited).unwrap();
     let (hull, _) = unrep_msgs::config::load_hull(&f).unwrap();
-    let t = unrep::maneuver::turning(&hull, Profile::Corrected, 35.0, 14.0).unwrap();
+    let t = unrep::maneuver::turning(
+        unrep::maneuver::Ship::Thesis(&hull, Profile::Corrected),
+        35.0,
+        14.0,
+    )
+    .unwrap();
     t.tactical_diameter_l.unwrap()
 }
 

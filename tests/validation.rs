@@ -297,7 +297,11 @@ fn the_validation_table_holds_against_its_references_and_is_the_one_documented()
     ]));
 
     // ---- IMO MSC.137(76), corrected, 14 kn
-    let (imo, ..) = unrep::maneuver::imo(&hull, Profile::Corrected, 14.0).unwrap();
+    let (imo, ..) = unrep::maneuver::imo(
+        unrep::maneuver::Ship::Thesis(&hull, Profile::Corrected),
+        14.0,
+    )
+    .unwrap();
     for c in &imo.criteria {
         if let Some(v) = c.value {
             assert_eq!(c.pass, Some(true), "{}", c.name);

@@ -253,9 +253,13 @@ pub(crate) fn maneuver_(
     profile: &str,
 ) -> PyResult<(String, Option<Py<PyDict>>)> {
     let p = profile_of(Some(profile))?.unwrap_or(Profile::Thesis1996);
-    let (h, _) =
-        unrep_msgs::config::load_hull(&hull).map_err(|e| ScenarioError::new_err(e.to_string()))?;
-    let v = speed_kn.unwrap_or(h.principal.nominal_speed_kn);
+    let h = unrep_msgs::config::load_any_hull(&hull)
+        .map_err(|e| ScenarioError::new_err(e.to_string()))?;
+    let ship = maneuver::ship_of(&h, p);
+    let v = speed_kn.unwrap_or(match &h {
+        unrep_msgs::config::AnyHull::Thesis(h) => h.principal.nominal_speed_kn,
+        unrep_msgs::config::AnyHull::Mmg(_) => ship.default_speed_kn(),
+    });
     if !(v.is_finite() && v > 0.0) {
         return Err(ScenarioError::new_err(format!(
             "speed_kn = {v}: must be a positive number"
@@ -265,18 +269,18 @@ pub(crate) fn maneuver_(
     let (text, samples) = match kind {
         "turning" => {
             let t = py
-                .detach(|| maneuver::turning(&h, p, angle_deg, v))
+                .detach(|| maneuver::turning(ship, angle_deg, v))
                 .map_err(err)?;
             (json(&t)?, Some(t.samples))
         }
         "zigzag" => {
             let z = py
-                .detach(|| maneuver::zigzag(&h, p, angle_deg, v))
+                .detach(|| maneuver::zigzag(ship, angle_deg, v))
                 .map_err(err)?;
             (json(&z)?, Some(z.samples))
         }
         "imo" => {
-            let (r, ..) = py.detach(|| maneuver::imo(&h, p, v)).map_err(err)?;
+            let (r, ..) = py.detach(|| maneuver::imo(ship, v)).map_err(err)?;
             (json(&r)?, None)
         }
         other => {

@@ -11,10 +11,55 @@ use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use unrep_msgs::{
-    config::{self, Hull, FPS_PER_KN},
+    config::{self, AnyHull, Hull, MmgHull, FPS_PER_KN},
+    geo::M_PER_FT,
     Command, Node, Profile, ShipState, SimTime,
 };
+use unrep_plant::mmg::MmgPlant;
 use unrep_plant::{Derivatives, Plant, PlantInput};
+
+/// The ship a trial steers: the thesis's plant on a hull of offsets, or an
+/// MMG hull (nodes/plant/src/mmg.rs).
+#[derive(Debug, Clone, Copy)]
+pub enum Ship<'a> {
+    Thesis(&'a Hull, Profile),
+    Mmg(&'a MmgHull),
+}
+
+impl Ship<'_> {
+    /// L [ft]: the thesis's length, or the MMG set's L_pp.
+    pub fn length_ft(&self) -> f64 {
+        match self {
+            Ship::Thesis(h, _) => h.principal.length_ft,
+            Ship::Mmg(h) => h.mmg.length_m / M_PER_FT,
+        }
+    }
+
+    /// The model's name in reports: the thesis's profile, or `mmg`.
+    pub fn model(&self) -> String {
+        match self {
+            Ship::Thesis(_, p) => p.to_string(),
+            Ship::Mmg(_) => "mmg".into(),
+        }
+    }
+
+    /// The speed a trial starts from unless told [kn]: 14 kn for the
+    /// thesis's hulls (its nominal speed), an MMG set's approach speed.
+    pub fn default_speed_kn(&self) -> f64 {
+        match self {
+            Ship::Thesis(..) => 14.0,
+            Ship::Mmg(h) => h.mmg.approach_speed_m_s / M_PER_FT / FPS_PER_KN,
+        }
+    }
+}
+
+/// A loaded hull file as the ship of a trial.
+pub fn ship_of(h: &AnyHull, profile: Profile) -> Ship<'_> {
+    match h {
+        AnyHull::Thesis(h) => Ship::Thesis(h, profile),
+        AnyHull::Mmg(h) => Ship::Mmg(h),
+    }
+}
 
 /// Base step of the trials [s].
 pub const TRIAL_DT_S: f64 = 0.05;
@@ -28,7 +73,8 @@ pub enum Kind {
 pub struct Args {
     pub kind: Kind,
     pub hull: PathBuf,
-    pub speed_kn: f64,
+    /// The approach speed [kn]; `None`: the ship's default ([`Ship::default_speed_kn`]).
+    pub speed_kn: Option<f64>,
     pub profile: Profile,
     pub json: bool,
     pub out: Option<PathBuf>,
@@ -58,24 +104,87 @@ pub struct Sample {
     pub travelled_ft: f64,
 }
 
+/// A trial's plant: the state after each step, in the thesis's units.
+enum TrialPlant {
+    Thesis(Box<Plant>, f64),
+    Mmg(Box<MmgPlant>),
+}
+
+impl TrialPlant {
+    fn new(ship: Ship, speed_kn: f64) -> anyhow::Result<TrialPlant> {
+        let u0 = speed_kn * FPS_PER_KN;
+        Ok(match ship {
+            Ship::Thesis(hull, profile) => {
+                let initial = ShipState {
+                    surge_fps: u0,
+                    ..ShipState::default()
+                };
+                let plant = Plant::build(hull, profile, TRIAL_DT_S, initial);
+                let torque = plant.trim_torque_lbf_ft();
+                TrialPlant::Thesis(Box::new(plant), torque)
+            }
+            Ship::Mmg(h) => TrialPlant::Mmg(Box::new(
+                MmgPlant::at_speed(&h.mmg, u0 * M_PER_FT, TRIAL_DT_S)
+                    .map_err(anyhow::Error::msg)?,
+            )),
+        })
+    }
+
+    /// Steps with the rudder ordered to `rudder_cmd_deg` (positive to port):
+    /// position [ft], heading [rad], rudder [deg, positive to port], surge [fps].
+    fn step(
+        &mut self,
+        time: SimTime,
+        rudder_cmd_deg: f64,
+    ) -> anyhow::Result<(f64, f64, f64, f64, f64)> {
+        match self {
+            TrialPlant::Thesis(plant, torque) => {
+                let st = plant
+                    .step(
+                        time,
+                        &PlantInput {
+                            command: Command {
+                                rudder_cmd_deg,
+                                torque_cmd_lbf_ft: *torque,
+                                ..Command::default()
+                            },
+                            disturbance: Default::default(),
+                        },
+                    )
+                    .map_err(anyhow::Error::from)?;
+                Ok((
+                    st.x_north_ft,
+                    st.y_east_ft,
+                    st.heading_rad,
+                    st.rudder_deg,
+                    st.surge_fps,
+                ))
+            }
+            TrialPlant::Mmg(p) => {
+                let st = p.step(rudder_cmd_deg).map_err(anyhow::Error::msg)?;
+                Ok((
+                    st.x_m / M_PER_FT,
+                    st.y_m / M_PER_FT,
+                    st.psi_rad,
+                    -st.delta_rad.to_degrees(),
+                    st.u_m_s / M_PER_FT,
+                ))
+            }
+        }
+    }
+}
+
 /// Steps a plant with a rudder order chosen from the latest sample.
 fn simulate(
-    hull: &Hull,
-    profile: Profile,
+    ship: Ship,
     speed_kn: f64,
     max_t_s: f64,
     mut order: impl FnMut(&Sample) -> Option<f64>,
 ) -> anyhow::Result<Vec<Sample>> {
-    let u0 = speed_kn * FPS_PER_KN;
-    let initial = ShipState {
-        surge_fps: u0,
-        ..ShipState::default()
-    };
-    let mut plant = Plant::build(hull, profile, TRIAL_DT_S, initial);
-    let torque = plant.trim_torque_lbf_ft();
+    let mut plant = TrialPlant::new(ship, speed_kn)?;
     let mut out = Vec::new();
     let mut travelled = 0.0;
-    let mut prev: Option<ShipState> = None;
+    let mut prev: Option<(f64, f64)> = None;
     let mut rudder_cmd = 0.0;
     let steps = (max_t_s / TRIAL_DT_S).round() as u64;
     for k in 0..=steps {
@@ -83,30 +192,18 @@ fn simulate(
             step: k,
             t_ns: (k as f64 * TRIAL_DT_S * 1e9).round() as i64,
         };
-        let st = plant
-            .step(
-                time,
-                &PlantInput {
-                    command: Command {
-                        rudder_cmd_deg: rudder_cmd,
-                        torque_cmd_lbf_ft: torque,
-                        ..Command::default()
-                    },
-                    disturbance: Default::default(),
-                },
-            )
-            .map_err(anyhow::Error::from)?;
+        let (x, y, heading, rudder, surge) = plant.step(time, rudder_cmd)?;
         if let Some(p) = prev {
-            travelled += (st.x_north_ft - p.x_north_ft).hypot(st.y_east_ft - p.y_east_ft);
+            travelled += (x - p.0).hypot(y - p.1);
         }
-        prev = Some(st);
+        prev = Some((x, y));
         let s = Sample {
             t_s: time.t_s(),
-            along_ft: st.x_north_ft,
-            across_ft: st.y_east_ft,
-            heading_change_deg: st.heading_rad.to_degrees(),
-            rudder_deg: st.rudder_deg,
-            speed_kn: st.surge_fps / FPS_PER_KN,
+            along_ft: x,
+            across_ft: y,
+            heading_change_deg: heading.to_degrees(),
+            rudder_deg: rudder,
+            speed_kn: surge / FPS_PER_KN,
             travelled_ft: travelled,
         };
         out.push(s);
@@ -133,7 +230,8 @@ fn at_heading(samples: &[Sample], deg: f64, f: impl Fn(&Sample) -> f64) -> Optio
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Turning {
-    pub profile: Profile,
+    /// The model: the thesis's profile, or `mmg`.
+    pub profile: String,
     pub rudder_deg: f64,
     pub speed_kn: f64,
     pub length_ft: f64,
@@ -152,18 +250,13 @@ pub struct Turning {
 }
 
 /// Turning circle with `rudder_deg` (the sign chooses the side; the geometry is reported unsigned).
-pub fn turning(
-    hull: &Hull,
-    profile: Profile,
-    rudder_deg: f64,
-    speed_kn: f64,
-) -> anyhow::Result<Turning> {
+pub fn turning(ship: Ship, rudder_deg: f64, speed_kn: f64) -> anyhow::Result<Turning> {
     // Turn to starboard for a positive request (negative rudder, positive = port).
-    let order = -rudder_deg.abs();
-    let samples = simulate(hull, profile, speed_kn, 3600.0, |s| {
+    let order = -rudder_deg;
+    let samples = simulate(ship, speed_kn, 3600.0, |s| {
         (s.heading_change_deg.abs() < 720.0).then_some(order)
     })?;
-    let l = hull.principal.length_ft;
+    let l = ship.length_ft();
     let advance = at_heading(&samples, 90.0, |s| s.along_ft);
     let transfer = at_heading(&samples, 90.0, |s| s.across_ft.abs());
     let tactical = at_heading(&samples, 180.0, |s| s.across_ft.abs());
@@ -183,8 +276,8 @@ pub fn turning(
         None
     };
     Ok(Turning {
-        profile,
-        rudder_deg: rudder_deg.abs(),
+        profile: ship.model(),
+        rudder_deg,
         speed_kn,
         length_ft: l,
         advance_ft: advance,
@@ -202,7 +295,8 @@ pub fn turning(
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Zigzag {
-    pub profile: Profile,
+    /// The model: the thesis's profile, or `mmg`.
+    pub profile: String,
     pub angle_deg: f64,
     pub speed_kn: f64,
     pub first_overshoot_deg: Option<f64>,
@@ -216,20 +310,18 @@ pub struct Zigzag {
 
 /// Zig-zag `angle`/`angle`: rudder to starboard, counter-rudder each time the
 /// heading has changed by `angle` to that side; overshoots after the 2nd and 3rd executes.
-pub fn zigzag(
-    hull: &Hull,
-    profile: Profile,
-    angle_deg: f64,
-    speed_kn: f64,
-) -> anyhow::Result<Zigzag> {
+pub fn zigzag(ship: Ship, angle_deg: f64, speed_kn: f64) -> anyhow::Result<Zigzag> {
     let a = angle_deg.abs();
+    // To starboard first for a positive angle, to port for a negative one:
+    // `side` mirrors the heading and the orders.
+    let side = if angle_deg < 0.0 { -1.0 } else { 1.0 };
     // executes: 0 = first (starboard rudder), 1 = after +a heading, 2 = after -a heading
     let mut executes = 0;
     let mut peak1 = f64::NEG_INFINITY;
     let mut peak2 = f64::INFINITY;
     let mut done = false;
-    let samples = simulate(hull, profile, speed_kn, 1800.0, |s| {
-        let h = s.heading_change_deg;
+    let samples = simulate(ship, speed_kn, 1800.0, |s| {
+        let h = side * s.heading_change_deg;
         match executes {
             0 if h >= a => executes = 1,
             1 => {
@@ -249,17 +341,19 @@ pub fn zigzag(
         if done {
             return None;
         }
-        Some(match executes {
-            0 => -a,
-            1 => a,
-            _ => -a,
-        })
+        Some(
+            side * match executes {
+                0 => -a,
+                1 => a,
+                _ => -a,
+            },
+        )
     })?;
     let travelled = at_heading(&samples, a, |s| s.travelled_ft);
-    let l = hull.principal.length_ft;
+    let l = ship.length_ft();
     Ok(Zigzag {
-        profile,
-        angle_deg: a,
+        profile: ship.model(),
+        angle_deg,
         speed_kn,
         first_overshoot_deg: (executes >= 2).then_some(peak1 - a),
         second_overshoot_deg: done.then_some(-peak2 - a),
@@ -285,7 +379,8 @@ pub struct Criterion {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Imo {
-    pub profile: Profile,
+    /// The model: the thesis's profile, or `mmg`.
+    pub profile: String,
     pub speed_kn: f64,
     /// L/V [s] (L in ft, V in ft/s; the ratio is the same in m and m/s).
     pub l_over_v_s: f64,
@@ -328,18 +423,14 @@ fn criterion(name: &str, value: Option<f64>, limit: f64, unit: &str, note: &str)
 }
 
 /// Every criterion of MSC.137(76) §5.3 the model can evaluate.
-pub fn imo(
-    hull: &Hull,
-    profile: Profile,
-    speed_kn: f64,
-) -> anyhow::Result<(Imo, Turning, Zigzag, Zigzag, Zigzag)> {
-    let l = hull.principal.length_ft;
+pub fn imo(ship: Ship, speed_kn: f64) -> anyhow::Result<(Imo, Turning, Zigzag, Zigzag, Zigzag)> {
+    let l = ship.length_ft();
     let lv = l / (speed_kn * FPS_PER_KN);
-    let t = turning(hull, profile, 35.0, speed_kn)?;
-    let z10 = zigzag(hull, profile, 10.0, speed_kn)?;
-    let z20 = zigzag(hull, profile, 20.0, speed_kn)?;
+    let t = turning(ship, 35.0, speed_kn)?;
+    let z10 = zigzag(ship, 10.0, speed_kn)?;
+    let z20 = zigzag(ship, 20.0, speed_kn)?;
     // Initial turning: 10 deg rudder, distance travelled at 10 deg heading change.
-    let init = zigzag(hull, profile, 10.0, speed_kn)?;
+    let init = zigzag(ship, 10.0, speed_kn)?;
     let mut criteria = vec![
         criterion(
             "turning: advance (35 deg rudder)",
@@ -391,12 +482,16 @@ pub fn imo(
         unit: "L".into(),
         margin: None,
         pass: None,
-        note: "§5.3.4: not evaluated; the engine model (Eqs. 10-15, torque table) has no astern torque".into(),
+        note: match ship {
+            Ship::Thesis(..) => "§5.3.4: not evaluated; the engine model (Eqs. 10-15, torque table) has no astern torque",
+            Ship::Mmg(_) => "§5.3.4: not evaluated; the MMG set's K_T(J) is for ahead revolutions only",
+        }
+        .into(),
     });
     let all_pass = criteria.iter().all(|c| c.pass != Some(false));
     Ok((
         Imo {
-            profile,
+            profile: ship.model(),
             speed_kn,
             l_over_v_s: lv,
             criteria,
@@ -560,11 +655,12 @@ fn imo_text(r: &Imo) -> String {
 
 /// The `unrep maneuver` command.
 pub fn cli(a: Args) -> Result<(), Error> {
-    let (hull, _) = config::load_hull(&a.hull)?;
-    if !(a.speed_kn.is_finite() && a.speed_kn > 0.0) {
+    let hull = config::load_any_hull(&a.hull)?;
+    let ship = ship_of(&hull, a.profile);
+    let speed_kn = a.speed_kn.unwrap_or_else(|| ship.default_speed_kn());
+    if !(speed_kn.is_finite() && speed_kn > 0.0) {
         return Err(Error::Other(anyhow::anyhow!(
-            "--speed-kn = {}: must be a positive number",
-            a.speed_kn
+            "--speed-kn = {speed_kn}: must be a positive number"
         )));
     }
     let print = |v: &dyn erased::Json, text: String| -> anyhow::Result<()> {
@@ -577,21 +673,21 @@ pub fn cli(a: Args) -> Result<(), Error> {
     };
     match a.kind {
         Kind::Turning { rudder_deg } => {
-            let t = turning(&hull, a.profile, rudder_deg, a.speed_kn)?;
+            let t = turning(ship, rudder_deg, speed_kn)?;
             if let Some(d) = &a.out {
                 plot_turning(d, &t)?;
             }
             print(&t, turning_text(&t))?;
         }
         Kind::Zigzag { angle_deg } => {
-            let z = zigzag(&hull, a.profile, angle_deg, a.speed_kn)?;
+            let z = zigzag(ship, angle_deg, speed_kn)?;
             if let Some(d) = &a.out {
                 plot_zigzag(d, &z)?;
             }
             print(&z, zigzag_text(&z))?;
         }
         Kind::Imo => {
-            let (r, t, z10, z20, _) = imo(&hull, a.profile, a.speed_kn)?;
+            let (r, t, z10, z20, _) = imo(ship, speed_kn)?;
             if let Some(d) = &a.out {
                 plot_turning(d, &t)?;
                 plot_zigzag(d, &z10)?;

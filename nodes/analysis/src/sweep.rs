@@ -417,8 +417,10 @@ pub fn variants(s: &ResolvedScenario, vary: &[Vary]) -> Result<Vec<VariantRun>, 
 }
 
 fn handling(s: &ResolvedScenario) -> anyhow::Result<Handling> {
-    let (imo, turning, z10, z20, _) =
-        crate::maneuver::imo(&s.hull, s.profile(), s.hull.principal.nominal_speed_kn)?;
+    let (imo, turning, z10, z20, _) = crate::maneuver::imo(
+        crate::maneuver::Ship::Thesis(&s.hull, s.profile()),
+        s.hull.principal.nominal_speed_kn,
+    )?;
     Ok(Handling {
         tactical_diameter_l: turning.tactical_diameter_l,
         advance_l: turning.advance_l,
@@ -864,10 +866,14 @@ mod tests {
                     {
                         a.profile_area_ft2 *= k;
                     }
-                    crate::maneuver::turning(&h, Profile::Corrected, 10.0, speed_kn)
-                        .unwrap()
-                        .tactical_diameter_l
-                        .unwrap()
+                    crate::maneuver::turning(
+                        crate::maneuver::Ship::Thesis(&h, Profile::Corrected),
+                        10.0,
+                        speed_kn,
+                    )
+                    .unwrap()
+                    .tactical_diameter_l
+                    .unwrap()
                 })
                 .collect();
             let wider = diameters.windows(2).all(|w| w[1] > w[0]);

@@ -35,7 +35,11 @@ fn the_oiler_as_derived_agrees_with_clarkes_regression_and_passes_the_imo_criter
         "course-stable, as a ship that passes a 10/10 zig-zag is: {}",
         st.c
     );
-    let (imo, ..) = unrep_analysis::maneuver::imo(&h, Profile::Corrected, 14.0).unwrap();
+    let (imo, ..) = unrep_analysis::maneuver::imo(
+        unrep_analysis::maneuver::Ship::Thesis(&h, Profile::Corrected),
+        14.0,
+    )
+    .unwrap();
     for c in &imo.criteria {
         assert!(
             c.pass != Some(false),

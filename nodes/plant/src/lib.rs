@@ -9,6 +9,7 @@
 
 pub mod derive;
 pub mod hullform;
+pub mod mmg;
 pub mod sanity;
 
 pub use derive::{derive, Derivatives};

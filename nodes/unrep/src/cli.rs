@@ -618,12 +618,13 @@ pub enum Trial {
     /// Turning circle: advance, transfer, tactical and steady turning diameter.
     Turning {
         hull: PathBuf,
-        /// Rudder angle [deg]; positive turns to port.
-        #[arg(long, default_value_t = 35.0)]
+        /// Rudder angle [deg]; positive turns to starboard, negative
+        /// (`--rudder-deg=-35`) to port.
+        #[arg(long, default_value_t = 35.0, allow_negative_numbers = true)]
         rudder_deg: f64,
-        /// Approach speed [kn].
-        #[arg(long, default_value_t = 14.0)]
-        speed_kn: f64,
+        /// Approach speed [kn]; default 14 kn, or an MMG hull's approach speed.
+        #[arg(long)]
+        speed_kn: Option<f64>,
         #[arg(long, default_value = "thesis-1996")]
         profile: Profile,
         /// Print JSON.
@@ -636,11 +637,13 @@ pub enum Trial {
     /// Zig-zag test: first and second overshoot angles.
     Zigzag {
         hull: PathBuf,
-        /// Rudder angle and heading change of the zig-zag [deg] (10 for 10/10).
-        #[arg(long, default_value_t = 10.0)]
+        /// Rudder angle and heading change of the zig-zag [deg] (10 for
+        /// 10/10): positive to starboard first, negative to port first.
+        #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
         angle_deg: f64,
-        #[arg(long, default_value_t = 14.0)]
-        speed_kn: f64,
+        /// Approach speed [kn]; default 14 kn, or an MMG hull's approach speed.
+        #[arg(long)]
+        speed_kn: Option<f64>,
         #[arg(long, default_value = "thesis-1996")]
         profile: Profile,
         #[arg(long)]
@@ -652,9 +655,9 @@ pub enum Trial {
     /// Every IMO MSC.137(76) criterion the model can evaluate, with value, limit, margin, verdict.
     Imo {
         hull: PathBuf,
-        /// Test speed [kn].
-        #[arg(long, default_value_t = 14.0)]
-        speed_kn: f64,
+        /// Test speed [kn]; default 14 kn, or an MMG hull's approach speed.
+        #[arg(long)]
+        speed_kn: Option<f64>,
         #[arg(long, default_value = "thesis-1996")]
         profile: Profile,
         #[arg(long)]

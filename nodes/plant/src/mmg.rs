@@ -1,0 +1,332 @@
+//! The MMG standard method's 3-DOF manoeuvring model (Yasukawa & Yoshimura
+//! 2015, J. Mar. Sci. Technol. 20:37-52): motion equations about midship,
+//! the hull's forces from non-dimensional derivatives, the propeller's
+//! thrust from its open-water K_T(J) with wake and thrust deduction, and
+//! the rudder's normal force with flow straightening, the propeller race,
+//! t_R, a_H and x_H. Pure and deterministic: state and orders in, state out.
+//!
+//! Signs are the paper's: x forward, y to starboard, r and psi clockwise,
+//! and a positive rudder angle delta turns the ship to starboard (the
+//! thesis's rudder is positive to port: [`MmgPlant::step`] takes the
+//! thesis's sign and turns it).
+
+use unrep_msgs::config::Mmg;
+
+/// The state of an MMG ship: velocities at midship, position, heading,
+/// the rudder's angle.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MmgState {
+    pub u_m_s: f64,
+    pub v_m_s: f64,
+    pub r_rad_s: f64,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub psi_rad: f64,
+    /// The rudder's angle, the paper's sign (starboard turn +) [rad].
+    pub delta_rad: f64,
+}
+
+/// Forces and moment about midship [N, N m].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Forces {
+    pub x_n: f64,
+    pub y_n: f64,
+    pub n_nm: f64,
+}
+
+impl std::ops::Add for Forces {
+    type Output = Forces;
+    fn add(self, o: Forces) -> Forces {
+        Forces {
+            x_n: self.x_n + o.x_n,
+            y_n: self.y_n + o.y_n,
+            n_nm: self.n_nm + o.n_nm,
+        }
+    }
+}
+
+/// Drift angle beta = atan2(-v, u), v' = v/U and r' = r L/U at midship
+/// (zero at rest).
+fn kinematics(m: &Mmg, u: f64, v: f64, r: f64) -> (f64, f64, f64, f64) {
+    let speed = u.hypot(v);
+    if speed == 0.0 {
+        return (0.0, 0.0, 0.0, 0.0);
+    }
+    ((-v).atan2(u), v / speed, r * m.length_m / speed, speed)
+}
+
+/// The hull's forces X_H, Y_H, N_H: the paper's polynomials in v' and r'
+/// (X' = -R'_0 + X'_vv v'^2 + X'_vr v'r' + X'_rr r'^2 + X'_vvvv v'^4, and
+/// the odd Y' and N' to third order), by 0.5 rho L d U^2 (N by L^2).
+pub fn hull_forces(m: &Mmg, u: f64, v: f64, r: f64) -> Forces {
+    let (_, vp, rp, speed) = kinematics(m, u, v, r);
+    let h = &m.hull;
+    let q = 0.5 * m.water_density_kg_m3 * m.length_m * m.draft_m * speed * speed;
+    Forces {
+        x_n: q
+            * (-h.r_0
+                + h.x_vv * vp * vp
+                + h.x_vr * vp * rp
+                + h.x_rr * rp * rp
+                + h.x_vvvv * vp.powi(4)),
+        y_n: q
+            * (h.y_v * vp
+                + h.y_r * rp
+                + h.y_vvv * vp.powi(3)
+                + h.y_vvr * vp * vp * rp
+                + h.y_vrr * vp * rp * rp
+                + h.y_rrr * rp.powi(3)),
+        n_nm: q
+            * m.length_m
+            * (h.n_v * vp
+                + h.n_r * rp
+                + h.n_vvv * vp.powi(3)
+                + h.n_vvr * vp * vp * rp
+                + h.n_vrr * vp * rp * rp
+                + h.n_rrr * rp.powi(3)),
+    }
+}
+
+/// What the propeller works in: the wake fraction w_P, the inflow speed
+/// u_P = u (1 - w_P) [m/s] and the open-water K_T(J).
+#[derive(Debug, Clone, Copy)]
+pub struct PropellerFlow {
+    pub wake: f64,
+    pub inflow_m_s: f64,
+    pub kt: f64,
+    /// The thrust T = rho n^2 D^4 K_T [N].
+    pub thrust_n: f64,
+}
+
+/// The propeller's flow: beta_P = beta - x'_P r', the wake in manoeuvring
+/// (1 - w_P) = (1 - w_P0) [1 + (1 - exp(-C_1 |beta_P|)) (C_2 - 1)] with
+/// C_2 by the sign of beta_P, J = u (1 - w_P) / (n D_P) and
+/// K_T = k_0 + k_1 J + k_2 J^2.
+pub fn propeller_flow(m: &Mmg, u: f64, v: f64, r: f64, n_rps: f64) -> PropellerFlow {
+    let p = &m.propeller;
+    let (beta, _, rp, _) = kinematics(m, u, v, r);
+    let beta_p = beta - p.x_p * rp;
+    let c2 = if beta_p > 0.0 {
+        p.wake_c2_positive
+    } else {
+        p.wake_c2_negative
+    };
+    let one_minus_w =
+        (1.0 - p.wake_straight) * (1.0 + (1.0 - (-p.wake_c1 * beta_p.abs()).exp()) * (c2 - 1.0));
+    let inflow = u * one_minus_w;
+    let j = if n_rps == 0.0 {
+        0.0
+    } else {
+        inflow / (n_rps * p.diameter_m)
+    };
+    let kt = p.kt[0] + p.kt[1] * j + p.kt[2] * j * j;
+    let thrust = m.water_density_kg_m3 * n_rps * n_rps * p.diameter_m.powi(4) * kt;
+    PropellerFlow {
+        wake: 1.0 - one_minus_w,
+        inflow_m_s: inflow,
+        kt,
+        thrust_n: thrust,
+    }
+}
+
+/// The propeller's surge force X_P = (1 - t_P) T.
+pub fn propeller_force(m: &Mmg, flow: &PropellerFlow) -> Forces {
+    Forces {
+        x_n: (1.0 - m.propeller.thrust_deduction) * flow.thrust_n,
+        ..Forces::default()
+    }
+}
+
+/// The rudder's forces: the normal force F_N = 0.5 rho A_R U_R^2 f_alpha
+/// sin(alpha_R), alpha_R = delta - atan(v_R / u_R); X_R = -(1 - t_R) F_N
+/// sin(delta), Y_R = -(1 + a_H) F_N cos(delta), N_R = -(x_R + a_H x_H) F_N
+/// cos(delta). The inflow: v_R = U gamma_R beta_R, beta_R = beta - l'_R r',
+/// and u_R = epsilon u (1 - w_P) sqrt(eta {1 + kappa (sqrt(1 + 8 K_T /
+/// (pi J^2)) - 1)}^2 + (1 - eta)), eta = D_P / H_R, here multiplied through
+/// by u_P = u (1 - w_P) so that it holds at J = 0 too.
+pub fn rudder_forces(m: &Mmg, u: f64, v: f64, r: f64, delta: f64, n_rps: f64) -> Forces {
+    let (rd, p) = (&m.rudder, &m.propeller);
+    let (beta, _, rp, speed) = kinematics(m, u, v, r);
+    let flow = propeller_flow(m, u, v, r, n_rps);
+    let eta = p.diameter_m / rd.span_m;
+    let up = flow.inflow_m_s;
+    let race = (up * up
+        + 8.0 * flow.kt.max(0.0) * (n_rps * p.diameter_m).powi(2) / std::f64::consts::PI)
+        .sqrt();
+    let u_r = rd.wake_ratio
+        * (eta * (up + rd.kappa * (race - up)).powi(2) + (1.0 - eta) * up * up).sqrt();
+    let beta_r = beta - rd.l_r * rp;
+    let gamma = if beta_r < 0.0 {
+        rd.gamma_negative
+    } else {
+        rd.gamma_positive
+    };
+    let v_r = speed * gamma * beta_r;
+    let alpha = delta - v_r.atan2(u_r);
+    let f_n = 0.5
+        * m.water_density_kg_m3
+        * rd.area_m2
+        * (u_r * u_r + v_r * v_r)
+        * rd.lift_gradient
+        * alpha.sin();
+    let (x_r, x_h) = (rd.x_r * m.length_m, rd.x_h * m.length_m);
+    Forces {
+        x_n: -(1.0 - rd.resistance_deduction) * f_n * delta.sin(),
+        y_n: -(1.0 + rd.force_increase) * f_n * delta.cos(),
+        n_nm: -(x_r + rd.force_increase * x_h) * f_n * delta.cos(),
+    }
+}
+
+/// The rigid-body and added masses: m, m_x, m_y, I_zG, J_z [kg, kg m^2].
+fn masses(m: &Mmg) -> (f64, f64, f64, f64, f64) {
+    let rho = m.water_density_kg_m3;
+    let mass = rho * m.displacement_m3;
+    let q = 0.5 * rho * m.length_m * m.length_m * m.draft_m;
+    let izg = mass * (m.yaw_gyradius_fraction_l * m.length_m).powi(2);
+    let a = &m.added_mass;
+    (
+        mass,
+        a.m_x * q,
+        a.m_y * q,
+        izg,
+        a.j_z * q * m.length_m * m.length_m,
+    )
+}
+
+/// The accelerations (u', v', r') of the motion equations about midship:
+/// (m + m_x) u' - (m + m_y) v r - x_G m r^2 = X,
+/// (m + m_y) v' + (m + m_x) u r + x_G m r' = Y,
+/// (I_zG + x_G^2 m + J_z) r' + x_G m (v' + u r) = N.
+pub fn accelerations(m: &Mmg, s: &MmgState, n_rps: f64) -> (f64, f64, f64) {
+    let (u, v, r) = (s.u_m_s, s.v_m_s, s.r_rad_s);
+    let flow = propeller_flow(m, u, v, r, n_rps);
+    let f = hull_forces(m, u, v, r)
+        + propeller_force(m, &flow)
+        + rudder_forces(m, u, v, r, s.delta_rad, n_rps);
+    let (mass, mx, my, izg, jz) = masses(m);
+    let xg = m.lcg_m;
+    let du = (f.x_n + (mass + my) * v * r + xg * mass * r * r) / (mass + mx);
+    // The sway-yaw pair: [[m + m_y, x_G m], [x_G m, I]] (v', r') = (b1, b2).
+    let i = izg + xg * xg * mass + jz;
+    let (a11, a12, a22) = (mass + my, xg * mass, i);
+    let b1 = f.y_n - (mass + mx) * u * r;
+    let b2 = f.n_nm - xg * mass * u * r;
+    let det = a11 * a22 - a12 * a12;
+    (
+        (du),
+        (b1 * a22 - a12 * b2) / det,
+        (a11 * b2 - a12 * b1) / det,
+    )
+}
+
+/// The propeller revolutions at which the ship runs straight at `speed`
+/// (X_H + X_P = 0 at v = r = 0), by bisection on n in (0, 1000] 1/s.
+pub fn self_propulsion_rps(m: &Mmg, speed_m_s: f64) -> Option<f64> {
+    let surplus = |n: f64| {
+        let flow = propeller_flow(m, speed_m_s, 0.0, 0.0, n);
+        hull_forces(m, speed_m_s, 0.0, 0.0).x_n + propeller_force(m, &flow).x_n
+    };
+    let (mut lo, mut hi) = (0.0, 1000.0);
+    if surplus(hi) < 0.0 {
+        return None;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if surplus(mid) < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+/// An MMG ship stepped at a fixed step: RK4 on the motion equations, the
+/// rudder moved towards its order at the gear's rate, held over the step.
+#[derive(Debug, Clone)]
+pub struct MmgPlant {
+    pub mmg: Mmg,
+    pub state: MmgState,
+    pub n_rps: f64,
+    pub dt_s: f64,
+}
+
+impl MmgPlant {
+    /// The ship running straight at `speed_m_s` with the file's propeller
+    /// revolutions (or those of the self-propulsion point).
+    pub fn at_speed(mmg: &Mmg, speed_m_s: f64, dt_s: f64) -> Result<MmgPlant, String> {
+        let n = match mmg.propeller_rps {
+            Some(n) => n,
+            None => self_propulsion_rps(mmg, speed_m_s).ok_or_else(|| {
+                format!("no propeller revolutions up to 1000 1/s drive the ship at {speed_m_s} m/s")
+            })?,
+        };
+        Ok(MmgPlant {
+            mmg: mmg.clone(),
+            state: MmgState {
+                u_m_s: speed_m_s,
+                ..MmgState::default()
+            },
+            n_rps: n,
+            dt_s,
+        })
+    }
+
+    /// One step with the rudder ordered to `rudder_cmd_deg`, the thesis's
+    /// sign (positive turns to port), clamped at the stops.
+    pub fn step(&mut self, rudder_cmd_deg: f64) -> Result<MmgState, String> {
+        let m = &self.mmg;
+        let limit = m.max_rudder_deg.to_radians();
+        let want = (-rudder_cmd_deg.to_radians()).clamp(-limit, limit);
+        let max_move = m.rudder_rate_deg_s.to_radians() * self.dt_s;
+        let s0 = MmgState {
+            delta_rad: self.state.delta_rad
+                + (want - self.state.delta_rad).clamp(-max_move, max_move),
+            ..self.state
+        };
+        let deriv = |s: &MmgState| {
+            let (du, dv, dr) = accelerations(m, s, self.n_rps);
+            let (c, sn) = (s.psi_rad.cos(), s.psi_rad.sin());
+            [
+                du,
+                dv,
+                dr,
+                s.u_m_s * c - s.v_m_s * sn,
+                s.u_m_s * sn + s.v_m_s * c,
+                s.r_rad_s,
+            ]
+        };
+        let add = |s: &MmgState, k: &[f64; 6], h: f64| MmgState {
+            u_m_s: s.u_m_s + h * k[0],
+            v_m_s: s.v_m_s + h * k[1],
+            r_rad_s: s.r_rad_s + h * k[2],
+            x_m: s.x_m + h * k[3],
+            y_m: s.y_m + h * k[4],
+            psi_rad: s.psi_rad + h * k[5],
+            delta_rad: s.delta_rad,
+        };
+        let h = self.dt_s;
+        let k1 = deriv(&s0);
+        let k2 = deriv(&add(&s0, &k1, h / 2.0));
+        let k3 = deriv(&add(&s0, &k2, h / 2.0));
+        let k4 = deriv(&add(&s0, &k3, h));
+        let k: [f64; 6] =
+            std::array::from_fn(|i| (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0);
+        let next = add(&s0, &k, h);
+        let ok = [
+            next.u_m_s,
+            next.v_m_s,
+            next.r_rad_s,
+            next.x_m,
+            next.y_m,
+            next.psi_rad,
+        ]
+        .iter()
+        .all(|x| x.is_finite());
+        if !ok {
+            return Err(format!("the MMG state diverged: {next:?}"));
+        }
+        self.state = next;
+        Ok(next)
+    }
+}
