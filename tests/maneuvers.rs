@@ -245,10 +245,17 @@ fn kvlcc2_turns_and_checks_within_the_imo_criteria_to_both_sides() {
     );
 }
 
+/// A bad MMG hull: what it is, the edits of kvlcc2-l7.toml, the words of its error.
+type BadMmg = (
+    &'static str,
+    &'static [(&'static str, &'static str)],
+    &'static [&'static str],
+);
+
 #[test]
 fn a_bad_mmg_hull_is_bad_input_naming_the_coefficient_and_the_limit() {
     let dir = tempfile::tempdir().unwrap();
-    let cases: &[(&str, &[(&str, &str)], &[&str])] = &[
+    let cases: &[BadMmg] = &[
         (
             "a missing coefficient",
             &[("n_vrr = 0.055\n", "")],

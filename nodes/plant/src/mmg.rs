@@ -330,3 +330,64 @@ impl MmgPlant {
         Ok(next)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn kvlcc2_l7() -> Mmg {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/hulls/kvlcc2-l7.toml");
+        match unrep_msgs::config::load_any_hull(&p).unwrap() {
+            unrep_msgs::config::AnyHull::Mmg(h) => h.mmg,
+            unrep_msgs::config::AnyHull::Thesis(_) => panic!("an MMG hull"),
+        }
+    }
+
+    #[test]
+    fn the_rudder_force_in_straight_running_is_the_papers_formulas_worked_by_hand() {
+        // u = 1.179 m/s, v = r = 0, delta = 10 deg (starboard), n = 10 1/s:
+        // w_P = w_P0 = 0.40, J = 0.3275, K_T = 0.188084, u_R = 1.122093 m/s,
+        // F_N = 0.5 x 1000 x 0.0539 x u_R^2 x 2.747 x sin 10 deg = 16.18622 N,
+        // X_R = -1.722964 N, Y_R = -20.91369 N, N_R = +71.94463 N m (worked
+        // in Python from the formulas in this file's doc comments).
+        let m = kvlcc2_l7();
+        let flow = propeller_flow(&m, 1.179, 0.0, 0.0, 10.0);
+        assert!((flow.wake - 0.40).abs() < 1e-12 && (flow.kt - 0.188084259375).abs() < 1e-12);
+        let f = rudder_forces(&m, 1.179, 0.0, 0.0, 10f64.to_radians(), 10.0);
+        for (got, want) in [
+            (f.x_n, -1.7229637299576732),
+            (f.y_n, -20.913692814635247),
+            (f.n_nm, 71.9446335525512),
+        ] {
+            assert!((got - want).abs() < 1e-9 * want.abs(), "{got} vs {want}");
+        }
+        // To starboard: the moment turns the bow to starboard (r > 0).
+        let (_, _, dr) = accelerations(
+            &m,
+            &MmgState {
+                u_m_s: 1.179,
+                delta_rad: 10f64.to_radians(),
+                ..MmgState::default()
+            },
+            10.0,
+        );
+        assert!(dr > 0.0);
+    }
+
+    #[test]
+    fn the_self_propulsion_point_is_the_thrust_quadratics_root() {
+        // R = 0.5 rho L d U^2 R'_0 = 49.23525 N at 1.179 m/s, T = R / (1 - t_P);
+        // T = rho D^2 (k_0 n^2 D^2 + k_1 n u_P D + k_2 u_P^2), a quadratic in n
+        // whose positive root is 11.851590 1/s: a second method to the bisection.
+        let m = kvlcc2_l7();
+        let n = self_propulsion_rps(&m, 1.179).unwrap();
+        assert!((n - 11.851590315879161).abs() < 1e-9, "{n}");
+        // And the ship then holds its speed.
+        let mut p = MmgPlant::at_speed(&m, 1.179, 0.05).unwrap();
+        for _ in 0..200 {
+            p.step(0.0).unwrap();
+        }
+        assert!((p.state.u_m_s - 1.179).abs() < 1e-9 && p.state.v_m_s.abs() < 1e-12);
+    }
+}
