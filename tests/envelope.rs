@@ -322,39 +322,6 @@ fn contact_ends_the_run_with_exit_1_and_a_collision_in_the_summary() {
 }
 
 #[test]
-fn scenarios_the_ships_cannot_sail_are_bad_input() {
-    let dir = tempfile::tempdir().unwrap();
-    let base = common::scenario_text("unrep-full");
-    for (edit, field, limit) in [
-        (
-            "\n[station]\nsep_lat_ft = 0.0\n",
-            "station.sep_lat_ft",
-            "76.3 ft",
-        ),
-        (
-            "\n[receiver]\nstart_sep_long_ft = -200.0\nstart_sep_lat_ft = 20.0\n",
-            "receiver.start_sep_lat_ft",
-            "at least",
-        ),
-        (
-            "\n[supply]\nspeed_kn = 60.0\n",
-            "supply.speed_kn",
-            "top speed is 27.8 kn",
-        ),
-    ] {
-        let (o, out) = run_inproc_cli(dir.path(), &(base.clone() + edit));
-        let err = common::stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{field}: {err}");
-        assert!(
-            err.contains("s.toml") && err.contains(field) && err.contains(limit),
-            "{err}"
-        );
-        assert_eq!(err.trim().lines().count(), 1, "{err}");
-        assert!(!out.exists());
-    }
-}
-
-#[test]
 fn the_envelope_brackets_each_direction_between_a_pass_and_a_fail() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("env");

@@ -56,6 +56,17 @@ def test_derive_and_maneuver_give_the_clis_figures(root, cli):
     assert none is None and imo == json.loads(cli("maneuver", "imo", hull, "--json"))
 
 
+def test_maneuver_runs_an_mmg_hull_at_its_approach_speed_to_either_side(root, cli):
+    hull = str(root / "config/hulls/kvlcc2.toml")
+    port, hist = unrep.maneuver(hull, "turning", -35.0)
+    assert port == json.loads(cli("maneuver", "turning", hull, "--rudder-deg=-35", "--json"))
+    assert port["profile"] == "mmg" and abs(port["speed_kn"] - 15.48) < 0.01
+    # To port: the heading falls, the track goes to port.
+    assert hist["heading_change_deg"][-1] < -700.0 and hist["across_ft"].min() < -3000.0
+    z, _ = unrep.maneuver(hull, "zigzag", 20.0)
+    assert z == json.loads(cli("maneuver", "zigzag", hull, "--angle-deg", "20", "--json"))
+
+
 def test_ctrl_c_stops_a_1000_run_campaign_at_once(full):
     fired = []
 

@@ -364,10 +364,11 @@ def maneuver(
     speed_kn: Optional[float] = None,
     profile: str = "thesis-1996",
 ) -> Tuple[Dict[str, Any], Optional[Dict[str, np.ndarray]]]:
-    """``unrep maneuver``: ``kind`` "turning" (``angle_deg`` of rudder, the
-    sign choosing the side), "zigzag" (``angle_deg``/``angle_deg``) or "imo"
-    (the MSC.137(76) report), at ``speed_kn`` (the hull's nominal speed by
-    default). Returns the figures (advance, tactical diameter, overshoots,
+    """``unrep maneuver``: ``kind`` "turning" (``angle_deg`` of rudder,
+    positive to starboard, negative to port), "zigzag" (``angle_deg``/
+    ``angle_deg``, its sign the side of the first rudder) or "imo" (the
+    MSC.137(76) report), at ``speed_kn`` (the hull's nominal speed by
+    default; an MMG hull's approach speed, with ``profile`` ignored). Returns the figures (advance, tactical diameter, overshoots,
     criteria ...) and, for a turning circle or zigzag, its time history
     (``t_s``, ``along_ft``, ``across_ft``, ``heading_change_deg``,
     ``rudder_deg``, ``speed_kn``, ``travelled_ft``)."""

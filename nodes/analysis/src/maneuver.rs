@@ -512,7 +512,7 @@ fn fmt_opt(v: Option<f64>, prec: usize) -> String {
 fn plot_turning(dir: &std::path::Path, t: &Turning) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
     let title = format!(
-        "Turning circle, {} deg rudder, {} kn ({})",
+        "Turning circle, {} deg rudder, {:.2} kn ({})",
         t.rudder_deg, t.speed_kn, t.profile
     );
     plots::draw(
@@ -541,7 +541,7 @@ fn plot_turning(dir: &std::path::Path, t: &Turning) -> anyhow::Result<()> {
 fn plot_zigzag(dir: &std::path::Path, z: &Zigzag) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
     let title = format!(
-        "{0}/{0} zig-zag, {1} kn ({2})",
+        "{0}/{0} zig-zag, {1:.2} kn ({2})",
         z.angle_deg, z.speed_kn, z.profile
     );
     plots::draw(
@@ -579,7 +579,7 @@ fn turning_text(t: &Turning) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "turning circle: {} deg rudder, {} kn, profile {}, L = {l} ft",
+        "turning circle: {} deg rudder, {:.2} kn, profile {}, L = {l:.1} ft",
         t.rudder_deg, t.speed_kn, t.profile
     );
     for (n, ft, ll) in [
@@ -613,7 +613,7 @@ fn turning_text(t: &Turning) -> String {
 
 fn zigzag_text(z: &Zigzag) -> String {
     format!(
-        "{0}/{0} zig-zag, {1} kn, profile {2}\n  first overshoot   {3} deg\n  second overshoot  {4} deg\n",
+        "{0}/{0} zig-zag, {1:.2} kn, profile {2}\n  first overshoot   {3} deg\n  second overshoot  {4} deg\n",
         z.angle_deg,
         z.speed_kn,
         z.profile,
@@ -626,7 +626,7 @@ fn imo_text(r: &Imo) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "IMO MSC.137(76), profile {}, {} kn, L/V = {:.2} s",
+        "IMO MSC.137(76), profile {}, {:.2} kn, L/V = {:.2} s",
         r.profile, r.speed_kn, r.l_over_v_s
     );
     let _ = writeln!(

@@ -144,10 +144,18 @@ pub fn propeller_force(m: &Mmg, flow: &PropellerFlow) -> Forces {
 /// and u_R = epsilon u (1 - w_P) sqrt(eta {1 + kappa (sqrt(1 + 8 K_T /
 /// (pi J^2)) - 1)}^2 + (1 - eta)), eta = D_P / H_R, here multiplied through
 /// by u_P = u (1 - w_P) so that it holds at J = 0 too.
-pub fn rudder_forces(m: &Mmg, u: f64, v: f64, r: f64, delta: f64, n_rps: f64) -> Forces {
+/// `flow` is the propeller's at this state ([`propeller_flow`]).
+pub fn rudder_forces(
+    m: &Mmg,
+    u: f64,
+    v: f64,
+    r: f64,
+    delta: f64,
+    n_rps: f64,
+    flow: &PropellerFlow,
+) -> Forces {
     let (rd, p) = (&m.rudder, &m.propeller);
     let (beta, _, rp, speed) = kinematics(m, u, v, r);
-    let flow = propeller_flow(m, u, v, r, n_rps);
     let eta = p.diameter_m / rd.span_m;
     let up = flow.inflow_m_s;
     let race = (up * up
@@ -202,7 +210,7 @@ pub fn accelerations(m: &Mmg, s: &MmgState, n_rps: f64) -> (f64, f64, f64) {
     let flow = propeller_flow(m, u, v, r, n_rps);
     let f = hull_forces(m, u, v, r)
         + propeller_force(m, &flow)
-        + rudder_forces(m, u, v, r, s.delta_rad, n_rps);
+        + rudder_forces(m, u, v, r, s.delta_rad, n_rps, &flow);
     let (mass, mx, my, izg, jz) = masses(m);
     let xg = m.lcg_m;
     let du = (f.x_n + (mass + my) * v * r + xg * mass * r * r) / (mass + mx);
@@ -354,7 +362,7 @@ mod tests {
         let m = kvlcc2_l7();
         let flow = propeller_flow(&m, 1.179, 0.0, 0.0, 10.0);
         assert!((flow.wake - 0.40).abs() < 1e-12 && (flow.kt - 0.188084259375).abs() < 1e-12);
-        let f = rudder_forces(&m, 1.179, 0.0, 0.0, 10f64.to_radians(), 10.0);
+        let f = rudder_forces(&m, 1.179, 0.0, 0.0, 10f64.to_radians(), 10.0, &flow);
         for (got, want) in [
             (f.x_n, -1.7229637299576732),
             (f.y_n, -20.913692814635247),
