@@ -303,3 +303,31 @@ fn a_bad_mmg_hull_is_bad_input_naming_the_coefficient_and_the_limit() {
         }
     }
 }
+
+#[test]
+fn kvlcc2_turns_alike_at_any_approach_speed_and_tighter_with_more_rudder() {
+    // At the self-propulsion point every force of the MMG model scales with
+    // U^2 (n with U), so the track in L does not depend on the approach
+    // speed; only the rudder gear's fixed rate in deg/s does not scale,
+    // which a slower ship feels less. And more rudder turns tighter.
+    let hull = common::root().join("config/hulls/kvlcc2.toml");
+    let h = hull.to_str().unwrap();
+    let td = |args: &[&str]| {
+        let mut a = vec!["maneuver", "turning", "--json", h];
+        a.extend_from_slice(args);
+        trial_json(&a)["tactical_diameter_l"].as_f64().unwrap()
+    };
+    let at = |kn: &str| td(&["--speed-kn", kn]);
+    let (slow, design, fast) = (at("8"), at("15.5"), at("20"));
+    for (kn, x) in [(8, slow), (20, fast)] {
+        assert!(
+            (x - design).abs() / design < 0.02,
+            "{kn} kn: {x} L against {design} L at 15.5 kn"
+        );
+    }
+    let by_rudder: Vec<f64> = ["10", "20", "35"]
+        .iter()
+        .map(|d| td(&["--rudder-deg", d]))
+        .collect();
+    assert!(by_rudder.windows(2).all(|w| w[1] < w[0]), "{by_rudder:?}");
+}
