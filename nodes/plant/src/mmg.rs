@@ -69,22 +69,22 @@ pub fn hull_forces(m: &Mmg, u: f64, v: f64, r: f64) -> Forces {
                 + h.x_vr * vp * rp
                 + h.x_rr * rp * rp
                 + h.x_vvvv * vp.powi(4)),
-        y_n: q
-            * (h.y_v * vp
-                + h.y_r * rp
-                + h.y_vvv * vp.powi(3)
-                + h.y_vvr * vp * vp * rp
-                + h.y_vrr * vp * rp * rp
-                + h.y_rrr * rp.powi(3)),
+        y_n: q * odd_cubic([h.y_v, h.y_r, h.y_vvv, h.y_vvr, h.y_vrr, h.y_rrr], vp, rp),
         n_nm: q
             * m.length_m
-            * (h.n_v * vp
-                + h.n_r * rp
-                + h.n_vvv * vp.powi(3)
-                + h.n_vvr * vp * vp * rp
-                + h.n_vrr * vp * rp * rp
-                + h.n_rrr * rp.powi(3)),
+            * odd_cubic([h.n_v, h.n_r, h.n_vvv, h.n_vvr, h.n_vrr, h.n_rrr], vp, rp),
     }
+}
+
+/// The sway force's and yaw moment's polynomial: c_v v' + c_r r' + c_vvv v'^3
+/// + c_vvr v'^2 r' + c_vrr v' r'^2 + c_rrr r'^3.
+fn odd_cubic(c: [f64; 6], vp: f64, rp: f64) -> f64 {
+    c[0] * vp
+        + c[1] * rp
+        + c[2] * vp.powi(3)
+        + c[3] * vp * vp * rp
+        + c[4] * vp * rp * rp
+        + c[5] * rp.powi(3)
 }
 
 /// What the propeller works in: the wake fraction w_P, the inflow speed
