@@ -224,38 +224,26 @@ fn sweep_over_the_rudder_area_rederives_each_hull_and_runs_every_variant() {
 
 #[test]
 fn a_misspelt_sweep_key_is_bad_input_naming_the_closest_keys() {
+    // The table of tests/fixtures/bad-scenarios.toml: misspelt keys name the
+    // closest ones, a value the hull cannot take names its field.
     let dir = tempfile::tempdir().unwrap();
-    for (key, closest) in [
-        ("rudder.max_rate_deg=1..3", "hull.rudder.max_rate_deg_s"),
-        ("station.sep_lat=100..180", "scenario.station.sep_lat_ft"),
-        (
-            "appendage[kind=rudder].profile_area=50%..150%",
-            "profile_area_ft2",
-        ),
-    ] {
+    let varies = common::bad_varies();
+    assert!(varies.len() >= 4);
+    for v in varies {
         let out = dir.path().join("s");
         let o = common::unrep(&[
             "sweep",
             common::scenario("unrep-full").to_str().unwrap(),
             "--vary",
-            key,
+            &v.spec,
             "--out",
             out.to_str().unwrap(),
         ]);
-        assert_eq!(o.status.code(), Some(2), "{key}: {}", common::stderr(&o));
         let e = common::stderr(&o);
-        assert!(e.contains(closest), "{key}: {e}");
+        assert_eq!(o.status.code(), Some(2), "{}: {e}", v.spec);
+        for w in &v.want {
+            assert!(e.contains(w.as_str()), "{}: `{w}` not in: {e}", v.spec);
+        }
         assert!(!out.exists(), "nothing written for a bad key");
     }
-    // A value the hull cannot take is bad input too, naming the field.
-    let o = common::unrep(&[
-        "sweep",
-        common::scenario("unrep-full").to_str().unwrap(),
-        "--vary",
-        "rudder.max_rate_deg_s=-2..2:3",
-        "--out",
-        dir.path().join("t").to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
-    assert!(common::stderr(&o).contains("rudder.max_rate_deg_s"));
 }

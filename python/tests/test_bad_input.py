@@ -14,7 +14,8 @@ try:
 except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib
 
-CASES = tomllib.loads((ROOT / "tests/fixtures/bad-scenarios.toml").read_text())["case"]
+TABLE = tomllib.loads((ROOT / "tests/fixtures/bad-scenarios.toml").read_text())
+CASES, VARIES = TABLE["case"], TABLE["vary"]
 HULLS = ROOT / "config/hulls"
 
 
@@ -64,3 +65,11 @@ def test_a_missing_hull_and_malformed_toml_name_their_file(tmp_path):
     s.write_text(scenario_path("unrep-calm").read_text().replace("../hulls/rds2010.toml", str(tmp_path / "no-hull.toml")))
     with pytest.raises(unrep.ScenarioError, match="no-hull.toml"):
         unrep.Scenario.load(str(s))
+
+
+@pytest.mark.parametrize("vary", VARIES, ids=[v["spec"] for v in VARIES])
+def test_a_bad_sweep_key_or_value_raises_scenario_error_naming_it(vary, full):
+    with pytest.raises(unrep.ScenarioError) as e:
+        unrep.sweep(full, vary["spec"], seeds=[1], progress=False)
+    for word in vary["want"]:
+        assert word in str(e.value), f"{vary['spec']}: `{word}` not in: {e.value}"

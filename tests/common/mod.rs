@@ -47,16 +47,34 @@ pub struct BadCase {
     pub want: Vec<String>,
 }
 
+/// A bad `--vary` of tests/fixtures/bad-scenarios.toml, on unrep-full.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BadVary {
+    pub spec: String,
+    pub want: Vec<String>,
+}
+
 #[derive(serde::Deserialize)]
 struct BadCases {
     case: Vec<BadCase>,
+    vary: Vec<BadVary>,
+}
+
+fn bad_table() -> BadCases {
+    let p = root().join("tests/fixtures/bad-scenarios.toml");
+    let text = std::fs::read_to_string(&p).unwrap();
+    toml::from_str::<BadCases>(&text).unwrap()
 }
 
 /// Every case of tests/fixtures/bad-scenarios.toml.
 pub fn bad_cases() -> Vec<BadCase> {
-    let p = root().join("tests/fixtures/bad-scenarios.toml");
-    let text = std::fs::read_to_string(&p).unwrap();
-    toml::from_str::<BadCases>(&text).unwrap().case
+    bad_table().case
+}
+
+/// Every bad `--vary` of tests/fixtures/bad-scenarios.toml.
+pub fn bad_varies() -> Vec<BadVary> {
+    bad_table().vary
 }
 
 /// `text` with each `[from, to]` of `edits` applied once.
