@@ -504,10 +504,13 @@ fn the_readmes_distributed_run_with_the_router_and_two_nodes_in_containers_survi
     let restarts = v["restarts"]
         .as_array()
         .expect("the restarts in summary.json");
-    let restarted: Vec<&str> = restarts
+    let mut restarted: Vec<&str> = restarts
         .iter()
         .map(|r| r["node"].as_str().unwrap())
         .collect();
+    // Both may be taken back at one step (seen once: both at step 4827,
+    // the recorder first), listed in the order their new processes joined.
+    restarted.sort_unstable();
     assert_eq!(restarted, ["plant", "recorder"], "{restarts:?}");
     assert_eq!(
         v["state_hash"].as_str().unwrap(),
