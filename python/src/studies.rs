@@ -307,6 +307,11 @@ pub(crate) fn maneuver_(
                 "travelled_ft",
                 PyArray1::from_vec(py, col(|s| s.travelled_ft)),
             )?;
+            d.set_item(
+                "yaw_rate_deg_s",
+                PyArray1::from_vec(py, col(|s| s.yaw_rate_deg_s)),
+            )?;
+            d.set_item("drift_deg", PyArray1::from_vec(py, col(|s| s.drift_deg)))?;
             Some(d.unbind())
         }
     };

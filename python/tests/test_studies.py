@@ -63,6 +63,12 @@ def test_maneuver_runs_an_mmg_hull_at_its_approach_speed_to_either_side(root, cl
     assert port["profile"] == "mmg" and abs(port["speed_kn"] - 15.48) < 0.01
     # To port: the heading falls, the track goes to port.
     assert hist["heading_change_deg"][-1] < -700.0 and hist["across_ft"].min() < -3000.0
+    # The yaw rate integrates to the heading change (trapezoids, from the
+    # first sample); in a turn to port the ship drifts to starboard (beta < 0).
+    t, r = hist["t_s"], hist["yaw_rate_deg_s"]
+    turned = float(np.sum(0.5 * (r[1:] + r[:-1]) * np.diff(t)))
+    assert abs(turned - (hist["heading_change_deg"][-1] - hist["heading_change_deg"][0])) < 0.5
+    assert -25.0 < hist["drift_deg"][-1] < -10.0
     z, _ = unrep.maneuver(hull, "zigzag", 20.0)
     assert z == json.loads(cli("maneuver", "zigzag", hull, "--angle-deg", "20", "--json"))
 

@@ -368,9 +368,11 @@ def maneuver(
     positive to starboard, negative to port), "zigzag" (``angle_deg``/
     ``angle_deg``, its sign the side of the first rudder) or "imo" (the
     MSC.137(76) report), at ``speed_kn`` (the hull's nominal speed by
-    default; an MMG hull's approach speed, with ``profile`` ignored). Returns the figures (advance, tactical diameter, overshoots,
-    criteria ...) and, for a turning circle or zigzag, its time history
+    default; an MMG hull's approach speed, with ``profile`` ignored).
+    Returns the figures (advance, tactical diameter, overshoots, criteria
+    ...) and, for a turning circle or zigzag, its time history
     (``t_s``, ``along_ft``, ``across_ft``, ``heading_change_deg``,
-    ``rudder_deg``, ``speed_kn``, ``travelled_ft``)."""
+    ``rudder_deg``, ``speed_kn``, ``travelled_ft``, ``yaw_rate_deg_s``,
+    ``drift_deg``)."""
     text, cols = _unrep.maneuver(hull, kind, angle_deg, speed_kn, profile)
     return json.loads(text), (dict(cols) if cols is not None else None)

@@ -102,6 +102,11 @@ pub struct Sample {
     pub speed_kn: f64,
     /// Path length travelled [ft].
     pub travelled_ft: f64,
+    /// Yaw rate, to starboard + [deg/s].
+    pub yaw_rate_deg_s: f64,
+    /// Drift angle at midships beta = atan2(-v, u), positive when the ship
+    /// moves to port of its heading (as in a turn to starboard) [deg].
+    pub drift_deg: f64,
 }
 
 /// A trial's plant: the state after each step, in the thesis's units.
@@ -131,44 +136,36 @@ impl TrialPlant {
     }
 
     /// Steps with the rudder ordered to `rudder_cmd_deg` (positive to port):
-    /// position [ft], heading [rad], rudder [deg, positive to port], surge [fps].
-    fn step(
-        &mut self,
-        time: SimTime,
-        rudder_cmd_deg: f64,
-    ) -> anyhow::Result<(f64, f64, f64, f64, f64)> {
+    /// the state after the step, in the thesis's units and signs (an MMG
+    /// ship's rudder turned to positive-to-port, its revolutions as the shaft's).
+    fn step(&mut self, time: SimTime, rudder_cmd_deg: f64) -> anyhow::Result<ShipState> {
         match self {
-            TrialPlant::Thesis(plant, torque) => {
-                let st = plant
-                    .step(
-                        time,
-                        &PlantInput {
-                            command: Command {
-                                rudder_cmd_deg,
-                                torque_cmd_lbf_ft: *torque,
-                                ..Command::default()
-                            },
-                            disturbance: Default::default(),
+            TrialPlant::Thesis(plant, torque) => plant
+                .step(
+                    time,
+                    &PlantInput {
+                        command: Command {
+                            rudder_cmd_deg,
+                            torque_cmd_lbf_ft: *torque,
+                            ..Command::default()
                         },
-                    )
-                    .map_err(anyhow::Error::from)?;
-                Ok((
-                    st.x_north_ft,
-                    st.y_east_ft,
-                    st.heading_rad,
-                    st.rudder_deg,
-                    st.surge_fps,
-                ))
-            }
+                        disturbance: Default::default(),
+                    },
+                )
+                .map_err(anyhow::Error::from),
             TrialPlant::Mmg(p) => {
                 let st = p.step(rudder_cmd_deg).map_err(anyhow::Error::msg)?;
-                Ok((
-                    st.x_m / M_PER_FT,
-                    st.y_m / M_PER_FT,
-                    st.psi_rad,
-                    -st.delta_rad.to_degrees(),
-                    st.u_m_s / M_PER_FT,
-                ))
+                Ok(ShipState {
+                    time,
+                    x_north_ft: st.x_m / M_PER_FT,
+                    y_east_ft: st.y_m / M_PER_FT,
+                    heading_rad: st.psi_rad,
+                    surge_fps: st.u_m_s / M_PER_FT,
+                    sway_fps: st.v_m_s / M_PER_FT,
+                    yaw_rate_rad_s: st.r_rad_s,
+                    rudder_deg: -st.delta_rad.to_degrees(),
+                    shaft_rps: p.n_rps,
+                })
             }
         }
     }
@@ -192,7 +189,8 @@ fn simulate(
             step: k,
             t_ns: (k as f64 * TRIAL_DT_S * 1e9).round() as i64,
         };
-        let (x, y, heading, rudder, surge) = plant.step(time, rudder_cmd)?;
+        let st = plant.step(time, rudder_cmd)?;
+        let (x, y) = (st.x_north_ft, st.y_east_ft);
         if let Some(p) = prev {
             travelled += (x - p.0).hypot(y - p.1);
         }
@@ -201,10 +199,12 @@ fn simulate(
             t_s: time.t_s(),
             along_ft: x,
             across_ft: y,
-            heading_change_deg: heading.to_degrees(),
-            rudder_deg: rudder,
-            speed_kn: surge / FPS_PER_KN,
+            heading_change_deg: st.heading_rad.to_degrees(),
+            rudder_deg: st.rudder_deg,
+            speed_kn: st.surge_fps / FPS_PER_KN,
             travelled_ft: travelled,
+            yaw_rate_deg_s: st.yaw_rate_rad_s.to_degrees(),
+            drift_deg: (-st.sway_fps).atan2(st.surge_fps).to_degrees(),
         };
         out.push(s);
         match order(&s) {
@@ -535,7 +535,52 @@ fn plot_turning(dir: &std::path::Path, t: &Turning) -> anyhow::Result<()> {
         },
         900,
         900,
-    )
+    )?;
+    plot_history(dir, "turning", &title, &t.samples)
+}
+
+/// A trial's drift angle and yaw rate against time (the time histories a
+/// tank reports beside the track): `{stem}-drift.png`, `{stem}-yaw-rate.png`.
+fn plot_history(
+    dir: &std::path::Path,
+    stem: &str,
+    title: &str,
+    samples: &[Sample],
+) -> anyhow::Result<()> {
+    let series = |f: fn(&Sample) -> f64| samples.iter().map(|s| (s.t_s, f(s))).collect::<Vec<_>>();
+    for (name, label, points, color) in [
+        (
+            "drift",
+            "drift angle at midships, beta [deg]",
+            series(|s| s.drift_deg),
+            plots::BLUE_,
+        ),
+        (
+            "yaw-rate",
+            "yaw rate, starboard + [deg/s]",
+            series(|s| s.yaw_rate_deg_s),
+            plots::ORANGE_,
+        ),
+    ] {
+        plots::draw(
+            &dir.join(format!("{stem}-{name}.png")),
+            &Chart {
+                title,
+                x_label: "time [s]",
+                y_label: label,
+                series: vec![Series {
+                    label,
+                    points,
+                    color,
+                }],
+                hlines: vec![],
+                equal_aspect: false,
+            },
+            1000,
+            400,
+        )?;
+    }
+    Ok(())
 }
 
 fn plot_zigzag(dir: &std::path::Path, z: &Zigzag) -> anyhow::Result<()> {
@@ -571,7 +616,8 @@ fn plot_zigzag(dir: &std::path::Path, z: &Zigzag) -> anyhow::Result<()> {
         },
         1000,
         500,
-    )
+    )?;
+    plot_history(dir, &format!("zigzag-{}", z.angle_deg), &title, &z.samples)
 }
 
 fn turning_text(t: &Turning) -> String {
