@@ -331,3 +331,28 @@ fn kvlcc2_turns_alike_at_any_approach_speed_and_tighter_with_more_rudder() {
         .collect();
     assert!(by_rudder.windows(2).all(|w| w[1] < w[0]), "{by_rudder:?}");
 }
+
+#[test]
+fn derive_of_an_mmg_hull_gives_its_course_stability_per_side_of_the_rudder_inflow() {
+    // The two sides of beta_R = 0 (gamma_R 0.395 and 0.640): the slow
+    // eigenvalue of one side must be the yaw response's rate (the plant's
+    // unit tests check that); here the CLI's answer: KVLCC2 is course-
+    // unstable to one side at 15.5 kn, and its fast mode is a stable one.
+    let hull = common::root().join("config/hulls/kvlcc2.toml");
+    let j = trial_json(&["derive", "--json", hull.to_str().unwrap()]);
+    assert_eq!(j["model"], "mmg");
+    assert_eq!(j["linearised"]["stable"], false, "{j}");
+    let sides = j["linearised"]["sides"].as_array().unwrap();
+    assert_eq!(sides.len(), 2);
+    let slow: Vec<f64> = sides
+        .iter()
+        .map(|s| s["eigenvalues_per_s"][0][0].as_f64().unwrap())
+        .collect();
+    assert!(slow[0] > 0.0 && slow[1] < 0.0, "{slow:?}");
+    for s in sides {
+        assert!(
+            s["eigenvalues_per_s"][1][0].as_f64().unwrap() < -0.01,
+            "{s}"
+        );
+    }
+}

@@ -249,6 +249,76 @@ pub fn self_propulsion_rps(m: &Mmg, speed_m_s: f64) -> Option<f64> {
     Some(0.5 * (lo + hi))
 }
 
+/// The sway-yaw motion linearised about straight running (speed U, the
+/// revolutions n, the rudder amidships): d(v, r)/dt = J (v, r), J by
+/// central differences of [`accelerations`] (hull, propeller, rudder,
+/// the mass matrix and the Coriolis terms alike). The flow straightening
+/// gamma_R changes with the sign of beta_R, so the motion has two linear
+/// systems, one for each side of beta_R = 0: `sides[0]` with gamma_R of
+/// beta_R < 0, `sides[1]` of beta_R > 0.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct Linearised {
+    pub sides: [Side; 2],
+    /// Course-stable: every eigenvalue of both sides with a real part below zero.
+    pub stable: bool,
+}
+
+/// One side of beta_R = 0.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct Side {
+    pub gamma_r: f64,
+    /// J [[dv'/dv, dv'/dr], [dr'/dv, dr'/dr]] (SI).
+    pub jacobian: [[f64; 2]; 2],
+    /// The eigenvalues of J as (real, imaginary) [1/s], the greater real part first.
+    pub eigenvalues_per_s: [(f64, f64); 2],
+}
+
+/// [`Linearised`] at `speed_m_s` and `n_rps`.
+pub fn linearised(m: &Mmg, speed_m_s: f64, n_rps: f64) -> Linearised {
+    let side = |gamma: f64| {
+        let mut one = m.clone();
+        (one.rudder.gamma_negative, one.rudder.gamma_positive) = (gamma, gamma);
+        let at = |v: f64, r: f64| {
+            let s = MmgState {
+                u_m_s: speed_m_s,
+                v_m_s: v,
+                r_rad_s: r,
+                ..MmgState::default()
+            };
+            let (_, dv, dr) = accelerations(&one, &s, n_rps);
+            [dv, dr]
+        };
+        let (ev, er) = (1e-6 * speed_m_s, 1e-6 * speed_m_s / m.length_m);
+        let (vp, vm, rp, rm) = (at(ev, 0.0), at(-ev, 0.0), at(0.0, er), at(0.0, -er));
+        let j = [
+            [(vp[0] - vm[0]) / (2.0 * ev), (rp[0] - rm[0]) / (2.0 * er)],
+            [(vp[1] - vm[1]) / (2.0 * ev), (rp[1] - rm[1]) / (2.0 * er)],
+        ];
+        let (half_tr, det) = (
+            0.5 * (j[0][0] + j[1][1]),
+            j[0][0] * j[1][1] - j[0][1] * j[1][0],
+        );
+        let disc = half_tr * half_tr - det;
+        let eig = if disc >= 0.0 {
+            [(half_tr + disc.sqrt(), 0.0), (half_tr - disc.sqrt(), 0.0)]
+        } else {
+            [(half_tr, (-disc).sqrt()), (half_tr, -(-disc).sqrt())]
+        };
+        Side {
+            gamma_r: gamma,
+            jacobian: j,
+            eigenvalues_per_s: eig,
+        }
+    };
+    let sides = [side(m.rudder.gamma_negative), side(m.rudder.gamma_positive)];
+    Linearised {
+        sides,
+        stable: sides
+            .iter()
+            .all(|s| s.eigenvalues_per_s.iter().all(|e| e.0 < 0.0)),
+    }
+}
+
 /// An MMG ship stepped at a fixed step: RK4 on the motion equations, the
 /// rudder moved towards its order at the gear's rate, held over the step.
 #[derive(Debug, Clone)]
@@ -381,6 +451,75 @@ mod tests {
             10.0,
         );
         assert!(dr > 0.0);
+    }
+
+    #[test]
+    fn the_bare_hulls_linearisation_is_the_derivatives_algebra() {
+        // Without the rudder (an area of 1e-12 m^2) and with the propeller's
+        // Y = N = 0, J = M^-1 A, A = [[Y_v, Y_r - (m + m_x) U], [N_v, N_r - x_G m U]]
+        // with Y_v = q Y'_v, Y_r = q L Y'_r, N_v = q L N'_v, N_r = q L^2 N'_r,
+        // q = 0.5 rho L d U: the derivatives' dimensional algebra, against
+        // the model's forces differentiated numerically.
+        let mut m = kvlcc2_l7();
+        m.rudder.area_m2 = 1e-12;
+        let u = 1.179;
+        let lin = linearised(&m, u, self_propulsion_rps(&m, u).unwrap()).sides[1];
+        let (rho, l, d) = (m.water_density_kg_m3, m.length_m, m.draft_m);
+        let (mass, xg) = (rho * m.displacement_m3, m.lcg_m);
+        let qa = 0.5 * rho * l * l * d;
+        let (mx, my) = (m.added_mass.m_x * qa, m.added_mass.m_y * qa);
+        let iz = mass * (0.25 * l).powi(2) + xg * xg * mass + m.added_mass.j_z * qa * l * l;
+        let q = 0.5 * rho * l * d * u;
+        let h = &m.hull;
+        let a = [
+            [q * h.y_v, q * l * h.y_r - (mass + mx) * u],
+            [q * l * h.n_v, q * l * l * h.n_r - xg * mass * u],
+        ];
+        let (m11, m12, m22) = (mass + my, xg * mass, iz);
+        let det = m11 * m22 - m12 * m12;
+        let inv = [[m22 / det, -m12 / det], [-m12 / det, m11 / det]];
+        for i in 0..2 {
+            for k in 0..2 {
+                let want = inv[i][0] * a[0][k] + inv[i][1] * a[1][k];
+                let got = lin.jacobian[i][k];
+                assert!(
+                    (got - want).abs() < 1e-5 * want.abs(),
+                    "J[{i}][{k}]: {got} vs {want}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_small_yaw_rate_grows_or_dies_as_the_linearisation_says() {
+        // KVLCC2's model at its approach speed, rudder amidships, started on
+        // each side's slow eigenvector (v, r) = (J01, lambda - J00), scaled
+        // to 1e-6 rad/s and signed so that beta_R = -v/U - l'_R r L/U is on
+        // that side: ln|r| then changes at that side's slow eigenvalue (the
+        // time response of the nonlinear model, a second method).
+        let m = kvlcc2_l7();
+        let u = m.approach_speed_m_s;
+        let n = self_propulsion_rps(&m, u).unwrap();
+        for (k, side) in linearised(&m, u, n).sides.iter().enumerate() {
+            let (slow, j) = (side.eigenvalues_per_s[0], side.jacobian);
+            assert_eq!(slow.1, 0.0, "real eigenvalues: {side:?}");
+            let (v, r) = (j[0][1], slow.0 - j[0][0]);
+            let beta_r = -v / u - m.rudder.l_r * r * m.length_m / u;
+            let want_sign = if k == 0 { -1.0 } else { 1.0 };
+            let scale = 1e-6 / r.abs() * want_sign * beta_r.signum();
+            let mut p = MmgPlant::at_speed(&m, u, 0.01).unwrap();
+            (p.state.v_m_s, p.state.r_rad_s) = (v * scale, r * scale);
+            let mut rs = vec![];
+            for _ in 0..3000 {
+                rs.push(p.step(0.0).unwrap().r_rad_s);
+            }
+            // ln|r| between t = 0 and 30 s.
+            let rate = (rs[2999].abs().ln() - rs[0].abs().ln()) / 29.99;
+            assert!(
+                (rate - slow.0).abs() < 0.05 * slow.0.abs(),
+                "side {k}: {rate} 1/s vs {side:?}"
+            );
+        }
     }
 
     #[test]

@@ -154,7 +154,9 @@ pub struct ZenohArgs {
 /// `unrep derive`.
 #[derive(Args, Debug)]
 pub struct DeriveArgs {
-    /// Hull file, e.g. config/hulls/rds2010.toml.
+    /// Hull file, e.g. config/hulls/rds2010.toml; an MMG hull
+    /// (config/hulls/kvlcc2.toml) gives its course stability at straight
+    /// running instead.
     pub hull: PathBuf,
     /// Model profile: thesis-1996 (the appendix as printed) or corrected.
     #[arg(long, default_value = "thesis-1996")]

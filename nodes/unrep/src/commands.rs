@@ -66,7 +66,10 @@ fn play(a: PlayArgs) -> Done {
 }
 
 fn derive(a: DeriveArgs) -> Done {
-    let (h, _) = config::load_hull(&a.hull)?;
+    let h = match config::load_any_hull(&a.hull)? {
+        config::AnyHull::Thesis(h) => *h,
+        config::AnyHull::Mmg(h) => return derive_mmg(&h, a.json),
+    };
     let d = unrep_plant::derive(&h, a.profile);
     if a.json {
         return print_json(&d);
@@ -82,6 +85,46 @@ fn derive(a: DeriveArgs) -> Done {
             "stable: larger rudders turn it tighter"
         } else {
             "unstable: in this linear model larger rudders turn it wider"
+        }
+    );
+    Ok(())
+}
+
+/// `unrep derive` of an MMG hull: its straight running at the approach
+/// speed and the sway-yaw motion linearised there, per side of beta_R.
+fn derive_mmg(h: &config::MmgHull, json: bool) -> Done {
+    use unrep_plant::mmg;
+    let m = &h.mmg;
+    let u = m.approach_speed_m_s;
+    let n = match m.propeller_rps {
+        Some(n) => n,
+        None => mmg::self_propulsion_rps(m, u)
+            .ok_or_else(|| bad(format!("{}: no revolutions drive it at {u} m/s", h.name)))?,
+    };
+    let lin = mmg::linearised(m, u, n);
+    if json {
+        return print_json(&serde_json::json!({
+            "model": "mmg",
+            "name": h.name,
+            "approach_speed_m_s": u,
+            "propeller_rps": n,
+            "linearised": lin,
+        }));
+    }
+    println!("{}: straight running at {u} m/s, {n:.4} 1/s", h.name);
+    for (side, s) in ["beta_R < 0", "beta_R > 0"].iter().zip(&lin.sides) {
+        let e = s.eigenvalues_per_s;
+        println!(
+            "  {side} (gamma_R = {}): sway-yaw eigenvalues {:.5} {:+.5}i, {:.5} {:+.5}i 1/s",
+            s.gamma_r, e[0].0, e[0].1, e[1].0, e[1].1
+        );
+    }
+    println!(
+        "  {}",
+        if lin.stable {
+            "course-stable: a disturbed heading rate dies away with the rudder amidships"
+        } else {
+            "course-unstable: with the rudder amidships a small yaw rate grows (the ship needs steering to hold a course)"
         }
     );
     Ok(())
