@@ -293,25 +293,20 @@ pub(crate) fn maneuver_(
         None => None,
         Some(x) => {
             let d = PyDict::new(py);
-            let col = |f: fn(&maneuver::Sample) -> f64| x.iter().map(f).collect::<Vec<f64>>();
-            d.set_item("t_s", PyArray1::from_vec(py, col(|s| s.t_s)))?;
-            d.set_item("along_ft", PyArray1::from_vec(py, col(|s| s.along_ft)))?;
-            d.set_item("across_ft", PyArray1::from_vec(py, col(|s| s.across_ft)))?;
-            d.set_item(
-                "heading_change_deg",
-                PyArray1::from_vec(py, col(|s| s.heading_change_deg)),
-            )?;
-            d.set_item("rudder_deg", PyArray1::from_vec(py, col(|s| s.rudder_deg)))?;
-            d.set_item("speed_kn", PyArray1::from_vec(py, col(|s| s.speed_kn)))?;
-            d.set_item(
-                "travelled_ft",
-                PyArray1::from_vec(py, col(|s| s.travelled_ft)),
-            )?;
-            d.set_item(
-                "yaw_rate_deg_s",
-                PyArray1::from_vec(py, col(|s| s.yaw_rate_deg_s)),
-            )?;
-            d.set_item("drift_deg", PyArray1::from_vec(py, col(|s| s.drift_deg)))?;
+            let columns: [(&str, fn(&maneuver::Sample) -> f64); 9] = [
+                ("t_s", |s| s.t_s),
+                ("along_ft", |s| s.along_ft),
+                ("across_ft", |s| s.across_ft),
+                ("heading_change_deg", |s| s.heading_change_deg),
+                ("rudder_deg", |s| s.rudder_deg),
+                ("speed_kn", |s| s.speed_kn),
+                ("travelled_ft", |s| s.travelled_ft),
+                ("yaw_rate_deg_s", |s| s.yaw_rate_deg_s),
+                ("drift_deg", |s| s.drift_deg),
+            ];
+            for (name, f) in columns {
+                d.set_item(name, PyArray1::from_vec(py, x.iter().map(f).collect()))?;
+            }
             Some(d.unbind())
         }
     };

@@ -43,8 +43,8 @@ impl Ship<'_> {
         }
     }
 
-    /// The speed a trial starts from unless told [kn]: 14 kn for the
-    /// thesis's hulls (its nominal speed), an MMG set's approach speed.
+    /// The speed a trial starts from unless told [kn]: the CLI's 14 kn for
+    /// a hull of offsets (RDS-2010's nominal speed), an MMG set's approach speed.
     pub fn default_speed_kn(&self) -> f64 {
         match self {
             Ship::Thesis(..) => 14.0,

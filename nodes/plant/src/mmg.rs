@@ -249,6 +249,17 @@ pub fn self_propulsion_rps(m: &Mmg, speed_m_s: f64) -> Option<f64> {
     Some(0.5 * (lo + hi))
 }
 
+/// The revolutions a trial at `speed_m_s` runs at: the file's, or else the
+/// self-propulsion point there.
+pub fn trial_rps(m: &Mmg, speed_m_s: f64) -> Result<f64, String> {
+    match m.propeller_rps {
+        Some(n) => Ok(n),
+        None => self_propulsion_rps(m, speed_m_s).ok_or_else(|| {
+            format!("no propeller revolutions up to 1000 1/s drive the ship at {speed_m_s} m/s")
+        }),
+    }
+}
+
 /// The sway-yaw motion linearised about straight running (speed U, the
 /// revolutions n, the rudder amidships): d(v, r)/dt = J (v, r), J by
 /// central differences of [`accelerations`] (hull, propeller, rudder,
@@ -333,12 +344,7 @@ impl MmgPlant {
     /// The ship running straight at `speed_m_s` with the file's propeller
     /// revolutions (or those of the self-propulsion point).
     pub fn at_speed(mmg: &Mmg, speed_m_s: f64, dt_s: f64) -> Result<MmgPlant, String> {
-        let n = match mmg.propeller_rps {
-            Some(n) => n,
-            None => self_propulsion_rps(mmg, speed_m_s).ok_or_else(|| {
-                format!("no propeller revolutions up to 1000 1/s drive the ship at {speed_m_s} m/s")
-            })?,
-        };
+        let n = trial_rps(mmg, speed_m_s)?;
         Ok(MmgPlant {
             mmg: mmg.clone(),
             state: MmgState {

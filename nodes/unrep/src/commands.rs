@@ -96,11 +96,7 @@ fn derive_mmg(h: &config::MmgHull, json: bool) -> Done {
     use unrep_plant::mmg;
     let m = &h.mmg;
     let u = m.approach_speed_m_s;
-    let n = match m.propeller_rps {
-        Some(n) => n,
-        None => mmg::self_propulsion_rps(m, u)
-            .ok_or_else(|| bad(format!("{}: no revolutions drive it at {u} m/s", h.name)))?,
-    };
+    let n = mmg::trial_rps(m, u).map_err(|e| bad(format!("{}: {e}", h.name)))?;
     let lin = mmg::linearised(m, u, n);
     if json {
         return print_json(&serde_json::json!({
